@@ -1,0 +1,81 @@
+"""Read a scenario TOML file, apply ``key=value`` overrides, validate, and name the bad key on error."""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from cobot_fill.config.models import ScenarioConfig
+
+
+class ConfigError(ValueError):
+    """A scenario file or override is invalid. The message names each bad key and the reason."""
+
+
+def _format(error: ValidationError) -> str:
+    lines = []
+    for item in error.errors():
+        key = ".".join(str(part) for part in item["loc"]) or "<root>"
+        reason = item["msg"]
+        if item["type"] == "extra_forbidden":
+            reason = "unknown key"
+        got = item.get("input")
+        shown = "" if item["type"] in ("extra_forbidden", "missing") or isinstance(got, dict) else f" (got {got!r})"
+        lines.append(f"{key}: {reason}{shown}")
+    return "invalid configuration:\n  " + "\n  ".join(lines)
+
+
+def parse_scenario(data: Mapping[str, Any]) -> ScenarioConfig:
+    """Validate a mapping (e.g. parsed TOML) into a :class:`ScenarioConfig`; raise :class:`ConfigError`."""
+    try:
+        return ScenarioConfig.model_validate(dict(data))
+    except ValidationError as error:
+        raise ConfigError(_format(error)) from None
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # a bare word: take it as a string
+
+
+def apply_overrides(data: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
+    """Return a copy of ``data`` with each ``"dotted.key=value"`` set (value parsed as TOML)."""
+    result: dict[str, Any] = _deep_copy(data)
+    for override in overrides:
+        key, sep, text = override.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"override {override!r}: expected key=value")
+        parts = key.strip().split(".")
+        node = result
+        for part in parts[:-1]:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"override {override!r}: {part!r} is not a table")
+            node = child
+        node[parts[-1]] = _parse_value(text.strip())
+    return result
+
+
+def _deep_copy(data: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: _deep_copy(v) if isinstance(v, Mapping) else v for k, v in data.items()}
+
+
+def load_scenario(path: str | Path | None = None, overrides: Iterable[str] = ()) -> ScenarioConfig:
+    """Load a scenario TOML file (``None``: all defaults), apply overrides, validate."""
+    data: dict[str, Any] = {}
+    if path is not None:
+        path = Path(path)
+        try:
+            with path.open("rb") as handle:
+                data = tomllib.load(handle)
+        except FileNotFoundError:
+            raise ConfigError(f"scenario file not found: {path}") from None
+        except tomllib.TOMLDecodeError as error:
+            raise ConfigError(f"{path}: not valid TOML: {error}") from None
+    return parse_scenario(apply_overrides(data, overrides))

@@ -1,0 +1,207 @@
+"""Pydantic models of a scenario file (TOML). Units are in the key names; all floats must be finite.
+
+The defaults are the paper's numbers where it gives them (k_high = 1400 N/m, k_low = 200 N/m, f = 0.005
+at 1 kHz, i.e. a 0.2 s time constant) and Franka's limits; the rest are documented choices.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from cobot_fill import franka
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Vec3Positive = tuple[Positive, Positive, Positive]
+
+
+class StrictModel(BaseModel):
+    """Base of every config model: unknown keys, non-finite floats and wrong types are errors."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, strict=False)
+
+
+class ControllerConfig(StrictModel):
+    """Cartesian impedance controller gains (paper eqs. 5-9) and limits."""
+
+    translational_stiffness_n_per_m: Vec3Positive = (1400.0, 1400.0, 1400.0)
+    """Stiffness along the x, y, z axes of R used outside adaptive phases [N/m]."""
+    rotational_stiffness_nm_per_rad: Vec3Positive = (60.0, 60.0, 60.0)
+    """Rotational stiffness about x, y, z of R [N m/rad]; constant (BRIEF section 4)."""
+    damping_ratio: Positive = 1.0
+    """Damping ratio zeta used when no explicit damping is given."""
+    translational_damping_n_s_per_m: Vec3Positive | None = None
+    """Explicit translational damping [N s/m]; overrides ``damping_ratio`` for translation."""
+    rotational_damping_nm_s_per_rad: Vec3Positive | None = None
+    """Explicit rotational damping [N m s/rad]; overrides ``damping_ratio`` for rotation."""
+    apparent_mass_kg: Positive = 8.0
+    """Apparent translational mass of the TCP used to turn a damping ratio into damping,
+    d = 2 zeta sqrt(k m) [kg]. With the orientation held, the Cartesian inertia (J M^-1 J^T)^-1 of the
+    Panda near the ready pose is 5-12 kg along x, y, z (armature included); 8 kg keeps a 5 cm step
+    under 5 % overshoot on every axis."""
+    apparent_inertia_kg_m2: Positive = 0.2
+    """Apparent rotational inertia of the TCP for the same purpose [kg m^2]."""
+    k_high_n_per_m: Positive = 1400.0
+    """Stiffness along the motion direction in adaptive mode (paper eq. 8) [N/m]."""
+    k_low_n_per_m: Positive = 200.0
+    """Stiffness across the motion direction in adaptive mode (paper eq. 8) [N/m]."""
+    stiffness_filter_time_constant_s: Positive = 0.2
+    """Time constant of the stiffness smoothing (paper eq. 9: f = 0.005 at 1 kHz) [s]."""
+    nullspace_stiffness_nm_per_rad: NonNegative = 10.0
+    """Joint spring towards the initial configuration in the null space (paper eq. 6) [N m/rad]."""
+    nullspace_damping_nm_s_per_rad: NonNegative = 2.0
+    """Joint damping in the null space [N m s/rad]."""
+    pinv_damping: Positive = 0.01
+    """Damping lambda of the damped pseudo-inverses J^T (J J^T + lambda^2 I)^-1 [-]."""
+    torque_rate_limit_nm_per_s: Annotated[float, Field(gt=0, le=franka.TAU_RATE_MAX, allow_inf_nan=False)] = (
+        franka.TAU_RATE_MAX
+    )
+    """Limit of the change of commanded torque [N m/s]; at most Franka's 1000 N m/s."""
+
+
+class ObserverConfig(StrictModel):
+    """Generalized-momentum observer of the external joint torques."""
+
+    gain_per_s: Positive = 60.0
+    """Observer gain K_o [1/s]: the residual follows tau_ext with a first-order lag of 1/K_o."""
+
+
+class RobotConfig(StrictModel):
+    """The simulated Panda."""
+
+    initial_q_rad: tuple[Finite, Finite, Finite, Finite, Finite, Finite, Finite] = tuple(
+        float(v) for v in franka.Q_READY
+    )  # type: ignore[assignment]
+    """Joint configuration at reset [rad]; also the null-space target."""
+    initial_finger_width_m: Annotated[float, Field(ge=0, le=franka.HAND_MAX_WIDTH, allow_inf_nan=False)] = 0.08
+
+    @model_validator(mode="after")
+    def _within_joint_limits(self) -> RobotConfig:
+        for i, (q, lo, hi) in enumerate(zip(self.initial_q_rad, franka.Q_MIN, franka.Q_MAX, strict=True)):
+            if not lo <= q <= hi:
+                raise ValueError(f"initial_q_rad[{i}] = {q} is outside the joint range [{lo}, {hi}]")
+        return self
+
+
+class BenchConfig(StrictModel):
+    """The workbench; its top surface is the plane z = 0 of R (the robot stands on it)."""
+
+    size_x_m: Positive = 1.8
+    size_y_m: Positive = 1.6
+    center_x_m: Finite = 0.2
+    center_y_m: Finite = 0.0
+    thickness_m: Positive = 0.05
+    height_m: Positive = 0.75
+    """Height of the bench top above the floor [m]."""
+
+
+class BoxConfig(StrictModel):
+    """The open box to fill; B is at its inner floor corner, x along the long inner side."""
+
+    inner_length_m: Positive = 0.30
+    inner_width_m: Positive = 0.24
+    wall_height_m: Positive = 0.08
+    """Height of the walls above the inner floor [m]."""
+    wall_thickness_m: Positive = 0.01
+    floor_thickness_m: Positive = 0.01
+    mass_kg: Positive = 1.0
+    center_x_m: Finite = 0.50
+    """Centre of the box on the bench, x in R [m]."""
+    center_y_m: Finite = 0.10
+    yaw_rad: Finite = 0.0
+    """Rotation of the box about z of R [rad]."""
+    friction: Positive = 0.5
+
+    @model_validator(mode="after")
+    def _long_side_is_x(self) -> BoxConfig:
+        if self.inner_width_m > self.inner_length_m:
+            raise ValueError("inner_width_m must not exceed inner_length_m (x runs along the long side)")
+        return self
+
+
+class ItemsConfig(StrictModel):
+    """Cylindrical items ("motor shells")."""
+
+    count: Annotated[int, Field(ge=0, le=200)] = 12
+    diameter_m: Annotated[float, Field(gt=0, lt=franka.HAND_MAX_WIDTH, allow_inf_nan=False)] = 0.06
+    height_m: Positive = 0.06
+    mass_kg: Positive = 0.25
+    friction: Positive = 0.6
+
+
+class ConveyorConfig(StrictModel):
+    """The conveyor, with the ArUco marker at its pick station."""
+
+    pick_x_m: Finite = 0.35
+    """Pick station (where items stop), x in R [m]."""
+    pick_y_m: Finite = -0.40
+    yaw_rad: Finite = 0.0
+    """Direction of travel of the belt, about z of R [rad]."""
+    length_m: Positive = 0.9
+    width_m: Positive = 0.12
+    height_m: Positive = 0.05
+    """Height of the belt surface above the bench [m]."""
+    marker_dictionary: str = "DICT_4X4_50"
+    marker_id: Annotated[int, Field(ge=0)] = 7
+    marker_size_m: Positive = 0.05
+    """Side of the black marker square [m]."""
+    marker_offset_m: Finite = 0.10
+    """Marker centre ahead of the pick station along the belt's travel direction [m]."""
+
+    @model_validator(mode="after")
+    def _known_dictionary(self) -> ConveyorConfig:
+        import cv2  # imported here: only this check needs OpenCV
+
+        if not hasattr(cv2.aruco, self.marker_dictionary):
+            raise ValueError(f"marker_dictionary {self.marker_dictionary!r} is not an OpenCV ArUco dictionary")
+        return self
+
+
+class CameraConfig(StrictModel):
+    """The top-down RGB-D camera (OpenCV frame: x right, y down, z forward)."""
+
+    x_m: Finite = 0.45
+    y_m: Finite = -0.10
+    height_m: Positive = 1.10
+    """Height above the bench [m]."""
+    fovy_deg: Annotated[float, Field(gt=1, lt=179, allow_inf_nan=False)] = 55.0
+    width_px: Annotated[int, Field(ge=16, le=4096)] = 640
+    height_px: Annotated[int, Field(ge=16, le=4096)] = 480
+    rate_hz: Positive = 30.0
+    """Frame rate in sim time [Hz]."""
+
+
+class SceneConfig(StrictModel):
+    """The work cell."""
+
+    bench: BenchConfig = BenchConfig()
+    box: BoxConfig = BoxConfig()
+    items: ItemsConfig = ItemsConfig()
+    conveyor: ConveyorConfig = ConveyorConfig()
+    camera: CameraConfig = CameraConfig()
+
+    @model_validator(mode="after")
+    def _box_on_bench(self) -> SceneConfig:
+        b, box = self.bench, self.box
+        half_diag = 0.5 * math.hypot(box.inner_length_m, box.inner_width_m) + box.wall_thickness_m
+        if (
+            abs(box.center_x_m - b.center_x_m) + half_diag > b.size_x_m / 2
+            or abs(box.center_y_m - b.center_y_m) + half_diag > b.size_y_m / 2
+        ):
+            raise ValueError("box: the box does not fit on the bench at this pose")
+        return self
+
+
+class ScenarioConfig(StrictModel):
+    """A whole scenario file."""
+
+    name: str = "default"
+    seed: Annotated[int, Field(ge=0)] = 0
+    robot: RobotConfig = RobotConfig()
+    controller: ControllerConfig = ControllerConfig()
+    observer: ObserverConfig = ObserverConfig()
+    scene: SceneConfig = SceneConfig()

@@ -1,0 +1,125 @@
+"""Cartesian impedance controller (paper eqs. 4-7, as fixed in BRIEF section 4).
+
+    tau = J^T F_c + tau_null + C(q, dq) dq + g(q)
+    F_c = K_c (X_d - X_m) + D_c (dX_d - dX_m)                               (eq. 7)
+    tau_null = (I - J^T J^{+T}) (k_ns (q_i - q) - d_ns dq)                   (eq. 6, with damping)
+
+J is the 6x7 TCP Jacobian in R's axes, J^+ = J^T (J J^T + lambda^2 I)^-1 the damped pseudo-inverse, so
+J^T J^{+T} = J^T (J J^T + lambda^2 I)^-1 J. The orientation part of X_d - X_m is
+:func:`cobot_fill.control.rotations.orientation_error`. The simulator adds no gravity compensation (a
+real Panda does), so g(q) is added here. The commanded torque is then saturated like franka_ros: at most
+1 N m change per 1 ms tick and within Franka's torque limits. A non-finite result raises
+:class:`ControlError` and leaves the previous command in place.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from cobot_fill import franka
+from cobot_fill.config.models import ControllerConfig
+from cobot_fill.control.dynamics import PandaDynamics
+from cobot_fill.control.exceptions import ControlError, GainError
+from cobot_fill.control.gains import cartesian_gains_from_config, check_spd
+from cobot_fill.control.linalg import damped_pinv_transpose_solve
+
+
+def _zero_twist() -> NDArray[np.float64]:
+    return np.zeros(6)
+
+
+@dataclass(frozen=True, slots=True)
+class CartesianTarget:
+    """Desired TCP pose and twist, all in R.
+
+    ``position`` [m] (3,), ``rotation`` (3x3) of the TCP frame, ``twist`` [m/s, rad/s] (6,): linear then
+    angular velocity.
+    """
+
+    position: NDArray[np.float64]
+    rotation: NDArray[np.float64]
+    twist: NDArray[np.float64] = field(default_factory=_zero_twist)
+
+
+class CartesianImpedanceController:
+    """Torques that make the TCP behave like a spring-damper (K_c, D_c) around a target pose.
+
+    Precondition of :meth:`compute`: ``dynamics.update(q, dq)`` was called for the same state this tick.
+    """
+
+    def __init__(self, dynamics: PandaDynamics, config: ControllerConfig, *, q_nullspace: NDArray[np.float64],
+                 dt_s: float = 0.001) -> None:
+        if dt_s <= 0.0:
+            raise ValueError(f"dt_s must be > 0, got {dt_s}")
+        self.dynamics = dynamics
+        self.config = config
+        self.dt_s = dt_s
+        stiffness, damping = cartesian_gains_from_config(config)
+        self._stiffness = stiffness
+        self._damping = damping
+        self.q_nullspace = np.array(q_nullspace, dtype=float)
+        if self.q_nullspace.shape != (franka.N_JOINTS,):
+            raise ValueError(f"q_nullspace must have shape (7,), got {self.q_nullspace.shape}")
+        self.k_nullspace = config.nullspace_stiffness_nm_per_rad
+        self.d_nullspace = config.nullspace_damping_nm_s_per_rad
+        self._lambda2_eye = (config.pinv_damping**2) * np.eye(6)
+        self.max_torque_delta = config.torque_rate_limit_nm_per_s * dt_s
+        self._tau_previous: NDArray[np.float64] | None = None
+        self.last_error = np.zeros(6)
+        """X_d - X_m of the last tick: position [m] then rotation vector [rad]."""
+        self.last_wrench = np.zeros(6)
+        """F_c of the last tick [N, N m]."""
+
+    @property
+    def stiffness(self) -> NDArray[np.float64]:
+        """K_c (6x6) [N/m, N m/rad]."""
+        return self._stiffness
+
+    @property
+    def damping(self) -> NDArray[np.float64]:
+        """D_c (6x6) [N s/m, N m s/rad]."""
+        return self._damping
+
+    def set_impedance(self, stiffness: NDArray[np.float64], damping: NDArray[np.float64], *,
+                      check: bool = True) -> None:
+        """Set K_c and D_c (6x6 each). ``check`` verifies both are symmetric positive definite."""
+        stiffness = np.asarray(stiffness, dtype=float)
+        damping = np.asarray(damping, dtype=float)
+        if stiffness.shape != (6, 6) or damping.shape != (6, 6):
+            raise GainError("stiffness and damping must be 6x6")
+        if check:
+            check_spd(stiffness, "stiffness")
+            check_spd(damping, "damping")
+        self._stiffness = stiffness
+        self._damping = damping
+
+    def reset(self, tau_previous: NDArray[np.float64]) -> None:
+        """Start from the torque currently applied (the rate limit counts from it)."""
+        self._tau_previous = np.array(tau_previous, dtype=float)
+
+    def compute(self, q: NDArray[np.float64], dq: NDArray[np.float64], target: CartesianTarget) -> NDArray[np.float64]:
+        """The saturated joint torque command [N m] for this tick."""
+        dyn = self.dynamics
+        jac = dyn.tcp_jacobian
+        error = self.last_error
+        error[:3] = target.position - dyn.tcp_position
+        error[3:] = pin.log3(target.rotation @ dyn.tcp_rotation.T)
+        wrench = self._stiffness @ error + self._damping @ (target.twist - jac @ dq)
+        tau_null0 = self.k_nullspace * (self.q_nullspace - q) - self.d_nullspace * dq
+        # (I - J^T J^{+T}) tau0 = tau0 - J^T (J J^T + l^2 I)^-1 J tau0
+        z = damped_pinv_transpose_solve(jac, self._lambda2_eye, tau_null0)
+        tau = jac.T @ (wrench - z) + tau_null0 + dyn.nonlinear_effects
+        if not math.isfinite(tau.sum()):  # a NaN or an inf anywhere makes the sum non-finite
+            raise ControlError(f"non-finite torque from the impedance law: {tau}")
+        if self._tau_previous is not None:
+            tau = franka.saturate_torque(tau, self._tau_previous, self.max_torque_delta)
+        else:
+            tau = np.minimum(np.maximum(tau, -franka.TAU_MAX), franka.TAU_MAX)
+        self._tau_previous = tau
+        self.last_wrench = wrench
+        return tau

@@ -1,0 +1,49 @@
+"""One control tick, as a 1 kHz FCI callback would run it: state -> dynamics -> observer -> impedance."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cobot_fill.config.models import ScenarioConfig
+from cobot_fill.control.dynamics import PandaDynamics
+from cobot_fill.control.impedance import CartesianImpedanceController, CartesianTarget
+from cobot_fill.control.observer import MomentumObserver
+
+
+class ControlLoop:
+    """The controller of one robot: Pinocchio dynamics, the momentum observer and the impedance law.
+
+    Call :meth:`reset` with the first measured state, then :meth:`tick` every ``dt_s`` seconds.
+    """
+
+    def __init__(self, config: ScenarioConfig, *, dt_s: float = 0.001, dynamics: PandaDynamics | None = None) -> None:
+        self.dt_s = dt_s
+        self.dynamics = dynamics if dynamics is not None else PandaDynamics(
+            finger_width_m=config.robot.initial_finger_width_m)
+        self.impedance = CartesianImpedanceController(
+            self.dynamics, config.controller, q_nullspace=np.array(config.robot.initial_q_rad), dt_s=dt_s)
+        self.observer = MomentumObserver(
+            gain_per_s=config.observer.gain_per_s, dt_s=dt_s, joint_damping=self.dynamics.joint_damping,
+            pinv_damping=config.controller.pinv_damping)
+
+    def reset(self, q: NDArray[np.float64], dq: NDArray[np.float64], tau_measured: NDArray[np.float64]) -> None:
+        """Initialise the observer and the torque-rate limiter from the measured state."""
+        self.dynamics.update(q, dq, coriolis_matrix=True)
+        self.observer.reset(self.dynamics, dq)
+        self.impedance.reset(tau_measured)
+
+    def hold_target(self) -> CartesianTarget:
+        """A target at the current TCP pose (valid after :meth:`reset` or :meth:`tick`)."""
+        return CartesianTarget(self.dynamics.tcp_position.copy(), self.dynamics.tcp_rotation.copy())
+
+    def tick(self, q: NDArray[np.float64], dq: NDArray[np.float64], tau_measured: NDArray[np.float64],
+             target: CartesianTarget) -> NDArray[np.float64]:
+        """Torque command [N m] for the measured state (q [rad], dq [rad/s], tau_J [N m])."""
+        self.dynamics.update(q, dq, coriolis_matrix=True)
+        self.observer.update(self.dynamics, dq, tau_measured)
+        return self.impedance.compute(q, dq, target)
+
+    def external_wrench(self) -> NDArray[np.float64]:
+        """Observer's F_ext at the TCP [N, N m], Franka sign (robot on environment), in R."""
+        return self.observer.external_wrench(self.dynamics)

@@ -1,0 +1,64 @@
+"""External torque and wrench estimate: the generalized-momentum observer (De Luca et al.).
+
+With p = M(q) dq, the arm's dynamics give dp/dt = tau + C^T(q, dq) dq - g(q) - D_j dq + tau_ext
+(D_j: the joint damping of the model). The residual
+
+    r(t) = K_o ( p(t) - p(0) - integral_0^t (tau + C^T dq - g - D_j dq + r) ds )
+
+obeys dr/dt = K_o (tau_ext - r): a first-order filtered estimate of tau_ext, the torque the environment
+exerts on the joints, with no acceleration measurement. The wrench at the TCP follows from
+tau_ext = J^T F_env with a damped pseudo-inverse, F_env = (J J^T + lambda^2 I)^-1 J r.
+
+Sign (Franka's ``O_F_ext_hat_K``, BRIEF section 3): :meth:`MomentumObserver.external_wrench` returns the
+wrench the robot applies to the environment, F_ext = -F_env, in R's axes at the TCP. Pressing down on
+the bench gives F_ext[2] < 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cobot_fill.control.dynamics import PandaDynamics
+from cobot_fill.control.linalg import damped_pinv_transpose_solve
+
+
+class MomentumObserver:
+    """Generalized-momentum observer of tau_ext for the 7 arm joints.
+
+    Precondition of :meth:`reset` and :meth:`update`: ``dynamics.update(q, dq, coriolis_matrix=True)`` was
+    called for the current state.
+    """
+
+    def __init__(self, *, gain_per_s: float, dt_s: float, joint_damping: NDArray[np.float64],
+                 pinv_damping: float = 0.05) -> None:
+        if gain_per_s <= 0.0 or dt_s <= 0.0:
+            raise ValueError("gain_per_s and dt_s must be > 0")
+        self.gain = gain_per_s
+        self.dt_s = dt_s
+        self.joint_damping = np.asarray(joint_damping, dtype=float)
+        self._lambda2_eye = pinv_damping**2 * np.eye(6)
+        self._p0 = np.zeros(7)
+        self._integral = np.zeros(7)
+        self.residual = np.zeros(7)
+        """Estimate of tau_ext [N m]: the torque the environment applies to the joints."""
+
+    def reset(self, dynamics: PandaDynamics, dq: NDArray[np.float64]) -> None:
+        """Start the observer at the current state (estimate zero)."""
+        self._p0 = dynamics.mass_matrix @ dq
+        self._integral[:] = 0.0
+        self.residual = np.zeros(7)
+
+    def update(self, dynamics: PandaDynamics, dq: NDArray[np.float64], tau_measured: NDArray[np.float64]) -> NDArray[
+        np.float64
+    ]:
+        """Advance one tick with the measured joint torque [N m]; returns the new residual."""
+        momentum = dynamics.mass_matrix @ dq
+        beta = dynamics.gravity - dynamics.coriolis_matrix.T @ dq + self.joint_damping * dq
+        self._integral += (tau_measured - beta + self.residual) * self.dt_s
+        self.residual = self.gain * (momentum - self._p0 - self._integral)
+        return self.residual
+
+    def external_wrench(self, dynamics: PandaDynamics) -> NDArray[np.float64]:
+        """F_ext [N, N m] the robot applies to the environment at the TCP, in R (Franka's convention)."""
+        return -damped_pinv_transpose_solve(dynamics.tcp_jacobian, self._lambda2_eye, self.residual)

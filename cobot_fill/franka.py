@@ -1,0 +1,97 @@
+"""Franka Emika Panda facts: limits, the published DH table, and the torque saturation of franka_ros.
+
+Every number here is from Franka's documentation ("Robot and interface specifications", "Control
+parameters documentation"); ``models/panda/panda.xml`` carries the same numbers and
+``tests/test_kinematics.py`` checks the two against each other. This module is plain NumPy so that both
+the controller (:mod:`cobot_fill.control`) and the simulated robot (:mod:`cobot_fill.sim`) can use it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+N_JOINTS = 7
+
+ARM_JOINT_NAMES = tuple(f"joint{i}" for i in range(1, N_JOINTS + 1))
+FINGER_JOINT_NAMES = ("finger_joint1", "finger_joint2")
+
+#: Joint torque limits [N m].
+TAU_MAX = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
+#: Limit of the rate of change of the commanded torque [N m / s] (franka_ros' kDeltaTauMax = 1 N m per
+#: 1 ms tick).
+TAU_RATE_MAX = 1000.0
+#: Joint position limits [rad].
+Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
+Q_MAX = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
+#: Joint velocity limits [rad / s].
+DQ_MAX = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
+#: Cartesian translational velocity limit of the end effector [m / s].
+CARTESIAN_SPEED_MAX = 1.7
+
+#: Franka's "ready" configuration [rad]: the arm above the bench, the hand pointing down.
+Q_READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+
+#: Modified (Craig) Denavit-Hartenberg parameters (a [m], d [m], alpha [rad]) of joints 1-7.
+DH_TABLE = (
+    (0.0, 0.333, 0.0),
+    (0.0, 0.0, -np.pi / 2),
+    (0.0, 0.316, np.pi / 2),
+    (0.0825, 0.0, np.pi / 2),
+    (-0.0825, 0.384, -np.pi / 2),
+    (0.0, 0.0, np.pi / 2),
+    (0.088, 0.0, np.pi / 2),
+)
+#: Distance from the frame of joint 7 to the flange along its z axis [m].
+FLANGE_D = 0.107
+
+#: Franka Hand: maximum opening [m] and continuous grasp force [N].
+HAND_MAX_WIDTH = 0.08
+HAND_MAX_FORCE = 70.0
+#: TCP distance from the flange along z [m] (Franka Hand).
+HAND_TCP_OFFSET = 0.1034
+
+
+def dh_transform(a: float, d: float, alpha: float, theta: float) -> NDArray[np.float64]:
+    """The modified-DH link transform ``Rx(alpha) Tx(a) Rz(theta) Tz(d)`` as a 4x4 matrix."""
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    ct, st = np.cos(theta), np.sin(theta)
+    return np.array(
+        [
+            [ct, -st, 0.0, a],
+            [st * ca, ct * ca, -sa, -d * sa],
+            [st * sa, ct * sa, ca, d * ca],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def dh_flange_pose(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Pose of the flange in the robot base frame R from Franka's DH table, as a 4x4 matrix.
+
+    ``q``: the 7 joint angles [rad]. This is the published kinematics, kept as the test oracle for the
+    MJCF model.
+    """
+    q = np.asarray(q, dtype=float)
+    if q.shape != (N_JOINTS,):
+        raise ValueError(f"q must have shape (7,), got {q.shape}")
+    pose = np.eye(4)
+    for (a, d, alpha), theta in zip(DH_TABLE, q, strict=True):
+        pose = pose @ dh_transform(a, d, alpha, theta)
+    return pose @ dh_transform(0.0, FLANGE_D, 0.0, 0.0)
+
+
+def saturate_torque_rate(
+    tau: NDArray[np.float64], tau_previous: NDArray[np.float64], max_delta: float
+) -> NDArray[np.float64]:
+    """Limit the change of each commanded torque to ``max_delta`` [N m] per tick, as franka_ros'
+    ``saturateTorqueRate`` does: ``tau_prev + clip(tau - tau_prev, -max_delta, max_delta)``."""
+    return tau_previous + np.minimum(np.maximum(tau - tau_previous, -max_delta), max_delta)
+
+
+def saturate_torque(
+    tau: NDArray[np.float64], tau_previous: NDArray[np.float64], max_delta: float
+) -> NDArray[np.float64]:
+    """Rate limit, then clip to :data:`TAU_MAX`. If ``tau_previous`` is within the limits the result
+    satisfies both limits."""
+    return np.minimum(np.maximum(saturate_torque_rate(tau, tau_previous, max_delta), -TAU_MAX), TAU_MAX)

@@ -1,0 +1,127 @@
+"""The Franka Hand, driven like franka_gripper: move to a width, grasp with a force, release.
+
+The two finger motors of ``panda.xml`` take a force [N] each along the finger's opening axis; the
+fingers are coupled by an equality constraint like the real hand's mechanism. This class runs the hand's
+own low-level loop once per physics tick (:meth:`Gripper.apply`, called by the World): a position servo
+with a force limit following a width reference that moves at the commanded speed. While grasping, the
+reference closes past the object, so the servo saturates and each finger presses with exactly the
+commanded force: a friction grasp, with no weld and no teleport.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import mujoco
+import numpy as np
+
+from cobot_fill import franka
+from cobot_fill.sim.exceptions import SimError
+
+
+class GripperMode(Enum):
+    MOVE = "move"
+    GRASP = "grasp"
+
+
+@dataclass(frozen=True, slots=True)
+class GripperState:
+    """Width between the fingers [m], its rate [m/s], the mode, and whether an object is held within the
+    grasp tolerances (as franka_gripper's ``is_grasped``)."""
+
+    width_m: float
+    speed_m_per_s: float
+    mode: GripperMode
+    is_grasped: bool
+
+
+class Gripper:
+    """Finger control of the simulated Franka Hand."""
+
+    SERVO_STIFFNESS_N_PER_M = 4000.0
+    SERVO_DAMPING_N_S_PER_M = 14.0
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.model = model
+        self.data = data
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in franka.FINGER_JOINT_NAMES]
+        acts = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ("finger1", "finger2")]
+        if min(ids) < 0 or min(acts) < 0:
+            raise SimError("model lacks finger_joint1/2 or the finger1/2 motors")
+        self._qpos = np.array([model.jnt_qposadr[i] for i in ids])
+        self._qvel = np.array([model.jnt_dofadr[i] for i in ids])
+        self._act = np.array(acts)
+        self._force_max = float(model.actuator_ctrlrange[acts[0], 1])
+        self._dt = model.opt.timestep
+        self.reset(franka.HAND_MAX_WIDTH)
+
+    def reset(self, width_m: float) -> None:
+        """Hold the fingers at ``width_m`` (the World sets the finger joints to match)."""
+        self._mode = GripperMode.MOVE
+        self._target = float(width_m)
+        self._reference = float(width_m)
+        self._speed = 0.1
+        self._force = self._force_max
+        self._grasp_width = 0.0
+        self._eps_inner = self._eps_outer = 0.0
+
+    @property
+    def width_m(self) -> float:
+        return float(self.data.qpos[self._qpos].sum())
+
+    def state(self) -> GripperState:
+        width = self.width_m
+        speed = float(self.data.qvel[self._qvel].sum())
+        grasped = (
+            self._mode is GripperMode.GRASP
+            and self._reference <= 0.0
+            and self._grasp_width - self._eps_inner <= width <= self._grasp_width + self._eps_outer
+        )
+        return GripperState(width, speed, self._mode, grasped)
+
+    def move(self, width_m: float, speed_m_per_s: float = 0.1) -> None:
+        """Open or close to ``width_m`` [m] at ``speed_m_per_s`` with the hand's full force available."""
+        if not 0.0 <= width_m <= franka.HAND_MAX_WIDTH:
+            raise ValueError(f"width {width_m} m is outside [0, {franka.HAND_MAX_WIDTH}]")
+        if not 0.0 < speed_m_per_s <= 0.2:
+            raise ValueError(f"speed {speed_m_per_s} m/s is outside (0, 0.2]")
+        self._mode = GripperMode.MOVE
+        self._reference = self.width_m
+        self._target = width_m
+        self._speed = speed_m_per_s
+        self._force = self._force_max
+
+    def open(self, speed_m_per_s: float = 0.1) -> None:
+        """Open fully."""
+        self.move(franka.HAND_MAX_WIDTH, speed_m_per_s)
+
+    def release(self, speed_m_per_s: float = 0.1) -> None:
+        """Let go: open to the grasped width plus 2 cm (at most fully open)."""
+        self.move(min(franka.HAND_MAX_WIDTH, self.width_m + 0.02), speed_m_per_s)
+
+    def grasp(self, width_m: float, force_n: float, *, speed_m_per_s: float = 0.1, epsilon_inner_m: float = 0.005,
+              epsilon_outer_m: float = 0.005) -> None:
+        """Close on an object expected ``width_m`` wide and squeeze it with ``force_n`` [N] per finger."""
+        if not 0.0 < force_n <= self._force_max:
+            raise ValueError(f"grasp force {force_n} N is outside (0, {self._force_max}]")
+        if not 0.0 <= width_m <= franka.HAND_MAX_WIDTH:
+            raise ValueError(f"width {width_m} m is outside [0, {franka.HAND_MAX_WIDTH}]")
+        if not 0.0 < speed_m_per_s <= 0.2:
+            raise ValueError(f"speed {speed_m_per_s} m/s is outside (0, 0.2]")
+        self._mode = GripperMode.GRASP
+        self._reference = self.width_m
+        self._target = 0.0
+        self._speed = speed_m_per_s
+        self._force = force_n
+        self._grasp_width = width_m
+        self._eps_inner, self._eps_outer = epsilon_inner_m, epsilon_outer_m
+
+    def apply(self) -> None:
+        """One tick of the hand's servo: write the finger forces into ``data.ctrl``."""
+        step = self._speed * self._dt
+        self._reference += float(np.clip(self._target - self._reference, -step, step))
+        q = self.data.qpos[self._qpos]
+        dq = self.data.qvel[self._qvel]
+        force = self.SERVO_STIFFNESS_N_PER_M * (0.5 * self._reference - q) - self.SERVO_DAMPING_N_S_PER_M * dq
+        self.data.ctrl[self._act] = np.clip(force, -self._force, self._force)

@@ -1,0 +1,164 @@
+"""Build the work cell with ``mujoco.MjSpec``: the Panda from ``models/panda/panda.xml`` plus bench,
+conveyor with its ArUco marker, box, items and the top-down RGB-D camera, all from a SceneConfig.
+
+Frames: the robot base R is the world frame, z up, and the bench top is the plane z = 0. The box body
+sits at its outer-bottom centre; the site ``box_frame`` is B (inner floor corner, x along the long inner
+side). The conveyor body sits at the pick station on the bench, x along the belt's travel direction;
+the site ``pick_station`` is on the belt surface there. The camera ``top_camera`` looks straight down
+(MuJoCo cameras look along their -z with +y up in the image).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from cobot_fill.config.models import SceneConfig
+from cobot_fill.paths import panda_model_path
+from cobot_fill.sim.aruco import marker_texture, quiet_zone_scale
+
+#: Collision bits: world and items collide with everything; robot geoms (contype 2, conaffinity 1, set
+#: in panda.xml) collide with the world but not with themselves.
+WORLD_CONTYPE = 1
+WORLD_CONAFFINITY = 3
+
+CAMERA_NAME = "top_camera"
+BOX_BODY = "box"
+BOX_FRAME_SITE = "box_frame"
+CONVEYOR_BODY = "conveyor"
+PICK_SITE = "pick_station"
+MARKER_GEOM = "aruco_marker"
+ITEM_PREFIX = "item_"
+ITEM_SPACING_M = 0.02  # gap between queued items on the belt
+
+
+def yaw_quat(yaw: float) -> list[float]:
+    """MuJoCo quaternion (w, x, y, z) of a rotation by ``yaw`` [rad] about z."""
+    return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+
+
+def _static_box(parent: mujoco.MjsBody, name: str, pos, half, rgba, material: str | None = None,
+                friction: float = 0.6) -> mujoco.MjsGeom:
+    geom = parent.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(pos), size=list(half),
+                           rgba=list(rgba), contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY)
+    geom.friction = [friction, 0.005, 0.0001]
+    if material is not None:
+        geom.material = material
+    return geom
+
+
+def item_rest_positions(scene: SceneConfig) -> list[tuple[float, float, float]]:
+    """Initial item centres in R: queued on the belt from the pick station upstream, then a staging grid
+    on the bench behind the robot for those that do not fit on the belt."""
+    conv, items = scene.conveyor, scene.items
+    pitch = items.diameter_m + ITEM_SPACING_M
+    on_belt = max(0, int((conv.length_m - 0.05) // pitch))
+    c, s = math.cos(conv.yaw_rad), math.sin(conv.yaw_rad)
+    positions = []
+    for k in range(items.count):
+        if k < on_belt:
+            along = -k * pitch
+            positions.append((conv.pick_x_m + c * along, conv.pick_y_m + s * along,
+                              conv.height_m + items.height_m / 2 + 1e-4))
+        else:
+            j = k - on_belt
+            row, col = divmod(j, 5)
+            positions.append((-0.35 - row * pitch, -0.2 + col * pitch, items.height_m / 2 + 1e-4))
+    return positions
+
+
+def build_scene_spec(scene: SceneConfig) -> mujoco.MjSpec:
+    """The whole cell as an MjSpec (compile it with ``spec.compile()``)."""
+    spec = mujoco.MjSpec.from_file(str(panda_model_path()))
+    spec.modelname = "cobot_fill_cell"
+    # Islands at rest (items in the box or on the belt, the box) sleep and cost nothing until something
+    # touches them; the robot never sleeps.
+    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
+    spec.body("link1").sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER
+    cam = scene.camera
+    spec.visual.global_.offwidth = max(cam.width_px, 640)
+    spec.visual.global_.offheight = max(cam.height_px, 480)
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    world = spec.worldbody
+
+    # Floor and bench.
+    bench = scene.bench
+    floor_tex = spec.add_texture(name="floor_tex", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                                 builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=256, height=256,
+                                 rgb1=[0.3, 0.32, 0.35], rgb2=[0.25, 0.27, 0.3])
+    floor_mat = spec.add_material(name="floor_mat", texrepeat=[8, 8])
+    floor_mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = floor_tex.name
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, pos=[0, 0, -bench.height_m], size=[4, 4, 0.1],
+                   material="floor_mat", contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY)
+    _static_box(world, "bench", (bench.center_x_m, bench.center_y_m, -bench.thickness_m / 2),
+                (bench.size_x_m / 2, bench.size_y_m / 2, bench.thickness_m / 2), (0.62, 0.55, 0.45, 1), friction=0.6)
+
+    # Conveyor with the ArUco marker at the pick station.
+    conv = scene.conveyor
+    texture_rgb = marker_texture(conv.marker_dictionary, conv.marker_id)
+    tex = spec.add_texture(name="aruco_tex", type=mujoco.mjtTexture.mjTEXTURE_2D, width=texture_rgb.shape[1],
+                           height=texture_rgb.shape[0], nchannel=3)
+    tex.data = texture_rgb.tobytes()
+    marker_mat = spec.add_material(name="aruco_mat")
+    marker_mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "aruco_tex"
+    conveyor = world.add_body(name=CONVEYOR_BODY, pos=[conv.pick_x_m, conv.pick_y_m, 0.0], quat=yaw_quat(conv.yaw_rad))
+    downstream_end = 0.05
+    _static_box(conveyor, "belt", (downstream_end - conv.length_m / 2, 0.0, conv.height_m / 2),
+                (conv.length_m / 2, conv.width_m / 2, conv.height_m / 2), (0.12, 0.12, 0.13, 1), friction=0.8)
+    plate_half = 0.5 * conv.marker_size_m * quiet_zone_scale(conv.marker_dictionary) + 0.005
+    _static_box(conveyor, "marker_stand", (conv.marker_offset_m, 0.0, conv.height_m / 2),
+                (plate_half, plate_half, conv.height_m / 2), (0.5, 0.5, 0.52, 1))
+    textured_half = 0.5 * conv.marker_size_m * quiet_zone_scale(conv.marker_dictionary)
+    _static_box(conveyor, MARKER_GEOM, (conv.marker_offset_m, 0.0, conv.height_m + 0.0005),
+                (textured_half, textured_half, 0.0005), (1, 1, 1, 1), material="aruco_mat")
+    conveyor.add_site(name=PICK_SITE, pos=[0.0, 0.0, conv.height_m], size=[0.005, 0.005, 0.005],
+                      rgba=[0, 0, 1, 0.5])
+
+    # The box, free to be pushed and moved.
+    box = scene.box
+    length, width, t_wall, t_floor, h_wall = (box.inner_length_m, box.inner_width_m, box.wall_thickness_m,
+                                              box.floor_thickness_m, box.wall_height_m)
+    box_body = world.add_body(name=BOX_BODY, pos=[box.center_x_m, box.center_y_m, 0.0], quat=yaw_quat(box.yaw_rad))
+    box_body.add_freejoint(name="box_joint")
+    wall_z = t_floor + h_wall / 2
+    x_wall_half = (t_wall / 2, width / 2 + t_wall, h_wall / 2)
+    y_wall_half = (length / 2, t_wall / 2, h_wall / 2)
+    parts = [
+        ("box_floor", (0, 0, t_floor / 2), (length / 2 + t_wall, width / 2 + t_wall, t_floor / 2)),
+        ("box_wall_xn", (-(length + t_wall) / 2, 0, wall_z), x_wall_half),
+        ("box_wall_xp", ((length + t_wall) / 2, 0, wall_z), x_wall_half),
+        ("box_wall_yn", (0, -(width + t_wall) / 2, wall_z), y_wall_half),
+        ("box_wall_yp", (0, (width + t_wall) / 2, wall_z), y_wall_half),
+    ]
+    volumes = [8 * h[0] * h[1] * h[2] for _, _, h in parts]
+    for (name, pos, half), volume in zip(parts, volumes, strict=True):
+        geom = _static_box(box_body, name, pos, half, (0.72, 0.58, 0.38, 1), friction=box.friction)
+        geom.mass = box.mass_kg * volume / sum(volumes)
+    box_body.add_site(name=BOX_FRAME_SITE, pos=[-length / 2, -width / 2, t_floor], size=[0.005, 0.005, 0.005],
+                      rgba=[1, 0, 1, 0.5])
+
+    # Items.
+    items = scene.items
+    for k, position in enumerate(item_rest_positions(scene)):
+        body = world.add_body(name=f"{ITEM_PREFIX}{k}", pos=list(position))
+        body.add_freejoint(name=f"{ITEM_PREFIX}{k}_joint")
+        geom = body.add_geom(name=f"{ITEM_PREFIX}{k}_geom", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                             size=[items.diameter_m / 2, items.height_m / 2, 0], mass=items.mass_kg,
+                             rgba=[0.55, 0.6, 0.68, 1], contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY,
+                             condim=4)
+        geom.friction = [items.friction, 0.01, 0.0001]
+
+    # Top-down camera and lights.
+    world.add_camera(name=CAMERA_NAME, pos=[cam.x_m, cam.y_m, cam.height_m], quat=[1, 0, 0, 0], fovy=cam.fovy_deg)
+    world.add_light(name="key_light", pos=[0.3, 0.0, 2.5], dir=[0, 0, -1], diffuse=[0.6, 0.6, 0.6],
+                    castshadow=False)
+    return spec
+
+
+def camera_intrinsics(fovy_deg: float, width_px: int, height_px: int) -> np.ndarray:
+    """3x3 pinhole matrix from MuJoCo's vertical field of view and the resolution (square pixels)."""
+    focal = 0.5 * height_px / math.tan(math.radians(fovy_deg) / 2)
+    return np.array([[focal, 0.0, width_px / 2], [0.0, focal, height_px / 2], [0.0, 0.0, 1.0]])

@@ -1,0 +1,108 @@
+"""The simulated cell: build from config, reset from a seed, step at exactly 1 kHz, ground truth.
+
+Ground-truth accessors (poses of items, box, TCP; contact forces) serve tests and the metrics report
+only; the controller and perception never read them.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from cobot_fill import franka
+from cobot_fill.config.models import ScenarioConfig
+from cobot_fill.sim import scene as scene_mod
+from cobot_fill.sim.exceptions import SimError
+from cobot_fill.sim.gripper import Gripper
+from cobot_fill.sim.robot import PandaInterface
+
+TIMESTEP_S = 0.001
+
+
+def ensure_headless_gl() -> None:
+    """Use EGL for offscreen rendering when no display is present (call before creating a renderer)."""
+    if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+        os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+class World:
+    """MuJoCo model and data of the work cell, with the robot and gripper interfaces.
+
+    ``World(config)`` builds the cell from ``config.scene`` and resets it with ``config.seed``.
+    """
+
+    def __init__(self, config: ScenarioConfig, *, seed: int | None = None) -> None:
+        self.config = config
+        self.spec = scene_mod.build_scene_spec(config.scene)
+        self.model = self.spec.compile()
+        if abs(self.model.opt.timestep - TIMESTEP_S) > 1e-12:
+            raise SimError(f"the model's timestep is {self.model.opt.timestep} s; the cell runs at exactly 1 kHz")
+        self.data = mujoco.MjData(self.model)
+        self.robot = PandaInterface(self.model, self.data,
+                                    torque_rate_limit_nm_per_s=config.controller.torque_rate_limit_nm_per_s)
+        self.gripper = Gripper(self.model, self.data)
+        self._arm_qpos = self.robot._qpos_idx
+        self._finger_qpos = self.gripper._qpos
+        self.rng = np.random.default_rng(config.seed if seed is None else seed)
+        self.reset(seed)
+
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def timestep_s(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def reset(self, seed: int | None = None) -> None:
+        """Back to the configured initial state; ``seed`` (default: the config's) seeds ``self.rng``, the
+        one source of randomness of the simulation."""
+        self.rng = np.random.default_rng(self.config.seed if seed is None else seed)
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self._arm_qpos] = self.config.robot.initial_q_rad
+        width = self.config.robot.initial_finger_width_m
+        self.data.qpos[self._finger_qpos] = 0.5 * width
+        self.gripper.reset(width)
+        mujoco.mj_forward(self.model, self.data)
+        # Power-up with brakes released: the arm starts holding itself against gravity (a real Panda's
+        # gravity compensation); from here the controller's torque ramps under the rate limit.
+        self.robot.reset(self.data.qfrc_bias[self.robot._dof_idx])
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` physics ticks of 1 ms (the hand's servo runs every tick)."""
+        for _ in range(n):
+            self.gripper.apply()
+            mujoco.mj_step(self.model, self.data)
+
+    # ----- ground truth (tests and metrics only) -----
+
+    def site_pose(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(position [m], 3x3 rotation) of a site in R."""
+        site = self.model.site(name)
+        return self.data.site_xpos[site.id].copy(), self.data.site_xmat[site.id].reshape(3, 3).copy()
+
+    def body_pose(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(position [m], 3x3 rotation) of a body frame in R."""
+        body = self.model.body(name)
+        return self.data.xpos[body.id].copy(), self.data.xmat[body.id].reshape(3, 3).copy()
+
+    def tcp_pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        return self.site_pose("tcp")
+
+    def item_names(self) -> list[str]:
+        return [f"{scene_mod.ITEM_PREFIX}{k}" for k in range(self.config.scene.items.count)]
+
+    def arm_constraint_torque(self) -> NDArray[np.float64]:
+        """MuJoCo's constraint forces on the 7 arm joints [N m] (contacts and limits): the test oracle of
+        the external-torque observer."""
+        return self.data.qfrc_constraint[self.robot._dof_idx].copy()
+
+    def joint_limit_margin(self) -> float:
+        """Smallest distance of an arm joint to its limit now [rad]."""
+        q = self.data.qpos[self._arm_qpos]
+        return float(min((q - franka.Q_MIN).min(), (franka.Q_MAX - q).min()))

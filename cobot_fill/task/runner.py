@@ -1,0 +1,73 @@
+"""The control loop in sim time: the World (simulated Panda) and the ControlLoop (controller) joined."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cobot_fill.config.models import ScenarioConfig
+from cobot_fill.control import CartesianTarget, ControlLoop
+from cobot_fill.sim import World
+
+
+@dataclass(frozen=True, slots=True)
+class TickRecord:
+    """What one tick saw: sim time [s], desired and measured TCP position [m] and the applied torque [N m]."""
+
+    time_s: float
+    desired_position: NDArray[np.float64]
+    measured_position: NDArray[np.float64]
+    torque: NDArray[np.float64]
+
+
+class CellRunner:
+    """A World and its controller, advanced together one 1 ms tick at a time.
+
+    The controller's TCP position (Pinocchio, from measured joints) is what ``measured_position`` means;
+    ground truth stays in ``world`` for tests.
+    """
+
+    def __init__(self, config: ScenarioConfig, *, seed: int | None = None) -> None:
+        self.config = config
+        self.world = World(config, seed=seed)
+        self.controller = ControlLoop(config, dt_s=self.world.timestep_s)
+        state = self.world.robot.read_state()
+        self.controller.reset(state.q, state.dq, state.tau_measured)
+        self.target: CartesianTarget = self.controller.hold_target()
+        self.controller_time_s = 0.0
+        """Wall time spent in the controller (read state -> torque), summed over ticks [s]."""
+        self.ticks = 0
+
+    def tick(self, target: CartesianTarget | None = None) -> NDArray[np.float64]:
+        """One tick towards ``target`` (default: the last one). Returns the applied torque."""
+        if target is not None:
+            self.target = target
+        start = time.perf_counter()
+        state = self.world.robot.read_state()
+        tau = self.controller.tick(state.q, state.dq, state.tau_measured, self.target)
+        self.controller_time_s += time.perf_counter() - start
+        applied = self.world.robot.command_torque(tau)
+        self.world.step()
+        self.ticks += 1
+        return applied
+
+    def run(self, target_at: Callable[[float], CartesianTarget], duration_s: float, *,
+            record: list[TickRecord] | None = None) -> None:
+        """Follow ``target_at(t)`` (t from 0 at the call) for ``duration_s`` of sim time."""
+        n = int(round(duration_s / self.world.timestep_s))
+        dt = self.world.timestep_s
+        for k in range(n):
+            target = target_at(k * dt)
+            applied = self.tick(target)
+            if record is not None:
+                record.append(TickRecord(self.world.time_s, target.position.copy(),
+                                         self.controller.dynamics.tcp_position.copy(), applied))
+
+    def hold(self, duration_s: float, *, record: list[TickRecord] | None = None) -> None:
+        """Keep the current target for ``duration_s`` of sim time."""
+        target = self.target
+        self.run(lambda _t: target, duration_s, record=record)
