@@ -36,7 +36,10 @@ def cartesian_gains_from_config(
     config: ControllerConfig, translational_stiffness: NDArray[np.float64] | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(K, D) 6x6 from the config; ``translational_stiffness`` (3x3) replaces the configured diagonal."""
-    k_t = np.diag(config.translational_stiffness_n_per_m) if translational_stiffness is None else translational_stiffness
+    if translational_stiffness is None:
+        k_t = np.diag(config.translational_stiffness_n_per_m)
+    else:
+        k_t = np.asarray(translational_stiffness, dtype=float)
     k_r = np.diag(config.rotational_stiffness_nm_per_rad)
     if config.translational_damping_n_s_per_m is not None and translational_stiffness is None:
         d_t = np.diag(config.translational_damping_n_s_per_m)

@@ -8,6 +8,7 @@ last safe command stays on the actuators; nothing non-finite ever reaches ``data
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -86,15 +87,16 @@ class PandaInterface:
         return self._last_command.copy()
 
     def command_torque(self, tau: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Apply joint torques [N m] for the next tick; returns what was applied after saturation."""
+        """Apply joint torques [N m] for the next tick; returns what was applied after saturation (a new
+        array the caller may keep)."""
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (7,):
             raise ValueError(f"tau must have shape (7,), got {tau.shape}")
-        if not np.all(np.isfinite(tau)):
+        if not math.isfinite(tau.sum()):  # NaN or inf anywhere makes the sum non-finite
             raise NonFiniteTorqueError(f"refused a non-finite torque command {tau}; holding the last safe one")
         applied = franka.saturate_torque(tau, self._last_command, self.max_delta)
-        if not np.array_equal(applied, tau):
+        if (applied != tau).any():
             self.saturated_ticks += 1
         self._last_command = applied
         self.data.ctrl[self._act_slice] = applied
-        return applied.copy()
+        return applied

@@ -148,7 +148,7 @@ def build_scene_spec(scene: SceneConfig) -> mujoco.MjSpec:
         geom = body.add_geom(name=f"{ITEM_PREFIX}{k}_geom", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                              size=[items.diameter_m / 2, items.height_m / 2, 0], mass=items.mass_kg,
                              rgba=[0.55, 0.6, 0.68, 1], contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY,
-                             condim=4)
+                             condim=4, solref=[0.005, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0])
         geom.friction = [items.friction, 0.01, 0.0001]
 
     # Top-down camera and lights.

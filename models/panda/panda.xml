@@ -103,10 +103,10 @@
                     <joint name="joint7" class="small_joint" range="-2.8973 2.8973"/>
                     <geom name="link7_col" fromto="0 0 0 0 0 0.083" size="0.045"/>
                     <site name="flange" pos="0 0 0.107" size="0.005" rgba="1 0 0 1"/>
-                    <body name="hand" pos="0 0 0.107" quat="0.92387953 0 0 -0.38268343">
+                    <body name="hand" pos="0 0 0.107" quat="0.9238795325112867 0 0 -0.3826834323650898">
                       <!-- Franka's hand inertial is given in the flange frame; the inertial quat turns the
                            principal axes back by +pi/4 so they are the flange axes. -->
-                      <inertial pos="-0.00707107 -0.00707107 0.03" quat="0.92387953 0 0 0.38268343"
+                      <inertial pos="-0.00707107 -0.00707107 0.03" quat="0.9238795325112867 0 0 0.3826834323650898"
                                 mass="0.70" diaginertia="0.001 0.0025 0.0017"/>
                       <geom name="hand_col" type="box" pos="0 0 0.03" size="0.025 0.09 0.028"
                             rgba="0.92 0.92 0.95 1"/>

@@ -1,0 +1,92 @@
+"""Config validation: bad values fail before a simulation starts, naming the key."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from cobot_fill.cli import main
+from cobot_fill.config import ConfigError, ScenarioConfig, apply_overrides, load_scenario, parse_scenario
+from cobot_fill.paths import scenes_dir
+
+
+def test_defaults_and_shipped_scenarios_load():
+    default = parse_scenario({})
+    assert default == ScenarioConfig()
+    assert default.controller.k_high_n_per_m == 1400.0
+    assert default.controller.k_low_n_per_m == 200.0
+    files = sorted(scenes_dir().glob("*.toml"))
+    assert files, "scenes/ should hold scenario files"
+    for path in files:
+        load_scenario(path)
+    assert load_scenario(scenes_dir() / "default.toml") == default
+
+
+@pytest.mark.parametrize(
+    ("data", "key", "reason"),
+    [
+        ({"controller": {"translational_stiffness_n_per_m": [1400, -5, 1400]}},
+         "controller.translational_stiffness_n_per_m.1", "greater than 0"),
+        ({"controller": {"rotational_stiffness_nm_per_rad": [0, 10, 10]}},
+         "controller.rotational_stiffness_nm_per_rad.0", "greater than 0"),
+        ({"controller": {"k_high_n_per_m": float("nan")}}, "controller.k_high_n_per_m", "finite"),
+        ({"controller": {"damping_ratio": float("inf")}}, "controller.damping_ratio", "finite"),
+        ({"controller": {"damping_ratio": "high"}}, "controller.damping_ratio", "valid number"),
+        ({"controller": {"stiffnes": 3}}, "controller.stiffnes", "unknown key"),
+        ({"scene": {"items": {"count": 2.5}}}, "scene.items.count", "integer"),
+        ({"controller": {"torque_rate_limit_nm_per_s": 5000}}, "controller.torque_rate_limit_nm_per_s", "1000"),
+        ({"robot": {"initial_q_rad": [0, 0, 0, 0, 0, 0, 0]}}, "robot", "joint range"),
+        ({"scene": {"box": {"center_x_m": 5.0}}}, "scene", "does not fit on the bench"),
+        ({"scene": {"conveyor": {"marker_dictionary": "DICT_NOPE"}}}, "scene.conveyor", "not an OpenCV ArUco"),
+    ],
+)
+def test_bad_values_name_the_key_and_the_reason(data, key, reason):
+    with pytest.raises(ConfigError) as caught:
+        parse_scenario(data)
+    message = str(caught.value)
+    assert key in message
+    assert reason in message
+
+
+def test_overrides_are_validated_like_the_file(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('name = "t"\n[controller]\ndamping_ratio = 0.8\n')
+    config = load_scenario(path, ["controller.k_high_n_per_m=1500", "scene.items.count=3"])
+    assert config.controller.k_high_n_per_m == 1500.0
+    assert config.controller.damping_ratio == 0.8
+    assert config.scene.items.count == 3
+    with pytest.raises(ConfigError, match="controller.k_low_n_per_m"):
+        load_scenario(path, ["controller.k_low_n_per_m=-1"])
+    with pytest.raises(ConfigError, match="expected key=value"):
+        apply_overrides({}, ["controller.k_low_n_per_m"])
+    with pytest.raises(ConfigError, match="not found"):
+        load_scenario(tmp_path / "missing.toml")
+    (tmp_path / "broken.toml").write_text("[controller\n")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_scenario(tmp_path / "broken.toml")
+
+
+def test_cli_rejects_a_bad_value_before_simulating(monkeypatch, capsys):
+    import cobot_fill.demo as demo
+
+    def must_not_run(*_args, **_kwargs):
+        raise AssertionError("the simulation started despite an invalid config")
+
+    monkeypatch.setattr(demo, "run_demo", must_not_run)
+    code = main(["demo", "--set", "controller.translational_stiffness_n_per_m=[1400, 1400, nan]"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "controller.translational_stiffness_n_per_m.2" in err and "finite" in err
+
+
+def test_cli_validate(capsys):
+    assert main(["validate", str(scenes_dir() / "default.toml")]) == 0
+    assert "valid" in capsys.readouterr().out
+    assert main(["validate", str(scenes_dir() / "default.toml"), "--set", "seed=-1"]) == 2
+    assert "seed" in capsys.readouterr().err
+
+
+def test_config_is_json_serializable():
+    dumped = json.loads(parse_scenario({}).model_dump_json())
+    assert dumped["controller"]["k_high_n_per_m"] == 1400.0
