@@ -1,0 +1,33 @@
+"""Items placing and reorganizing strategies (paper Alg. 1 and 2, made exact in BRIEF section 7).
+
+Pure functions on occupancy grids: ``probabilities[r, c]`` is the occupancy probability of the cell in
+row r (along the box's y) and column c (along its x), cell (0, 0) at B's origin corner. No simulator,
+no perception here.
+"""
+
+from cobot_fill.strategy.footprint import footprint_cells, subgrid_size
+from cobot_fill.strategy.placement import (
+    BORDER_ORDER,
+    GoalPolicy,
+    Placement,
+    border_candidates,
+    plan_placement,
+    plan_placement_reference,
+)
+from cobot_fill.strategy.reorganize import ReorganizationStep, plan_reorganization
+from cobot_fill.strategy.transforms import PlacementTargets, placement_in_robot_frame
+
+__all__ = [
+    "BORDER_ORDER",
+    "GoalPolicy",
+    "Placement",
+    "border_candidates",
+    "PlacementTargets",
+    "ReorganizationStep",
+    "footprint_cells",
+    "placement_in_robot_frame",
+    "plan_placement",
+    "plan_placement_reference",
+    "plan_reorganization",
+    "subgrid_size",
+]

@@ -1,0 +1,233 @@
+"""Items placing strategy (paper Alg. 1), exactly as BRIEF section 7 states it, and beyond.
+
+- D = ceil(d / res). Scan r = 0..rows-D, c = 0..cols-D in that order; the first D x D subgrid whose
+  cells all have OP < ``free_below`` (0.2) is the goal. None empty: the box is full (return None).
+- Border grids: the 8 D x D subgrids offset by (dr, dc) in {-D, 0, D}^2 \\ (0, 0), in the order
+  :data:`BORDER_ORDER`; those fully inside the grid and empty are candidates (the list is rebuilt for
+  every goal: the paper's pseudo-code forgets to reset it).
+- Weight of a candidate: the sum of OP over the ring of cells just outside it, cells outside the grid
+  counting 1.0 (that is what makes the paper's iteration 1 pick the diagonal start). Lowest weight wins;
+  ties go to the earlier one in :data:`BORDER_ORDER`.
+- No candidate: start = goal and ``direction`` is None (a peg-in-hole drop).
+- Centres: a subgrid at (r, c) has its centre at x = (c + D/2) res, y = (r + D/2) res.
+
+Two implementations with identical results: :func:`plan_placement_reference` mirrors the paper's loops
+and is the test oracle; :func:`plan_placement` (summed-area tables) is used at run time. Ring weights
+are summed with ``math.fsum`` in both, so equal rings give bit-identical weights and ties break alike.
+
+Beyond the paper (selectable; the defaults are the paper's behaviour):
+
+- ``goal_policy="contact"``: among all empty goal subgrids, the one with the most blocked ring cells
+  (occupied, or outside the grid: walls) wins, ties by scan order: a deepest-bottom-left-fill style score
+  that packs tighter than the first empty subgrid in scan order.
+- ``start_offset_m``: the start may be further than one D from the goal, up to this distance between
+  the centres, when the start subgrid and every subgrid on the way to the adjacent position are empty; this is
+  the paper's human-inspired safety margin (0.05 m with eyes open, 0.16 m blindfolded) made a function
+  of perception uncertainty. The largest feasible offset is used in each direction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cobot_fill.strategy.footprint import check_positive, subgrid_size
+
+#: The 8 border directions, as multiples of the offset, in the tie-breaking order of BRIEF section 7.
+BORDER_ORDER: tuple[tuple[int, int], ...] = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
+class GoalPolicy(StrEnum):
+    """How the goal subgrid is chosen among the empty ones."""
+
+    SCAN = "scan"
+    """The paper: the first empty subgrid in row-major scan order from cell (0, 0)."""
+    CONTACT = "contact"
+    """The empty subgrid with the most blocked ring cells (items or walls); ties by scan order."""
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where to put an item: goal and start subgrids (top-left cells (r, c)), their centres in the grid
+    frame [m], and the unit 2-vector (x, y) from start to goal (None when start == goal)."""
+
+    goal_cell: tuple[int, int]
+    start_cell: tuple[int, int]
+    goal_xy: tuple[float, float]
+    start_xy: tuple[float, float]
+    direction: tuple[float, float] | None
+    size_cells: int
+    """D, the side of both subgrids in cells."""
+
+
+def validate_grid(probabilities: NDArray[np.float64], resolution: float, item_size: float,
+                  free_below: float) -> tuple[NDArray[np.float64], int]:
+    """Check the inputs; return the grid as a float array and D. Raises ValueError naming the argument."""
+    if not isinstance(probabilities, np.ndarray) or probabilities.ndim != 2:
+        raise ValueError("probabilities must be a 2-D numpy array")
+    grid = probabilities.astype(float, copy=False)
+    if grid.size == 0:
+        raise ValueError("probabilities must not be empty")
+    if not np.all(np.isfinite(grid)) or grid.min() < 0.0 or grid.max() > 1.0:
+        raise ValueError("probabilities must be finite and within [0, 1]")
+    resolution = check_positive(resolution, "resolution")
+    size = subgrid_size(check_positive(item_size, "item_size"), resolution)
+    if not (math.isfinite(free_below) and 0.0 < free_below <= 1.0):
+        raise ValueError(f"free_below must be in (0, 1], got {free_below}")
+    rows, cols = grid.shape
+    if size > rows or size > cols:
+        raise ValueError(f"item_size: the item spans {size} cells, larger than the {rows} x {cols} grid")
+    return grid, size
+
+
+def subgrid_center(cell: tuple[int, int], size: int, resolution: float) -> tuple[float, float]:
+    """(x, y) [m] of the centre of the subgrid whose top-left cell is (r, c)."""
+    r, c = cell
+    return ((c + size / 2) * resolution, (r + size / 2) * resolution)
+
+
+def _make_placement(goal: tuple[int, int], start: tuple[int, int], size: int, resolution: float) -> Placement:
+    goal_xy = subgrid_center(goal, size, resolution)
+    start_xy = subgrid_center(start, size, resolution)
+    dx, dy = goal_xy[0] - start_xy[0], goal_xy[1] - start_xy[1]
+    norm = math.hypot(dx, dy)
+    direction = None if start == goal else (dx / norm, dy / norm)
+    return Placement(goal, start, goal_xy, start_xy, direction, size)
+
+
+# ----- the reference: the paper's loops, literally -----
+
+def _empty_grid_loops(grid: NDArray[np.float64], r: int, c: int, size: int, free_below: float) -> bool:
+    for i in range(r, r + size):
+        for j in range(c, c + size):
+            if not grid[i, j] < free_below:
+                return False
+    return True
+
+
+def _outer_cells_op_loops(grid: NDArray[np.float64], r: int, c: int, size: int) -> float:
+    rows, cols = grid.shape
+    values = []
+    for i in range(r - 1, r + size + 1):
+        for j in range(c - 1, c + size + 1):
+            if r <= i < r + size and c <= j < c + size:
+                continue  # inside the subgrid, not on its ring
+            values.append(float(grid[i, j]) if 0 <= i < rows and 0 <= j < cols else 1.0)
+    return math.fsum(values)
+
+
+def plan_placement_reference(probabilities: NDArray[np.float64], resolution: float, item_size: float, *,
+                             free_below: float = 0.2) -> Placement | None:
+    """Alg. 1 with the paper's loops (BRIEF section 7); the oracle of :func:`plan_placement`."""
+    grid, size = validate_grid(probabilities, resolution, item_size, free_below)
+    rows, cols = grid.shape
+    for r in range(rows - size + 1):
+        for c in range(cols - size + 1):
+            if not _empty_grid_loops(grid, r, c, size, free_below):
+                continue
+            candidates: list[tuple[float, tuple[int, int]]] = []  # reset for every goal
+            for dr, dc in BORDER_ORDER:
+                rs, cs = r + dr * size, c + dc * size
+                inside = 0 <= rs <= rows - size and 0 <= cs <= cols - size
+                if inside and _empty_grid_loops(grid, rs, cs, size, free_below):
+                    candidates.append((_outer_cells_op_loops(grid, rs, cs, size), (rs, cs)))
+            start = (r, c)
+            if candidates:
+                best = candidates[0]
+                for candidate in candidates[1:]:
+                    if candidate[0] < best[0]:  # strict: ties keep the earlier one
+                        best = candidate
+                start = best[1]
+            return _make_placement((r, c), start, size, resolution)
+    return None
+
+
+# ----- the fast implementation -----
+
+def _window_sums(mask: NDArray[np.bool_], size: int) -> NDArray[np.int64]:
+    """Number of True cells in every size x size window, indexed by the window's top-left cell."""
+    sat = np.zeros((mask.shape[0] + 1, mask.shape[1] + 1), dtype=np.int64)
+    np.cumsum(mask, axis=0, out=sat[1:, 1:])
+    np.cumsum(sat[1:, 1:], axis=1, out=sat[1:, 1:])
+    return sat[size:, size:] - sat[:-size, size:] - sat[size:, :-size] + sat[:-size, :-size]
+
+
+def _ring_weight(padded: NDArray[np.float64], r: int, c: int, size: int) -> float:
+    """Sum of OP on the ring around the subgrid at (r, c); ``padded`` is the grid with a 1-cell border
+    of 1.0 (cells outside the grid)."""
+    block = padded[r:r + size + 2, c:c + size + 2]
+    return math.fsum(np.concatenate([block[0], block[-1], block[1:-1, 0], block[1:-1, -1]]).tolist())
+
+
+def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_size: float, *,
+                   free_below: float = 0.2, goal_policy: GoalPolicy | str = GoalPolicy.SCAN,
+                   start_offset_m: float | None = None) -> Placement | None:
+    """Alg. 1 (BRIEF section 7): the goal and start subgrids for an item of size ``item_size`` [m].
+
+    ``probabilities``: occupancy probabilities (rows along the box's y, columns along its x);
+    ``resolution`` [m/cell]; ``item_size``: diameter of a circular item or side of a square one [m].
+    Returns None when no D x D subgrid is empty (the box is full). ``goal_policy`` and
+    ``start_offset_m`` select the behaviours beyond the paper (see the module docstring).
+    """
+    grid, size = validate_grid(probabilities, resolution, item_size, free_below)
+    policy = GoalPolicy(goal_policy)
+    rows, cols = grid.shape
+    blocked = ~(grid < free_below)
+    empty = _window_sums(blocked, size) == 0  # empty[r, c]: the subgrid at (r, c) is free
+    if not empty.any():
+        return None
+    if policy is GoalPolicy.SCAN:
+        flat = int(np.argmax(empty))
+    else:
+        ring_blocked = _window_sums(np.pad(blocked, 1, constant_values=True), size + 2)
+        flat = int(np.argmax(np.where(empty, ring_blocked, -1)))
+    r, c = divmod(flat, cols - size + 1)
+
+    if start_offset_m is not None:
+        start_offset_m = check_positive(start_offset_m, "start_offset_m")
+    padded = np.pad(grid, 1, constant_values=1.0)
+    best: tuple[float, tuple[int, int]] | None = None
+    for dr, dc in BORDER_ORDER:
+        max_offset = size
+        if start_offset_m is not None:  # Euclidean start-goal distance -> cells along this direction
+            max_offset = max(size, subgrid_size(start_offset_m / math.hypot(dr, dc), resolution))
+        start = _farthest_free_start(empty, r, c, dr, dc, size, max_offset)
+        if start is None:
+            continue
+        weight = _ring_weight(padded, start[0], start[1], size)
+        if best is None or weight < best[0]:
+            best = (weight, start)
+    return _make_placement((r, c), (r, c) if best is None else best[1], size, resolution)
+
+
+def border_candidates(probabilities: NDArray[np.float64], goal_cell: tuple[int, int], size: int, *,
+                      free_below: float = 0.2) -> list[tuple[tuple[int, int], tuple[int, int], float]]:
+    """The paper's candidate start grids around a goal: (offset direction, start cell, ring weight) for
+    each of the 8 border grids that is inside and empty, in :data:`BORDER_ORDER` (for tests and plots)."""
+    grid = np.asarray(probabilities, dtype=float)
+    rows, cols = grid.shape
+    r, c = goal_cell
+    result = []
+    for dr, dc in BORDER_ORDER:
+        rs, cs = r + dr * size, c + dc * size
+        if 0 <= rs <= rows - size and 0 <= cs <= cols - size and np.all(grid[rs:rs + size, cs:cs + size] < free_below):
+            result.append(((dr, dc), (rs, cs), _outer_cells_op_loops(grid, rs, cs, size)))
+    return result
+
+
+def _farthest_free_start(empty: NDArray[np.bool_], r: int, c: int, dr: int, dc: int, size: int,
+                         max_offset: int) -> tuple[int, int] | None:
+    """The start subgrid in direction (dr, dc) at the largest offset in [size, max_offset] that is inside
+    the grid and empty, with every subgrid between it and offset ``size`` empty too."""
+    n_r, n_c = empty.shape
+    feasible = None
+    for offset in range(size, max_offset + 1):
+        rs, cs = r + dr * offset, c + dc * offset
+        if not (0 <= rs < n_r and 0 <= cs < n_c) or not empty[rs, cs]:
+            break  # blocked here: nothing further along this direction is reachable
+        feasible = (rs, cs)
+    return feasible
