@@ -47,7 +47,7 @@ def reorganize_ideally(items, **kwargs):
     reorganized: list[tuple[float, float]] = []
     moves = 0
     starts_free = True
-    while (step := plan_reorganization(grid_of(items), RES, ITEM, items, reorganized, match_tolerance_m=0.01,
+    while (step := plan_reorganization(grid_of(items), RES, ITEM, items, reorganized, match_tolerance=0.01,
                                        **kwargs)) is not None:
         moves += 1
         assert moves <= len(items), "every item is reorganized once"
@@ -90,7 +90,7 @@ def test_an_item_moved_by_a_human_is_not_reorganized_any_more():
     reorganized = [(0.03, 0.03), (0.09, 0.03)]
     moved = [(0.03, 0.03), (0.20, 0.15)]  # the human took the second one elsewhere
     assert match_reorganized(moved, reorganized, 0.01) == [True, False]
-    step = plan_reorganization(grid_of(moved), RES, ITEM, moved, reorganized, match_tolerance_m=0.01)
+    step = plan_reorganization(grid_of(moved), RES, ITEM, moved, reorganized, match_tolerance=0.01)
     assert step is not None and step.item_index == 1
     # OG* holds the reorganized item, not the one to move: the goal is next to the first item.
     assert step.placement.goal_cell == (0, 6)
@@ -99,11 +99,11 @@ def test_an_item_moved_by_a_human_is_not_reorganized_any_more():
 
 def test_everything_reorganized_gives_none_and_bad_inputs_raise():
     items = [(0.03, 0.03), (0.09, 0.03)]
-    assert plan_reorganization(grid_of(items), RES, ITEM, items, items, match_tolerance_m=0.005) is None
-    with pytest.raises(ValueError, match="match_tolerance_m"):
-        plan_reorganization(grid_of(items), RES, ITEM, items, [], match_tolerance_m=0.0)
+    assert plan_reorganization(grid_of(items), RES, ITEM, items, items, match_tolerance=0.005) is None
+    with pytest.raises(ValueError, match="match_tolerance"):
+        plan_reorganization(grid_of(items), RES, ITEM, items, [], match_tolerance=0.0)
     with pytest.raises(ValueError, match="detected_items"):
-        plan_reorganization(grid_of(items), RES, ITEM, [(0.1, float("nan"))], [], match_tolerance_m=0.01)
+        plan_reorganization(grid_of(items), RES, ITEM, [(0.1, float("nan"))], [], match_tolerance=0.01)
 
 
 def test_slide_stops_per_axis_like_iteration_6():

@@ -3,7 +3,7 @@
 OG* is OG without the cells of every detected item; the items already reorganized are added back; the
 next detected item that is not reorganized is moved with Alg. 1 on OG*. Its final pose then joins the
 reorganized list (the caller keeps that list). A detection matches a reorganized pose when their centres
-are within ``match_tolerance_m``; each reorganized pose matches at most one detection, so an item that a
+are within ``match_tolerance``; each reorganized pose matches at most one detection, so an item that a
 human moved away from its reorganized pose counts as not reorganized and is moved again.
 
 The cells of an item are those its footprint (disc or square of side ``item_size``) intersects
@@ -35,13 +35,13 @@ class ReorganizationStep:
 
 
 def match_reorganized(detected_items: Sequence[tuple[float, float]], reorganized_items: Sequence[tuple[float, float]],
-                      match_tolerance_m: float) -> list[bool]:
+                      match_tolerance: float) -> list[bool]:
     """For each detection, whether it is one of the reorganized items (greedy nearest-first matching)."""
     pairs = sorted(
         (math.dist(d, o), i, j)
         for i, d in enumerate(detected_items)
         for j, o in enumerate(reorganized_items)
-        if math.dist(d, o) <= match_tolerance_m
+        if math.dist(d, o) <= match_tolerance
     )
     matched = [False] * len(detected_items)
     used = set()
@@ -54,7 +54,7 @@ def match_reorganized(detected_items: Sequence[tuple[float, float]], reorganized
 
 def plan_reorganization(probabilities: NDArray[np.float64], resolution: float, item_size: float,
                         detected_items: Sequence[tuple[float, float]], reorganized_items: Sequence[tuple[float, float]],
-                        *, match_tolerance_m: float, free_below: float = 0.2, shape: Shape = "circle",
+                        *, match_tolerance: float, free_below: float = 0.2, shape: Shape = "circle",
                         goal_policy: GoalPolicy | str = GoalPolicy.SCAN, start_offset_m: float | None = None,
                         others_as_obstacles: bool = False) -> ReorganizationStep | None:
     """The next reorganizing move, or None when every detected item is reorganized (or OG* has no room).
@@ -65,12 +65,12 @@ def plan_reorganization(probabilities: NDArray[np.float64], resolution: float, i
     lie on an item that is still physically there; the paper (default) removes every detected item.
     """
     grid, _ = validate_grid(probabilities, resolution, item_size, free_below)
-    match_tolerance_m = check_positive(match_tolerance_m, "match_tolerance_m")
+    match_tolerance = check_positive(match_tolerance, "match_tolerance")
     for name, items in (("detected_items", detected_items), ("reorganized_items", reorganized_items)):
         for item in items:
             if len(item) != 2 or not all(math.isfinite(v) for v in item):
                 raise ValueError(f"{name} must hold finite (x, y) pairs, got {item!r}")
-    matched = match_reorganized(detected_items, reorganized_items, match_tolerance_m)
+    matched = match_reorganized(detected_items, reorganized_items, match_tolerance)
     og_star = grid.copy()
     masks = [footprint_cells(grid.shape, resolution, xy, item_size, shape=shape) for xy in detected_items]
     for mask in masks:  # removeOGPortions(OG*, detectedItems)
