@@ -4,6 +4,9 @@
 Prints, over >= 10^4 ticks of closed-loop control with the fingertips pressing on the bench (contacts
 active): the controller tick (read state -> torque) median and p99 [us], the command (saturation and
 write) median [us], ``mj_step`` median and p99 [us], and the closed-loop real-time factor of 10 s of sim.
+Then the stiffness adaptation's cost per tick while it filters (eq. 9) and per direction change (eq. 8),
+and the closed-loop real-time factor of a slide with contact: an item picked from the bench, put down
+in the box and slid against its wall with the adaptive stiffness (10 N threshold).
 
     python tools/bench_control.py [--json] [--seconds 10]
 """
@@ -19,8 +22,10 @@ import mujoco
 import numpy as np
 
 from cobot_fill.config import parse_scenario
-from cobot_fill.planning import PointToPoint
+from cobot_fill.control.stiffness import StiffnessAdapter
+from cobot_fill.planning import PointToPoint, contact_motion_from_config
 from cobot_fill.task import CellRunner
+from cobot_fill.task.primitives import lower_to_surface, move_to, pick, tcp_height_above_item_bottom
 
 PRESS_XY = (0.45, -0.18)
 
@@ -34,6 +39,51 @@ def press_on_bench(runner: CellRunner) -> None:
     runner.run(move.sample, move.duration_s + 0.2)
     down = PointToPoint.between(above, start.rotation, goal, start.rotation, max_speed_m_per_s=0.05)
     runner.run(down.sample, down.duration_s + 1.0)
+
+
+def adaptation_cost(ticks: int = 20_000) -> tuple[float, float, float]:
+    """(median, p99) of one filtered update and the median of a direction change [us]."""
+    config = parse_scenario({}).controller
+    adapter = StiffnessAdapter(config, dt_s=0.001)
+    rng = np.random.default_rng(0)
+    updates = np.empty(ticks)
+    changes = []
+    clock = time.perf_counter
+    for k in range(ticks):
+        if k % 2000 == 0:  # a new direction long before the filter converges (5000 ticks)
+            direction = rng.normal(size=3)
+            t0 = clock()
+            adapter.set_motion_direction(direction)
+            changes.append(clock() - t0)
+        t0 = clock()
+        adapter.update()
+        updates[k] = clock() - t0
+    return 1e6 * float(np.median(updates)), 1e6 * float(np.percentile(updates, 99)), 1e6 * float(np.median(changes))
+
+
+def slide_real_time_factor() -> tuple[float, float, str]:
+    """(real-time factor, sim seconds) of the slide phase, and how the slide ended."""
+    config = parse_scenario({"scene": {"items": {"count": 1}}})
+    runner = CellRunner(config)
+    world = runner.world
+    h = config.scene.items.height_m
+    joint = world.model.joint("item_0_joint")
+    world.data.qpos[joint.qposadr[0]:joint.qposadr[0] + 7] = [*PRESS_XY, h / 2, 1, 0, 0, 0]
+    mujoco.mj_forward(world.model, world.data)
+    picked = pick(runner, np.array([*PRESS_XY, h / 2]), runner.target.rotation, item_width_m=0.06, item_height_m=h)
+    if not picked.ok:
+        raise SystemExit(f"benchmark setup failed: {picked.cause}")
+    origin, rotation = world.site_pose("box_frame")
+    above = 0.05 + tcp_height_above_item_bottom(h, config.gripper.grasp_depth_m)
+    move_to(runner, origin + rotation @ [0.15, 0.12, above])
+    lower_to_surface(runner)
+    slide = contact_motion_from_config(rotation @ [-1.0, 0.0, 0.0], config.planning,
+                                       threshold_n=config.planning.slide_threshold_n, adapt_stiffness=True)
+    sim_start, wall_start = world.time_s, time.perf_counter()
+    event = runner.execute(slide)
+    runner.hold(1.0)  # and keep pressing against the wall
+    sim = world.time_s - sim_start
+    return sim / (time.perf_counter() - wall_start), sim, f"{event.outcome.value} {event.contact_axes}"
 
 
 def main() -> None:
@@ -68,6 +118,8 @@ def main() -> None:
         contacts[k] = data.ncon
     wall = clock() - wall_start
     force = controller.external_wrench()
+    adapt_median, adapt_p99, adapt_change = adaptation_cost()
+    slide_rtf, slide_sim, slide_end = slide_real_time_factor()
     result = {
         "ticks": n,
         "controller_tick_median_us": float(np.median(tick_us)),
@@ -78,6 +130,12 @@ def main() -> None:
         "closed_loop_real_time_factor": float(n * world.timestep_s / wall),
         "contacts_mean": float(contacts.mean()),
         "pressing_force_z_n": float(force[2]),
+        "adaptation_update_median_us": adapt_median,
+        "adaptation_update_p99_us": adapt_p99,
+        "adaptation_direction_change_median_us": adapt_change,
+        "slide_real_time_factor": slide_rtf,
+        "slide_sim_s": slide_sim,
+        "slide_outcome": slide_end,
         "machine": f"{platform.machine()}, {platform.python_implementation()} {platform.python_version()}",
     }
     if args.json:
@@ -91,6 +149,11 @@ def main() -> None:
     print(f"  mj_step                                 median {result['mj_step_median_us']:6.1f} us   "
           f"p99 {result['mj_step_p99_us']:6.1f} us")
     print(f"  closed-loop real-time factor            {result['closed_loop_real_time_factor']:6.1f}        (target 10)")
+    print(f"  stiffness adaptation update (eq. 9)     median {adapt_median:6.1f} us   p99 {adapt_p99:6.1f} us"
+          f"   (target 10)")
+    print(f"  stiffness direction change (eq. 8)      median {adapt_change:6.1f} us   (once per change)")
+    print(f"  slide with contact: real-time factor    {slide_rtf:6.1f}        over {slide_sim:.1f} s of sim, "
+          f"{slide_end} (target 10)")
 
 
 if __name__ == "__main__":

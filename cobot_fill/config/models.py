@@ -7,7 +7,7 @@ at 1 kHz, i.e. a 0.2 s time constant) and Franka's limits; the rest are document
 from __future__ import annotations
 
 import math
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -49,6 +49,9 @@ class ControllerConfig(StrictModel):
     """Stiffness along the motion direction in adaptive mode (paper eq. 8) [N/m]."""
     k_low_n_per_m: Positive = 200.0
     """Stiffness across the motion direction in adaptive mode (paper eq. 8) [N/m]."""
+    stiffness_mode: Literal["adaptive", "stiff", "compliant"] = "adaptive"
+    """During motions that adapt (the slide): ``adaptive`` is the paper's ellipsoid (k_high along the
+    motion, k_low across), ``stiff`` isotropic k_high, ``compliant`` isotropic k_low."""
     stiffness_filter_time_constant_s: Positive = 0.2
     """Time constant of the stiffness smoothing (paper eq. 9: f = 0.005 at 1 kHz) [s]."""
     nullspace_stiffness_nm_per_rad: NonNegative = 10.0
@@ -68,6 +71,50 @@ class ObserverConfig(StrictModel):
 
     gain_per_s: Positive = 60.0
     """Observer gain K_o [1/s]: the residual follows tau_ext with a first-order lag of 1/K_o."""
+
+
+class PlanningConfig(StrictModel):
+    """Motions (paper 3.4, BRIEF section 5)."""
+
+    profile: Literal["quintic", "ruckig"] = "quintic"
+    """Point-to-point time law: fifth-order polynomial (the paper) or jerk-limited Ruckig."""
+    max_speed_m_per_s: Annotated[float, Field(gt=0, le=franka.CARTESIAN_SPEED_MAX, allow_inf_nan=False)] = 0.25
+    """Peak TCP speed of point-to-point motions [m/s] (at most Franka's 1.7 m/s)."""
+    max_angular_speed_rad_per_s: Positive = 1.0
+    max_acceleration_m_per_s2: Positive = 1.0
+    """Ruckig only: TCP acceleration limit [m/s^2] (angular: the same number in rad/s^2)."""
+    max_jerk_m_per_s3: Positive = 10.0
+    """Ruckig only: TCP jerk limit [m/s^3] (angular: the same number in rad/s^3)."""
+    settle_s: NonNegative = 0.1
+    """Hold at the goal after a point-to-point motion before it reports 'reached' [s]."""
+    contact_speed_m_per_s: Positive = 0.03
+    """Speed of contact-detection motions [m/s]."""
+    contact_acceleration_m_per_s2: Positive = 0.5
+    down_threshold_n: Positive = 3.0
+    """Contact threshold of downward contact-detection motions (conveyor, box floor) [N], over the bias."""
+    slide_threshold_n: Positive = 10.0
+    """Contact threshold of the slide along u [N], projected on the axes (about 7 N each on a diagonal)."""
+    contact_max_travel_m: Positive = 0.25
+    """A contact-detection motion that travels this far without contact ends as a failure [m]."""
+    contact_max_duration_s: Positive = 12.0
+    """... or that lasts this long [s]."""
+    per_axis_stop: bool = True
+    """Stop each axis of a diagonal slide on its own contact and continue along the other (paper iter. 6)."""
+
+
+class GripperConfig(StrictModel):
+    """Franka Hand use."""
+
+    grasp_force_n: Annotated[float, Field(gt=0, le=franka.HAND_MAX_FORCE, allow_inf_nan=False)] = 30.0
+    """Squeeze force per finger [N]."""
+    speed_m_per_s: Annotated[float, Field(gt=0, le=0.2, allow_inf_nan=False)] = 0.1
+    epsilon_m: Annotated[float, Field(gt=0, le=0.04, allow_inf_nan=False)] = 0.008
+    """Grasp tolerance on the width, both ways [m]."""
+    timeout_s: Positive = 2.0
+    grasp_depth_m: Positive = 0.018
+    """The fingertips close this far below the top of an item [m]: items are held by their top, so the
+    fingers stay above the box walls and clear of neighbouring items (the hand's finger axis runs along
+    the box diagonal) while the item slides."""
 
 
 class RobotConfig(StrictModel):
@@ -104,11 +151,14 @@ class BoxConfig(StrictModel):
 
     inner_length_m: Positive = 0.30
     inner_width_m: Positive = 0.24
-    wall_height_m: Positive = 0.08
-    """Height of the walls above the inner floor [m]."""
+    wall_height_m: Positive = 0.04
+    """Height of the walls above the inner floor [m]. Lower than the items, so that the fingers, which
+    hold an item by its top, pass over the walls when the item slides against them."""
     wall_thickness_m: Positive = 0.01
     floor_thickness_m: Positive = 0.01
-    mass_kg: Positive = 1.0
+    mass_kg: Positive = 4.0
+    """Mass of the empty box [kg]: with the bench's friction (0.6) it takes about 24 N to push it, more
+    than the 10 N slide threshold."""
     center_x_m: Finite = 0.50
     """Centre of the box on the bench, x in R [m]."""
     center_y_m: Finite = 0.10
@@ -204,4 +254,6 @@ class ScenarioConfig(StrictModel):
     robot: RobotConfig = RobotConfig()
     controller: ControllerConfig = ControllerConfig()
     observer: ObserverConfig = ObserverConfig()
+    planning: PlanningConfig = PlanningConfig()
+    gripper: GripperConfig = GripperConfig()
     scene: SceneConfig = SceneConfig()

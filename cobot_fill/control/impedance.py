@@ -74,6 +74,8 @@ class CartesianImpedanceController:
         """X_d - X_m of the last tick: position [m] then rotation vector [rad]."""
         self.last_wrench = np.zeros(6)
         """F_c of the last tick [N, N m]."""
+        self.last_unsaturated_torque = np.zeros(7)
+        """The impedance law's torque of the last tick before the rate and magnitude limits [N m]."""
 
     @property
     def stiffness(self) -> NDArray[np.float64]:
@@ -98,6 +100,12 @@ class CartesianImpedanceController:
         self._stiffness = stiffness
         self._damping = damping
 
+    def use_gains(self, stiffness: NDArray[np.float64], damping: NDArray[np.float64]) -> None:
+        """Set K_c and D_c without checks, for the 1 kHz loop; the caller guarantees both are symmetric
+        positive definite (the stiffness adapter does: its matrices are convex combinations of SPD ones)."""
+        self._stiffness = stiffness
+        self._damping = damping
+
     def reset(self, tau_previous: NDArray[np.float64]) -> None:
         """Start from the torque currently applied (the rate limit counts from it)."""
         self._tau_previous = np.array(tau_previous, dtype=float)
@@ -116,6 +124,7 @@ class CartesianImpedanceController:
         tau = jac.T @ (wrench - z) + tau_null0 + dyn.nonlinear_effects
         if not math.isfinite(tau.sum()):  # a NaN or an inf anywhere makes the sum non-finite
             raise ControlError(f"non-finite torque from the impedance law: {tau}")
+        self.last_unsaturated_torque = tau
         if self._tau_previous is not None:
             tau = franka.saturate_torque(tau, self._tau_previous, self.max_torque_delta)
         else:

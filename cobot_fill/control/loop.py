@@ -9,10 +9,12 @@ from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.control.dynamics import PandaDynamics
 from cobot_fill.control.impedance import CartesianImpedanceController, CartesianTarget
 from cobot_fill.control.observer import MomentumObserver
+from cobot_fill.control.stiffness import StiffnessAdapter
 
 
 class ControlLoop:
-    """The controller of one robot: Pinocchio dynamics, the momentum observer and the impedance law.
+    """The controller of one robot: Pinocchio dynamics, the momentum observer, the self-tuning stiffness
+    (eqs. 8-9) and the impedance law.
 
     Call :meth:`reset` with the first measured state, then :meth:`tick` every ``dt_s`` seconds.
     """
@@ -23,6 +25,7 @@ class ControlLoop:
             finger_width_m=config.robot.initial_finger_width_m)
         self.impedance = CartesianImpedanceController(
             self.dynamics, config.controller, q_nullspace=np.array(config.robot.initial_q_rad), dt_s=dt_s)
+        self.stiffness = StiffnessAdapter(config.controller, dt_s=dt_s, mode=config.controller.stiffness_mode)
         self.observer = MomentumObserver(
             gain_per_s=config.observer.gain_per_s, dt_s=dt_s, joint_damping=self.dynamics.joint_damping,
             pinv_damping=config.controller.pinv_damping)
@@ -42,6 +45,7 @@ class ControlLoop:
         """Torque command [N m] for the measured state (q [rad], dq [rad/s], tau_J [N m])."""
         self.dynamics.update(q, dq, coriolis_matrix=True)
         self.observer.update(self.dynamics, dq, tau_measured)
+        self.impedance.use_gains(*self.stiffness.update())
         return self.impedance.compute(q, dq, target)
 
     def external_wrench(self) -> NDArray[np.float64]:

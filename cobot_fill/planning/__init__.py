@@ -1,9 +1,33 @@
-"""Motions for the impedance controller (paper 3.4): point-to-point between poses.
+"""Motions for the impedance controller (paper 3.4, BRIEF section 5). No MuJoCo here.
 
-No MuJoCo here. A motion is sampled at the control rate and yields
-:class:`~cobot_fill.control.CartesianTarget` objects.
+Point-to-point (quintic or Ruckig) and contact-detection motions run tick by tick on controller-side
+feedback and end with a :class:`MotionEvent`.
 """
 
+from cobot_fill.planning.motions import (
+    AXIS_NAMES,
+    ContactDetectionMotion,
+    Motion,
+    MotionEvent,
+    MotionFeedback,
+    MotionOutcome,
+    PointToPointMotion,
+    contact_motion_from_config,
+)
 from cobot_fill.planning.point_to_point import PointToPoint, quintic_time_scaling
+from cobot_fill.planning.ruckig_profile import CartesianLimits, RuckigPointToPoint
 
-__all__ = ["PointToPoint", "quintic_time_scaling"]
+__all__ = [
+    "AXIS_NAMES",
+    "CartesianLimits",
+    "ContactDetectionMotion",
+    "Motion",
+    "MotionEvent",
+    "MotionFeedback",
+    "MotionOutcome",
+    "PointToPoint",
+    "PointToPointMotion",
+    "RuckigPointToPoint",
+    "contact_motion_from_config",
+    "quintic_time_scaling",
+]

@@ -52,12 +52,8 @@ class Gripper:
         self._qpos = np.array([model.jnt_qposadr[i] for i in ids])
         self._qvel = np.array([model.jnt_dofadr[i] for i in ids])
         self._act = np.array(acts)
-        for idx in (self._qpos, self._qvel, self._act):
-            if idx[1] != idx[0] + 1:
-                raise SimError("the finger joints and motors must be consecutive")
-        self._qpos_slice = slice(int(self._qpos[0]), int(self._qpos[0]) + 2)
-        self._qvel_slice = slice(int(self._qvel[0]), int(self._qvel[0]) + 2)
-        self._act_slice = slice(int(self._act[0]), int(self._act[0]) + 2)
+        self._finger_indices = [(int(q), int(v), int(a)) for q, v, a in zip(self._qpos, self._qvel, self._act,
+                                                                               strict=True)]
         self._force_max = float(model.actuator_ctrlrange[acts[0], 1])
         self._dt = model.opt.timestep
         self.reset(franka.HAND_MAX_WIDTH)
@@ -130,7 +126,8 @@ class Gripper:
         data = self.data
         half_reference = 0.5 * self._reference
         limit = self._force
-        ctrl = data.ctrl
-        for k, (q, dq) in enumerate(zip(data.qpos[self._qpos_slice], data.qvel[self._qvel_slice], strict=True)):
-            force = self.SERVO_STIFFNESS_N_PER_M * (half_reference - q) - self.SERVO_DAMPING_N_S_PER_M * dq
-            ctrl[self._act_slice.start + k] = min(max(force, -limit), limit)
+        qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
+        for q_index, v_index, a_index in self._finger_indices:
+            force = (self.SERVO_STIFFNESS_N_PER_M * (half_reference - qpos[q_index])
+                     - self.SERVO_DAMPING_N_S_PER_M * qvel[v_index])
+            ctrl[a_index] = min(max(force, -limit), limit)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -11,6 +12,7 @@ from numpy.typing import NDArray
 
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.control import CartesianTarget, ControlLoop
+from cobot_fill.planning import Motion, MotionEvent, MotionFeedback
 from cobot_fill.sim import World
 
 
@@ -38,6 +40,11 @@ class CellRunner:
         state = self.world.robot.read_state()
         self.controller.reset(state.q, state.dq, state.tau_measured)
         self.target: CartesianTarget = self.controller.hold_target()
+        # Like a real-time loop: move everything allocated so far out of the collector's way, so that
+        # collections during the 1 kHz loop only look at the few objects created per tick.
+        gc.collect()
+        gc.freeze()
+        self._stiffness_direction: NDArray[np.float64] | None = None
         self.controller_time_s = 0.0
         """Wall time spent in the controller (read state -> torque), summed over ticks [s]."""
         self.ticks = 0
@@ -71,3 +78,54 @@ class CellRunner:
         """Keep the current target for ``duration_s`` of sim time."""
         target = self.target
         self.run(lambda _t: target, duration_s, record=record)
+
+    # ----- motions -----
+
+    def feedback(self) -> MotionFeedback:
+        """What motions see: sim time, the controller's TCP pose and the observer's F_ext (no ground truth)."""
+        dynamics = self.controller.dynamics
+        # The controller replaces (never mutates) these arrays each tick, so no copies are needed.
+        return MotionFeedback(self.world.time_s, dynamics.tcp_position, dynamics.tcp_rotation,
+                              self.controller.external_wrench())
+
+    def _apply_stiffness_direction(self, direction: NDArray[np.float64] | None) -> None:
+        """Adapt the stiffness when the motion's direction object changes (motions keep one object per
+        direction, so identity is the test)."""
+        if direction is self._stiffness_direction:
+            return
+        self._stiffness_direction = direction
+        self.controller.stiffness.set_motion_direction(direction)
+
+    def start_motion(self, motion: Motion) -> None:
+        motion.start(self.feedback())
+        self._apply_stiffness_direction(motion.stiffness_direction)
+
+    def step_motion(self, motion: Motion, *, record: list[TickRecord] | None = None) -> MotionEvent | None:
+        """One tick of a started motion; returns its event once it has ended."""
+        target = motion.update(self.feedback())
+        self._apply_stiffness_direction(motion.stiffness_direction)
+        applied = self.tick(target)
+        if record is not None:
+            record.append(TickRecord(self.world.time_s, target.position.copy(),
+                                     self.controller.dynamics.tcp_position.copy(), applied))
+        return motion.event
+
+    def execute(self, motion: Motion, *, record: list[TickRecord] | None = None,
+                on_tick: Callable[[], None] | None = None) -> MotionEvent:
+        """Run a motion to its end (sim time) and return its acknowledgement event."""
+        self.start_motion(motion)
+        while (event := self.step_motion(motion, record=record)) is None:
+            if on_tick is not None:
+                on_tick()
+        if on_tick is not None:
+            on_tick()
+        return event
+
+    def wait_until(self, predicate: Callable[[], bool], timeout_s: float) -> bool:
+        """Hold the target until ``predicate()`` is true or ``timeout_s`` of sim time passed."""
+        deadline = self.world.time_s + timeout_s
+        while not predicate():
+            if self.world.time_s >= deadline:
+                return False
+            self.tick()
+        return True

@@ -1,0 +1,288 @@
+"""Motions as the FSM sees them (paper 3.4, BRIEF section 5): each runs tick by tick on what the
+controller knows (TCP pose from the measured joints, the observer's external wrench, sim time) and ends
+with one :class:`MotionEvent`, the acknowledgement the FSM consumes.
+
+- :class:`PointToPointMotion`: quintic (paper) or Ruckig time law between the current and a goal pose.
+- :class:`ContactDetectionMotion`: move from the current pose along a unit vector u until the force
+  along the motion exceeds a threshold added to the bias sampled when the motion starts. With several
+  axes (a diagonal slide), the threshold is projected on each axis (10 N -> about 7 N each) and each axis
+  stops on its own contact while the others go on, the stiffness adapting to the remaining direction
+  (the paper's iteration 6). Travel and duration are bounded: no contact within them is a failure.
+
+Sign: the wrench is Franka's ``O_F_ext_hat_K``, the force the robot applies to the environment, so a
+contact while moving along u reads (F - F_bias) . u > 0 (per axis: (F_i - F_bias,i) sign(u_i)).
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cobot_fill.config.models import PlanningConfig
+from cobot_fill.control.impedance import CartesianTarget
+from cobot_fill.planning.point_to_point import PointToPoint
+from cobot_fill.planning.ruckig_profile import CartesianLimits, RuckigPointToPoint
+
+AXIS_NAMES = ("x", "y", "z")
+
+
+class MotionOutcome(StrEnum):
+    REACHED = "reached"
+    """A point-to-point motion arrived (after its settle time)."""
+    CONTACT = "contact"
+    """A contact-detection motion met contact on all its axes."""
+    FAILED = "failed"
+    """The motion ended without doing its job (see ``reason``)."""
+
+
+@dataclass(frozen=True)
+class MotionEvent:
+    """The acknowledgement a motion ends with."""
+
+    motion: str
+    outcome: MotionOutcome
+    time_s: float
+    """Sim time at the end [s]."""
+    duration_s: float
+    travel_m: float
+    """Distance the TCP target travelled [m]."""
+    contact_axes: tuple[str, ...] = ()
+    """Axes of R that met contact, in the order they did."""
+    reason: str = ""
+    force_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """F_ext - bias at the end [N] (contact-detection motions)."""
+
+
+@dataclass(frozen=True)
+class MotionFeedback:
+    """What a motion sees each tick (controller-side, no ground truth)."""
+
+    time_s: float
+    tcp_position: NDArray[np.float64]
+    tcp_rotation: NDArray[np.float64]
+    external_wrench: NDArray[np.float64]
+    """F_ext [N, N m], Franka sign, in R."""
+
+
+class Motion(ABC):
+    """A motion: :meth:`start` once, then :meth:`update` every tick until :attr:`event` is set."""
+
+    name = "motion"
+
+    def __init__(self) -> None:
+        self.event: MotionEvent | None = None
+        self.stiffness_direction: NDArray[np.float64] | None = None
+        """Direction the stiffness should adapt to now (None: the base stiffness)."""
+        self._t0 = 0.0
+
+    @property
+    def done(self) -> bool:
+        return self.event is not None
+
+    @abstractmethod
+    def start(self, feedback: MotionFeedback) -> None: ...
+
+    @abstractmethod
+    def update(self, feedback: MotionFeedback) -> CartesianTarget: ...
+
+
+class PointToPointMotion(Motion):
+    """From the current TCP pose to a goal pose; ends 'reached' ``settle_s`` after the time law ends."""
+
+    name = "point_to_point"
+
+    def __init__(self, goal_position: NDArray[np.float64], goal_rotation: NDArray[np.float64], config: PlanningConfig,
+                 *, max_speed_m_per_s: float | None = None) -> None:
+        super().__init__()
+        self.goal_position = np.array(goal_position, dtype=float)
+        self.goal_rotation = np.array(goal_rotation, dtype=float)
+        self.config = config
+        self.max_speed = config.max_speed_m_per_s if max_speed_m_per_s is None else max_speed_m_per_s
+        self.trajectory: PointToPoint | RuckigPointToPoint | None = None
+
+    def start(self, feedback: MotionFeedback) -> None:
+        c = self.config
+        self._t0 = feedback.time_s
+        p0, r0 = feedback.tcp_position.copy(), feedback.tcp_rotation.copy()
+        if c.profile == "ruckig":
+            limits = CartesianLimits(self.max_speed, c.max_acceleration_m_per_s2, c.max_jerk_m_per_s3,
+                                     c.max_angular_speed_rad_per_s, c.max_acceleration_m_per_s2, c.max_jerk_m_per_s3)
+            self.trajectory = RuckigPointToPoint(p0, r0, self.goal_position, self.goal_rotation, limits)
+        else:
+            self.trajectory = PointToPoint.between(p0, r0, self.goal_position, self.goal_rotation,
+                                                   max_speed_m_per_s=self.max_speed,
+                                                   max_angular_speed_rad_per_s=c.max_angular_speed_rad_per_s)
+        self._travel = float(np.linalg.norm(self.goal_position - p0))
+
+    def update(self, feedback: MotionFeedback) -> CartesianTarget:
+        assert self.trajectory is not None, "start() first"
+        t = feedback.time_s - self._t0
+        target = self.trajectory.sample(t)
+        if self.event is None and t >= self.trajectory.duration_s + self.config.settle_s - 1e-9:
+            self.event = MotionEvent(self.name, MotionOutcome.REACHED, feedback.time_s, t, self._travel)
+        return target
+
+
+@dataclass
+class _Axis:
+    index: int
+    sign: float
+    threshold_n: float
+    stopped: bool = False
+
+
+class ContactDetectionMotion(Motion):
+    """Move along ``direction`` until contact (BRIEF section 5); see the module docstring.
+
+    The target accelerates to ``speed_m_per_s`` at ``acceleration_m_per_s2`` and, on an axis that met
+    contact (or on every axis when the motion fails), decelerates to rest at ``stop_deceleration_m_per_s2``
+    (0.03 m/s stops in 10 ms and 0.15 mm at the default 3 m/s^2), so the damping's feed-forward never
+    jumps. The event is emitted when the target is at rest. ``adapt_stiffness``: ask for the stiffness
+    ellipsoid along the (remaining) motion direction.
+    """
+
+    name = "contact_detection"
+
+    def __init__(self, direction: NDArray[np.float64], *, threshold_n: float, speed_m_per_s: float,
+                 max_travel_m: float, max_duration_s: float, acceleration_m_per_s2: float = 0.5,
+                 stop_deceleration_m_per_s2: float = 3.0, per_axis: bool = True, adapt_stiffness: bool = False,
+                 name: str | None = None) -> None:
+        super().__init__()
+        u = np.asarray(direction, dtype=float)
+        norm = float(np.linalg.norm(u))
+        if not math.isfinite(norm) or norm < 1e-9:
+            raise ValueError(f"direction must be a finite non-zero vector, got {direction}")
+        for label, value in (("threshold_n", threshold_n), ("speed_m_per_s", speed_m_per_s),
+                             ("max_travel_m", max_travel_m), ("max_duration_s", max_duration_s),
+                             ("acceleration_m_per_s2", acceleration_m_per_s2),
+                             ("stop_deceleration_m_per_s2", stop_deceleration_m_per_s2)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{label} must be > 0, got {value}")
+        self.direction = u / norm
+        self.threshold_n = threshold_n
+        self.speed = speed_m_per_s
+        self.acceleration = acceleration_m_per_s2
+        self.stop_deceleration = stop_deceleration_m_per_s2
+        self.max_travel_m = max_travel_m
+        self.max_duration_s = max_duration_s
+        self.adapt_stiffness = adapt_stiffness
+        if name is not None:
+            self.name = name
+        active = [i for i in range(3) if abs(self.direction[i]) > 1e-3]
+        if per_axis and len(active) > 1:
+            self._axes = [_Axis(i, math.copysign(1.0, self.direction[i]), threshold_n * abs(self.direction[i]))
+                          for i in active]
+        else:
+            self._axes = []  # one test along u
+        self._active_indices = active
+        self._moving_axes: tuple[int, ...] | None = None
+        self._remaining: NDArray[np.float64] | None = self.direction
+        self.contact_axes: list[str] = []
+        self.bias_n = np.zeros(3)
+        self._velocity = np.zeros(3)
+        self._target_position = np.zeros(3)
+        self._rotation = np.eye(3)
+        self._travel = 0.0
+        self._last_time = 0.0
+        self._outcome: MotionOutcome | None = None
+        self._reason = ""
+        self.force_over_bias = np.zeros(3)
+        self.contact_time_s: float | None = None
+        """Sim time when the last axis met contact (before the target came to rest)."""
+
+    def _remaining_direction(self) -> NDArray[np.float64] | None:
+        """The unit direction along the axes still moving (None once all met contact); the same object
+        until an axis stops, so that callers can compare it by identity."""
+        if not self._axes:
+            return None if self.contact_axes else self.direction
+        moving = tuple(axis.index for axis in self._axes if not axis.stopped)
+        if moving != self._moving_axes:
+            self._moving_axes = moving
+            remaining = np.zeros(3)
+            remaining[list(moving)] = self.direction[list(moving)]
+            norm = float(np.linalg.norm(remaining))
+            self._remaining = remaining / norm if norm > 0 else None
+        return self._remaining
+
+    def start(self, feedback: MotionFeedback) -> None:
+        self._t0 = self._last_time = feedback.time_s
+        self.bias_n = feedback.external_wrench[:3].copy()
+        self._target_position = feedback.tcp_position.copy()
+        self._rotation = feedback.tcp_rotation.copy()
+        self.stiffness_direction = self._remaining_direction() if self.adapt_stiffness else None
+
+    def _detect(self, force: NDArray[np.float64], time_s: float) -> None:
+        if self._axes:
+            for axis in self._axes:
+                if not axis.stopped and force[axis.index] * axis.sign >= axis.threshold_n:
+                    axis.stopped = True
+                    self.contact_axes.append(AXIS_NAMES[axis.index])
+        elif not self.contact_axes and float(force @ self.direction) >= self.threshold_n:
+            self.contact_axes = [AXIS_NAMES[i] for i in self._active_indices]
+        if self._outcome is None and self._remaining_direction() is None:
+            self._outcome = MotionOutcome.CONTACT
+            self.contact_time_s = time_s
+
+    def update(self, feedback: MotionFeedback) -> CartesianTarget:
+        dt = feedback.time_s - self._last_time
+        self._last_time = feedback.time_s
+        if self.event is not None:
+            return CartesianTarget(self._target_position.copy(), self._rotation)
+        force = feedback.external_wrench[:3] - self.bias_n
+        self.force_over_bias = force
+        self._detect(force, feedback.time_s)
+        elapsed = feedback.time_s - self._t0
+        if self._outcome is None and self._travel >= self.max_travel_m:
+            self._outcome = MotionOutcome.FAILED
+            self._reason = f"no contact within {self.max_travel_m:.3f} m of travel"
+        elif self._outcome is None and elapsed >= self.max_duration_s:
+            self._outcome = MotionOutcome.FAILED
+            self._reason = f"no contact within {self.max_duration_s:.1f} s"
+        remaining = None if self._outcome is not None else self._remaining_direction()
+        if self.adapt_stiffness and remaining is not None:
+            self.stiffness_direction = remaining
+        velocity = self._velocity
+        # Per-axis rate limit: accelerate gently, stop quickly.
+        for i in range(3):
+            desired = 0.0 if remaining is None else self.speed * remaining[i]
+            current = velocity[i]
+            rate = (self.stop_deceleration if abs(desired) < abs(current) else self.acceleration) * dt
+            velocity[i] = current + min(max(desired - current, -rate), rate)
+        step = velocity * dt
+        self._target_position = self._target_position + step
+        self._travel += math.sqrt(float(step @ step))
+        if self._outcome is not None and not velocity.any():
+            self.event = MotionEvent(self.name, self._outcome, feedback.time_s, elapsed, self._travel,
+                                     tuple(self.contact_axes), self._reason,
+                                     tuple(float(v) for v in self.force_over_bias))
+        twist = np.zeros(6)
+        twist[:3] = self._velocity
+        return CartesianTarget(self._target_position.copy(), self._rotation, twist)
+
+
+def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningConfig, *, threshold_n: float,
+                               adapt_stiffness: bool = False, name: str | None = None,
+                               max_travel_m: float | None = None) -> ContactDetectionMotion:
+    """A contact-detection motion with the configured speed, bounds and per-axis behaviour."""
+    return ContactDetectionMotion(direction, threshold_n=threshold_n, speed_m_per_s=config.contact_speed_m_per_s,
+                                  acceleration_m_per_s2=config.contact_acceleration_m_per_s2,
+                                  max_travel_m=config.contact_max_travel_m if max_travel_m is None else max_travel_m,
+                                  max_duration_s=config.contact_max_duration_s, per_axis=config.per_axis_stop,
+                                  adapt_stiffness=adapt_stiffness, name=name)
+
+
+__all__ = [
+    "ContactDetectionMotion",
+    "Motion",
+    "MotionEvent",
+    "MotionFeedback",
+    "MotionOutcome",
+    "PointToPointMotion",
+    "contact_motion_from_config",
+    "AXIS_NAMES",
+]

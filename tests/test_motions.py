@@ -1,0 +1,129 @@
+"""Point-to-point (quintic and Ruckig) and contact-detection motions, in closed loop, sim time."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from cobot_fill import franka
+from cobot_fill.config import parse_scenario
+from cobot_fill.planning import (
+    CartesianLimits,
+    ContactDetectionMotion,
+    MotionOutcome,
+    PointToPointMotion,
+    RuckigPointToPoint,
+    contact_motion_from_config,
+)
+from cobot_fill.task import CellRunner
+
+PRESS_XY = (0.45, -0.18)
+
+
+def empty_cell(**planning):
+    return parse_scenario({"scene": {"items": {"count": 0}}, "planning": planning})
+
+
+@pytest.mark.parametrize("profile", ["quintic", "ruckig"])
+def test_point_to_point_reaches_a_target_30_cm_away_within_limits(profile):
+    config = empty_cell(profile=profile)
+    runner = CellRunner(config)
+    start = runner.target
+    goal = start.position + np.array([0.15, -0.2, -0.15]) * 0.3 / np.linalg.norm([0.15, -0.2, -0.15])
+    world = runner.world
+    speeds, joint_ratio = [], 0.0
+
+    def watch():
+        nonlocal joint_ratio
+        speeds.append(float(np.linalg.norm(runner.controller.dynamics.tcp_jacobian[:3] @ world.robot.read_state().dq)))
+        joint_ratio = max(joint_ratio, float(np.max(np.abs(world.robot.read_state().dq) / franka.DQ_MAX)))
+
+    event = runner.execute(PointToPointMotion(goal, start.rotation, config.planning), on_tick=watch)
+    runner.hold(0.3)
+    assert event.outcome is MotionOutcome.REACHED
+    assert event.travel_m == pytest.approx(0.3, abs=1e-6)
+    assert np.linalg.norm(world.tcp_pose()[0] - goal) < 0.002
+    assert max(speeds) <= 1.05 * config.planning.max_speed_m_per_s  # tracking adds a little
+    assert max(speeds) <= franka.CARTESIAN_SPEED_MAX
+    assert joint_ratio < 1.0
+
+
+def test_ruckig_profile_has_bounded_jerk_and_speed():
+    limits = CartesianLimits(0.25, 1.0, 10.0, 1.0, 1.0, 10.0)
+    rotation = np.diag([1.0, -1.0, -1.0])
+    motion = RuckigPointToPoint(np.zeros(3), rotation, np.array([0.3, 0.1, -0.1]), rotation, limits)
+    dt = 1e-3
+    times = np.arange(0.0, motion.duration_s, dt)
+    acceleration = np.array([motion.path_state(t)[2][0] for t in times])
+    velocity = np.array([motion.path_state(t)[1][0] for t in times])
+    jerk = np.diff(acceleration) / dt
+    assert np.abs(jerk).max() <= 10.0 * 1.001
+    assert np.abs(acceleration).max() <= 1.0 + 1e-9
+    assert velocity.max() <= 0.25 + 1e-9
+    end = motion.sample(motion.duration_s)
+    np.testing.assert_allclose(end.position, [0.3, 0.1, -0.1], atol=1e-9)
+    np.testing.assert_allclose(end.twist, 0.0, atol=1e-9)
+
+
+def contact_force_along(world, direction) -> float:
+    """Ground truth: the contact force the robot applies to the world, along ``direction`` [N]."""
+    model, data = world.model, world.data
+    robot = {model.body(n).id for n in ("left_finger", "right_finger", "hand")}
+    total = np.zeros(3)
+    for i in range(data.ncon):
+        contact = data.contact[i]
+        force = np.zeros(6)
+        mujoco.mj_contactForce(model, data, i, force)
+        on_geom2 = contact.frame.reshape(3, 3).T @ force[:3]
+        if model.geom_bodyid[contact.geom1] in robot:
+            total += on_geom2  # robot is geom1: it pushes geom2 with +force
+        elif model.geom_bodyid[contact.geom2] in robot:
+            total -= on_geom2
+    return float(total @ direction)
+
+
+def test_contact_detection_onto_the_bench_stops_within_5_mm_of_the_threshold():
+    config = empty_cell()
+    runner = CellRunner(config)
+    start = runner.target
+    runner.execute(PointToPointMotion(np.array([*PRESS_XY, 0.08]), start.rotation, config.planning))
+    down = np.array([0.0, 0.0, -1.0])
+    motion = contact_motion_from_config(down, config.planning, threshold_n=config.planning.down_threshold_n)
+    log = []
+    event = runner.execute(motion, on_tick=lambda: log.append(
+        (contact_force_along(runner.world, down), runner.world.tcp_pose()[0][2])))
+    runner.hold(0.3)
+    log.append((contact_force_along(runner.world, down), runner.world.tcp_pose()[0][2]))
+    assert event.outcome is MotionOutcome.CONTACT and event.contact_axes == ("z",)
+    forces = np.array([f for f, _ in log])
+    heights = np.array([z for _, z in log])
+    crossing = int(np.argmax(forces >= config.planning.down_threshold_n))
+    assert forces[crossing] >= config.planning.down_threshold_n
+    travel_after = heights[crossing] - heights.min()
+    assert travel_after < 0.005
+    # It stopped where the fingertips meet the bench (1 cm below the TCP), pressing lightly.
+    assert heights[-1] == pytest.approx(0.01, abs=0.003)
+    assert 0.0 < forces[-1] < 15.0
+
+
+def test_contact_detection_with_nothing_to_hit_fails_at_its_bound():
+    config = empty_cell()
+    runner = CellRunner(config)
+    up = ContactDetectionMotion(np.array([0.0, 0.0, 1.0]), threshold_n=3.0, speed_m_per_s=0.05, max_travel_m=0.08,
+                                max_duration_s=10.0)
+    start_z = runner.world.tcp_pose()[0][2]
+    event = runner.execute(up)
+    assert event.outcome is MotionOutcome.FAILED
+    assert "0.080 m" in event.reason
+    assert event.travel_m == pytest.approx(0.08, abs=0.001)
+    runner.hold(0.5)
+    assert runner.world.tcp_pose()[0][2] - start_z < 0.082  # it stopped: no endless push
+    slow = ContactDetectionMotion(np.array([0.0, 1.0, 0.0]), threshold_n=3.0, speed_m_per_s=0.01, max_travel_m=1.0,
+                                  max_duration_s=1.5)
+    event = runner.execute(slow)
+    assert event.outcome is MotionOutcome.FAILED and "1.5 s" in event.reason
+    assert event.duration_s == pytest.approx(1.5, abs=0.05)
+    with pytest.raises(ValueError, match="threshold_n"):
+        ContactDetectionMotion(np.array([0, 0, 1.0]), threshold_n=0.0, speed_m_per_s=0.1, max_travel_m=1,
+                               max_duration_s=1)

@@ -1,0 +1,133 @@
+"""Pick, lower, slide-and-release: a real friction grasp that holds, and the paper's per-axis corner slide."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from cobot_fill.config import parse_scenario
+from cobot_fill.planning import MotionOutcome, PointToPointMotion, contact_motion_from_config
+from cobot_fill.task import CellRunner
+from cobot_fill.task.primitives import lower_to_surface, move_to, pick, slide_and_release, tcp_height_above_item_bottom
+
+
+def hand_rotation_for_box(runner: CellRunner, box_yaw: float = 0.0) -> np.ndarray:
+    """The hand pointing down with its finger axis along the box diagonal (clear of walls and
+    neighbours while an item slides)."""
+    return pin.exp3(np.array([0.0, 0.0, box_yaw - np.pi / 4])) @ runner.target.rotation
+
+
+def item_in_hand(world, name="item_0"):
+    tcp_p, tcp_r = world.tcp_pose()
+    item_p, item_r = world.body_pose(name)
+    return tcp_r.T @ (item_p - tcp_p), tcp_r.T @ item_r
+
+
+def pick_from_conveyor(runner: CellRunner):
+    world = runner.world
+    items = runner.config.scene.items
+    world.step(300)  # let the item settle on the belt
+    item_position, _ = world.body_pose("item_0")
+    result = pick(runner, item_position, hand_rotation_for_box(runner), item_width_m=items.diameter_m,
+                  item_height_m=items.height_m)
+    return result
+
+
+@pytest.fixture(scope="module")
+def held():
+    """A runner whose hand holds item_0, picked from the conveyor's pick station."""
+    config = parse_scenario({"scene": {"items": {"count": 2}}})
+    runner = CellRunner(config)
+    result = pick_from_conveyor(runner)
+    assert result.ok, result.cause
+    runner.pick_result = result
+    return runner
+
+
+def test_pick_from_the_conveyor_is_a_friction_grasp_that_lifts_the_item(held):
+    world = held.world
+    events = [(e.motion, e.outcome) for e in held.pick_result.events]
+    assert events == [("point_to_point", MotionOutcome.REACHED), ("pick_down", MotionOutcome.CONTACT),
+                      ("point_to_point", MotionOutcome.REACHED), ("point_to_point", MotionOutcome.REACHED)]
+    state = world.gripper.state()
+    assert state.is_grasped
+    assert state.width_m == pytest.approx(held.config.scene.items.diameter_m, abs=0.002)
+    item_z = world.body_pose("item_0")[0][2]
+    assert item_z > held.config.scene.conveyor.height_m + 0.1  # lifted off the belt
+    assert world.model.neq == 1  # only the finger coupling: no weld holds the item
+
+
+def test_the_item_stays_put_in_the_hand_through_a_fast_move_and_a_slide(held):
+    runner, world = held, held.world
+    offset0, rot0 = item_in_hand(world)
+    worst = [0.0, 0.0]
+
+    def watch():
+        offset, rot = item_in_hand(world)
+        worst[0] = max(worst[0], float(np.linalg.norm(offset - offset0)))
+        worst[1] = max(worst[1], float(np.linalg.norm(pin.log3(rot0.T @ rot))))
+
+    start = runner.controller.dynamics.tcp_position.copy()
+    goal = start + np.array([0.3, 0.0, 0.0])
+    speeds = []
+    event = runner.execute(PointToPointMotion(goal, runner.controller.dynamics.tcp_rotation.copy(),
+                                              runner.config.planning, max_speed_m_per_s=0.25),
+                           on_tick=lambda: (watch(), speeds.append(np.linalg.norm(
+                               runner.controller.dynamics.tcp_jacobian[:3] @ world.robot.read_state().dq))))
+    assert event.outcome is MotionOutcome.REACHED and event.travel_m == pytest.approx(0.3, abs=0.01)
+    assert max(speeds) == pytest.approx(0.25, rel=0.1)
+    assert worst[0] < 1e-3 and worst[1] < np.radians(2)
+
+    # Into the box, down onto its floor, then a 10 N slide along -x against the wall.
+    box_frame, box_rotation = world.site_pose("box_frame")
+    items = runner.config.scene.items
+    above = 0.05 + tcp_height_above_item_bottom(items.height_m, runner.config.gripper.grasp_depth_m)
+    start_b = np.array([0.10, 0.12, above])
+    move_to(runner, box_frame + box_rotation @ start_b)
+    lowered = lower_to_surface(runner)
+    assert lowered.ok, lowered.cause
+    offset0, rot0 = item_in_hand(world)
+    worst[:] = [0.0, 0.0]
+    motion = contact_motion_from_config(box_rotation @ [-1.0, 0.0, 0.0], runner.config.planning,
+                                        threshold_n=runner.config.planning.slide_threshold_n, adapt_stiffness=True)
+    event = runner.execute(motion, on_tick=watch)
+    assert event.outcome is MotionOutcome.CONTACT and event.contact_axes == ("x",)
+    assert worst[0] < 1e-3 and worst[1] < np.radians(2)
+    item_b = box_rotation.T @ (world.body_pose("item_0")[0] - box_frame)
+    assert item_b[0] == pytest.approx(items.diameter_m / 2, abs=0.002)  # against the x = 0 inner wall
+
+
+def test_diagonal_slide_into_the_corner_stops_on_both_axes_at_the_walls():
+    """The paper's iteration 1 and 6: the item put down at the diagonal start slides towards the corner;
+    each axis stops at its wall and the item ends in the corner."""
+    config = parse_scenario({"scene": {"items": {"count": 1}}})
+    runner = CellRunner(config)
+    assert pick_from_conveyor(runner).ok
+    world = runner.world
+    box_frame, box_rotation = world.site_pose("box_frame")
+    items = config.scene.items
+    above = 0.05 + tcp_height_above_item_bottom(items.height_m, config.gripper.grasp_depth_m)
+    start_b = np.array([0.09, 0.09, above])  # above the start subgrid's centre (D = 6)
+    move_to(runner, box_frame + box_rotation @ start_b)
+    assert lower_to_surface(runner).ok
+    u = box_rotation @ (np.array([-1.0, -1.0, 0.0]) / np.sqrt(2))
+    result = slide_and_release(runner, u)
+    assert result.ok, result.cause
+    slide = result.events[0]
+    assert slide.outcome is MotionOutcome.CONTACT
+    assert set(slide.contact_axes) == {"x", "y"}
+    runner.hold(0.3)
+    item_b = box_rotation.T @ (world.body_pose("item_0")[0] - world.site_pose("box_frame")[0])
+    np.testing.assert_allclose(item_b[:2], [0.03, 0.03], atol=0.003)
+    assert not world.gripper.state().is_grasped
+    assert world.tcp_pose()[0][2] > box_frame[2] + 0.12  # retreated
+
+
+def test_picking_where_there_is_no_item_fails_with_a_cause():
+    config = parse_scenario({"scene": {"items": {"count": 0}}})
+    runner = CellRunner(config)
+    result = pick(runner, np.array([0.45, -0.18, 0.03]), runner.target.rotation, item_width_m=0.06,
+                  item_height_m=0.06)
+    assert not result.ok
+    assert result.cause == "grasp failed"
