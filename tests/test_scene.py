@@ -11,7 +11,6 @@ from cobot_fill.config import parse_scenario
 from cobot_fill.planning import PointToPoint
 from cobot_fill.sim import World
 from cobot_fill.sim.scene import CAMERA_NAME, MARKER_GEOM, camera_intrinsics
-from cobot_fill.sim.world import ensure_headless_gl
 from cobot_fill.task import CellRunner
 
 
@@ -55,7 +54,6 @@ def test_items_are_the_configured_cylinders_and_one_waits_at_the_pick_station(co
 
 
 def test_top_camera_sees_the_marker_where_the_pinhole_model_puts_it(config):
-    ensure_headless_gl()
     world = World(config)
     cam = config.scene.camera
     renderer = mujoco.Renderer(world.model, cam.height_px, cam.width_px)

@@ -102,6 +102,24 @@ class PlanningConfig(StrictModel):
     """Stop each axis of a diagonal slide on its own contact and continue along the other (paper iter. 6)."""
 
 
+class PerceptionConfig(StrictModel):
+    """Perception from the top-down camera (paper 3.1, BRIEF section 6)."""
+
+    grid_resolution_m: Positive = 0.01
+    """Occupancy grid cell size [m] (the paper: 1 cm)."""
+    grid_frames: Annotated[int, Field(ge=1, le=60)] = 5
+    """Depth frames fused per grid request."""
+    p_hit: Annotated[float, Field(gt=0.5, lt=1, allow_inf_nan=False)] = 0.75
+    """Inverse sensor model: occupancy probability after one 'occupied' observation."""
+    p_miss: Annotated[float, Field(gt=0, lt=0.5, allow_inf_nan=False)] = 0.25
+    """... after one 'free' observation."""
+    log_odds_max: Positive = 3.0
+    """Clamp of the log-odds (|l| <= 3: p within [0.047, 0.953]), so a removed item reads free within
+    4 frames."""
+    marker_refine_with_depth: bool = True
+    """Refine the ArUco pose with the depth over the marker (distance and normal)."""
+
+
 class GripperConfig(StrictModel):
     """Franka Hand use."""
 
@@ -197,9 +215,9 @@ class ConveyorConfig(StrictModel):
     """Height of the belt surface above the bench [m]."""
     marker_dictionary: str = "DICT_4X4_50"
     marker_id: Annotated[int, Field(ge=0)] = 7
-    marker_size_m: Positive = 0.05
+    marker_size_m: Positive = 0.08
     """Side of the black marker square [m]."""
-    marker_offset_m: Finite = 0.10
+    marker_offset_m: Finite = 0.12
     """Marker centre ahead of the pick station along the belt's travel direction [m]."""
 
     @model_validator(mode="after")
@@ -209,6 +227,20 @@ class ConveyorConfig(StrictModel):
         if not hasattr(cv2.aruco, self.marker_dictionary):
             raise ValueError(f"marker_dictionary {self.marker_dictionary!r} is not an OpenCV ArUco dictionary")
         return self
+
+
+class CameraNoiseConfig(StrictModel):
+    """Noise of the simulated RGB-D camera (structured-light sensors like the paper's ASUS Xtion)."""
+
+    enabled: bool = True
+    depth_std_at_1m_m: NonNegative = 0.0015
+    """Standard deviation of the depth noise at 1 m [m]; it grows with z^2."""
+    missing_fraction: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)] = 0.01
+    """Fraction of depth pixels reported missing (0), at random."""
+    rgb_std: NonNegative = 2.0
+    """Standard deviation of the RGB noise [0-255 levels]."""
+    latency_frames: Annotated[int, Field(ge=0, le=10)] = 1
+    """A frame shows the scene this many frame periods before it is delivered."""
 
 
 class CameraConfig(StrictModel):
@@ -223,6 +255,7 @@ class CameraConfig(StrictModel):
     height_px: Annotated[int, Field(ge=16, le=4096)] = 480
     rate_hz: Positive = 30.0
     """Frame rate in sim time [Hz]."""
+    noise: CameraNoiseConfig = CameraNoiseConfig()
 
 
 class SceneConfig(StrictModel):
@@ -256,4 +289,5 @@ class ScenarioConfig(StrictModel):
     observer: ObserverConfig = ObserverConfig()
     planning: PlanningConfig = PlanningConfig()
     gripper: GripperConfig = GripperConfig()
+    perception: PerceptionConfig = PerceptionConfig()
     scene: SceneConfig = SceneConfig()

@@ -3,7 +3,8 @@ conveyor with its ArUco marker, box, items and the top-down RGB-D camera, all fr
 
 Frames: the robot base R is the world frame, z up, and the bench top is the plane z = 0. The box body
 sits at its outer-bottom centre; the site ``box_frame`` is B (inner floor corner, x along the long inner
-side). The conveyor body sits at the pick station on the bench, x along the belt's travel direction;
+side). The conveyor (a mocap body, so it can be moved) sits at the pick station on the bench, x along the
+belt's travel direction;
 the site ``pick_station`` is on the belt surface there. The camera ``top_camera`` looks straight down
 (MuJoCo cameras look along their -z with +y up in the image).
 """
@@ -104,7 +105,9 @@ def build_scene_spec(scene: SceneConfig) -> mujoco.MjSpec:
     tex.data = texture_rgb.tobytes()
     marker_mat = spec.add_material(name="aruco_mat")
     marker_mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "aruco_tex"
-    conveyor = world.add_body(name=CONVEYOR_BODY, pos=[conv.pick_x_m, conv.pick_y_m, 0.0], quat=yaw_quat(conv.yaw_rad))
+    # A mocap body: fixed for the physics, but its pose can be set while running (a moved conveyor).
+    conveyor = world.add_body(name=CONVEYOR_BODY, pos=[conv.pick_x_m, conv.pick_y_m, 0.0], quat=yaw_quat(conv.yaw_rad),
+                              mocap=True)
     downstream_end = 0.05
     _static_box(conveyor, "belt", (downstream_end - conv.length_m / 2, 0.0, conv.height_m / 2),
                 (conv.length_m / 2, conv.width_m / 2, conv.height_m / 2), (0.12, 0.12, 0.13, 1), friction=0.8)
@@ -147,7 +150,7 @@ def build_scene_spec(scene: SceneConfig) -> mujoco.MjSpec:
         body.add_freejoint(name=f"{ITEM_PREFIX}{k}_joint")
         geom = body.add_geom(name=f"{ITEM_PREFIX}{k}_geom", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                              size=[items.diameter_m / 2, items.height_m / 2, 0], mass=items.mass_kg,
-                             rgba=[0.55, 0.6, 0.68, 1], contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY,
+                             rgba=[0.42, 0.45, 0.5, 1], contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY,
                              condim=4, solref=[0.005, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0])
         geom.friction = [items.friction, 0.01, 0.0001]
 

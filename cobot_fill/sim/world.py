@@ -6,8 +6,7 @@ only; the controller and perception never read them.
 
 from __future__ import annotations
 
-import os
-import sys
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -16,6 +15,7 @@ from numpy.typing import NDArray
 from cobot_fill import franka
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.sim import scene as scene_mod
+from cobot_fill.sim.camera import SimCamera
 from cobot_fill.sim.exceptions import SimError
 from cobot_fill.sim.gripper import Gripper
 from cobot_fill.sim.robot import PandaInterface
@@ -23,10 +23,6 @@ from cobot_fill.sim.robot import PandaInterface
 TIMESTEP_S = 0.001
 
 
-def ensure_headless_gl() -> None:
-    """Use EGL for offscreen rendering when no display is present (call before creating a renderer)."""
-    if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
-        os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 class World:
@@ -35,9 +31,13 @@ class World:
     ``World(config)`` builds the cell from ``config.scene`` and resets it with ``config.seed``.
     """
 
-    def __init__(self, config: ScenarioConfig, *, seed: int | None = None) -> None:
+    def __init__(self, config: ScenarioConfig, *, seed: int | None = None,
+                 customize: Callable[[mujoco.MjSpec], None] | None = None) -> None:
+        """``customize`` may add to the cell's MjSpec before it is compiled (e.g. a test's obstacle)."""
         self.config = config
         self.spec = scene_mod.build_scene_spec(config.scene)
+        if customize is not None:
+            customize(self.spec)
         self.model = self.spec.compile()
         if abs(self.model.opt.timestep - TIMESTEP_S) > 1e-12:
             raise SimError(f"the model's timestep is {self.model.opt.timestep} s; the cell runs at exactly 1 kHz")
@@ -48,7 +48,9 @@ class World:
         self._arm_qpos = self.robot._qpos_idx
         self._finger_qpos = self.gripper._qpos
         self.rng = np.random.default_rng(config.seed if seed is None else seed)
+        self.camera: SimCamera | None = None
         self.reset(seed)
+        self.camera = SimCamera(self.model, self.data, config.scene.camera, self.rng)
 
     @property
     def time_s(self) -> float:
@@ -62,6 +64,8 @@ class World:
         """Back to the configured initial state; ``seed`` (default: the config's) seeds ``self.rng``, the
         one source of randomness of the simulation."""
         self.rng = np.random.default_rng(self.config.seed if seed is None else seed)
+        if self.camera is not None:
+            self.camera.rng = self.rng
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self._arm_qpos] = self.config.robot.initial_q_rad
         width = self.config.robot.initial_finger_width_m
@@ -72,12 +76,15 @@ class World:
         # gravity compensation); from here the controller's torque ramps under the rate limit.
         self.robot.reset(self.data.qfrc_bias[self.robot._dof_idx])
         mujoco.mj_forward(self.model, self.data)
+        if self.camera is not None:
+            self.camera.reset()
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics ticks of 1 ms (the hand's servo runs every tick)."""
         for _ in range(n):
             self.gripper.apply()
             mujoco.mj_step(self.model, self.data)
+            self.camera.on_step()
 
     # ----- ground truth (tests and metrics only) -----
 
@@ -93,6 +100,18 @@ class World:
 
     def tcp_pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return self.site_pose("tcp")
+
+    def set_free_body_pose(self, name: str, position, quat=(1.0, 0.0, 0.0, 0.0)) -> None:
+        """Put a free body (an item, the box) at a pose in R, at rest — for setting up scenes and
+        experiments, not during a run (it is a teleport)."""
+        body = self.model.body(name)
+        joint = body.jntadr[0]
+        if joint < 0 or self.model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_FREE:
+            raise SimError(f"{name!r} is not a free body")
+        qpos, dof = self.model.jnt_qposadr[joint], self.model.jnt_dofadr[joint]
+        self.data.qpos[qpos:qpos + 7] = [*position, *quat]
+        self.data.qvel[dof:dof + 6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
 
     def item_names(self) -> list[str]:
         return [f"{scene_mod.ITEM_PREFIX}{k}" for k in range(self.config.scene.items.count)]

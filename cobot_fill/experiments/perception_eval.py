@@ -1,0 +1,328 @@
+"""Perception accuracy against simulator ground truth, over seeded random scenes.
+
+Shared by ``tools/eval_perception.py`` (the report) and ``tests/test_perception.py`` (the thresholds).
+Ground truth is read here only to score; the detectors see frames and configuration, nothing else.
+In these scenes the robot is parked with its arm turned away (joint 1 at 2.5 rad) so that it does not
+hide the bench; occlusion by the arm is the task's business.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from cobot_fill.config import ScenarioConfig, parse_scenario
+from cobot_fill.perception import Perception
+from cobot_fill.sim import World
+from cobot_fill.sim.scene import yaw_quat
+
+PARKED_Q = (2.5, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
+
+
+def perception_config(*, noise: bool = True, items: int = 0, **scene) -> ScenarioConfig:
+    data = {"robot": {"initial_q_rad": list(PARKED_Q)},
+            "scene": {"items": {"count": items}, "camera": {"noise": {"enabled": noise}}, **scene}}
+    return parse_scenario(data)
+
+
+def fresh_frame(world: World):
+    """A frame of the scene as it is now (the camera's history is dropped first)."""
+    world.camera.reset()
+    return world.camera.capture()
+
+
+def frames_over_time(world: World, count: int):
+    """``count`` consecutive frames at the camera's rate; the physics runs in between."""
+    frames = []
+    ticks = int(round(world.camera.period_s / world.timestep_s))
+    for _ in range(count):
+        world.step(ticks)
+        frames.append(world.camera.capture())
+    return frames
+
+
+def rotation_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    return math.degrees(float(np.linalg.norm(pin.log3(a.T @ b))))
+
+
+# ----- conveyor (ArUco) -----
+
+@dataclass(frozen=True)
+class PoseErrors:
+    position_m: list[float]
+    angle_deg: list[float]
+    missed: int
+
+    @property
+    def max_position_m(self) -> float:
+        return max(self.position_m) if self.position_m else math.inf
+
+    @property
+    def max_angle_deg(self) -> float:
+        return max(self.angle_deg) if self.angle_deg else math.inf
+
+
+def move_conveyor(world: World, x: float, y: float, yaw: float) -> None:
+    mocap = world.model.body("conveyor").mocapid[0]
+    world.data.mocap_pos[mocap] = (x, y, 0.0)
+    world.data.mocap_quat[mocap] = yaw_quat(yaw)
+    mujoco.mj_forward(world.model, world.data)
+
+
+def eval_aruco(trials: int, seed: int, *, noise: bool = True) -> PoseErrors:
+    config = perception_config(noise=noise)
+    world, perception = World(config), Perception(config)
+    rng = np.random.default_rng(seed)
+    positions, angles, missed = [], [], 0
+    for _ in range(trials):
+        move_conveyor(world, rng.uniform(0.15, 0.6), rng.uniform(-0.5, -0.3), rng.uniform(-0.5, 0.5))
+        detection = perception.locate_conveyor(fresh_frame(world))
+        if detection is None:
+            missed += 1
+            continue
+        truth_p, truth_r = world.site_pose("pick_station")
+        positions.append(float(np.linalg.norm(detection.pick_in_robot[:3, 3] - truth_p)))
+        angles.append(rotation_angle_deg(detection.pick_in_robot[:3, :3], truth_r))
+    return PoseErrors(positions, angles, missed)
+
+
+def aruco_not_found_cases() -> dict[str, bool]:
+    """Whether the marker is (wrongly) found when an item covers it, and when it is out of view."""
+    config = perception_config(items=1)
+    world, perception = World(config), Perception(config)
+    marker = world.data.geom_xpos[world.model.geom("aruco_marker").id]
+    world.set_free_body_pose("item_0", [marker[0], marker[1], marker[2] + config.scene.items.height_m / 2 + 1e-3])
+    covered = perception.locate_conveyor(fresh_frame(world)) is not None
+    move_conveyor(world, 0.35, -0.78, 0.0)  # the bench edge, outside the camera's view
+    world.set_free_body_pose("item_0", [-0.5, 0.5, 0.05])
+    out_of_view = perception.locate_conveyor(fresh_frame(world)) is not None
+    return {"covered_found": covered, "out_of_view_found": out_of_view}
+
+
+# ----- box -----
+
+def canonical_truth(world: World, config: ScenarioConfig, detected_yaw: float) -> tuple[np.ndarray, float]:
+    """Ground-truth B origin and yaw, taking of the box's symmetric frames the one nearest the detection."""
+    box = config.scene.box
+    center, rotation = world.body_pose("box")
+    yaw = math.atan2(rotation[1, 0], rotation[0, 0])
+    period = math.pi / 2 if abs(box.inner_length_m - box.inner_width_m) < 1e-9 else math.pi
+    yaw += period * round((detected_yaw - yaw) / period)
+    c, s = math.cos(yaw), math.sin(yaw)
+    origin = center[:2] + np.array([[c, -s], [s, c]]) @ [-box.inner_length_m / 2, -box.inner_width_m / 2]
+    return origin, yaw
+
+
+def canonical_box(world: World, config: ScenarioConfig, detected_yaw: float) -> np.ndarray:
+    """The ground-truth T_B^R in the symmetric frame the detector chose."""
+    origin, yaw = canonical_truth(world, config, detected_yaw)
+    transform = np.eye(4)
+    c, s = math.cos(yaw), math.sin(yaw)
+    transform[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+    transform[:3, 3] = (origin[0], origin[1], world.site_pose("box_frame")[0][2])
+    return transform
+
+
+def eval_box(trials: int, seed: int, *, noise: bool = True) -> PoseErrors:
+    config = perception_config(noise=noise)
+    world, perception = World(config), Perception(config)
+    rng = np.random.default_rng(seed)
+    positions, angles, missed = [], [], 0
+    for _ in range(trials):
+        yaw = rng.uniform(-math.pi, math.pi)
+        world.set_free_body_pose("box", [rng.uniform(0.3, 0.7), rng.uniform(-0.1, 0.2), 0.0], yaw_quat(yaw))
+        detection = perception.box_detector.detect(fresh_frame(world))
+        if detection is None:
+            missed += 1
+            continue
+        origin, truth_yaw = canonical_truth(world, config, detection.yaw_rad)
+        positions.append(float(np.linalg.norm(detection.box_in_robot[:2, 3] - origin)))
+        angles.append(abs(math.degrees(detection.yaw_rad - truth_yaw)))
+    return PoseErrors(positions, angles, missed)
+
+
+def box_half_out_of_view_found() -> bool:
+    config = perception_config()
+    world, perception = World(config), Perception(config)
+    world.set_free_body_pose("box", [0.55, 0.47, 0.0])  # the camera sees up to y ~ 0.47 at the bench
+    return perception.box_detector.detect(fresh_frame(world)) is not None
+
+
+# ----- items in the box: arrangements -----
+
+def arrangement(config: ScenarioConfig, rng: np.random.Generator, count: int) -> list[tuple[float, float]]:
+    """Item centres in B: alternately a packed subset of the D-lattice (items touching each other and
+    the walls) and non-overlapping random places."""
+    box, d = config.scene.box, config.scene.items.diameter_m
+    cols, rows = int(box.inner_length_m // d), int(box.inner_width_m // d)
+    if rng.random() < 0.5:
+        slots = [(d / 2 + i * d, d / 2 + j * d) for j in range(rows) for i in range(cols)]
+        chosen = rng.choice(len(slots), size=min(count, len(slots)), replace=False)
+        return [slots[k] for k in chosen]
+    placed: list[tuple[float, float]] = []
+    for _ in range(2000):
+        if len(placed) == count:
+            break
+        p = (rng.uniform(d / 2, box.inner_length_m - d / 2), rng.uniform(d / 2, box.inner_width_m - d / 2))
+        if all(math.dist(p, q) >= d + 1e-3 for q in placed):
+            placed.append(p)
+    return placed
+
+
+def place_items(world: World, config: ScenarioConfig, centres_b, rng: np.random.Generator) -> None:
+    origin, rotation = world.site_pose("box_frame")
+    h = config.scene.items.height_m
+    for k, name in enumerate(world.item_names()):
+        if k < len(centres_b):
+            x, y = centres_b[k]
+            position = origin + rotation @ [x, y, h / 2 + 5e-4]
+        else:
+            position = [-0.6, -0.5 + 0.08 * k, h / 2 + 5e-4]  # parked on the bench, out of the box
+        world.set_free_body_pose(name, position, yaw_quat(rng.uniform(-math.pi, math.pi)))
+
+
+def truth_in_box(world: World, box_in_robot: np.ndarray) -> list[np.ndarray]:
+    """Item centres in a box frame (the detected one: of the box's symmetric frames, the detector
+    chose one, and the grid lives in it)."""
+    origin, rotation = box_in_robot[:3, 3], box_in_robot[:3, :3]
+    return [rotation.T @ (world.body_pose(name)[0] - origin) for name in world.item_names()]
+
+
+def truth_grid(world: World, config: ScenarioConfig, box_in_robot: np.ndarray, shape: tuple[int, int],
+               resolution: float) -> np.ndarray:
+    """Cells whose centre lies under an item inside the box."""
+    rows, cols = np.mgrid[0:shape[0], 0:shape[1]]
+    x, y = (cols + 0.5) * resolution, (rows + 0.5) * resolution
+    radius = config.scene.items.diameter_m / 2
+    box = config.scene.box
+    grid = np.zeros(shape, dtype=bool)
+    for p in truth_in_box(world, box_in_robot):
+        if 0 < p[0] < box.inner_length_m and 0 < p[1] < box.inner_width_m:
+            grid |= (x - p[0]) ** 2 + (y - p[1]) ** 2 < radius**2
+    return grid
+
+
+def random_box_world(seed: int, *, items: int = 12, customize: Callable | None = None):
+    rng = np.random.default_rng(seed)
+    config = perception_config(items=items, box={"yaw_rad": float(rng.uniform(-math.pi, math.pi)),
+                                                 "center_x_m": float(rng.uniform(0.4, 0.6)),
+                                                 "center_y_m": float(rng.uniform(0.0, 0.15))})
+    world = World(config, customize=customize)
+    return config, world, Perception(config), rng
+
+
+@dataclass(frozen=True)
+class GridScore:
+    correct_fraction: float
+    unknown_fraction: float
+    static: bool
+
+
+def eval_grid(seeds) -> list[GridScore]:
+    scores = []
+    for seed in seeds:
+        config, world, perception, rng = random_box_world(seed)
+        place_items(world, config, arrangement(config, rng, int(rng.integers(4, 13))), rng)
+        world.step(500)  # let teleported items settle
+        frames = frames_over_time(world, perception.frames_per_request)
+        box = perception.detect_box(frames[-1])
+        if box is None:
+            scores.append(GridScore(0.0, 1.0, False))
+            continue
+        update = perception.update_grid(frames, box)
+        p = perception.probabilities
+        truth = truth_grid(world, config, canonical_box(world, config, box.yaw_rad), p.shape,
+                           perception.grid.resolution)
+        scores.append(GridScore(float(((p > 0.5) == truth).mean()), float((p == 0.5).mean()), update.static))
+    return scores
+
+
+def grid_after_removal(seed: int) -> dict[str, float]:
+    """Fuse one request with the items in, take one item out of the box, fuse one more request: the
+    removed item's cells' probabilities before and after."""
+    config, world, perception, rng = random_box_world(seed, items=6)
+    place_items(world, config, arrangement(config, rng, 6), rng)
+    world.step(500)  # let teleported items settle
+    frames = frames_over_time(world, perception.frames_per_request)
+    box = perception.detect_box(frames[-1])
+    perception.update_grid(frames, box)
+    frame_b = canonical_box(world, config, box.yaw_rad)
+    truth_before = truth_grid(world, config, frame_b, perception.grid.shape, perception.grid.resolution)
+    world.set_free_body_pose("item_0", [-0.6, 0.4, config.scene.items.height_m / 2])
+    truth_after = truth_grid(world, config, frame_b, perception.grid.shape, perception.grid.resolution)
+    removed = truth_before & ~truth_after
+    before = perception.probabilities[removed].copy()
+    frames = frames_over_time(world, perception.frames_per_request + config.scene.camera.noise.latency_frames)
+    perception.update_grid(frames[-perception.frames_per_request:], perception.detect_box(frames[-1]))
+    after = perception.probabilities[removed]
+    return {"cells": int(removed.sum()), "min_before": float(before.min()), "max_after": float(after.max())}
+
+
+def add_test_arm(spec: mujoco.MjSpec) -> None:
+    """A capsule 'forearm' on a mocap body, parked far away until a test moves it."""
+    arm = spec.worldbody.add_body(name="test_arm", mocap=True, pos=[-2.0, -2.0, 1.0])
+    arm.add_geom(name="test_arm_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[-0.15, 0, 0, 0.15, 0, 0],
+                 size=[0.04, 0, 0], rgba=[0.85, 0.65, 0.55, 1], contype=0, conaffinity=0)
+
+
+def grid_with_arm(seed: int) -> dict[str, float | bool]:
+    """A capsule arm held 12 cm above the box floor: the request is not static and the cells under
+    the arm do not become occupied."""
+    config, world, perception, rng = random_box_world(seed, items=4, customize=add_test_arm)
+    place_items(world, config, arrangement(config, rng, 4), rng)
+    world.step(500)  # let teleported items settle
+    box = perception.detect_box(frames_over_time(world, 1)[-1])
+    origin, rotation = world.site_pose("box_frame")
+    box_cfg = config.scene.box
+    arm = world.model.body("test_arm").mocapid[0]
+    world.data.mocap_pos[arm] = origin + rotation @ [box_cfg.inner_length_m / 2, box_cfg.inner_width_m / 2, 0.12]
+    world.data.mocap_quat[arm] = yaw_quat(float(rng.uniform(-math.pi, math.pi)))
+    mujoco.mj_forward(world.model, world.data)
+    frames = frames_over_time(world, perception.frames_per_request + 1)[1:]
+    update = perception.update_grid(frames, box)
+    truth = truth_grid(world, config, canonical_box(world, config, box.yaw_rad), perception.grid.shape,
+                       perception.grid.resolution)
+    free_under_arm = update.transient & ~truth
+    return {"static": update.static, "transient_cells": int(update.transient.sum()),
+            "max_p_free_cells_under_arm": float(perception.probabilities[free_under_arm].max())
+            if free_under_arm.any() else 0.0}
+
+
+@dataclass(frozen=True)
+class ItemScore:
+    found: int
+    expected: int
+    false_positives: int
+    max_error_m: float
+
+
+def eval_items(seeds) -> list[ItemScore]:
+    scores = []
+    for seed in seeds:
+        config, world, perception, rng = random_box_world(seed)
+        centres = arrangement(config, rng, int(rng.integers(4, 13)))
+        place_items(world, config, centres, rng)
+        world.step(500)  # let teleported items settle
+        frame = frames_over_time(world, 1)[-1]
+        box = perception.detect_box(frame)
+        if box is None:
+            scores.append(ItemScore(0, len(centres), 0, math.inf))
+            continue
+        truth = [p[:2] for p in truth_in_box(world, canonical_box(world, config, box.yaw_rad))][:len(centres)]
+        detections = perception.detect_items(frame, box)
+        errors, matched, false_positives = [], set(), 0
+        for item in detections:
+            distances = [math.dist(item.center_xy, t) for t in truth]
+            k = int(np.argmin(distances))
+            if distances[k] < config.scene.items.diameter_m / 2 and k not in matched:
+                matched.add(k)
+                errors.append(distances[k])
+            else:
+                false_positives += 1
+        scores.append(ItemScore(len(matched), len(truth), false_positives, max(errors) if errors else math.inf))
+    return scores

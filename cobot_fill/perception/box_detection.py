@@ -1,0 +1,163 @@
+"""Box detection (paper 3.1): the box's pose from the depth cloud, by its geometry (no markers).
+
+1. Pass-through filter on the height above the bench: keep the points of the walls' rim, a band of
+   +-5 mm (3 sigma of the depth noise at the rim) around the known wall-top height (the floor, the tops
+   of the contents and anything tall — the arm, a hand — fall out; the few pixels of item sides in the
+   band are outliers of the fit).
+2. Segmentation: connected components of those pixels in the image (after a small closing).
+3. Per cluster: the centre and principal axes by PCA of its xy points, refined by a robust (Huber)
+   least-squares fit of the rim's rectangle (known size) to the points, so a partly occluded rim does
+   not bias the centre.
+4. Four candidate outer corners from the known box size; a positive detection only when rim points lie
+   near every corner and every corner is inside the image (a box half out of view is no detection).
+5. B: at the inner floor corner, x along the long inner side. The rectangle's 180 degree symmetry is
+   resolved consistently: yaw in (-pi/2, pi/2] (x pointing away from the robot), or, given the previous
+   detection, the choice closest to it, so the corner does not jump between frames.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+from cobot_fill.perception.camera import RGBDFrame
+
+
+@dataclass(frozen=True)
+class BoxDetection:
+    """T_B^R (4x4), the box's centre (x, y) and yaw in R, the outer corners (4 x 2) [m], the number of rim
+    points and the RMS distance of the rim's inlier points to the fitted rectangle [m]."""
+
+    box_in_robot: NDArray[np.float64]
+    center_xy: tuple[float, float]
+    yaw_rad: float
+    corners_xy: NDArray[np.float64]
+    rim_points: int
+    fit_rms_m: float
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+class BoxDetector:
+    """Finds a box of known size standing on the bench (z = 0 of R)."""
+
+    def __init__(self, *, inner_length_m: float, inner_width_m: float, wall_thickness_m: float,
+                 wall_height_m: float, floor_thickness_m: float, bench_height_m: float = 0.0,
+                 band_below_m: float = 0.005, band_above_m: float = 0.005, corner_radius_m: float = 0.015,
+                 min_corner_points: int = 3, max_points: int = 800) -> None:
+        self.length = inner_length_m
+        self.width = inner_width_m
+        self.wall = wall_thickness_m
+        self.floor = floor_thickness_m
+        self.top_z = bench_height_m + floor_thickness_m + wall_height_m
+        self.bench_z = bench_height_m
+        self.band = (self.top_z - band_below_m, self.top_z + band_above_m)
+        self.corner_radius = corner_radius_m
+        self.min_corner_points = min_corner_points
+        self.max_points = max_points
+        self._symmetry = math.pi / 2 if abs(inner_length_m - inner_width_m) < 1e-9 else math.pi
+        self._rng = np.random.default_rng(0)  # subsampling only; fixed for determinism
+
+    def detect(self, frame: RGBDFrame, previous: BoxDetection | None = None) -> BoxDetection | None:
+        """The box in ``frame``, or None when no cluster has the box's shape."""
+        camera = frame.camera
+        z = camera.height_image(frame.depth)
+        with np.errstate(invalid="ignore"):
+            band = (z > self.band[0]) & (z < self.band[1])
+        mask = cv2.morphologyEx(band.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        band_xy = camera.deproject(frame.depth, band)[:, :2]
+        band_labels = labels[band & (frame.depth > 0)]
+        best: BoxDetection | None = None
+        for label in range(1, count):
+            if stats[label, cv2.CC_STAT_AREA] < 50:
+                continue
+            xy = band_xy[band_labels == label]
+            detection = self._fit_cluster(xy, frame, previous)
+            if detection is not None and (best is None or detection.rim_points > best.rim_points):
+                best = detection
+        return best
+
+    def _fit_cluster(self, xy: NDArray[np.float64], frame: RGBDFrame,
+                     previous: BoxDetection | None) -> BoxDetection | None:
+        a, b = self.length / 2 + self.wall / 2, self.width / 2 + self.wall / 2  # rim centre line
+        outer_a, outer_b = self.length / 2 + self.wall, self.width / 2 + self.wall
+        if xy.shape[0] < 100:
+            return None
+        center = xy.mean(axis=0)
+        eigenvalues, eigenvectors = np.linalg.eigh(np.cov((xy - center).T))
+        major = eigenvectors[:, int(np.argmax(eigenvalues))]
+        yaw0 = math.atan2(major[1], major[0])
+        # Cheap shape gate before the fit: the cluster's extents along its axes must be the box's.
+        along = (xy - center) @ eigenvectors
+        extents = np.sort(np.ptp(along, axis=0))
+        expected = np.sort([2 * outer_a, 2 * outer_b])
+        if np.any(extents > 1.3 * expected + 0.03) or np.any(extents < 0.6 * expected):
+            return None
+        sample = xy if xy.shape[0] <= self.max_points else xy[self._rng.choice(xy.shape[0], self.max_points,
+                                                                               replace=False)]
+
+        def residuals(params: NDArray[np.float64]) -> NDArray[np.float64]:
+            cx, cy, yaw = params
+            c, s = math.cos(yaw), math.sin(yaw)
+            dx, dy = sample[:, 0] - cx, sample[:, 1] - cy
+            qx, qy = np.abs(c * dx + s * dy), np.abs(-s * dx + c * dy)
+            outside = np.hypot(np.maximum(qx - a, 0.0), np.maximum(qy - b, 0.0))
+            inside = np.minimum(a - qx, b - qy)
+            return np.where((qx > a) | (qy > b), outside, inside)
+
+        best_fit = None
+        # PCA's major axis is the long side; a nearly square rim also tries the other axis.
+        starts = (yaw0,) if eigenvalues.max() > 1.15 * eigenvalues.min() else (yaw0, yaw0 + math.pi / 2)
+        for yaw_start in starts:
+            fit = least_squares(residuals, np.array([center[0], center[1], yaw_start]), loss="huber", f_scale=0.004,
+                                x_scale=np.array([0.01, 0.01, 0.05]), max_nfev=60)
+            if best_fit is None or fit.cost < best_fit.cost:
+                best_fit = fit
+        cx, cy, yaw = best_fit.x
+        yaw = self._canonical_yaw(yaw, previous)
+        rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+        corners = np.array([[outer_a, outer_b], [-outer_a, outer_b], [-outer_a, -outer_b], [outer_a, -outer_b]])
+        corners = corners @ rotation.T + [cx, cy]
+        # Positive detection: rim points near every candidate corner, and every corner in the image.
+        for corner in corners:
+            if np.count_nonzero(np.hypot(*(xy - corner).T) < self.corner_radius) < self.min_corner_points:
+                return None
+        pixels = frame.camera.project(np.column_stack([corners, np.full(4, self.top_z)]))
+        camera = frame.camera
+        if not np.all(np.isfinite(pixels)) or np.any(pixels < 2) or np.any(pixels[:, 0] > camera.width_px - 3) or \
+                np.any(pixels[:, 1] > camera.height_px - 3):
+            return None
+        # Robust acceptance: most points lie on the fitted rim (item sides that fall in the height band
+        # are outliers), and those that do fit it tightly.
+        residual = np.abs(residuals(best_fit.x))
+        inliers = residual < 0.006
+        if inliers.mean() < 0.5:
+            return None
+        rms = float(np.sqrt(np.mean(residual[inliers] ** 2)))
+        if rms > 0.004:
+            return None
+        box_in_robot = np.eye(4)
+        box_in_robot[:3, :3] = np.array([[rotation[0, 0], rotation[0, 1], 0.0], [rotation[1, 0], rotation[1, 1], 0.0],
+                                         [0.0, 0.0, 1.0]])
+        origin = np.array([cx, cy]) + rotation @ [-self.length / 2, -self.width / 2]
+        box_in_robot[:3, 3] = (origin[0], origin[1], self.bench_z + self.floor)
+        return BoxDetection(box_in_robot, (float(cx), float(cy)), float(yaw), corners, int(xy.shape[0]), rms)
+
+    def _canonical_yaw(self, yaw: float, previous: BoxDetection | None) -> float:
+        period = self._symmetry
+        if previous is not None:
+            k = round((previous.yaw_rad - yaw) / period)
+            return _wrap(yaw + k * period)
+        # yaw in (-period/2, period/2]
+        yaw = yaw - period * math.floor((yaw + period / 2) / period)
+        if yaw <= -period / 2 + 1e-12:
+            yaw += period
+        return yaw

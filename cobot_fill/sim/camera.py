@@ -1,0 +1,137 @@
+"""The simulated top-down RGB-D camera: renders RGB and metric depth headless (EGL) on request.
+
+The camera runs at ``rate_hz`` in sim time: the World calls :meth:`SimCamera.on_step` every tick, and at
+each frame slot the camera stores the scene's state (positions only: a copy of qpos/mocap, a few
+microseconds). Rendering happens only when a consumer calls :meth:`SimCamera.capture`, from the stored
+state of the slot ``latency_frames`` before the current one, in a separate MjData; the noise model
+(depth noise growing with z^2, missing pixels, RGB noise) then draws from the World's seeded generator.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import mujoco
+import numpy as np
+
+from cobot_fill.config.models import CameraConfig
+from cobot_fill.perception.camera import CameraModel, RGBDFrame
+from cobot_fill.sim.exceptions import SimError
+from cobot_fill.sim.scene import CAMERA_NAME
+
+
+class SimCamera:
+    """Renders frames of the camera ``name`` of a World's model."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, config: CameraConfig, rng: np.random.Generator,
+                 *, name: str = CAMERA_NAME) -> None:
+        self.model = model
+        self.data = data
+        self.config = config
+        self.rng = rng
+        self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
+        if self.camera_id < 0:
+            raise SimError(f"no camera named {name!r}")
+        self.name = name
+        self.period_s = 1.0 / config.rate_hz
+        self._render_data = mujoco.MjData(model)
+        self._renderer: mujoco.Renderer | None = None
+        self._snapshots: deque[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = deque(
+            maxlen=config.noise.latency_frames + 2)
+        self._cache: tuple[int, RGBDFrame] | None = None
+        self.renders = 0
+        """Frames rendered so far (a render is the expensive part)."""
+        self.camera_model = self._camera_model()
+        """Intrinsics from fovy and resolution, extrinsics T_C^R from the (fixed) camera's pose."""
+        self.reset()
+
+    def _camera_model(self) -> CameraModel:
+        rd = self._render_data
+        rd.qpos[:] = self.data.qpos
+        mujoco.mj_kinematics(self.model, rd)
+        mujoco.mj_camlight(self.model, rd)
+        cam_to_robot = np.eye(4)
+        cam_to_robot[:3, :3] = rd.cam_xmat[self.camera_id].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0])
+        cam_to_robot[:3, 3] = rd.cam_xpos[self.camera_id]
+        c = self.config
+        return CameraModel.from_fovy(float(self.model.cam_fovy[self.camera_id]), c.width_px, c.height_px, cam_to_robot)
+
+    def _slot(self, time_s: float) -> int:
+        return int(math.floor(time_s / self.period_s + 1e-9))
+
+    def reset(self) -> None:
+        """Forget stored states and frames (the World was reset)."""
+        self._snapshots.clear()
+        self._cache = None
+        self._next_slot_time = -1.0
+        self.on_step()
+
+    def on_step(self) -> None:
+        """Store the state at a frame slot boundary (called by the World after every physics step)."""
+        if self.data.time < self._next_slot_time:
+            return
+        slot = self._slot(self.data.time)
+        self._next_slot_time = (slot + 1) * self.period_s - 1e-9
+        self._snapshots.append((slot, self.data.qpos.copy(), self.data.mocap_pos.copy(), self.data.mocap_quat.copy()))
+
+    def capture(self) -> RGBDFrame:
+        """The frame delivered now: the scene of ``latency_frames`` slots ago, rendered and noised.
+
+        Asking again within the same frame period returns the same frame without rendering.
+        """
+        slot = self._slot(self.data.time) - self.config.noise.latency_frames
+        if self._cache is not None and self._cache[0] == slot:
+            return self._cache[1]
+        snapshot = next((s for s in reversed(self._snapshots) if s[0] <= slot), self._snapshots[0])
+        _, qpos, mocap_pos, mocap_quat = snapshot
+        rd = self._render_data
+        rd.qpos[:] = qpos
+        rd.mocap_pos[:] = mocap_pos
+        rd.mocap_quat[:] = mocap_quat
+        rd.time = snapshot[0] * self.period_s
+        mujoco.mj_kinematics(self.model, rd)
+        mujoco.mj_camlight(self.model, rd)
+        rgb, depth = self._render(rd)
+        rgb, depth = self._add_noise(rgb, depth)
+        frame = RGBDFrame(rgb, depth, float(rd.time), self.camera_model)
+        self._cache = (slot, frame)
+        self.renders += 1
+        return frame
+
+    def _render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        if self._renderer is None:
+            try:
+                self._renderer = mujoco.Renderer(self.model, self.config.height_px, self.config.width_px)
+            except mujoco.FatalError as error:
+                raise SimError(
+                    f"cannot create an OpenGL context for rendering ({error}); without a display, set "
+                    "MUJOCO_GL=egl before mujoco is imported (importing cobot_fill first does it)") from error
+        renderer = self._renderer
+        renderer.disable_depth_rendering()
+        renderer.update_scene(data, self.camera_id)
+        rgb = renderer.render().copy()
+        renderer.enable_depth_rendering()
+        renderer.update_scene(data, self.camera_id)
+        depth = renderer.render().astype(np.float32)
+        renderer.disable_depth_rendering()
+        return rgb, depth
+
+    def _add_noise(self, rgb: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        noise = self.config.noise
+        if not noise.enabled:
+            return rgb, depth
+        rng = self.rng
+        if noise.depth_std_at_1m_m > 0:
+            depth = depth + (noise.depth_std_at_1m_m * depth * depth * rng.standard_normal(depth.shape)).astype(
+                np.float32)
+        if noise.missing_fraction > 0:
+            depth = np.where(rng.random(depth.shape) < noise.missing_fraction, np.float32(0.0), depth)
+        if noise.rgb_std > 0:
+            rgb = np.clip(rgb + rng.normal(0.0, noise.rgb_std, rgb.shape), 0, 255).astype(np.uint8)
+        return rgb, depth.astype(np.float32)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,164 @@
+"""Perception from the simulated camera, scored against simulator ground truth (tests may read it)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cobot_fill.experiments import perception_eval as ev
+from cobot_fill.perception import CameraModel
+from cobot_fill.perception.occupancy import belief
+from cobot_fill.sim import World
+
+# ----- camera -----
+
+def test_deprojected_bench_is_flat_and_projection_inverts_it():
+    world = World(ev.perception_config(noise=False))
+    frame = ev.fresh_frame(world)
+    heights = frame.camera.height_image(frame.depth)
+    # The bench fills most of the view; its points deproject to z = 0 within a millimetre.
+    assert (np.abs(heights) < 1e-3).mean() > 0.5
+    assert np.abs(np.median(heights)) < 1e-4
+    rng = np.random.default_rng(0)
+    points = rng.uniform([0.1, -0.3, 0.0], [0.8, 0.3, 0.2], size=(50, 3))
+    pixels = frame.camera.project(points)
+    depth = (points - frame.camera.camera_in_robot[:3, 3]) @ frame.camera.camera_in_robot[:3, :3][:, 2]
+    rays = np.column_stack([(pixels - frame.camera.intrinsics[:2, 2]) / frame.camera.intrinsics[0, 0],
+                            np.ones(len(points))])
+    back = (rays * depth[:, None]) @ frame.camera.camera_in_robot[:3, :3].T + frame.camera.camera_in_robot[:3, 3]
+    np.testing.assert_allclose(back, points, atol=1e-9)
+
+
+def test_intrinsics_from_fovy():
+    camera = CameraModel.from_fovy(55.0, 640, 480, np.eye(4))
+    assert camera.intrinsics[1, 1] == pytest.approx(240 / math.tan(math.radians(27.5)))
+    assert tuple(camera.intrinsics[:2, 2]) == (319.5, 239.5)
+
+
+def test_frames_render_on_request_at_the_frame_rate_with_latency():
+    config = ev.perception_config(items=1)
+    world = World(config)
+    camera = world.camera
+    assert camera.renders == 0  # nothing rendered until asked
+    world.set_free_body_pose("item_0", [0.45, -0.18, 0.03])
+    world.step(200)
+    first = camera.capture()
+    again = camera.capture()
+    world.step(10)  # same 33 ms frame period
+    assert camera.capture() is first is again and camera.renders == 1
+    period = camera.period_s
+    latency = config.scene.camera.noise.latency_frames
+    assert first.time_s == pytest.approx((math.floor(world.time_s / period) - latency) * period, abs=1e-9)
+    # Latency: an item that moves now is seen moved only `latency` frames later.
+    world.set_free_body_pose("item_0", [0.45, -0.05, 0.03])
+    world.step(int(round(period / world.timestep_s)))
+    stale = camera.capture()
+    world.step(int(round(period / world.timestep_s)) * latency)
+    fresh = camera.capture()
+
+    def item_visible_at(frame, xy):
+        u, v = frame.camera.project(np.array([[*xy, 0.06]]))[0]
+        return frame.camera.height_image(frame.depth)[int(v), int(u)] > 0.04
+
+    assert item_visible_at(stale, (0.45, -0.18)) and not item_visible_at(stale, (0.45, -0.05))
+    assert item_visible_at(fresh, (0.45, -0.05))
+
+
+def test_noise_model_statistics():
+    """Against a noise-free render of the same scene: missing pixels at the configured rate, depth error
+    with standard deviation k z^2, RGB error with the configured standard deviation."""
+    config = ev.perception_config(noise=True)
+    noisy = ev.fresh_frame(World(config))
+    clean = ev.fresh_frame(World(ev.perception_config(noise=False)))
+    noise = config.scene.camera.noise
+    missing = noisy.depth == 0
+    assert missing.mean() == pytest.approx(noise.missing_fraction, abs=0.003)
+    valid = ~missing & (clean.depth > 0)
+    normalized = (noisy.depth[valid] - clean.depth[valid]) / clean.depth[valid] ** 2
+    assert np.std(normalized) == pytest.approx(noise.depth_std_at_1m_m, rel=0.05)
+    assert abs(np.mean(normalized)) < 0.05 * noise.depth_std_at_1m_m
+    rgb_error = noisy.rgb.astype(float) - clean.rgb.astype(float)
+    assert np.std(rgb_error) == pytest.approx(noise.rgb_std, rel=0.15)
+
+
+# ----- conveyor, box -----
+
+@pytest.mark.parametrize("noise", [False, True])
+def test_aruco_pick_pose_within_3_mm_and_2_degrees(noise):
+    errors = ev.eval_aruco(20, seed=10 + noise, noise=noise)
+    assert errors.missed == 0
+    assert errors.max_position_m <= 0.003
+    assert errors.max_angle_deg <= 2.0
+
+
+def test_aruco_not_found_is_a_result():
+    cases = ev.aruco_not_found_cases()
+    assert cases == {"covered_found": False, "out_of_view_found": False}
+
+
+@pytest.mark.parametrize("noise", [False, True])
+def test_box_pose_within_5_mm_and_1_degree(noise):
+    errors = ev.eval_box(20, seed=20 + noise, noise=noise)
+    assert errors.missed == 0
+    assert errors.max_position_m <= 0.005
+    assert errors.max_angle_deg <= 1.0
+
+
+def test_box_half_out_of_view_is_no_detection():
+    assert not ev.box_half_out_of_view_found()
+
+
+def test_box_corner_stays_put_across_frames_near_the_symmetry():
+    """With the box's long side near the y axis (yaw ~ 90 deg, where yaw and yaw - 180 deg are equally
+    canonical), the previous detection keeps the choice of corner from frame to frame."""
+    config = ev.perception_config()
+    world = World(config)
+    perception = ev.Perception(config)
+    yaws = []
+    for yaw in np.radians([88.0, 90.5, 91.5, 89.5, 92.0]):
+        world.set_free_body_pose("box", [0.5, 0.05, 0.0], ev.yaw_quat(float(yaw)))
+        detection = perception.detect_box(ev.fresh_frame(world))
+        assert detection is not None
+        yaws.append(detection.yaw_rad)
+    assert np.ptp(np.unwrap(yaws)) < np.radians(6)
+    assert -math.pi / 2 < yaws[0] <= math.pi / 2
+
+
+# ----- occupancy grid -----
+
+def test_belief_is_the_corrected_equation_3():
+    assert belief(np.array([0.0]))[0] == 0.5
+    assert belief(np.array([3.0]))[0] == pytest.approx(1 / (1 + math.exp(-3.0)))
+    assert belief(np.array([-3.0]))[0] == pytest.approx(1 - 1 / (1 + math.exp(-3.0)))
+
+
+def test_grid_matches_the_items_footprint():
+    scores = ev.eval_grid(range(20))
+    assert min(s.correct_fraction for s in scores) >= 0.95
+    assert all(s.static for s in scores)
+
+
+def test_a_removed_item_reads_free_within_one_request():
+    result = ev.grid_after_removal(seed=3)
+    assert result["cells"] > 15
+    assert result["min_before"] > 0.8
+    assert result["max_after"] < 0.2
+
+
+def test_an_arm_above_the_box_is_transient_and_not_occupied():
+    result = ev.grid_with_arm(seed=4)
+    assert not result["static"]
+    assert result["transient_cells"] > 50
+    assert result["max_p_free_cells_under_arm"] <= 0.5
+
+
+# ----- items -----
+
+def test_every_item_found_within_5_mm_and_no_false_positives():
+    scores = ev.eval_items(range(20))
+    assert all(s.found == s.expected for s in scores)
+    assert sum(s.false_positives for s in scores) == 0
+    assert max(s.max_error_m for s in scores) <= 0.005
+    assert sum(s.expected for s in scores) > 100

@@ -1,0 +1,79 @@
+#!/usr/bin/env python3
+"""Perception accuracy over a seeded set of scenes, against simulator ground truth.
+
+    python tools/eval_perception.py [--json] [--trials 40] [--seed 0]
+
+Prints: the ArUco pick pose error (position, angle) over random conveyor poses; the box pose error over
+random box poses, with and without camera noise; the occupancy grid's fraction of correct cells over
+random arrangements (and the fraction never observed); the removed-item and arm cases; item detection
+(found / expected, false positives, centre error) over random arrangements.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from cobot_fill.experiments import perception_eval as ev
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--trials", type=int, default=40)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    n, seed = args.trials, args.seed
+    start = time.perf_counter()
+    result: dict = {}
+    for noise in (False, True):
+        key = "noise" if noise else "no_noise"
+        aruco = ev.eval_aruco(n, seed, noise=noise)
+        box = ev.eval_box(n, seed + 1, noise=noise)
+        result[f"aruco_{key}"] = {"max_position_mm": 1e3 * aruco.max_position_m,
+                                  "mean_position_mm": 1e3 * float(np.mean(aruco.position_m)),
+                                  "max_angle_deg": aruco.max_angle_deg, "missed": aruco.missed, "trials": n}
+        result[f"box_{key}"] = {"max_position_mm": 1e3 * box.max_position_m,
+                                "mean_position_mm": 1e3 * float(np.mean(box.position_m)),
+                                "max_angle_deg": box.max_angle_deg, "missed": box.missed, "trials": n}
+    result["aruco_not_found_cases"] = ev.aruco_not_found_cases()
+    result["box_half_out_of_view_found"] = ev.box_half_out_of_view_found()
+    grid = ev.eval_grid(range(seed, seed + n))
+    result["grid"] = {"min_correct": min(g.correct_fraction for g in grid),
+                      "mean_correct": float(np.mean([g.correct_fraction for g in grid])),
+                      "mean_unobserved": float(np.mean([g.unknown_fraction for g in grid])),
+                      "all_static": all(g.static for g in grid), "scenes": n}
+    result["grid_removal"] = ev.grid_after_removal(seed)
+    result["grid_arm"] = ev.grid_with_arm(seed)
+    items = ev.eval_items(range(seed, seed + n))
+    result["items"] = {"found": sum(s.found for s in items), "expected": sum(s.expected for s in items),
+                       "false_positives": sum(s.false_positives for s in items),
+                       "max_error_mm": 1e3 * max(s.max_error_m for s in items), "scenes": n}
+    result["wall_time_s"] = time.perf_counter() - start
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return
+    print(f"perception accuracy, {n} scenes per case (seed {seed}), {result['wall_time_s']:.0f} s")
+    for key in ("no_noise", "noise"):
+        a, b = result[f"aruco_{key}"], result[f"box_{key}"]
+        print(f"  {key:>8}  ArUco pick pose: max {a['max_position_mm']:.2f} mm (mean {a['mean_position_mm']:.2f}),"
+              f" {a['max_angle_deg']:.2f} deg, missed {a['missed']}   (targets 3 mm, 2 deg)")
+        print(f"  {key:>8}  box pose:        max {b['max_position_mm']:.2f} mm (mean {b['mean_position_mm']:.2f}),"
+              f" {b['max_angle_deg']:.2f} deg, missed {b['missed']}   (targets 5 mm, 1 deg)")
+    print(f"  marker found when covered / out of view: {result['aruco_not_found_cases']}")
+    print(f"  box found when half out of view: {result['box_half_out_of_view_found']}")
+    g = result["grid"]
+    print(f"  occupancy grid: correct cells min {100 * g['min_correct']:.1f} %, mean {100 * g['mean_correct']:.1f} %,"
+          f" never observed {100 * g['mean_unobserved']:.1f} %, all static {g['all_static']}  (target 95 %)")
+    print(f"  removed item: p {result['grid_removal']['min_before']:.2f} -> {result['grid_removal']['max_after']:.2f}"
+          f" within one request;  arm above the box: {result['grid_arm']}")
+    i = result["items"]
+    print(f"  items: {i['found']}/{i['expected']} found, {i['false_positives']} false positives, max centre error"
+          f" {i['max_error_mm']:.2f} mm  (target 5 mm)")
+
+
+if __name__ == "__main__":
+    main()
