@@ -68,10 +68,7 @@ class PoseErrors:
 
 
 def move_conveyor(world: World, x: float, y: float, yaw: float) -> None:
-    mocap = world.model.body("conveyor").mocapid[0]
-    world.data.mocap_pos[mocap] = (x, y, 0.0)
-    world.data.mocap_quat[mocap] = yaw_quat(yaw)
-    mujoco.mj_forward(world.model, world.data)
+    world.move_static_body("conveyor", (x, y, 0.0), yaw_quat(yaw))
 
 
 def eval_aruco(trials: int, seed: int, *, noise: bool = True) -> PoseErrors:

@@ -49,13 +49,23 @@ class SimCamera:
     def _camera_model(self) -> CameraModel:
         rd = self._render_data
         rd.qpos[:] = self.data.qpos
-        mujoco.mj_kinematics(self.model, rd)
-        mujoco.mj_camlight(self.model, rd)
+        self._kinematics(rd)
         cam_to_robot = np.eye(4)
         cam_to_robot[:3, :3] = rd.cam_xmat[self.camera_id].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0])
         cam_to_robot[:3, 3] = rd.cam_xpos[self.camera_id]
         c = self.config
         return CameraModel.from_fovy(float(self.model.cam_fovy[self.camera_id]), c.width_px, c.height_px, cam_to_robot)
+
+    def _kinematics(self, data: mujoco.MjData) -> None:
+        """Poses of everything to render, static bodies included (island sleeping would skip them)."""
+        model = self.model
+        flags = model.opt.enableflags
+        model.opt.enableflags = flags & ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        try:
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_camlight(model, data)
+        finally:
+            model.opt.enableflags = flags
 
     def _slot(self, time_s: float) -> int:
         return int(math.floor(time_s / self.period_s + 1e-9))
@@ -90,8 +100,7 @@ class SimCamera:
         rd.mocap_pos[:] = mocap_pos
         rd.mocap_quat[:] = mocap_quat
         rd.time = snapshot[0] * self.period_s
-        mujoco.mj_kinematics(self.model, rd)
-        mujoco.mj_camlight(self.model, rd)
+        self._kinematics(rd)
         rgb, depth = self._render(rd)
         rgb, depth = self._add_noise(rgb, depth)
         frame = RGBDFrame(rgb, depth, float(rd.time), self.camera_model)

@@ -3,8 +3,8 @@ conveyor with its ArUco marker, box, items and the top-down RGB-D camera, all fr
 
 Frames: the robot base R is the world frame, z up, and the bench top is the plane z = 0. The box body
 sits at its outer-bottom centre; the site ``box_frame`` is B (inner floor corner, x along the long inner
-side). The conveyor (a mocap body, so it can be moved) sits at the pick station on the bench, x along the
-belt's travel direction;
+side). The conveyor body (static; ``World.move_static_body`` relocates it) sits at the pick station on the
+bench, x along the belt's travel direction;
 the site ``pick_station`` is on the belt surface there. The camera ``top_camera`` looks straight down
 (MuJoCo cameras look along their -z with +y up in the image).
 """
@@ -105,9 +105,7 @@ def build_scene_spec(scene: SceneConfig) -> mujoco.MjSpec:
     tex.data = texture_rgb.tobytes()
     marker_mat = spec.add_material(name="aruco_mat")
     marker_mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "aruco_tex"
-    # A mocap body: fixed for the physics, but its pose can be set while running (a moved conveyor).
-    conveyor = world.add_body(name=CONVEYOR_BODY, pos=[conv.pick_x_m, conv.pick_y_m, 0.0], quat=yaw_quat(conv.yaw_rad),
-                              mocap=True)
+    conveyor = world.add_body(name=CONVEYOR_BODY, pos=[conv.pick_x_m, conv.pick_y_m, 0.0], quat=yaw_quat(conv.yaw_rad))
     downstream_end = 0.05
     _static_box(conveyor, "belt", (downstream_end - conv.length_m / 2, 0.0, conv.height_m / 2),
                 (conv.length_m / 2, conv.width_m / 2, conv.height_m / 2), (0.12, 0.12, 0.13, 1), friction=0.8)

@@ -23,6 +23,17 @@ from cobot_fill.sim.robot import PandaInterface
 TIMESTEP_S = 0.001
 
 
+def forward_all(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """``mj_forward`` with island sleeping off for the call, so that static and sleeping bodies' poses
+    are recomputed too (after their model poses or qpos were set directly)."""
+    flags = model.opt.enableflags
+    model.opt.enableflags = flags & ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    try:
+        mujoco.mj_forward(model, data)
+    finally:
+        model.opt.enableflags = flags
+
+
 
 
 class World:
@@ -111,7 +122,16 @@ class World:
         qpos, dof = self.model.jnt_qposadr[joint], self.model.jnt_dofadr[joint]
         self.data.qpos[qpos:qpos + 7] = [*position, *quat]
         self.data.qvel[dof:dof + 6] = 0.0
-        mujoco.mj_forward(self.model, self.data)
+        forward_all(self.model, self.data)
+
+    def move_static_body(self, name: str, position, quat=(1.0, 0.0, 0.0, 0.0)) -> None:
+        """Relocate a body welded to the world (the conveyor) — scene set-up, not physics."""
+        body = self.model.body(name)
+        if body.jntnum[0] != 0 or body.mocapid[0] >= 0:
+            raise SimError(f"{name!r} is not a static body")
+        self.model.body_pos[body.id] = position
+        self.model.body_quat[body.id] = quat
+        forward_all(self.model, self.data)
 
     def item_names(self) -> list[str]:
         return [f"{scene_mod.ITEM_PREFIX}{k}" for k in range(self.config.scene.items.count)]
