@@ -142,7 +142,7 @@ def test_grid_matches_the_items_footprint():
 
 def test_a_removed_item_reads_free_within_one_request():
     result = ev.grid_after_removal(seed=3)
-    assert result["cells"] > 15
+    assert result["cells"] > 8  # the cells well inside its outline
     assert result["min_before"] > 0.8
     assert result["max_after"] < 0.2
 

@@ -135,6 +135,49 @@ class GripperConfig(StrictModel):
     the box diagonal) while the item slides."""
 
 
+class StrategyConfig(StrictModel):
+    """Items placing strategy (paper Alg. 1) as the task uses it."""
+
+    goal_policy: Literal["scan", "contact"] = "scan"
+    """``scan``: the paper's first empty subgrid; ``contact``: the most enclosed empty subgrid."""
+    start_offset_m: Positive | None = None
+    """Start further than one subgrid from the goal, up to this distance, when space allows [m]."""
+    clear_sweep: bool = True
+    """Prefer starts whose slide to the goal crosses no occupied cell (beyond the paper: its weights
+    can choose a diagonal start past a neighbour, which the slide then shoves). ``false``: the paper's
+    exact choice."""
+
+
+class TaskConfig(StrictModel):
+    """The box-filling task (FSM, BRIEF section 8)."""
+
+    max_retries: Annotated[int, Field(ge=0, le=20)] = 3
+    """Retries of a failed step (marker not found, box not found, grasp failed, contact never found)
+    before the FSM gives up on it."""
+    retry_wait_s: Positive = 0.5
+    """Hold between retries [s]."""
+    item_wait_s: Positive = 20.0
+    """How long to wait for the conveyor to bring an item before the run ends [s]."""
+    static_wait_s: Positive = 0.5
+    """Hold before perceiving again when the scene was not static [s]."""
+    static_timeout_s: Positive = 60.0
+    """Give up waiting for a static scene after this long [s]."""
+    box_full_wait_s: Positive = 2.0
+    """Hold before looking again while the box is full [s]."""
+    box_full_timeout_s: NonNegative = 0.0
+    """Keep waiting for space this long before the run ends [s] (0: a full box ends the run)."""
+    clearance_m: Positive = 0.03
+    """Height of a held item's bottom above the other items' tops on the way to the start [m]."""
+    start_clearance_m: NonNegative = 0.004
+    """Put an item down this far off the occupied cells around the start subgrid [m] (beyond the paper:
+    absorbs millimetres of perception and grasp error that would land it on a neighbour's rim)."""
+    placement_tolerance_m: NonNegative = 0.01
+    """A placement ends 'outside the goal subgrid' when the item stops further than half a subgrid plus
+    this from the goal's centre along an axis [m]."""
+    max_items: Annotated[int, Field(ge=0)] | None = None
+    """Stop after placing this many items (None: until the box is full or no item comes)."""
+
+
 class RobotConfig(StrictModel):
     """The simulated Panda."""
 
@@ -167,8 +210,8 @@ class BenchConfig(StrictModel):
 class BoxConfig(StrictModel):
     """The open box to fill; B is at its inner floor corner, x along the long inner side."""
 
-    inner_length_m: Positive = 0.30
-    inner_width_m: Positive = 0.24
+    inner_length_m: Positive = 0.305
+    inner_width_m: Positive = 0.245
     wall_height_m: Positive = 0.04
     """Height of the walls above the inner floor [m]. Lower than the items, so that the fingers, which
     hold an item by its top, pass over the walls when the item slides against them."""
@@ -219,6 +262,8 @@ class ConveyorConfig(StrictModel):
     """Side of the black marker square [m]."""
     marker_offset_m: Finite = 0.12
     """Marker centre ahead of the pick station along the belt's travel direction [m]."""
+    speed_m_per_s: Positive = 0.15
+    """Belt speed carrying an item from the belt's upstream end to the pick station [m/s]."""
 
     @model_validator(mode="after")
     def _known_dictionary(self) -> ConveyorConfig:
@@ -290,4 +335,6 @@ class ScenarioConfig(StrictModel):
     planning: PlanningConfig = PlanningConfig()
     gripper: GripperConfig = GripperConfig()
     perception: PerceptionConfig = PerceptionConfig()
+    strategy: StrategyConfig = StrategyConfig()
+    task: TaskConfig = TaskConfig()
     scene: SceneConfig = SceneConfig()

@@ -74,6 +74,7 @@ def move_conveyor(world: World, x: float, y: float, yaw: float) -> None:
 def eval_aruco(trials: int, seed: int, *, noise: bool = True) -> PoseErrors:
     config = perception_config(noise=noise)
     world, perception = World(config), Perception(config)
+    world.conveyor.enabled = False
     rng = np.random.default_rng(seed)
     positions, angles, missed = [], [], 0
     for _ in range(trials):
@@ -92,6 +93,7 @@ def aruco_not_found_cases() -> dict[str, bool]:
     """Whether the marker is (wrongly) found when an item covers it, and when it is out of view."""
     config = perception_config(items=1)
     world, perception = World(config), Perception(config)
+    world.conveyor.enabled = False
     marker = world.data.geom_xpos[world.model.geom("aruco_marker").id]
     world.set_free_body_pose("item_0", [marker[0], marker[1], marker[2] + config.scene.items.height_m / 2 + 1e-3])
     covered = perception.locate_conveyor(fresh_frame(world)) is not None
@@ -191,11 +193,11 @@ def truth_in_box(world: World, box_in_robot: np.ndarray) -> list[np.ndarray]:
 
 
 def truth_grid(world: World, config: ScenarioConfig, box_in_robot: np.ndarray, shape: tuple[int, int],
-               resolution: float) -> np.ndarray:
-    """Cells whose centre lies under an item inside the box."""
+               resolution: float, *, inset_m: float = 0.0) -> np.ndarray:
+    """Cells whose centre lies under an item inside the box (at least ``inset_m`` inside its outline)."""
     rows, cols = np.mgrid[0:shape[0], 0:shape[1]]
     x, y = (cols + 0.5) * resolution, (rows + 0.5) * resolution
-    radius = config.scene.items.diameter_m / 2
+    radius = config.scene.items.diameter_m / 2 - inset_m
     box = config.scene.box
     grid = np.zeros(shape, dtype=bool)
     for p in truth_in_box(world, box_in_robot):
@@ -210,6 +212,7 @@ def random_box_world(seed: int, *, items: int = 12, customize: Callable | None =
                                                  "center_x_m": float(rng.uniform(0.4, 0.6)),
                                                  "center_y_m": float(rng.uniform(0.0, 0.15))})
     world = World(config, customize=customize)
+    world.conveyor.enabled = False  # the scene is arranged by hand
     return config, world, Perception(config), rng
 
 
@@ -249,9 +252,11 @@ def grid_after_removal(seed: int) -> dict[str, float]:
     box = perception.detect_box(frames[-1])
     perception.update_grid(frames, box)
     frame_b = canonical_box(world, config, box.yaw_rad)
-    truth_before = truth_grid(world, config, frame_b, perception.grid.shape, perception.grid.resolution)
+    # The removed item's cells: those well inside its outline (the outline's cells are ambiguous).
+    inset = perception.grid.resolution
+    truth_before = truth_grid(world, config, frame_b, perception.grid.shape, perception.grid.resolution, inset_m=inset)
     world.set_free_body_pose("item_0", [-0.6, 0.4, config.scene.items.height_m / 2])
-    truth_after = truth_grid(world, config, frame_b, perception.grid.shape, perception.grid.resolution)
+    truth_after = truth_grid(world, config, frame_b, perception.grid.shape, perception.grid.resolution, inset_m=0.0)
     removed = truth_before & ~truth_after
     before = perception.probabilities[removed].copy()
     frames = frames_over_time(world, perception.frames_per_request + config.scene.camera.noise.latency_frames)

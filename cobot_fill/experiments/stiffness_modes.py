@@ -55,6 +55,7 @@ def run_trial(mode: str, seed: int, *, misalignment_m: float | None = None) -> T
     })
     runner = CellRunner(config, seed=seed)
     world = runner.world
+    world.conveyor.enabled = False  # the scene is arranged by hand
     box_origin, box_rotation = world.site_pose("box_frame")
     length = config.scene.box.inner_length_m
     h = config.scene.items.height_m

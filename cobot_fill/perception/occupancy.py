@@ -86,7 +86,12 @@ class OccupancyGrid:
         self.log_odds[:] = 0.0
 
     def votes(self, frame: RGBDFrame, box_in_robot: NDArray[np.float64]) -> tuple[NDArray[np.int64], ...]:
-        """Per-cell counts (floor, content, side, high) of one frame's pixels, each (rows, cols)."""
+        """Per-cell counts (floor, content, side, high, clear) of one frame's pixels, each (rows, cols).
+
+        *clear* counts, at the point where a pixel's ray crosses the plane of the items' tops, the rays
+        that go on below that plane before they hit a surface: no item top is where they cross. It sees
+        past the items' sides into the floor they hide from the camera.
+        """
         camera = frame.camera
         # Only the pixels of the box's image region: project the inner floor's corners (at the floor and
         # above it) and take their bounding rectangle.
@@ -94,16 +99,22 @@ class OccupancyGrid:
                             for z in (0.0, self.transient_height)]).T
         pixels = camera.project((box_in_robot @ corners)[:3].T)
         if not np.all(np.isfinite(pixels)):
-            return tuple(np.zeros(self.shape, dtype=np.int64) for _ in range(4))
+            return tuple(np.zeros(self.shape, dtype=np.int64) for _ in range(5))
         u0, v0 = np.maximum(np.floor(pixels.min(axis=0)).astype(int), 0)
         u1 = min(int(np.ceil(pixels[:, 0].max())) + 1, camera.width_px)
         v1 = min(int(np.ceil(pixels[:, 1].max())) + 1, camera.height_px)
         depth = frame.depth[v0:v1, u0:u1]
         valid = depth > 0
-        rays = camera.rays[v0:v1, u0:u1][valid] * depth[valid][:, None]
         # C -> B in one affine map: p_B = R_B^T R_C p_C + R_B^T (t_C - t_B).
         box_from_camera = np.linalg.inv(box_in_robot) @ camera.camera_in_robot
-        local = rays @ box_from_camera[:3, :3].T + box_from_camera[:3, 3]
+        directions = camera.rays[v0:v1, u0:u1][valid] @ box_from_camera[:3, :3].T
+        measured = depth[valid]
+        origin = box_from_camera[:3, 3]
+        local = directions * measured[:, None] + origin
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_plane = (self.content_height - origin[2]) / directions[:, 2]
+        crossing = directions * t_plane[:, None] + origin
+        passes_plane = (t_plane > 0) & (measured > t_plane + 0.004)
         x, y, z = local[:, 0], local[:, 1], local[:, 2]
         m = self.wall_margin
         inside = (x > m) & (x < self.length - m) & (y > m) & (y < self.width - m)
@@ -118,7 +129,12 @@ class OccupancyGrid:
         side = ~(high | content | floor)
         counts = [np.bincount(flat[mask], minlength=size).reshape(self.rows, self.cols)
                   for mask in (floor, content, side, high)]
-        return counts[0], counts[1], counts[2], counts[3]
+        cx, cy = crossing[passes_plane, 0], crossing[passes_plane, 1]
+        inside_c = (cx > m) & (cx < self.length - m) & (cy > m) & (cy < self.width - m)
+        clear_flat = (np.minimum((cy[inside_c] / self.resolution).astype(np.int64), self.rows - 1) * self.cols
+                      + np.minimum((cx[inside_c] / self.resolution).astype(np.int64), self.cols - 1))
+        clear = np.bincount(clear_flat, minlength=size).reshape(self.rows, self.cols)
+        return counts[0], counts[1], counts[2], counts[3], clear
 
     def pixels_per_cell(self, frame: RGBDFrame, box_in_robot: NDArray[np.float64], height_m: float) -> float:
         """How many pixels one cell spans at ``height_m`` above the floor (at the box's centre)."""
@@ -136,13 +152,16 @@ class OccupancyGrid:
         hits = np.zeros(self.shape)
         misses = np.zeros(self.shape)
         for frame in frames:
-            floor, content, side, high = self.votes(frame, box_in_robot)
+            floor, content, side, high, clear = self.votes(frame, box_in_robot)
             transient |= high >= self.min_votes
             top_pixels = self.pixels_per_cell(frame, box_in_robot, self.content_height)
             floor_pixels = self.pixels_per_cell(frame, box_in_robot, 0.0)
             coverage = np.minimum(content / top_pixels, 1.0)
             occupied = coverage >= 0.5
             observed = occupied | ((floor + content + side) >= max(self.min_votes, 0.5 * floor_pixels))
+            # A cell the camera cannot see the floor of (behind an item's side) is still free when the
+            # rays across it pass the items' top plane: no item top stands there.
+            observed |= clear >= max(self.min_votes, 0.5 * top_pixels)
             fractions.append(np.where(observed, coverage, np.nan))
             hits += occupied
             misses += observed & ~occupied

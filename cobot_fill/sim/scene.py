@@ -51,22 +51,18 @@ def _static_box(parent: mujoco.MjsBody, name: str, pos, half, rgba, material: st
 
 
 def item_rest_positions(scene: SceneConfig) -> list[tuple[float, float, float]]:
-    """Initial item centres in R: queued on the belt from the pick station upstream, then a staging grid
-    on the bench behind the robot for those that do not fit on the belt."""
+    """Initial item centres in R: the first waits at the pick station; the others wait in the feeder, a
+    staging grid on the bench behind the robot (out of the camera's view), from where the conveyor
+    (:class:`cobot_fill.sim.conveyor.Conveyor`) brings them one at a time."""
     conv, items = scene.conveyor, scene.items
     pitch = items.diameter_m + ITEM_SPACING_M
-    on_belt = max(0, int((conv.length_m - 0.05) // pitch))
-    c, s = math.cos(conv.yaw_rad), math.sin(conv.yaw_rad)
     positions = []
     for k in range(items.count):
-        if k < on_belt:
-            along = -k * pitch
-            positions.append((conv.pick_x_m + c * along, conv.pick_y_m + s * along,
-                              conv.height_m + items.height_m / 2 + 1e-4))
+        if k == 0:
+            positions.append((conv.pick_x_m, conv.pick_y_m, conv.height_m + items.height_m / 2 + 1e-4))
         else:
-            j = k - on_belt
-            row, col = divmod(j, 5)
-            positions.append((-0.35 - row * pitch, -0.2 + col * pitch, items.height_m / 2 + 1e-4))
+            row, col = divmod(k - 1, 6)
+            positions.append((-0.40 - row * pitch, -0.25 + col * pitch, items.height_m / 2 + 1e-4))
     return positions
 
 

@@ -16,6 +16,7 @@ from cobot_fill import franka
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.sim import scene as scene_mod
 from cobot_fill.sim.camera import SimCamera
+from cobot_fill.sim.conveyor import Conveyor
 from cobot_fill.sim.exceptions import SimError
 from cobot_fill.sim.gripper import Gripper
 from cobot_fill.sim.robot import PandaInterface
@@ -56,6 +57,7 @@ class World:
         self.robot = PandaInterface(self.model, self.data,
                                     torque_rate_limit_nm_per_s=config.controller.torque_rate_limit_nm_per_s)
         self.gripper = Gripper(self.model, self.data)
+        self.conveyor = Conveyor(self.model, self.data, config.scene)
         self._arm_qpos = self.robot._qpos_idx
         self._finger_qpos = self.gripper._qpos
         self.rng = np.random.default_rng(config.seed if seed is None else seed)
@@ -82,6 +84,7 @@ class World:
         width = self.config.robot.initial_finger_width_m
         self.data.qpos[self._finger_qpos] = 0.5 * width
         self.gripper.reset(width)
+        self.conveyor.reset()
         mujoco.mj_forward(self.model, self.data)
         # Power-up with brakes released: the arm starts holding itself against gravity (a real Panda's
         # gravity compensation); from here the controller's torque ramps under the rate limit.
@@ -92,8 +95,10 @@ class World:
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics ticks of 1 ms (the hand's servo runs every tick)."""
+        dt = self.model.opt.timestep
         for _ in range(n):
             self.gripper.apply()
+            self.conveyor.step(dt)
             mujoco.mj_step(self.model, self.data)
             self.camera.on_step()
 

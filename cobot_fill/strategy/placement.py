@@ -20,6 +20,8 @@ Beyond the paper (selectable; the defaults are the paper's behaviour):
 - ``goal_policy="contact"``: among all empty goal subgrids, the one with the most blocked ring cells
   (occupied, or outside the grid: walls) wins, ties by scan order: a deepest-bottom-left-fill style score
   that packs tighter than the first empty subgrid in scan order.
+- ``clear_sweep``: prefer starts from which the item reaches the goal without crossing occupied cells
+  (the paper's weights can pick a diagonal start past a neighbour, and the slide then shoves it).
 - ``start_offset_m``: the start may be further than one D from the goal, up to this distance between
   the centres, when the start subgrid and every subgrid on the way to the adjacent position are empty; this is
   the paper's human-inspired safety margin (0.05 m with eyes open, 0.16 m blindfolded) made a function
@@ -165,13 +167,16 @@ def _ring_weight(padded: NDArray[np.float64], r: int, c: int, size: int) -> floa
 
 def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_size: float, *,
                    free_below: float = 0.2, goal_policy: GoalPolicy | str = GoalPolicy.SCAN,
-                   start_offset_m: float | None = None) -> Placement | None:
+                   start_offset_m: float | None = None, clear_sweep: bool = False) -> Placement | None:
     """Alg. 1 (BRIEF section 7): the goal and start subgrids for an item of size ``item_size`` [m].
 
     ``probabilities``: occupancy probabilities (rows along the box's y, columns along its x);
     ``resolution`` [m/cell]; ``item_size``: diameter of a circular item or side of a square one [m].
     Returns None when no D x D subgrid is empty (the box is full). ``goal_policy`` and
-    ``start_offset_m`` select the behaviours beyond the paper (see the module docstring).
+    ``start_offset_m`` select the behaviours beyond the paper (see the module docstring);
+    ``clear_sweep`` keeps only start candidates from which the item's square, moved cell by cell to the
+    goal, crosses no occupied cell (a diagonal start past a neighbour would push it), falling back to the
+    paper's candidates when none is clear.
     """
     grid, size = validate_grid(probabilities, resolution, item_size, free_below)
     policy = GoalPolicy(goal_policy)
@@ -191,6 +196,7 @@ def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_s
         start_offset_m = check_positive(start_offset_m, "start_offset_m")
     padded = np.pad(grid, 1, constant_values=1.0)
     best: tuple[float, tuple[int, int]] | None = None
+    best_clear: tuple[float, tuple[int, int]] | None = None
     for dr, dc in BORDER_ORDER:
         max_offset = size
         if start_offset_m is not None:  # Euclidean start-goal distance -> cells along this direction
@@ -201,6 +207,11 @@ def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_s
         weight = _ring_weight(padded, start[0], start[1], size)
         if best is None or weight < best[0]:
             best = (weight, start)
+        if clear_sweep and all(empty[r + dr * k, c + dc * k] for k in range(1, size)) and (
+                best_clear is None or weight < best_clear[0]):
+            best_clear = (weight, start)
+    if best_clear is not None:
+        best = best_clear
     return _make_placement((r, c), (r, c) if best is None else best[1], size, resolution)
 
 

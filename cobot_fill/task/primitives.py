@@ -70,6 +70,7 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
     result.events.append(move_to(runner, above, rotation))
     if not runner.wait_until(lambda: gripper.width_m > item_width_m + 0.01, cfg.gripper.timeout_s):
         return result.fail("gripper did not open")
+    runner.hold(SETTLE_BEFORE_CONTACT_S)
     down = contact_motion_from_config(_down(), cfg.planning, threshold_n=cfg.planning.down_threshold_n,
                                       name="pick_down", max_travel_m=approach_height_m + item_height_m + 0.08)
     event = runner.execute(down)
@@ -95,10 +96,15 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
     return result
 
 
+#: Hold this long before a contact-detection motion, so the force bias is sampled at rest [s].
+SETTLE_BEFORE_CONTACT_S = 0.25
+
+
 def lower_to_surface(runner: CellRunner, *, max_travel_m: float | None = None) -> PrimitiveResult:
     """Contact-detection down until what the hand holds (or the fingertips) touches a surface."""
     result = PrimitiveResult("lower_to_surface")
     cfg = runner.config.planning
+    runner.hold(SETTLE_BEFORE_CONTACT_S)
     event = runner.execute(contact_motion_from_config(_down(), cfg, threshold_n=cfg.down_threshold_n,
                                                       name="lower", max_travel_m=max_travel_m))
     result.events.append(event)
@@ -114,6 +120,7 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     result = PrimitiveResult("slide_and_release")
     cfg = runner.config
     if direction is not None:
+        runner.hold(SETTLE_BEFORE_CONTACT_S)
         slide = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
                                            threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
                                            name="slide", max_travel_m=max_travel_m)
@@ -121,6 +128,15 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
         result.events.append(event)
         if event.outcome is not MotionOutcome.CONTACT:
             result.fail(f"contact never found: {event.reason}")
+        elif len(event.contact_axes) > 1:
+            # Beyond the paper: an axis stops for good on its first contact, even when that obstacle was
+            # only passing (a neighbour's side during a diagonal slide). A second pass along u, from
+            # rest, lets a freed axis go on to its real contact; axes still pressing stop at once.
+            again = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
+                                               threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
+                                               name="slide_again", max_travel_m=max_travel_m)
+            runner.hold(SETTLE_BEFORE_CONTACT_S)
+            result.events.append(runner.execute(again))
     gripper = runner.world.gripper
     gripper.release(cfg.gripper.speed_m_per_s)
     runner.wait_until(lambda: gripper.width_m > gripper.state().width_m - 1 and not gripper.state().is_grasped

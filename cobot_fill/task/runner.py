@@ -45,6 +45,8 @@ class CellRunner:
         gc.collect()
         gc.freeze()
         self._stiffness_direction: NDArray[np.float64] | None = None
+        self.tick_hooks: list[Callable[[], None]] = []
+        """Called after every tick (metrics, scripted events); keep them cheap."""
         self.controller_time_s = 0.0
         """Wall time spent in the controller (read state -> torque), summed over ticks [s]."""
         self.ticks = 0
@@ -60,6 +62,8 @@ class CellRunner:
         applied = self.world.robot.command_torque(tau)
         self.world.step()
         self.ticks += 1
+        for hook in self.tick_hooks:
+            hook()
         return applied
 
     def run(self, target_at: Callable[[float], CartesianTarget], duration_s: float, *,

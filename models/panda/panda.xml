@@ -34,7 +34,9 @@
   Choices of ours (no published source; the Pinocchio side reads the same values from this file):
   joint armature (reflected rotor inertia) 0.1 kg m^2 on j1-4 and 0.05 on j5-7, viscous joint damping
   0.5 N m s/rad on j1-4 and 0.2 on j5-7, finger mass 0.015 kg each (subtracted from the hand's 0.73 kg),
-  and the collision geometry: capsules around the links, boxes for the hand and fingers. Robot geoms
+  and the collision geometry: capsules around the links, boxes for the hand and fingers. The fingers are
+  thin custom plates (5 mm x 20 mm x 55 mm), like the paper's modified fingers: with Franka's 17 mm thick
+  pads, a held item's fingers hit its neighbours when it is slid against them. Robot geoms
   collide with the world but not with each other (contype 2 / conaffinity 1).
 -->
 <mujoco model="panda">
@@ -112,16 +114,16 @@
                             rgba="0.92 0.92 0.95 1"/>
                       <site name="tcp" pos="0 0 0.1034" size="0.005" rgba="0 1 0 1"/>
                       <body name="left_finger" pos="0 0 0.0584">
-                        <inertial pos="0 0.0085 0.0275" mass="0.015" diaginertia="4e-6 4e-6 1e-6"/>
+                        <inertial pos="0 0.0025 0.0275" mass="0.015" diaginertia="4e-6 4e-6 1e-6"/>
                         <joint name="finger_joint1" class="finger" axis="0 1 0"/>
-                        <geom name="left_finger_col" class="finger" pos="0 0.0085 0.0275"
-                              size="0.011 0.0085 0.0275"/>
+                        <geom name="left_finger_col" class="finger" pos="0 0.0025 0.0275"
+                              size="0.010 0.0025 0.0275"/>
                       </body>
                       <body name="right_finger" pos="0 0 0.0584">
-                        <inertial pos="0 -0.0085 0.0275" mass="0.015" diaginertia="4e-6 4e-6 1e-6"/>
+                        <inertial pos="0 -0.0025 0.0275" mass="0.015" diaginertia="4e-6 4e-6 1e-6"/>
                         <joint name="finger_joint2" class="finger" axis="0 -1 0"/>
-                        <geom name="right_finger_col" class="finger" pos="0 -0.0085 0.0275"
-                              size="0.011 0.0085 0.0275"/>
+                        <geom name="right_finger_col" class="finger" pos="0 -0.0025 0.0275"
+                              size="0.010 0.0025 0.0275"/>
                       </body>
                     </body>
                   </body>

@@ -1,0 +1,113 @@
+"""The conveyor: brings items one at a time to the pick station and stops them there.
+
+Items wait in a feeder (a staging area behind the robot, out of the camera's view). When the pick
+station is free — the item brought last has been taken more than ``clearance`` away — the next item is
+put on the belt's upstream end and carried along the belt at ``speed_m_per_s`` (the belt drives it
+kinematically: its velocity is the belt's) until it reaches the pick station, where it stops and waits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from cobot_fill.config.models import SceneConfig
+from cobot_fill.sim.scene import ITEM_PREFIX, PICK_SITE
+
+#: The feeder's staging area lies behind the robot, at x below this [m] (see scene.item_rest_positions).
+FEEDER_MAX_X = -0.3
+
+
+class Conveyor:
+    """The feeding logic, run every physics tick by the World (:meth:`step`)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scene: SceneConfig,
+                 *, clearance_m: float = 0.08) -> None:
+        self.model = model
+        self.data = data
+        self.config = scene.conveyor
+        self.items = scene.items
+        self.clearance = clearance_m
+        names = [f"{ITEM_PREFIX}{k}" for k in range(scene.items.count)]
+        self._joints = [model.body(n).jntadr[0] for n in names]
+        self._qpos = [int(model.jnt_qposadr[j]) for j in self._joints]
+        self._dof = [int(model.jnt_dofadr[j]) for j in self._joints]
+        self.site_id = model.site(PICK_SITE).id
+        self.reset()
+
+    def reset(self) -> None:
+        self.enabled = True
+        """Feeding on; set False for scenes arranged by hand (experiments, evaluations)."""
+        self.next_index = 1 if self.items.count > 0 else 0
+        self.current: int | None = 0 if self.items.count > 0 else None
+        """The item brought last (at or on its way to the pick station)."""
+        self.moving = False
+        self.delivered = 1 if self.items.count > 0 else 0
+
+    @property
+    def remaining(self) -> int:
+        """Items still in the feeder."""
+        return self.items.count - self.next_index
+
+    def item_waiting(self) -> bool:
+        """The pick station's presence sensor (a light barrier): an item stands there, at rest."""
+        if self.current is None or self.moving:
+            return False
+        q = self._qpos[self.current]
+        return math.dist(self.data.qpos[q:q + 2], self.data.site_xpos[self.site_id][:2]) < 0.02
+
+    def _direction(self) -> np.ndarray:
+        c, s = math.cos(self.config.yaw_rad), math.sin(self.config.yaw_rad)
+        return np.array([c, s, 0.0])
+
+    def station(self) -> np.ndarray:
+        return self.data.site_xpos[self.site_id].copy()
+
+    def _in_feeder(self, index: int) -> bool:
+        q = self._qpos[index]
+        return float(self.data.qpos[q]) < FEEDER_MAX_X
+
+    def step(self, dt: float) -> None:
+        if not self.enabled:
+            return
+        data = self.data
+        station = self.data.site_xpos[self.site_id]
+        if self.current is not None:
+            q = self._qpos[self.current]
+            position = data.qpos[q:q + 3]
+            if self.moving:
+                direction = self._station_direction()
+                remaining = float((station - position) @ direction)
+                dof = self._dof[self.current]
+                if remaining <= 0.0005:
+                    self.moving = False
+                    data.qvel[dof:dof + 6] = 0.0
+                else:
+                    speed = min(self.config.speed_m_per_s, remaining / dt)
+                    data.qvel[dof:dof + 3] = speed * direction
+                    data.qvel[dof + 3:dof + 6] = 0.0
+                return
+            if math.dist(position[:2], station[:2]) < self.clearance:
+                return  # still waiting at the station
+            self.current = None
+        # The next item still in the feeder (an item moved elsewhere by hand is skipped).
+        while self.next_index < self.items.count and not self._in_feeder(self.next_index):
+            self.next_index += 1
+        if self.next_index >= self.items.count:
+            return
+        # Put it on the belt's upstream end.
+        index = self.next_index
+        self.next_index += 1
+        self.delivered += 1
+        start = station - (self.config.length_m - 0.1) * self._station_direction()
+        start[2] = station[2] + self.items.height_m / 2 + 1e-4
+        q, dof = self._qpos[index], self._dof[index]
+        data.qpos[q:q + 7] = [*start, 1.0, 0.0, 0.0, 0.0]
+        data.qvel[dof:dof + 6] = 0.0
+        self.current = index
+        self.moving = True
+
+    def _station_direction(self) -> np.ndarray:
+        return self._direction()

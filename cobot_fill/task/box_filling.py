@@ -1,0 +1,446 @@
+"""The box-filling task end to end: the FSM drives perception, the placing strategy, motions and the
+gripper in one deterministic loop in sim time (control at 1 kHz, camera frames only when perception
+asks, events as they come; no wall clock).
+
+Per iteration (paper 3.5): *Pick from conveyor* — the conveyor's pose from the ArUco marker, then pick;
+*Move to start pose* — the box pose, the occupancy grid from fused frames, Alg. 1, eq. 10 into R, a
+point-to-point motion above the start and a contact-detection motion down; *Place* — the slide along u
+with the adaptive stiffness, release, retreat. The hand turns so that its finger axis lies along the box
+diagonal, clear of walls and neighbours.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import pinocchio as pin
+from transitions import Machine
+
+from cobot_fill.config.models import ScenarioConfig
+from cobot_fill.perception import Perception
+from cobot_fill.planning import PointToPointMotion
+from cobot_fill.strategy import Placement, placement_in_robot_frame, plan_placement, subgrid_size
+from cobot_fill.task.fsm import STATES, TRANSITIONS
+from cobot_fill.task.primitives import lower_to_surface, pick, slide_and_release, tcp_height_above_item_bottom
+from cobot_fill.task.runner import CellRunner
+
+#: The TCP pointing down with the Franka Hand's default yaw (finger axis along -y of R).
+DOWN = np.diag([1.0, -1.0, -1.0])
+
+
+def start_clearance_shift(probabilities: np.ndarray, placement: Placement, resolution: float,
+                          clearance_m: float) -> np.ndarray:
+    """A shift (3-vector in B) of ``clearance_m`` away from the occupied cells on the start subgrid's ring
+    (walls count as occupied), or zero when the ring is free."""
+    size = placement.size_cells
+    r, c = placement.start_cell
+    padded = np.pad(probabilities >= 0.5, 1, constant_values=True)
+    block = padded[r:r + size + 2, c:c + size + 2].copy()
+    block[1:-1, 1:-1] = False
+    ys, xs = np.nonzero(block)
+    if xs.size == 0:
+        return np.zeros(3)
+    center = (size + 1) / 2
+    away = np.array([center - xs.mean(), center - ys.mean()])
+    norm = float(np.linalg.norm(away))
+    if norm < 1e-9:
+        return np.zeros(3)
+    shift = clearance_m * away / norm
+    return np.array([shift[0], shift[1], 0.0])
+
+
+def finger_axis_in_box(probabilities: np.ndarray, resolution: float, placement: Placement) -> np.ndarray:
+    """The finger axis (unit 2-vector in B) for placing an item: one of the box diagonals, the one most
+    perpendicular to the direction from the goal to its occupied surroundings.
+
+    The finger pads stand out of the held item by their thickness at the height of the other items'
+    tops. Along a box diagonal they point into the gaps between the four axis neighbours; of the two
+    diagonals, the one across the neighbours' side keeps the pads clear of them while the item slides
+    in (in a row-by-row fill the neighbours are to the left and below: the fingers go along (1, -1)).
+    """
+    size = placement.size_cells
+    r, c = placement.goal_cell
+    rows, cols = probabilities.shape
+    r0, r1, c0, c1 = max(r - size, 0), min(r + 2 * size, rows), max(c - size, 0), min(c + 2 * size, cols)
+    window = probabilities[r0:r1, c0:c1] >= 0.5
+    pull = np.zeros(2)
+    if window.any():
+        ys, xs = np.nonzero(window)
+        pull = np.array([(xs + c0 + 0.5).mean() * resolution - placement.goal_xy[0],
+                         (ys + r0 + 0.5).mean() * resolution - placement.goal_xy[1]])
+    # Walls pull too: a goal against a wall has its neighbour there.
+    width, height = cols * resolution, rows * resolution
+    gx, gy = placement.goal_xy
+    pull += np.array([(gx < size * resolution) * -1.0 + (gx > width - size * resolution) * 1.0,
+                      (gy < size * resolution) * -1.0 + (gy > height - size * resolution) * 1.0]) * 0.01
+    diagonals = (np.array([1.0, -1.0]) / math.sqrt(2), np.array([1.0, 1.0]) / math.sqrt(2))
+    if not pull.any():
+        return diagonals[0]
+    return min(diagonals, key=lambda d: abs(float(d @ pull)))
+
+
+def hand_rotation(finger_axis_xy: np.ndarray | None) -> np.ndarray:
+    """TCP rotation pointing down with the finger axis (hand y) along ``finger_axis_xy`` (either sign),
+    the yaw kept within +-90 deg of the default so joint 7 stays in range."""
+    if finger_axis_xy is None:
+        return DOWN.copy()
+    # hand y = Rz(psi) (0, -1, 0) = (sin psi, -cos psi)
+    psi = math.atan2(finger_axis_xy[0], -finger_axis_xy[1])
+    psi = (psi + math.pi / 2) % math.pi - math.pi / 2
+    return pin.exp3(np.array([0.0, 0.0, psi])) @ DOWN
+
+
+@dataclass
+class Iteration:
+    """One pick-and-place cycle."""
+
+    start_s: float
+    end_s: float = 0.0
+    placement: Placement | None = None
+    ok: bool = False
+    release_xy: tuple[float, float] | None = None
+    """Where the item was released, in B [m] (the TCP at release)."""
+
+
+@dataclass
+class TaskRecord:
+    """What the run did, for the report."""
+
+    placed: int = 0
+    failures: Counter = field(default_factory=Counter)
+    iterations: list[Iteration] = field(default_factory=list)
+    state_time_s: Counter = field(default_factory=Counter)
+    peak_place_force_n: float = 0.0
+    end_reason: str = ""
+    transitions: list[tuple[float, str, str]] = field(default_factory=list)
+
+
+class BoxFillingTask:
+    """The FSM model: its ``state`` is one of :data:`STATES`; :meth:`run` drives it to ``done``."""
+
+    def __init__(self, config: ScenarioConfig, *, seed: int | None = None, runner: CellRunner | None = None) -> None:
+        self.config = config
+        self.runner = runner if runner is not None else CellRunner(config, seed=seed)
+        self.world = self.runner.world
+        self.perception = Perception(config)
+        self.record = TaskRecord()
+        self.machine = Machine(model=self, states=list(STATES), initial="pick_from_conveyor", auto_transitions=False,
+                               transitions=[{"trigger": t, "source": s, "dest": d} for t, s, d in TRANSITIONS],
+                               after_state_change="_log_transition")
+        self.home_position = self.runner.target.position.copy()
+        self._retries = Counter()
+        self._pick_rotation = DOWN.copy()
+        self._placement: Placement | None = None
+        self._targets = None
+        self._full_since: float | None = None
+        self._static_since: float | None = None
+        self._placing = False
+        self.runner.tick_hooks.append(self._watch)
+        self.wall_time_s = 0.0
+        self.blocked_log: list = []
+
+    # ----- bookkeeping -----
+
+    @property
+    def now(self) -> float:
+        return self.world.time_s
+
+    def _log_transition(self) -> None:
+        self.record.transitions.append((self.now, self.state, ""))
+
+    def _watch(self) -> None:
+        if self._placing:
+            force = float(np.linalg.norm(self.runner.controller.external_wrench()[:3]))
+            self.record.peak_place_force_n = max(self.record.peak_place_force_n, force)
+
+    def _fail(self, cause: str) -> None:
+        self.record.failures[cause] += 1
+
+    def _retry_or_give_up(self, key: str, cause: str, retry_trigger: str) -> None:
+        self._fail(cause)
+        self._retries[key] += 1
+        if self._retries[key] > self.config.task.max_retries:
+            self.record.end_reason = f"gave up: {cause}"
+            self.give_up()
+            return
+        self.runner.hold(self.config.task.retry_wait_s)
+        getattr(self, retry_trigger)()
+
+    def _holding(self) -> bool:
+        return self.world.gripper.state().is_grasped
+
+    def _frame(self):
+        return self.world.camera.capture()
+
+    def _frames(self, count: int):
+        """``count`` consecutive frames, holding the robot between them (frames at the camera's rate)."""
+        frames = []
+        period = self.world.camera.period_s
+        for _ in range(count):
+            self.runner.hold(period)
+            frames.append(self._frame())
+        return frames
+
+    def _go_home(self) -> None:
+        dynamics = self.runner.controller.dynamics
+        if np.linalg.norm(dynamics.tcp_position - self.home_position) < 0.005:
+            return
+        self.runner.execute(PointToPointMotion(self.home_position, dynamics.tcp_rotation.copy(), self.config.planning))
+
+    # ----- the loop -----
+
+    def run(self, *, max_sim_s: float = 3600.0, progress=None) -> TaskRecord:
+        """Run the FSM until ``done`` (or ``max_sim_s`` of sim time)."""
+        wall_start = time.perf_counter()
+        while self.state != "done":
+            if self.now > max_sim_s:
+                self.record.end_reason = "sim time limit"
+                break
+            state, entered = self.state, self.now
+            getattr(self, f"_do_{state}")()
+            self.record.state_time_s[state] += self.now - entered
+            if progress is not None:
+                progress(self)
+        self.wall_time_s = time.perf_counter() - wall_start
+        return self.record
+
+    def _do_pick_from_conveyor(self) -> None:
+        cfg = self.config
+        if cfg.task.max_items is not None and self.record.placed >= cfg.task.max_items:
+            self.record.end_reason = "placed the requested number of items"
+            self.no_more_items()
+            return
+        conveyor = self.world.conveyor
+        if not self.runner.wait_until(conveyor.item_waiting, cfg.task.item_wait_s):
+            self.record.end_reason = "no more items"
+            self.no_more_items()
+            return
+        self.record.iterations.append(Iteration(self.now))
+        detection = self.perception.locate_conveyor(self._frame())
+        if detection is None:
+            self.record.iterations.pop()
+            self._retry_or_give_up("marker", "marker not found", "retry_pick")
+            return
+        self._retries["marker"] = 0
+        pick_pose = detection.pick_in_robot
+        items = cfg.scene.items
+        item_position = pick_pose[:3, 3] + [0.0, 0.0, items.height_m / 2]
+        result = pick(self.runner, item_position, DOWN, item_width_m=items.diameter_m, item_height_m=items.height_m)
+        if not result.ok:
+            self.record.iterations.pop()
+            self.world.gripper.open()
+            self._go_home()
+            cause = "grasp failed" if result.cause in ("grasp failed",) else \
+                ("item lost" if result.cause == "item lost" else result.cause)
+            self._retry_or_give_up("pick", cause, "retry_pick")
+            return
+        self._retries["pick"] = 0
+        self._go_home()
+        self.picked()
+
+    def _do_move_to_start_pose(self) -> None:
+        cfg = self.config
+        if not self._holding():
+            self._item_lost()
+            return
+        self._go_home()  # out of the camera's view of the box
+        frame = self._frame()
+        box = self.perception.detect_box(frame)
+        if box is None:
+            self._retry_or_give_up("box", "box not found", "retry_start")
+            return
+        self._retries["box"] = 0
+        frames = self._frames(self.perception.frames_per_request)
+        update = self.perception.update_grid(frames, box)
+        if not update.static:
+            self._static_since = self._static_since or self.now
+            self.scene_not_static()
+            return
+        self._static_since = None
+        items = cfg.scene.items
+        strategy = cfg.strategy
+        placement = plan_placement(self.perception.probabilities, self.perception.grid.resolution, items.diameter_m,
+                                   goal_policy=strategy.goal_policy, start_offset_m=strategy.start_offset_m,
+                                   clear_sweep=strategy.clear_sweep)
+        if placement is None:
+            self._full_since = self._full_since or self.now
+            self.full()
+            return
+        self._full_since = None
+        camera_in_robot = frame.camera.camera_in_robot
+        box_in_camera = np.linalg.inv(camera_in_robot) @ box.box_in_robot
+        targets = placement_in_robot_frame(placement, box_in_camera=box_in_camera, camera_in_robot=camera_in_robot)
+        # Beyond the paper: the start subgrid touches its neighbours exactly; with millimetres of
+        # perception and grasp error the item could land on a neighbour's rim. Put it down a few
+        # millimetres away from the occupied cells around the start.
+        shift_b = start_clearance_shift(self.perception.probabilities, placement, self.perception.grid.resolution,
+                                        cfg.task.start_clearance_m)
+        targets = replace(targets, start_position=targets.start_position + box.box_in_robot[:3, :3] @ shift_b)
+        rotation = hand_rotation(box.box_in_robot[:3, :3][:2, :2] @ finger_axis_in_box(
+            self.perception.probabilities, self.perception.grid.resolution, placement))
+        above = targets.start_position + [0.0, 0.0, items.height_m + cfg.task.clearance_m +
+                                          tcp_height_above_item_bottom(items.height_m, cfg.gripper.grasp_depth_m)]
+        self.runner.execute(PointToPointMotion(above, rotation, cfg.planning))
+        if not self._holding():
+            self._item_lost()
+            return
+        lowered = lower_to_surface(self.runner, max_travel_m=items.height_m + cfg.task.clearance_m + 0.05)
+        if not lowered.ok:
+            self._go_up()
+            self._retry_or_give_up("lower", "contact never found", "retry_start")
+            return
+        # The item must stand on the floor: contact higher up means something is under the start.
+        floor_tcp = box.box_in_robot[2, 3] + tcp_height_above_item_bottom(items.height_m, cfg.gripper.grasp_depth_m)
+        if self.runner.controller.dynamics.tcp_position[2] > floor_tcp + 0.012:
+            self.blocked_log.append((self.now, float(self.runner.controller.dynamics.tcp_position[2]), float(floor_tcp),
+                                     placement.start_cell, placement.goal_cell))
+            self._go_up()
+            self._retry_or_give_up("lower", "start pose blocked", "retry_start")
+            return
+        self._retries["lower"] = 0
+        self._placement, self._targets, self._box = placement, targets, box
+        self.record.iterations[-1].placement = placement
+        self.at_start()
+
+    def _go_up(self) -> None:
+        position = self.runner.controller.dynamics.tcp_position + [0.0, 0.0, 0.1]
+        self.runner.execute(PointToPointMotion(position, self.runner.controller.dynamics.tcp_rotation.copy(),
+                                               self.config.planning))
+
+    def _do_place(self) -> None:
+        if not self._holding():
+            self._item_lost()
+            return
+        targets, placement = self._targets, self._placement
+        self._placing = True
+        self._release_tcp = None
+
+        def remember_release() -> None:
+            if self._release_tcp is None and not self.world.gripper.state().is_grasped:
+                self._release_tcp = self.runner.controller.dynamics.tcp_position.copy()
+
+        self.runner.tick_hooks.append(remember_release)
+        result = slide_and_release(self.runner, targets.direction)
+        self.runner.tick_hooks.remove(remember_release)
+        self._placing = False
+        if not result.ok:
+            self._fail(result.cause)
+        self._check_placement(placement)
+        self._go_home()
+        iteration = self.record.iterations[-1]
+        iteration.end_s = self.now
+        iteration.ok = True
+        self.record.placed += 1
+        self.placed()
+
+    def _check_placement(self, placement: Placement) -> None:
+        """The item sits between the fingers: where the TCP was at release, in B, against the goal."""
+        if self._release_tcp is None:
+            return
+        local = np.linalg.inv(self._box.box_in_robot) @ np.append(self._release_tcp, 1.0)
+        self.record.iterations[-1].release_xy = (float(local[0]), float(local[1]))
+        half = 0.5 * placement.size_cells * self.perception.grid.resolution + self.config.task.placement_tolerance_m
+        if abs(local[0] - placement.goal_xy[0]) > half or abs(local[1] - placement.goal_xy[1]) > half:
+            self._fail("placement outside the goal subgrid")
+
+    def _item_lost(self) -> None:
+        self._fail("item lost")
+        self.world.gripper.open()
+        self._placing = False
+        if self.record.iterations:
+            self.record.iterations.pop()
+        self._go_up()
+        self._go_home()
+        self.item_lost()
+
+    def _do_wait_for_static_scene(self) -> None:
+        if self._static_since is not None and self.now - self._static_since > self.config.task.static_timeout_s:
+            self.record.end_reason = "scene never became static"
+            self.give_up()
+            return
+        self.runner.hold(self.config.task.static_wait_s)
+        if not self._holding():
+            self._item_lost()
+            return
+        self.scene_static()
+
+    def _do_box_full(self) -> None:
+        if self.now - (self._full_since or self.now) >= self.config.task.box_full_timeout_s:
+            self.record.end_reason = "box full"
+            self.give_up()
+            return
+        self.runner.hold(self.config.task.box_full_wait_s)
+        if not self._holding():
+            self._item_lost()
+            return
+        self.space()
+
+    def _do_done(self) -> None:  # pragma: no cover - the loop stops before
+        pass
+
+
+def capacity(config: ScenarioConfig) -> int:
+    """Items the box floor holds in a D-grid."""
+    box, items = config.scene.box, config.scene.items
+    res = config.perception.grid_resolution_m
+    size = subgrid_size(items.diameter_m, res)
+    return int(math.floor(box.inner_length_m / res + 1e-9) // size) * int(math.floor(box.inner_width_m / res + 1e-9)
+                                                                       // size)
+
+
+def items_in_box(world, config: ScenarioConfig, *, tilt_deg: float = 10.0) -> tuple[int, int]:
+    """Ground truth: (items inside the box's inner rectangle, of which upright)."""
+    origin, rotation = world.site_pose("box_frame")
+    box, h = config.scene.box, config.scene.items.height_m
+    inside = upright = 0
+    for name in world.item_names():
+        position, item_rotation = world.body_pose(name)
+        local = rotation.T @ (position - origin)
+        if 0 <= local[0] <= box.inner_length_m and 0 <= local[1] <= box.inner_width_m and local[2] < h:
+            inside += 1
+            tilt = math.degrees(math.acos(min(1.0, abs(float((rotation.T @ item_rotation)[2, 2])))))
+            upright += int(tilt < tilt_deg and abs(local[2] - h / 2) < 0.01)
+    return int(inside), int(upright)
+
+
+def report(task: BoxFillingTask) -> dict:
+    """The run's metrics (BRIEF section 9), the seed and the full resolved config."""
+    config, record, world = task.config, task.record, task.world
+    inside, upright = items_in_box(world, config)
+    cap = capacity(config)
+    box = config.scene.box
+    cycle_times = [it.end_s - it.start_s for it in record.iterations if it.ok]
+    robot = world.robot
+    return {
+        "scenario": config.name,
+        "seed": config.seed,
+        "end_reason": record.end_reason,
+        "items_placed_robot": record.placed,
+        "items_placed_human": 0,
+        "items_in_box": inside,
+        "items_upright": upright,
+        "capacity": cap,
+        "fill_ratio": inside / cap if cap else 0.0,
+        "compactness": inside * math.pi * config.scene.items.diameter_m ** 2 / 4 / (box.inner_length_m *
+                                                                                   box.inner_width_m),
+        "placement_success": record.placed,
+        "failures": dict(sorted(record.failures.items())),
+        "cycle_time_s": {"mean": float(np.mean(cycle_times)) if cycle_times else None,
+                         "max": float(np.max(cycle_times)) if cycle_times else None, "per_item": cycle_times},
+        "sim_time_s": world.time_s,
+        "wall_time_s": task.wall_time_s,
+        "real_time_factor": world.time_s / task.wall_time_s if task.wall_time_s > 0 else None,
+        "peak_place_force_n": record.peak_place_force_n,
+        "peak_human_contact_force_n": None,
+        "fsm_time_s": dict(sorted(record.state_time_s.items())),
+        "torque_limited_ticks": robot.saturated_ticks,
+        "camera_renders": world.camera.renders,
+        "config": config.model_dump(mode="json"),
+    }
+
+
+__all__ = ["BoxFillingTask", "capacity", "hand_rotation", "items_in_box", "report"]
