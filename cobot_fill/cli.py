@@ -1,4 +1,4 @@
-"""Command line: ``cobot-fill demo``, ``cobot-fill validate SCENARIO.toml``."""
+"""Command line: ``cobot-fill demo``, ``cobot-fill run SCENARIO.toml``, ``cobot-fill validate SCENARIO.toml``."""
 
 from __future__ import annotations
 
@@ -28,6 +28,39 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    from cobot_fill.task.box_filling import BoxFillingTask, report
+
+    overrides = list(args.overrides) + ([f"seed={args.seed}"] if args.seed is not None else [])
+    config = load_scenario(args.scenario, overrides)
+    task = BoxFillingTask(config)
+    interactive = sys.stdout.isatty() and not args.quiet
+    last = [-1.0]
+
+    def progress(t) -> None:
+        if args.quiet or t.now - last[0] < (1.0 if interactive else 30.0):
+            return
+        last[0] = t.now
+        line = f"t = {t.now:7.1f} s   placed {t.record.placed:3d}   state {t.state:<22}"
+        print("\r" + line if interactive else line, end="" if interactive else "\n", flush=True)
+
+    task.run(max_sim_s=args.max_sim_s, progress=progress)
+    if interactive:
+        print()
+    result = report(task)
+    if args.report:
+        with open(args.report, "w") as handle:
+            json.dump(result, handle, indent=2)
+    summary = {k: result[k] for k in ("scenario", "seed", "end_reason", "items_placed_robot", "items_in_box",
+                                       "items_upright", "capacity", "fill_ratio", "compactness", "failures",
+                                       "sim_time_s", "wall_time_s", "real_time_factor", "peak_place_force_n")}
+    summary["cycle_time_mean_s"] = result["cycle_time_s"]["mean"]
+    width = max(len(k) for k in summary)
+    print("\n".join(f"  {k:<{width}}  {v:.3f}" if isinstance(v, float) else f"  {k:<{width}}  {v}"
+                    for k, v in summary.items()))
+    return 0
+
+
 def _cmd_validate(args: argparse.Namespace) -> int:
     config = load_scenario(args.scenario, args.overrides)
     print(f"{args.scenario}: valid (scenario {config.name!r}, seed {config.seed})")
@@ -42,6 +75,13 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--speed", type=float, default=0.25, help="peak TCP speed [m/s] (default 0.25)")
     demo.add_argument("--json", action="store_true", help="print the result as JSON")
     demo.set_defaults(func=_cmd_demo)
+    run = sub.add_parser("run", help="run a box-filling scenario; print a summary (and write a JSON report)")
+    _add_config_arguments(run, scenario_required=True)
+    run.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    run.add_argument("--report", metavar="OUT.json", help="write the full report (BRIEF section 9) here")
+    run.add_argument("--quiet", action="store_true", help="no progress display")
+    run.add_argument("--max-sim-s", type=float, default=3600.0, help="stop after this much sim time [s]")
+    run.set_defaults(func=_cmd_run)
     validate = sub.add_parser("validate", help="check a scenario file without running it")
     _add_config_arguments(validate, scenario_required=True)
     validate.set_defaults(func=_cmd_validate)

@@ -33,12 +33,18 @@ DOWN = np.diag([1.0, -1.0, -1.0])
 
 
 def start_clearance_shift(probabilities: np.ndarray, placement: Placement, resolution: float,
-                          clearance_m: float) -> np.ndarray:
-    """A shift (3-vector in B) of ``clearance_m`` away from the occupied cells on the start subgrid's ring
-    (walls count as occupied), or zero when the ring is free."""
+                          clearance_m: float, box_size_m: tuple[float, float]) -> np.ndarray:
+    """A shift (3-vector in B) of ``clearance_m`` away from what borders the start subgrid: occupied cells
+    on its ring, and walls where the grid's edge is the wall (the x = 0 and y = 0 sides always; the far
+    sides only when the box is not wider than the grid by more than a millimetre). Zero when the ring is
+    free."""
     size = placement.size_cells
     r, c = placement.start_cell
-    padded = np.pad(probabilities >= 0.5, 1, constant_values=True)
+    rows, cols = probabilities.shape
+    padded = np.pad(probabilities >= 0.5, 1, constant_values=False)
+    padded[0, :] = padded[:, 0] = True  # the walls at y = 0 and x = 0
+    padded[-1, :] = box_size_m[1] - rows * resolution < 1e-3
+    padded[:, -1] = box_size_m[0] - cols * resolution < 1e-3
     block = padded[r:r + size + 2, c:c + size + 2].copy()
     block[1:-1, 1:-1] = False
     ys, xs = np.nonzero(block)
@@ -278,7 +284,8 @@ class BoxFillingTask:
         # perception and grasp error the item could land on a neighbour's rim. Put it down a few
         # millimetres away from the occupied cells around the start.
         shift_b = start_clearance_shift(self.perception.probabilities, placement, self.perception.grid.resolution,
-                                        cfg.task.start_clearance_m)
+                                        cfg.task.start_clearance_m,
+                                        (cfg.scene.box.inner_length_m, cfg.scene.box.inner_width_m))
         targets = replace(targets, start_position=targets.start_position + box.box_in_robot[:3, :3] @ shift_b)
         rotation = hand_rotation(box.box_in_robot[:3, :3][:2, :2] @ finger_axis_in_box(
             self.perception.probabilities, self.perception.grid.resolution, placement))

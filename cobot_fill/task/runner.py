@@ -33,9 +33,10 @@ class CellRunner:
     ground truth stays in ``world`` for tests.
     """
 
-    def __init__(self, config: ScenarioConfig, *, seed: int | None = None) -> None:
+    def __init__(self, config: ScenarioConfig, *, seed: int | None = None, customize=None) -> None:
+        """``customize`` is handed to :class:`World` (adds to the cell's MjSpec before compiling)."""
         self.config = config
-        self.world = World(config, seed=seed)
+        self.world = World(config, seed=seed, customize=customize)
         self.controller = ControlLoop(config, dt_s=self.world.timestep_s)
         state = self.world.robot.read_state()
         self.controller.reset(state.q, state.dq, state.tau_measured)

@@ -1,0 +1,98 @@
+"""The FSM's transition table matches docs/fsm.md; the task runs end to end on a small scene."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import mujoco
+import pytest
+
+from cobot_fill.config import parse_scenario
+from cobot_fill.task import CellRunner
+from cobot_fill.task.box_filling import BoxFillingTask, items_in_box, report
+from cobot_fill.task.fsm import STATES, TRANSITIONS
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "fsm.md"
+
+
+def test_transition_table_matches_the_docs():
+    rows = re.findall(r"^\| (\w+) \| (\w+) \| (\w+) \|$", DOC.read_text(), flags=re.MULTILINE)
+    assert rows[0] == ("trigger", "source", "destination")
+    assert tuple(rows[1:]) == TRANSITIONS
+    for _, source, destination in TRANSITIONS:
+        assert source in STATES and destination in STATES
+
+
+def small_scene(**overrides):
+    data = {"scene": {"items": {"count": 2}}, "task": {"item_wait_s": 3.0}}
+    for key, value in overrides.items():
+        data.setdefault(key, {}).update(value)
+    return parse_scenario(data)
+
+
+@pytest.fixture(scope="module")
+def two_item_run():
+    task = BoxFillingTask(small_scene())
+    task.run(max_sim_s=200.0)
+    return task
+
+
+def test_two_items_are_picked_from_the_conveyor_and_placed_in_the_box(two_item_run):
+    task = two_item_run
+    assert task.state == "done"
+    assert task.record.end_reason == "no more items"
+    assert task.record.placed == 2
+    inside, upright = items_in_box(task.world, task.config)
+    assert inside == upright == 2
+    result = report(task)
+    assert result["failures"] == {}
+    assert result["torque_limited_ticks"] == 0
+    assert result["peak_place_force_n"] > 5.0  # the slides pressed against walls and items
+    assert set(result["fsm_time_s"]) >= {"pick_from_conveyor", "move_to_start_pose", "place"}
+    assert result["config"]["scene"]["items"]["count"] == 2
+
+
+def test_same_seed_same_report():
+    def run():
+        task = BoxFillingTask(small_scene(scene={"items": {"count": 1}}))
+        task.run(max_sim_s=100.0)
+        result = report(task)
+        for key in ("wall_time_s", "real_time_factor"):
+            result.pop(key)
+        return result
+
+    assert run() == run()
+
+
+def test_hidden_marker_gives_bounded_retries_and_a_recorded_failure():
+    config = small_scene(task={"max_retries": 2})
+
+    def cover_marker(spec):
+        conveyor = config.scene.conveyor
+        spec.worldbody.add_geom(name="cover", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.06, 0.06, 0.002],
+                                pos=[conveyor.pick_x_m + conveyor.marker_offset_m, conveyor.pick_y_m,
+                                     conveyor.height_m + 0.02], rgba=[0.3, 0.3, 0.3, 1], contype=0, conaffinity=0)
+
+    task = BoxFillingTask(config, runner=CellRunner(config, customize=cover_marker))
+    task.run(max_sim_s=120.0)
+    assert task.state == "done"
+    assert task.record.failures["marker not found"] == 3  # the first try and 2 retries
+    assert task.record.end_reason == "gave up: marker not found"
+    assert task.now < 60.0
+
+
+def test_cli_run_writes_a_report(tmp_path, capsys):
+    import json
+
+    from cobot_fill.cli import main
+    from cobot_fill.paths import scenes_dir
+
+    out = tmp_path / "report.json"
+    code = main(["run", str(scenes_dir() / "autonomous.toml"), "--set", "scene.items.count=1", "--set",
+                 "task.item_wait_s=2", "--report", str(out), "--quiet", "--seed", "3"])
+    assert code == 0
+    result = json.loads(out.read_text())
+    assert result["seed"] == 3 and result["items_placed_robot"] == 1
+    assert "items_in_box" in capsys.readouterr().out
+    assert main(["run", str(scenes_dir() / "autonomous.toml"), "--set", "controller.k_high_n_per_m=-3"]) == 2
