@@ -241,7 +241,10 @@ class ItemsConfig(StrictModel):
     diameter_m: Annotated[float, Field(gt=0, lt=franka.HAND_MAX_WIDTH, allow_inf_nan=False)] = 0.06
     height_m: Positive = 0.06
     mass_kg: Positive = 0.25
-    friction: Positive = 0.6
+    friction: Positive = 0.4
+    """Sliding friction of the items (against each other; MuJoCo takes the larger of two geoms'):
+    machined, slightly oily steel shells. With 0.6 a row of items buckles under the 10 N slide of the
+    next one and the default box filled 17 of 20 instead of 19."""
 
 
 class ConveyorConfig(StrictModel):
