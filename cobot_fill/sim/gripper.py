@@ -82,17 +82,24 @@ class Gripper:
         )
         return GripperState(width, speed, self._mode, grasped)
 
-    def move(self, width_m: float, speed_m_per_s: float = 0.1) -> None:
-        """Open or close to ``width_m`` [m] at ``speed_m_per_s`` with the hand's full force available."""
+    def _command(self, mode: GripperMode, *, width_m: float, target_m: float, speed_m_per_s: float,
+                 force_n: float) -> None:
         if not 0.0 <= width_m <= franka.HAND_MAX_WIDTH:
             raise ValueError(f"width {width_m} m is outside [0, {franka.HAND_MAX_WIDTH}]")
         if not 0.0 < speed_m_per_s <= 0.2:
             raise ValueError(f"speed {speed_m_per_s} m/s is outside (0, 0.2]")
-        self._mode = GripperMode.MOVE
+        if not 0.0 < force_n <= self._force_max:
+            raise ValueError(f"grasp force {force_n} N is outside (0, {self._force_max}]")
+        self._mode = mode
         self._reference = self.width_m
-        self._target = width_m
+        self._target = target_m
         self._speed = speed_m_per_s
-        self._force = self._force_max
+        self._force = force_n
+
+    def move(self, width_m: float, speed_m_per_s: float = 0.1) -> None:
+        """Open or close to ``width_m`` [m] at ``speed_m_per_s`` with the hand's full force available."""
+        self._command(GripperMode.MOVE, width_m=width_m, target_m=width_m, speed_m_per_s=speed_m_per_s,
+                      force_n=self._force_max)
 
     def open(self, speed_m_per_s: float = 0.1) -> None:
         """Open fully."""
@@ -105,17 +112,7 @@ class Gripper:
     def grasp(self, width_m: float, force_n: float, *, speed_m_per_s: float = 0.1, epsilon_inner_m: float = 0.005,
               epsilon_outer_m: float = 0.005) -> None:
         """Close on an object expected ``width_m`` wide and squeeze it with ``force_n`` [N] per finger."""
-        if not 0.0 < force_n <= self._force_max:
-            raise ValueError(f"grasp force {force_n} N is outside (0, {self._force_max}]")
-        if not 0.0 <= width_m <= franka.HAND_MAX_WIDTH:
-            raise ValueError(f"width {width_m} m is outside [0, {franka.HAND_MAX_WIDTH}]")
-        if not 0.0 < speed_m_per_s <= 0.2:
-            raise ValueError(f"speed {speed_m_per_s} m/s is outside (0, 0.2]")
-        self._mode = GripperMode.GRASP
-        self._reference = self.width_m
-        self._target = 0.0
-        self._speed = speed_m_per_s
-        self._force = force_n
+        self._command(GripperMode.GRASP, width_m=width_m, target_m=0.0, speed_m_per_s=speed_m_per_s, force_n=force_n)
         self._grasp_width = width_m
         self._eps_inner, self._eps_outer = epsilon_inner_m, epsilon_outer_m
 

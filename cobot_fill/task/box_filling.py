@@ -147,7 +147,9 @@ class BoxFillingTask:
         self._placing = False
         self.runner.tick_hooks.append(self._watch)
         self.wall_time_s = 0.0
-        self.blocked_log: list = []
+        self.blocked_log: list[tuple[float, float, float, tuple[int, int], tuple[int, int]]] = []
+        """Each 'start pose blocked': (sim time, TCP z at contact, expected TCP z on the floor, start cell,
+        goal cell) — for diagnosing placements."""
 
     # ----- bookkeeping -----
 
@@ -240,9 +242,7 @@ class BoxFillingTask:
             self.record.iterations.pop()
             self.world.gripper.open()
             self._go_home()
-            cause = "grasp failed" if result.cause in ("grasp failed",) else \
-                ("item lost" if result.cause == "item lost" else result.cause)
-            self._retry_or_give_up("pick", cause, "retry_pick")
+            self._retry_or_give_up("pick", result.cause, "retry_pick")
             return
         self._retries["pick"] = 0
         self._go_home()
@@ -385,9 +385,6 @@ class BoxFillingTask:
             self._item_lost()
             return
         self.space()
-
-    def _do_done(self) -> None:  # pragma: no cover - the loop stops before
-        pass
 
 
 def capacity(config: ScenarioConfig) -> int:
