@@ -96,3 +96,28 @@ def test_cli_run_writes_a_report(tmp_path, capsys):
     assert result["seed"] == 3 and result["items_placed_robot"] == 1
     assert "items_in_box" in capsys.readouterr().out
     assert main(["run", str(scenes_dir() / "autonomous.toml"), "--set", "controller.k_high_n_per_m=-3"]) == 2
+
+
+def test_an_item_pulled_out_of_the_gripper_is_recorded_as_lost_and_the_next_one_comes():
+    """While the hand carries the first item towards the box, a 'human' yanks it out (200 N on the item
+    for 0.2 s); the FSM records it lost and goes on with the next item."""
+    task = BoxFillingTask(small_scene())
+    world = task.world
+    item = world.model.body("item_0").id
+    pulled = {"at": None}
+
+    def yank() -> None:
+        if task.state == "move_to_start_pose" and pulled["at"] is None and world.gripper.state().is_grasped:
+            pulled["at"] = world.time_s
+        if pulled["at"] is not None and world.time_s - pulled["at"] < 0.2:
+            world.data.xfrc_applied[item, :3] = [0.0, 0.0, -200.0]
+        else:
+            world.data.xfrc_applied[item, :3] = 0.0
+
+    task.runner.tick_hooks.append(yank)
+    task.run(max_sim_s=200.0)
+    assert pulled["at"] is not None
+    assert task.record.failures["item lost"] == 1
+    assert task.record.placed == 1  # the second item made it
+    inside, _ = items_in_box(world, task.config)
+    assert inside == 1
