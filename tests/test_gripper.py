@@ -34,9 +34,7 @@ def runner_at_item():
     world = runner.world
     height = config.scene.items.height_m
     # Stand the item on the bench in front of the robot.
-    joint = world.model.joint("item_0_joint")
-    world.data.qpos[joint.qposadr[0]:joint.qposadr[0] + 7] = [*ITEM_XY, height / 2, 1, 0, 0, 0]
-    mujoco.mj_forward(world.model, world.data)
+    world.set_free_body_pose("item_0", [*ITEM_XY, height / 2])
     start = runner.target
     above = np.array([*ITEM_XY, height + 0.12])
     grasp_at = np.array([*ITEM_XY, height / 2 + 0.01])

@@ -10,7 +10,7 @@ import pytest
 from cobot_fill.config import parse_scenario
 from cobot_fill.planning import PointToPoint
 from cobot_fill.sim import World
-from cobot_fill.sim.scene import CAMERA_NAME, MARKER_GEOM, camera_intrinsics
+from cobot_fill.sim.scene import CAMERA_NAME, MARKER_GEOM
 from cobot_fill.task import CellRunner
 
 
@@ -69,7 +69,7 @@ def test_top_camera_sees_the_marker_where_the_pinhole_model_puts_it(config):
     corners, ids, _ = cv2.aruco.ArucoDetector(dictionary).detectMarkers(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY))
     assert ids is not None and ids.ravel().tolist() == [config.scene.conveyor.marker_id]
     # Project the marker centre with the intrinsics from fovy and the camera's pose (OpenCV frame).
-    k = camera_intrinsics(cam.fovy_deg, cam.width_px, cam.height_px)
+    k = world.camera.camera_model.intrinsics  # from fovy and the resolution
     cam_id = world.model.camera(CAMERA_NAME).id
     cam_pos = world.data.cam_xpos[cam_id]
     r_cv = world.data.cam_xmat[cam_id].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0])

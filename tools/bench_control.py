@@ -67,9 +67,7 @@ def slide_real_time_factor() -> tuple[float, float, str]:
     runner = CellRunner(config)
     world = runner.world
     h = config.scene.items.height_m
-    joint = world.model.joint("item_0_joint")
-    world.data.qpos[joint.qposadr[0]:joint.qposadr[0] + 7] = [*PRESS_XY, h / 2, 1, 0, 0, 0]
-    mujoco.mj_forward(world.model, world.data)
+    world.set_free_body_pose("item_0", [*PRESS_XY, h / 2])
     picked = pick(runner, np.array([*PRESS_XY, h / 2]), runner.target.rotation, item_width_m=0.06, item_height_m=h)
     if not picked.ok:
         raise SystemExit(f"benchmark setup failed: {picked.cause}")

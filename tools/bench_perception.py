@@ -24,9 +24,7 @@ def main() -> None:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--frames", type=int, default=20)
     args = parser.parse_args()
-    config, world, perception, rng = ev.random_box_world(0)
-    ev.place_items(world, config, ev.arrangement(config, rng, 10), rng)
-    world.step(500)
+    _, world, perception, _, _ = ev.arranged_box_world(0, count=10)
     ev.frames_over_time(world, 1)  # the first render creates the GL context: not timed
     times: dict[str, list[float]] = {k: [] for k in ("render", "deproject", "aruco", "box", "grid", "items")}
     clock = time.perf_counter

@@ -216,6 +216,16 @@ def random_box_world(seed: int, *, items: int = 12, customize: Callable | None =
     return config, world, Perception(config), rng
 
 
+def arranged_box_world(seed: int, *, items: int = 12, count: int | None = None, customize: Callable | None = None):
+    """:func:`random_box_world` with ``count`` items (default: 4-12 from the seed) arranged in the box and
+    settled; returns (config, world, perception, rng, centres in B)."""
+    config, world, perception, rng = random_box_world(seed, items=items, customize=customize)
+    centres = arrangement(config, rng, int(rng.integers(4, 13)) if count is None else count)
+    place_items(world, config, centres, rng)
+    world.step(500)  # let teleported items settle
+    return config, world, perception, rng, centres
+
+
 @dataclass(frozen=True)
 class GridScore:
     correct_fraction: float
@@ -226,9 +236,7 @@ class GridScore:
 def eval_grid(seeds) -> list[GridScore]:
     scores = []
     for seed in seeds:
-        config, world, perception, rng = random_box_world(seed)
-        place_items(world, config, arrangement(config, rng, int(rng.integers(4, 13))), rng)
-        world.step(500)  # let teleported items settle
+        config, world, perception, _, _ = arranged_box_world(seed)
         frames = frames_over_time(world, perception.frames_per_request)
         box = perception.detect_box(frames[-1])
         if box is None:
@@ -245,9 +253,7 @@ def eval_grid(seeds) -> list[GridScore]:
 def grid_after_removal(seed: int) -> dict[str, float]:
     """Fuse one request with the items in, take one item out of the box, fuse one more request: the
     removed item's cells' probabilities before and after."""
-    config, world, perception, rng = random_box_world(seed, items=6)
-    place_items(world, config, arrangement(config, rng, 6), rng)
-    world.step(500)  # let teleported items settle
+    config, world, perception, _, _ = arranged_box_world(seed, items=6, count=6)
     frames = frames_over_time(world, perception.frames_per_request)
     box = perception.detect_box(frames[-1])
     perception.update_grid(frames, box)
@@ -275,9 +281,7 @@ def add_test_arm(spec: mujoco.MjSpec) -> None:
 def grid_with_arm(seed: int) -> dict[str, float | bool]:
     """A capsule arm held 12 cm above the box floor: the request is not static and the cells under
     the arm do not become occupied."""
-    config, world, perception, rng = random_box_world(seed, items=4, customize=add_test_arm)
-    place_items(world, config, arrangement(config, rng, 4), rng)
-    world.step(500)  # let teleported items settle
+    config, world, perception, rng, _ = arranged_box_world(seed, items=4, count=4, customize=add_test_arm)
     box = perception.detect_box(frames_over_time(world, 1)[-1])
     origin, rotation = world.site_pose("box_frame")
     box_cfg = config.scene.box
@@ -306,10 +310,7 @@ class ItemScore:
 def eval_items(seeds) -> list[ItemScore]:
     scores = []
     for seed in seeds:
-        config, world, perception, rng = random_box_world(seed)
-        centres = arrangement(config, rng, int(rng.integers(4, 13)))
-        place_items(world, config, centres, rng)
-        world.step(500)  # let teleported items settle
+        config, world, perception, _, centres = arranged_box_world(seed)
         frame = frames_over_time(world, 1)[-1]
         box = perception.detect_box(frame)
         if box is None:

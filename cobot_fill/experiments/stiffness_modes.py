@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import mujoco
 import numpy as np
 
 from cobot_fill.config import parse_scenario
@@ -60,14 +59,9 @@ def run_trial(mode: str, seed: int, *, misalignment_m: float | None = None) -> T
     length = config.scene.box.inner_length_m
     h = config.scene.items.height_m
 
-    def place(name: str, xyz_world) -> None:
-        joint = world.model.joint(f"{name}_joint")
-        world.data.qpos[joint.qposadr[0]:joint.qposadr[0] + 7] = [*xyz_world, 1.0, 0.0, 0.0, 0.0]
-
     for k in range(4):  # the row, jammed against the x = L wall
-        place(f"item_{k + 1}", box_origin + box_rotation @ [length - d / 2 - k * d, d / 2, h / 2])
-    place("item_0", [*PICK_XY, h / 2])
-    mujoco.mj_forward(world.model, world.data)
+        world.set_free_body_pose(f"item_{k + 1}", box_origin + box_rotation @ [length - d / 2 - k * d, d / 2, h / 2])
+    world.set_free_body_pose("item_0", [*PICK_XY, h / 2])
     runner.hold(0.3)
 
     slot_center_x = (SLOT_CLEARANCE_M + d) / 2

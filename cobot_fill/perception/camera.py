@@ -61,13 +61,6 @@ class CameraModel:
         z = self._height_scale * depth + self.camera_in_robot[2, 3]
         return np.where(depth > 0.0, z, np.nan)
 
-    def deproject_image(self, depth: NDArray[np.float32]) -> NDArray[np.float64]:
-        """(H, W, 3) points in R for every pixel (NaN where depth is missing)."""
-        z = np.where(depth > 0.0, depth, np.nan).astype(float)
-        points_c = self._rays * z[..., None]
-        rotation, translation = self.camera_in_robot[:3, :3], self.camera_in_robot[:3, 3]
-        return points_c @ rotation.T + translation
-
     def project(self, points_robot: NDArray[np.float64]) -> NDArray[np.float64]:
         """Pixel coordinates (N x 2) of points in R (N x 3); points behind the camera give NaN."""
         points = np.atleast_2d(points_robot)

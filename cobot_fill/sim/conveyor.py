@@ -78,7 +78,7 @@ class Conveyor:
             q = self._qpos[self.current]
             position = data.qpos[q:q + 3]
             if self.moving:
-                direction = self._station_direction()
+                direction = self._direction()
                 remaining = float((station - position) @ direction)
                 dof = self._dof[self.current]
                 if remaining <= 0.0005:
@@ -101,13 +101,10 @@ class Conveyor:
         index = self.next_index
         self.next_index += 1
         self.delivered += 1
-        start = station - (self.config.length_m - 0.1) * self._station_direction()
+        start = station - (self.config.length_m - 0.1) * self._direction()
         start[2] = station[2] + self.items.height_m / 2 + 1e-4
         q, dof = self._qpos[index], self._dof[index]
         data.qpos[q:q + 7] = [*start, 1.0, 0.0, 0.0, 0.0]
         data.qvel[dof:dof + 6] = 0.0
         self.current = index
         self.moving = True
-
-    def _station_direction(self) -> np.ndarray:
-        return self._direction()

@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 
 import mujoco
-import numpy as np
 
 from cobot_fill.config.models import SceneConfig
 from cobot_fill.paths import panda_model_path
@@ -153,9 +152,3 @@ def build_scene_spec(scene: SceneConfig) -> mujoco.MjSpec:
     world.add_light(name="key_light", pos=[0.3, 0.0, 2.5], dir=[0, 0, -1], diffuse=[0.6, 0.6, 0.6],
                     castshadow=False)
     return spec
-
-
-def camera_intrinsics(fovy_deg: float, width_px: int, height_px: int) -> np.ndarray:
-    """3x3 pinhole matrix from MuJoCo's vertical field of view and the resolution (square pixels)."""
-    focal = 0.5 * height_px / math.tan(math.radians(fovy_deg) / 2)
-    return np.array([[focal, 0.0, width_px / 2], [0.0, focal, height_px / 2], [0.0, 0.0, 1.0]])
