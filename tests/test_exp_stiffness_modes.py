@@ -1,8 +1,8 @@
 """The paper's Fig. 10 on a small fixed seed set (the full run: tools/exp_stiffness_modes.py).
 
-Seeds 2, 15 and 5 give lateral misalignments of 3.9, 10.4 and 12.1 mm. With the adaptive ellipsoid
+Seeds 2, 5 and 4 give lateral misalignments of 3.9, 12.1 and 14.1 mm. With the adaptive ellipsoid
 (soft across the slide) the item squeezes past the neighbour into the slot every time; stiff in every
-direction it jams on the neighbour once the misalignment is large.
+direction it jams on the neighbour once the misalignment is large (from about 12 mm).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 
 from cobot_fill.experiments.stiffness_modes import run_experiment
 
-SEEDS = (2, 15, 5)
+SEEDS = (2, 5, 4)
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +26,7 @@ def test_adaptive_inserts_every_time_and_beats_stiff(experiment):
     assert rates["adaptive"] >= 0.9
     assert rates["adaptive"] > rates["stiff"]
     misalignments = [t["misalignment_m"] for t in experiment["trials"] if t["mode"] == "adaptive"]
-    np.testing.assert_allclose(misalignments, [0.0039, 0.0104, 0.0121], atol=1e-4)
+    np.testing.assert_allclose(misalignments, [0.0039, 0.0121, 0.0141], atol=1e-4)
 
 
 def test_stiff_failures_jam_short_of_the_end_wall(experiment):

@@ -10,7 +10,7 @@ import pytest
 from cobot_fill.config import parse_scenario
 from cobot_fill.planning import PointToPoint
 from cobot_fill.sim import World
-from cobot_fill.sim.scene import CAMERA_NAME, MARKER_GEOM
+from cobot_fill.sim.scene import CAMERA_NAME, ITEM_SIDES, MARKER_GEOM
 from cobot_fill.task import CellRunner
 
 
@@ -43,8 +43,12 @@ def test_items_are_the_configured_cylinders_and_one_waits_at_the_pick_station(co
     assert len(world.item_names()) == items.count == 12
     for name in world.item_names():
         geom = world.model.geom(f"{name}_geom")
-        assert geom.type == mujoco.mjtGeom.mjGEOM_CYLINDER
-        np.testing.assert_allclose(geom.size[:2], [items.diameter_m / 2, items.height_m / 2])
+        assert geom.type == mujoco.mjtGeom.mjGEOM_MESH  # a 48-sided prism: see scene.py
+        mesh = world.model.mesh(geom.dataid[0])
+        vertices = world.model.mesh_vert[mesh.vertadr[0]:mesh.vertadr[0] + mesh.vertnum[0]]
+        assert len(vertices) == 2 * ITEM_SIDES
+        np.testing.assert_allclose(np.hypot(vertices[:, 0], vertices[:, 1]), items.diameter_m / 2, atol=1e-9)
+        np.testing.assert_allclose(np.abs(vertices[:, 2]), items.height_m / 2, atol=1e-9)
         assert world.model.body(name).mass == pytest.approx(items.mass_kg)
     world.step(500)
     pick, _ = world.site_pose("pick_station")

@@ -194,16 +194,21 @@ def truth_in_box(world: World, box_in_robot: np.ndarray) -> list[np.ndarray]:
 
 def truth_grid(world: World, config: ScenarioConfig, box_in_robot: np.ndarray, shape: tuple[int, int],
                resolution: float, *, inset_m: float = 0.0) -> np.ndarray:
-    """Cells whose centre lies under an item inside the box (at least ``inset_m`` inside its outline)."""
-    rows, cols = np.mgrid[0:shape[0], 0:shape[1]]
-    x, y = (cols + 0.5) * resolution, (rows + 0.5) * resolution
+    """Cells at least half covered by an item inside the box (by an outline ``inset_m`` inside the item's),
+    the grid's own definition of occupied; the cover is sampled on a 10 x 10 lattice per cell."""
+    samples = 10
+    offsets = (np.arange(samples) + 0.5) / samples
+    rows, cols = np.mgrid[0:shape[0] * samples, 0:shape[1] * samples]
+    x = (cols // samples + offsets[cols % samples]) * resolution
+    y = (rows // samples + offsets[rows % samples]) * resolution
     radius = config.scene.items.diameter_m / 2 - inset_m
     box = config.scene.box
-    grid = np.zeros(shape, dtype=bool)
+    covered = np.zeros(x.shape, dtype=bool)
     for p in truth_in_box(world, box_in_robot):
         if 0 < p[0] < box.inner_length_m and 0 < p[1] < box.inner_width_m:
-            grid |= (x - p[0]) ** 2 + (y - p[1]) ** 2 < radius**2
-    return grid
+            covered |= (x - p[0]) ** 2 + (y - p[1]) ** 2 < radius**2
+    fraction = covered.reshape(shape[0], samples, shape[1], samples).mean(axis=(1, 3))
+    return fraction >= 0.5
 
 
 def random_box_world(seed: int, *, items: int = 12, customize: Callable | None = None):

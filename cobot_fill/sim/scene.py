@@ -34,6 +34,22 @@ ITEM_PREFIX = "item_"
 ITEM_SPACING_M = 0.02  # gap between queued items on the belt
 
 
+ITEM_MESH = "item_prism"
+ITEM_SIDES = 48
+
+
+def item_prism_vertices(radius_m: float, half_height_m: float, sides: int = ITEM_SIDES) -> list[float]:
+    """Vertices (flat x, y, z list) of the prism inscribed in a cylinder: its corners are on the
+    cylinder, its flat sides 0.2 % inside (0.06 mm for a 6 cm item with 48 sides)."""
+    corner = radius_m
+    vertices = []
+    for z in (-half_height_m, half_height_m):
+        for k in range(sides):
+            angle = 2 * math.pi * (k + 0.5) / sides
+            vertices += [corner * math.cos(angle), corner * math.sin(angle), z]
+    return vertices
+
+
 def yaw_quat(yaw: float) -> list[float]:
     """MuJoCo quaternion (w, x, y, z) of a rotation by ``yaw`` [rad] about z."""
     return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
@@ -136,13 +152,16 @@ def build_scene_spec(scene: SceneConfig) -> mujoco.MjSpec:
     box_body.add_site(name=BOX_FRAME_SITE, pos=[-length / 2, -width / 2, t_floor], size=[0.005, 0.005, 0.005],
                       rgba=[1, 0, 1, 0.5])
 
-    # Items.
+    # Items: cylinders, collided as a 48-sided prism (a convex mesh). MuJoCo's cylinder-cylinder
+    # contacts are unreliable for two items standing side by side at (or within 0.2 mm of) contact,
+    # the normal state of a packed box: they push the pair apart at metres per second.
     items = scene.items
+    spec.add_mesh(name=ITEM_MESH, uservert=item_prism_vertices(items.diameter_m / 2, items.height_m / 2))
     for k, position in enumerate(item_rest_positions(scene)):
         body = world.add_body(name=f"{ITEM_PREFIX}{k}", pos=list(position))
         body.add_freejoint(name=f"{ITEM_PREFIX}{k}_joint")
-        geom = body.add_geom(name=f"{ITEM_PREFIX}{k}_geom", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                             size=[items.diameter_m / 2, items.height_m / 2, 0], mass=items.mass_kg,
+        geom = body.add_geom(name=f"{ITEM_PREFIX}{k}_geom", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=ITEM_MESH,
+                             mass=items.mass_kg,
                              rgba=[0.42, 0.45, 0.5, 1], contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY,
                              condim=4, solref=[0.005, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0])
         geom.friction = [items.friction, 0.01, 0.0001]
