@@ -127,3 +127,41 @@ def test_contact_detection_with_nothing_to_hit_fails_at_its_bound():
     with pytest.raises(ValueError, match="threshold_n"):
         ContactDetectionMotion(np.array([0, 0, 1.0]), threshold_n=0.0, speed_m_per_s=0.1, max_travel_m=1,
                                max_duration_s=1)
+
+
+def test_per_axis_stop_runs_in_the_given_frame():
+    """In a box turned 30 deg about z, a diagonal slide of the box stops its x axis on a force along the
+    box's x (not R's), goes on along the box's y, then stops there too — all without physics."""
+    from cobot_fill.planning import MotionFeedback
+
+    yaw = np.radians(30.0)
+    box = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
+    u = box @ np.array([-1.0, -1.0, 0.0]) / np.sqrt(2)
+    motion = ContactDetectionMotion(u, threshold_n=10.0, speed_m_per_s=0.03, max_travel_m=1.0, max_duration_s=10.0,
+                                    axes=box, adapt_stiffness=True)
+    position, rotation = np.zeros(3), np.eye(3)
+    t, wrench = 0.0, np.zeros(6)
+    motion.start(MotionFeedback(t, position, rotation, wrench))
+    for _ in range(300):
+        t += 0.001
+        target = motion.update(MotionFeedback(t, position, rotation, wrench))
+    np.testing.assert_allclose(box.T @ target.twist[:3], [-0.03 / np.sqrt(2)] * 2 + [0.0], atol=1e-9)
+    # The box's -x wall pushes back: the robot's force on it is along the box's -x, 7.5 N > 10 N / sqrt 2.
+    wrench = np.concatenate([box @ [-7.5, 0.0, 0.0], np.zeros(3)])
+    for _ in range(100):
+        t += 0.001
+        target = motion.update(MotionFeedback(t, position, rotation, wrench))
+    assert motion.contact_axes == ["x"] and motion.event is None
+    velocity_in_box = box.T @ target.twist[:3]
+    assert abs(velocity_in_box[0]) < 1e-12 and velocity_in_box[1] < 0.0
+    np.testing.assert_allclose(motion.stiffness_direction, box @ [0.0, -1.0, 0.0], atol=1e-12)
+    wrench = np.concatenate([box @ [-7.5, -7.5, 0.0], np.zeros(3)])
+    while motion.event is None and t < 1.0:
+        t += 0.001
+        target = motion.update(MotionFeedback(t, position, rotation, wrench))
+    assert motion.event is not None and motion.event.outcome is MotionOutcome.CONTACT
+    assert motion.event.contact_axes == ("x", "y")
+    assert not target.twist.any()
+    with pytest.raises(ValueError, match="rotation"):
+        ContactDetectionMotion(u, threshold_n=1.0, speed_m_per_s=0.1, max_travel_m=1, max_duration_s=1,
+                               axes=2 * np.eye(3))

@@ -7,7 +7,9 @@ with one :class:`MotionEvent`, the acknowledgement the FSM consumes.
   along the motion exceeds a threshold added to the bias sampled when the motion starts. With several
   axes (a diagonal slide), the threshold is projected on each axis (10 N -> about 7 N each) and each axis
   stops on its own contact while the others go on, the stiffness adapting to the remaining direction
-  (the paper's iteration 6). Travel and duration are bounded: no contact within them is a failure.
+  (the paper's iteration 6). The axes are R's by default; ``axes`` gives another frame (the box's, so
+  that each axis stops at its own wall in a box at any yaw). Travel and duration are bounded: no
+  contact within them is a failure.
 
 Sign: the wrench is Franka's ``O_F_ext_hat_K``, the force the robot applies to the environment, so a
 contact while moving along u reads (F - F_bias) . u > 0 (per axis: (F_i - F_bias,i) sign(u_i)).
@@ -52,7 +54,7 @@ class MotionEvent:
     travel_m: float
     """Distance the TCP target travelled [m]."""
     contact_axes: tuple[str, ...] = ()
-    """Axes of R that met contact, in the order they did."""
+    """Axes (of R, or of the motion's ``axes`` frame) that met contact, in order."""
     reason: str = ""
     force_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """F_ext - bias at the end [N] (contact-detection motions)."""
@@ -151,12 +153,16 @@ class ContactDetectionMotion(Motion):
     def __init__(self, direction: NDArray[np.float64], *, threshold_n: float, speed_m_per_s: float,
                  max_travel_m: float, max_duration_s: float, acceleration_m_per_s2: float = 0.5,
                  stop_deceleration_m_per_s2: float = 3.0, per_axis: bool = True, adapt_stiffness: bool = False,
-                 name: str | None = None) -> None:
+                 axes: NDArray[np.float64] | None = None, name: str | None = None) -> None:
         super().__init__()
         u = np.asarray(direction, dtype=float)
         norm = float(np.linalg.norm(u))
         if not math.isfinite(norm) or norm < 1e-9:
             raise ValueError(f"direction must be a finite non-zero vector, got {direction}")
+        axes = np.eye(3) if axes is None else np.asarray(axes, dtype=float)
+        if axes.shape != (3, 3) or not np.all(np.isfinite(axes)) or not np.allclose(axes.T @ axes, np.eye(3),
+                                                                                    atol=1e-6):
+            raise ValueError("axes must be a 3 x 3 rotation matrix (its columns the axes in R)")
         for label, value in (("threshold_n", threshold_n), ("speed_m_per_s", speed_m_per_s),
                              ("max_travel_m", max_travel_m), ("max_duration_s", max_duration_s),
                              ("acceleration_m_per_s2", acceleration_m_per_s2),
@@ -164,6 +170,9 @@ class ContactDetectionMotion(Motion):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{label} must be > 0, got {value}")
         self.direction = u / norm
+        self.axes = axes
+        """Columns: the per-axis test directions in R."""
+        self._direction_axes = axes.T @ self.direction
         self.threshold_n = threshold_n
         self.speed = speed_m_per_s
         self.acceleration = acceleration_m_per_s2
@@ -173,10 +182,10 @@ class ContactDetectionMotion(Motion):
         self.adapt_stiffness = adapt_stiffness
         if name is not None:
             self.name = name
-        active = [i for i in range(3) if abs(self.direction[i]) > 1e-3]
+        d = self._direction_axes
+        active = [i for i in range(3) if abs(d[i]) > 1e-3]
         if per_axis and len(active) > 1:
-            self._axes = [_Axis(i, math.copysign(1.0, self.direction[i]), threshold_n * abs(self.direction[i]))
-                          for i in active]
+            self._axes = [_Axis(i, math.copysign(1.0, d[i]), threshold_n * abs(d[i])) for i in active]
         else:
             self._axes = []  # one test along u
         self._active_indices = active
@@ -185,6 +194,7 @@ class ContactDetectionMotion(Motion):
         self.contact_axes: list[str] = []
         self.bias_n = np.zeros(3)
         self._velocity = np.zeros(3)
+        """The target's velocity in the axes frame."""
         self._target_position = np.zeros(3)
         self._rotation = np.eye(3)
         self._travel = 0.0
@@ -204,9 +214,9 @@ class ContactDetectionMotion(Motion):
         if moving != self._moving_axes:
             self._moving_axes = moving
             remaining = np.zeros(3)
-            remaining[list(moving)] = self.direction[list(moving)]
+            remaining[list(moving)] = self._direction_axes[list(moving)]
             norm = float(np.linalg.norm(remaining))
-            self._remaining = remaining / norm if norm > 0 else None
+            self._remaining = self.axes @ (remaining / norm) if norm > 0 else None
         return self._remaining
 
     def start(self, feedback: MotionFeedback) -> None:
@@ -218,6 +228,7 @@ class ContactDetectionMotion(Motion):
 
     def _detect(self, force: NDArray[np.float64], time_s: float) -> None:
         if self._axes:
+            force = self.axes.T @ force
             for axis in self._axes:
                 if not axis.stopped and force[axis.index] * axis.sign >= axis.threshold_n:
                     axis.stopped = True
@@ -247,13 +258,15 @@ class ContactDetectionMotion(Motion):
         if self.adapt_stiffness and remaining is not None:
             self.stiffness_direction = remaining
         velocity = self._velocity
+        desired_axes = np.zeros(3) if remaining is None else self.speed * (self.axes.T @ remaining)
         # Per-axis rate limit: accelerate gently, stop quickly.
         for i in range(3):
-            desired = 0.0 if remaining is None else self.speed * remaining[i]
+            desired = float(desired_axes[i]) if abs(desired_axes[i]) > 1e-12 else 0.0
             current = velocity[i]
             rate = (self.stop_deceleration if abs(desired) < abs(current) else self.acceleration) * dt
             velocity[i] = current + min(max(desired - current, -rate), rate)
-        step = velocity * dt
+        velocity_r = self.axes @ velocity
+        step = velocity_r * dt
         self._target_position = self._target_position + step
         self._travel += math.sqrt(float(step @ step))
         if self._outcome is not None and not velocity.any():
@@ -261,19 +274,20 @@ class ContactDetectionMotion(Motion):
                                      tuple(self.contact_axes), self._reason,
                                      tuple(float(v) for v in self.force_over_bias))
         twist = np.zeros(6)
-        twist[:3] = self._velocity
+        twist[:3] = velocity_r
         return CartesianTarget(self._target_position.copy(), self._rotation, twist)
 
 
 def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningConfig, *, threshold_n: float,
                                adapt_stiffness: bool = False, name: str | None = None,
-                               max_travel_m: float | None = None) -> ContactDetectionMotion:
+                               max_travel_m: float | None = None,
+                               axes: NDArray[np.float64] | None = None) -> ContactDetectionMotion:
     """A contact-detection motion with the configured speed, bounds and per-axis behaviour."""
     return ContactDetectionMotion(direction, threshold_n=threshold_n, speed_m_per_s=config.contact_speed_m_per_s,
                                   acceleration_m_per_s2=config.contact_acceleration_m_per_s2,
                                   max_travel_m=config.contact_max_travel_m if max_travel_m is None else max_travel_m,
                                   max_duration_s=config.contact_max_duration_s, per_axis=config.per_axis_stop,
-                                  adapt_stiffness=adapt_stiffness, name=name)
+                                  adapt_stiffness=adapt_stiffness, axes=axes, name=name)
 
 
 __all__ = [
