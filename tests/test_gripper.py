@@ -95,3 +95,17 @@ def test_move_reaches_the_width_and_rejects_bad_arguments(empty_cell_config):
         gripper.grasp(0.05, 500.0)
     with pytest.raises(ValueError, match="speed"):
         gripper.move(0.05, 0.0)
+
+
+def test_release_opens_by_the_set_amount_and_settles(empty_cell_config):
+    runner = CellRunner(empty_cell_config)
+    gripper = runner.world.gripper
+    gripper.move(0.05, 0.1)
+    runner.hold(0.5)
+    assert gripper.settled
+    gripper.release(0.1, 0.01)
+    assert not gripper.settled  # the reference has 1 cm to go
+    assert runner.wait_until(lambda: gripper.settled, 1.0)
+    assert gripper.width_m == pytest.approx(0.06, abs=1e-3)
+    with pytest.raises(ValueError, match="opening"):
+        gripper.release(0.1, 0.0)

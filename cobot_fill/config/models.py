@@ -94,6 +94,11 @@ class PlanningConfig(StrictModel):
     """Contact threshold of downward contact-detection motions (conveyor, box floor) [N], over the bias."""
     slide_threshold_n: Positive = 10.0
     """Contact threshold of the slide along u [N], projected on the axes (about 7 N each on a diagonal)."""
+    seat_threshold_n: Positive = 5.0
+    """Contact threshold of the seating move after the slide [N] (``task.seat``)."""
+    seat_max_travel_m: Positive = 0.015
+    """The seating move ends after this much travel without contact [m] (not a failure: nothing was
+    there to seat against)."""
     contact_max_travel_m: Positive = 0.25
     """A contact-detection motion that travels this far without contact ends as a failure [m]."""
     contact_max_duration_s: Positive = 12.0
@@ -133,6 +138,9 @@ class GripperConfig(StrictModel):
     """The fingertips close this far below the top of an item [m]: items are held by their top, so the
     fingers stay above the box walls and clear of neighbouring items (the hand's finger axis runs along
     the box diagonal) while the item slides."""
+    release_opening_m: Annotated[float, Field(gt=0, le=0.04, allow_inf_nan=False)] = 0.01
+    """Open this much wider than the item to let go of it [m]: half of it per finger. The pads stand in
+    the gaps between the neighbours; opening further pushes them."""
 
 
 class StrategyConfig(StrictModel):
@@ -171,6 +179,11 @@ class TaskConfig(StrictModel):
     start_clearance_m: NonNegative = 0.004
     """Put an item down this far off the occupied cells around the start subgrid [m] (beyond the paper:
     absorbs millimetres of perception and grasp error that would land it on a neighbour's rim)."""
+    seat: bool = True
+    """Beyond the paper: after the slide along u, a short contact-detection move across u towards the
+    goal's wall or neighbour on the side u does not reach (towards the corner when start = goal), so the
+    item ends against both, not where the start clearance or the grasp offset left it. ``false``: the
+    paper's slide along u only."""
     placement_tolerance_m: NonNegative = 0.01
     """A placement ends 'outside the goal subgrid' when the item stops further than half a subgrid plus
     this from the goal's centre along an axis [m]."""

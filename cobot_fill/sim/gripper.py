@@ -72,6 +72,12 @@ class Gripper:
     def width_m(self) -> float:
         return float(self.data.qpos[self._qpos].sum())
 
+    @property
+    def settled(self) -> bool:
+        """The width reference has reached its target and the fingers have stopped (at the target, or
+        blocked on the way)."""
+        return abs(self._reference - self._target) < 1e-9 and abs(float(self.data.qvel[self._qvel].sum())) < 1e-3
+
     def state(self) -> GripperState:
         width = self.width_m
         speed = float(self.data.qvel[self._qvel].sum())
@@ -105,9 +111,11 @@ class Gripper:
         """Open fully."""
         self.move(franka.HAND_MAX_WIDTH, speed_m_per_s)
 
-    def release(self, speed_m_per_s: float = 0.1) -> None:
-        """Let go: open to the grasped width plus 2 cm (at most fully open)."""
-        self.move(min(franka.HAND_MAX_WIDTH, self.width_m + 0.02), speed_m_per_s)
+    def release(self, speed_m_per_s: float = 0.1, opening_m: float = 0.02) -> None:
+        """Let go: open to the present width plus ``opening_m`` (at most fully open)."""
+        if not 0.0 < opening_m <= franka.HAND_MAX_WIDTH:
+            raise ValueError(f"opening {opening_m} m is outside (0, {franka.HAND_MAX_WIDTH}]")
+        self.move(min(franka.HAND_MAX_WIDTH, self.width_m + opening_m), speed_m_per_s)
 
     def grasp(self, width_m: float, force_n: float, *, speed_m_per_s: float = 0.1, epsilon_inner_m: float = 0.005,
               epsilon_outer_m: float = 0.005) -> None:

@@ -59,6 +59,41 @@ def start_clearance_shift(probabilities: np.ndarray, placement: Placement, resol
     return np.array([shift[0], shift[1], 0.0])
 
 
+def blocked_sides(probabilities: np.ndarray, placement: Placement, *, occupied_fraction: float = 0.3
+                  ) -> tuple[bool, bool, bool, bool]:
+    """Which sides of the goal subgrid are blocked — (-x, +x, -y, +y) in B: the grid's edge (a wall,
+    with whatever slack the box has past the grid) or a ring column/row at least ``occupied_fraction``
+    occupied (OP >= 0.5)."""
+    size = placement.size_cells
+    r, c = placement.goal_cell
+    rows, cols = probabilities.shape
+    occupied = probabilities >= 0.5
+
+    def side(index: int, limit: int, cells) -> bool:
+        return index < 0 or index >= limit or float(cells().mean()) >= occupied_fraction
+
+    return (side(c - 1, cols, lambda: occupied[r:r + size, c - 1]),
+            side(c + size, cols, lambda: occupied[r:r + size, c + size]),
+            side(r - 1, rows, lambda: occupied[r - 1, c:c + size]),
+            side(r + size, rows, lambda: occupied[r + size, c:c + size]))
+
+
+def seat_direction_in_box(probabilities: np.ndarray, placement: Placement) -> np.ndarray | None:
+    """Where to seat the item after the slide, in B (unit 2-vector; None: nowhere): on each axis of B
+    that u does not move along (both when start = goal), towards the goal's blocked side when only one
+    of the two is blocked.
+
+    Done after the slide, not mixed into it: pressed across u while sliding past a row of round
+    neighbours, the item would drop into the groove between two of them and stop there."""
+    u = np.zeros(2) if placement.direction is None else np.array(placement.direction, dtype=float)
+    left, right, low, high = blocked_sides(probabilities, placement)
+    seat = np.array([float(right and not left) - float(left and not right),
+                     float(high and not low) - float(low and not high)])
+    seat[np.abs(u) > 1e-9] = 0.0
+    norm = float(np.linalg.norm(seat))
+    return None if norm < 1e-9 else seat / norm
+
+
 def finger_axis_in_box(probabilities: np.ndarray, resolution: float, placement: Placement) -> np.ndarray:
     """The finger axis (unit 2-vector in B) for placing an item: one of the box diagonals, the one most
     perpendicular to the direction from the goal to its occupied surroundings.
@@ -145,8 +180,14 @@ class BoxFillingTask:
         self._full_since: float | None = None
         self._static_since: float | None = None
         self._placing = False
+        self._grid_at_plan: np.ndarray | None = None
+        """The occupancy probabilities the placement was planned on (the seat reads them)."""
         self.runner.tick_hooks.append(self._watch)
         self.wall_time_s = 0.0
+        self.perception_time_s = 0.0
+        """Wall time in perception (frames already rendered), summed [s]."""
+        self.strategy_time_s = 0.0
+        """Wall time in the placing strategy, summed [s]."""
         self.blocked_log: list[tuple[float, float, float, tuple[int, int], tuple[int, int]]] = []
         """Each 'start pose blocked': (sim time, TCP z at contact, expected TCP z on the floor, start cell,
         goal cell) — for diagnosing placements."""
@@ -164,6 +205,13 @@ class BoxFillingTask:
         if self._placing:
             force = float(np.linalg.norm(self.runner.controller.external_wrench()[:3]))
             self.record.peak_place_force_n = max(self.record.peak_place_force_n, force)
+
+    def _perceive(self, method, *args):
+        start = time.perf_counter()
+        try:
+            return method(*args)
+        finally:
+            self.perception_time_s += time.perf_counter() - start
 
     def _fail(self, cause: str) -> None:
         self.record.failures[cause] += 1
@@ -228,7 +276,7 @@ class BoxFillingTask:
             self.no_more_items()
             return
         self.record.iterations.append(Iteration(self.now))
-        detection = self.perception.locate_conveyor(self._frame())
+        detection = self._perceive(self.perception.locate_conveyor, self._frame())
         if detection is None:
             self.record.iterations.pop()
             self._retry_or_give_up("marker", "marker not found", "retry_pick")
@@ -255,13 +303,13 @@ class BoxFillingTask:
             return
         self._go_home()  # out of the camera's view of the box
         frame = self._frame()
-        box = self.perception.detect_box(frame)
+        box = self._perceive(self.perception.detect_box, frame)
         if box is None:
             self._retry_or_give_up("box", "box not found", "retry_start")
             return
         self._retries["box"] = 0
         frames = self._frames(self.perception.frames_per_request)
-        update = self.perception.update_grid(frames, box)
+        update = self._perceive(self.perception.update_grid, frames, box)
         if not update.static:
             self._static_since = self._static_since or self.now
             self.scene_not_static()
@@ -269,9 +317,11 @@ class BoxFillingTask:
         self._static_since = None
         items = cfg.scene.items
         strategy = cfg.strategy
+        start = time.perf_counter()
         placement = plan_placement(self.perception.probabilities, self.perception.grid.resolution, items.diameter_m,
                                    goal_policy=strategy.goal_policy, start_offset_m=strategy.start_offset_m,
                                    clear_sweep=strategy.clear_sweep)
+        self.strategy_time_s += time.perf_counter() - start
         if placement is None:
             self._full_since = self._full_since or self.now
             self.full()
@@ -310,6 +360,7 @@ class BoxFillingTask:
             return
         self._retries["lower"] = 0
         self._placement, self._targets, self._box = placement, targets, box
+        self._grid_at_plan = self.perception.probabilities.copy()
         self.record.iterations[-1].placement = placement
         self.at_start()
 
@@ -331,7 +382,11 @@ class BoxFillingTask:
                 self._release_tcp = self.runner.controller.dynamics.tcp_position.copy()
 
         self.runner.tick_hooks.append(remember_release)
-        result = slide_and_release(self.runner, targets.direction)
+        rotation = self._box.box_in_robot[:3, :3]
+        seat = seat_direction_in_box(self._grid_at_plan, placement) if self.config.task.seat else None
+        if seat is not None:
+            seat = rotation @ np.array([seat[0], seat[1], 0.0])
+        result = slide_and_release(self.runner, targets.direction, axes=rotation, seat=seat)
         self.runner.tick_hooks.remove(remember_release)
         self._placing = False
         if not result.ok:
@@ -411,6 +466,17 @@ def items_in_box(world, config: ScenarioConfig, *, tilt_deg: float = 10.0) -> tu
     return int(inside), int(upright)
 
 
+def wall_time_split(task: BoxFillingTask) -> dict[str, float]:
+    """Where the run's wall time went [s]: physics (mj_step), control (state -> torque), rendering
+    (frames and their noise), perception, strategy, and the rest (motions, FSM, gripper, bookkeeping)."""
+    world = task.world
+    split = {"physics": world.physics_time_s, "control": task.runner.controller_time_s,
+             "render": world.camera.render_time_s, "perception": task.perception_time_s,
+             "strategy": task.strategy_time_s}
+    split["other"] = max(task.wall_time_s - sum(split.values()), 0.0)
+    return split
+
+
 def report(task: BoxFillingTask) -> dict:
     """The run's metrics (BRIEF section 9), the seed and the full resolved config."""
     config, record, world = task.config, task.record, task.world
@@ -438,6 +504,7 @@ def report(task: BoxFillingTask) -> dict:
         "sim_time_s": world.time_s,
         "wall_time_s": task.wall_time_s,
         "real_time_factor": world.time_s / task.wall_time_s if task.wall_time_s > 0 else None,
+        "wall_time_split_s": wall_time_split(task),
         "peak_place_force_n": record.peak_place_force_n,
         "peak_human_contact_force_n": None,
         "fsm_time_s": dict(sorted(record.state_time_s.items())),
@@ -447,4 +514,5 @@ def report(task: BoxFillingTask) -> dict:
     }
 
 
-__all__ = ["BoxFillingTask", "capacity", "hand_rotation", "items_in_box", "report"]
+__all__ = ["BoxFillingTask", "blocked_sides", "wall_time_split", "capacity", "hand_rotation", "items_in_box", "report",
+           "seat_direction_in_box"]

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from cobot_fill.control import CartesianTarget
 from cobot_fill.planning import MotionEvent, MotionOutcome, PointToPointMotion, contact_motion_from_config
 from cobot_fill.task.runner import CellRunner
 
@@ -96,6 +97,9 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
     return result
 
 
+#: Hold this long at the measured pose after a slide before letting go [s].
+RELAX_BEFORE_RELEASE_S = 0.05
+
 #: Hold this long before a contact-detection motion, so the force bias is sampled at rest [s].
 SETTLE_BEFORE_CONTACT_S = 0.25
 
@@ -114,16 +118,20 @@ def lower_to_surface(runner: CellRunner, *, max_travel_m: float | None = None) -
 
 
 def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None, *, retreat_height_m: float = 0.10,
-                      max_travel_m: float | None = None) -> PrimitiveResult:
+                      max_travel_m: float | None = None, axes: NDArray[np.float64] | None = None,
+                      seat: NDArray[np.float64] | None = None) -> PrimitiveResult:
     """Slide along ``direction`` (a unit vector in R's xy-plane; None: just release) until contact,
-    stiff along the motion and soft across it, then release and retreat."""
+    stiff along the motion and soft across it, then release and retreat. ``axes``: the frame whose axes
+    stop one by one (the box's; R's when None). ``seat``: after the slide, a short contact-detection move
+    along this unit vector (``planning.seat_threshold_n``, at most ``planning.seat_max_travel_m``; no
+    contact there is not a failure)."""
     result = PrimitiveResult("slide_and_release")
     cfg = runner.config
     if direction is not None:
         runner.hold(SETTLE_BEFORE_CONTACT_S)
         slide = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
                                            threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
-                                           name="slide", max_travel_m=max_travel_m)
+                                           name="slide", max_travel_m=max_travel_m, axes=axes)
         event = runner.execute(slide)
         result.events.append(event)
         if event.outcome is not MotionOutcome.CONTACT:
@@ -134,13 +142,23 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
             # rest, lets a freed axis go on to its real contact; axes still pressing stop at once.
             again = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
                                                threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
-                                               name="slide_again", max_travel_m=max_travel_m)
+                                               name="slide_again", max_travel_m=max_travel_m, axes=axes)
             runner.hold(SETTLE_BEFORE_CONTACT_S)
             result.events.append(runner.execute(again))
+    if seat is not None and result.ok:
+        runner.hold(SETTLE_BEFORE_CONTACT_S)
+        result.events.append(runner.execute(contact_motion_from_config(
+            np.asarray(seat, dtype=float), cfg.planning, threshold_n=cfg.planning.seat_threshold_n,
+            adapt_stiffness=True, name="seat", max_travel_m=cfg.planning.seat_max_travel_m, axes=axes)))
+    # Release where the hand is: the slide's target ends a little past the contact (the stop ramp), and
+    # with the item let go the TCP would lunge there and shove the item and its neighbours with the pads.
+    dynamics = runner.controller.dynamics
+    runner.target = CartesianTarget(dynamics.tcp_position.copy(), runner.target.rotation)
+    runner.hold(RELAX_BEFORE_RELEASE_S)
     gripper = runner.world.gripper
-    gripper.release(cfg.gripper.speed_m_per_s)
-    runner.wait_until(lambda: gripper.width_m > gripper.state().width_m - 1 and not gripper.state().is_grasped
-                      and abs(gripper.state().speed_m_per_s) < 1e-3, cfg.gripper.timeout_s)
+    gripper.release(cfg.gripper.speed_m_per_s, cfg.gripper.release_opening_m)
+    # Retreat only once the fingers are open: pads still touching the item would lift it with them.
+    runner.wait_until(lambda: gripper.settled, cfg.gripper.timeout_s)
     runner.controller.stiffness.set_motion_direction(None)
     result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, retreat_height_m]))
     return result
