@@ -58,7 +58,7 @@ def test_same_seed_same_report():
         task = BoxFillingTask(small_scene(scene={"items": {"count": 1}}))
         task.run(max_sim_s=100.0)
         result = report(task)
-        for key in ("wall_time_s", "real_time_factor"):
+        for key in ("wall_time_s", "real_time_factor", "wall_time_split_s"):
             result.pop(key)
         return result
 
@@ -121,3 +121,25 @@ def test_an_item_pulled_out_of_the_gripper_is_recorded_as_lost_and_the_next_one_
     assert task.record.placed == 1  # the second item made it
     inside, _ = items_in_box(world, task.config)
     assert inside == 1
+
+
+def test_the_arm_waits_aside_when_the_box_is_under_it_at_home():
+    import math
+
+    import numpy as np
+
+    from cobot_fill.task.box_filling import box_under_arm
+
+    def box_at(x, y, yaw, size=(0.305, 0.245)):
+        c, s = math.cos(yaw), math.sin(yaw)
+        rotation = np.array([[c, -s], [s, c]])
+        corner = np.array([x, y]) - rotation @ (0.5 * np.array(size))
+        pose = np.eye(4)
+        pose[:2, :2], pose[:2, 3] = rotation, corner
+        return pose
+
+    home = np.array([0.307, 0.0])
+    size = (0.305, 0.245)
+    assert not box_under_arm(box_at(0.55, 0.05, 0.3), size, home)   # the default box, in front
+    assert box_under_arm(box_at(0.435, 0.036, 1.89), size, home)    # turned, its near side at x = 0.3
+    assert not box_under_arm(box_at(0.435, 0.036, 1.89), size, np.array([0.0, -0.307]))  # arm turned aside

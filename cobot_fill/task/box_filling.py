@@ -94,6 +94,26 @@ def seat_direction_in_box(probabilities: np.ndarray, placement: Placement) -> np
     return None if norm < 1e-9 else seat / norm
 
 
+#: The arm seen from above at home: a band this wide on either side of the line from the base to the
+#: TCP (the hand is about 0.2 m across its fingers), ending this far past the TCP [m].
+ARM_HALF_WIDTH_M = 0.11
+HAND_PAST_TCP_M = 0.03
+
+
+def box_under_arm(box_in_robot: np.ndarray, inner_size_m: tuple[float, float], tcp_xy: np.ndarray) -> bool:
+    """Whether some of the box's inner floor (at ``box_in_robot`` = T_B^R) lies under the arm when the
+    TCP is at ``tcp_xy`` — in the band from the base to just past the TCP, in xy — so that the camera
+    would see the arm over the box."""
+    length, width = inner_size_m
+    u, v = np.meshgrid(np.linspace(0.0, length, 31), np.linspace(0.0, width, 25))
+    points = (box_in_robot[:2, :2] @ np.stack([u.ravel(), v.ravel()]) + box_in_robot[:2, 3:4]).T
+    reach = float(np.linalg.norm(tcp_xy))
+    along_axis = np.asarray(tcp_xy, dtype=float) / reach
+    along = points @ along_axis
+    across = np.abs(points @ np.array([-along_axis[1], along_axis[0]]))
+    return bool(np.any((along > 0.0) & (along < reach + HAND_PAST_TCP_M) & (across < ARM_HALF_WIDTH_M)))
+
+
 def finger_axis_in_box(probabilities: np.ndarray, resolution: float, placement: Placement) -> np.ndarray:
     """The finger axis (unit 2-vector in B) for placing an item: one of the box diagonals, the one most
     perpendicular to the direction from the goal to its occupied surroundings.
@@ -181,6 +201,8 @@ class BoxFillingTask:
         self._static_since: float | None = None
         self._placing = False
         self._grid_at_plan: np.ndarray | None = None
+        self._last_box = None
+        """The last box detection (it chooses where the arm waits while the camera looks)."""
         """The occupancy probabilities the placement was planned on (the seat reads them)."""
         self.runner.tick_hooks.append(self._watch)
         self.wall_time_s = 0.0
@@ -242,10 +264,26 @@ class BoxFillingTask:
         return frames
 
     def _go_home(self) -> None:
+        self._go_to(self.home_position)
+
+    def _go_to(self, position: np.ndarray) -> None:
         dynamics = self.runner.controller.dynamics
-        if np.linalg.norm(dynamics.tcp_position - self.home_position) < 0.005:
+        if np.linalg.norm(dynamics.tcp_position - position) < 0.005:
             return
-        self.runner.execute(PointToPointMotion(self.home_position, dynamics.tcp_rotation.copy(), self.config.planning))
+        self.runner.execute(PointToPointMotion(position, dynamics.tcp_rotation.copy(), self.config.planning))
+
+    def _observe_position(self) -> np.ndarray:
+        """Where the TCP waits while the camera looks at the box: home, or — when the box, as last
+        detected, lies under the arm at home — home turned 90 deg about the base axis, to the side
+        farther from the box."""
+        home = self.home_position
+        box = self._last_box
+        size = (self.config.scene.box.inner_length_m, self.config.scene.box.inner_width_m)
+        if box is None or not box_under_arm(box.box_in_robot, size, home[:2]):
+            return home
+        center = box.box_in_robot[:2, :2] @ (0.5 * np.array(size)) + box.box_in_robot[:2, 3]
+        sides = [np.array([home[1] * -s, home[0] * s, home[2]]) for s in (1.0, -1.0)]  # +90, -90 deg
+        return max(sides, key=lambda p: float(np.linalg.norm(p[:2] - center)))
 
     # ----- the loop -----
 
@@ -301,13 +339,24 @@ class BoxFillingTask:
         if not self._holding():
             self._item_lost()
             return
-        self._go_home()  # out of the camera's view of the box
+        self._go_to(self._observe_position())  # out of the camera's view of the box
         frame = self._frame()
         box = self._perceive(self.perception.detect_box, frame)
         if box is None:
             self._retry_or_give_up("box", "box not found", "retry_start")
             return
         self._retries["box"] = 0
+        self._last_box = box
+        observe = self._observe_position()
+        if np.linalg.norm(observe - self.runner.controller.dynamics.tcp_position) > 0.005:
+            # The box is (now) under the arm here, or no longer: look again from where it is not.
+            self._go_to(observe)
+            frame = self._frame()
+            box = self._perceive(self.perception.detect_box, frame)
+            if box is None:
+                self._retry_or_give_up("box", "box not found", "retry_start")
+                return
+            self._last_box = box
         frames = self._frames(self.perception.frames_per_request)
         update = self._perceive(self.perception.update_grid, frames, box)
         if not update.static:
@@ -514,5 +563,5 @@ def report(task: BoxFillingTask) -> dict:
     }
 
 
-__all__ = ["BoxFillingTask", "blocked_sides", "wall_time_split", "capacity", "hand_rotation", "items_in_box", "report",
-           "seat_direction_in_box"]
+__all__ = ["BoxFillingTask", "blocked_sides", "box_under_arm", "capacity", "hand_rotation", "items_in_box", "report",
+           "seat_direction_in_box", "wall_time_split"]
