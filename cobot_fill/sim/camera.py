@@ -10,6 +10,7 @@ state of the slot ``latency_frames`` before the current one, in a separate MjDat
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 
 import mujoco
@@ -42,6 +43,8 @@ class SimCamera:
         self._cache: tuple[int, RGBDFrame] | None = None
         self.renders = 0
         """Frames rendered so far (a render is the expensive part)."""
+        self.render_time_s = 0.0
+        """Wall time spent rendering and noising frames, summed [s] (for the benchmarks)."""
         self.camera_model = self._camera_model()
         """Intrinsics from fovy and resolution, extrinsics T_C^R from the (fixed) camera's pose."""
         self.reset()
@@ -101,8 +104,10 @@ class SimCamera:
         rd.mocap_quat[:] = mocap_quat
         rd.time = snapshot[0] * self.period_s
         self._kinematics(rd)
+        start = time.perf_counter()
         rgb, depth = self._render(rd)
         rgb, depth = self._add_noise(rgb, depth)
+        self.render_time_s += time.perf_counter() - start
         frame = RGBDFrame(rgb, depth, float(rd.time), self.camera_model)
         self._cache = (slot, frame)
         self.renders += 1

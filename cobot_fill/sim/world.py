@@ -6,6 +6,7 @@ only; the controller and perception never read them.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import mujoco
@@ -62,6 +63,8 @@ class World:
         self._finger_qpos = self.gripper._qpos
         self.rng = np.random.default_rng(config.seed if seed is None else seed)
         self.camera: SimCamera | None = None
+        self.physics_time_s = 0.0
+        """Wall time spent in mj_step, summed [s] (for the benchmarks)."""
         self.reset(seed)
         self.camera = SimCamera(self.model, self.data, config.scene.camera, self.rng)
 
@@ -99,7 +102,9 @@ class World:
         for _ in range(n):
             self.gripper.apply()
             self.conveyor.step(dt)
+            start = time.perf_counter()
             mujoco.mj_step(self.model, self.data)
+            self.physics_time_s += time.perf_counter() - start
             self.camera.on_step()
 
     # ----- ground truth (tests and metrics only) -----

@@ -1,0 +1,69 @@
+"""Scenario runs for the acceptance tests and ``tools/bench_scenario.py``: a scenario as configured, or
+with the box at a random pose on the bench, run to its end, summarised from the report and ground truth."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cobot_fill.config import ScenarioConfig, parse_scenario
+from cobot_fill.task.box_filling import BoxFillingTask, report
+
+#: Where a random box pose may put the box centre [m] (in R) — in reach, in the camera's view, clear of
+#: the conveyor — and its yaw range [rad].
+BOX_X_RANGE_M = (0.42, 0.60)
+BOX_Y_RANGE_M = (0.0, 0.15)
+BOX_YAW_RANGE_RAD = (-math.pi, math.pi)
+
+
+def with_random_box_pose(config: ScenarioConfig, seed: int, *, x_range_m=BOX_X_RANGE_M, y_range_m=BOX_Y_RANGE_M,
+                         yaw_range_rad=BOX_YAW_RANGE_RAD) -> ScenarioConfig:
+    """``config`` with the box at a pose drawn from ``seed`` (uniform in the ranges) and ``seed`` as the
+    scenario's seed (validated like any scenario)."""
+    rng = np.random.default_rng(seed)
+    data = config.model_dump(mode="python")
+    data["seed"] = seed
+    data["scene"]["box"].update(center_x_m=float(rng.uniform(*x_range_m)), center_y_m=float(rng.uniform(*y_range_m)),
+                                yaw_rad=float(rng.uniform(*yaw_range_rad)))
+    return parse_scenario(data)
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """A finished run: its report and what ground truth says about the box at the end."""
+
+    report: dict
+    all_placed_inside_and_upright: bool
+    """Every item the robot placed is inside the box and upright (BRIEF section 9 from ground truth)."""
+
+    @property
+    def fill_ratio(self) -> float:
+        return self.report["fill_ratio"]
+
+    @property
+    def recovered(self) -> bool:
+        """The run ended normally (no more items, box full, the requested count), not by giving up."""
+        return not self.report["end_reason"].startswith("gave up") and self.report["end_reason"] != "sim time limit"
+
+    @property
+    def within_limits(self) -> bool:
+        """The controller never asked for more torque or torque rate than the Panda allows."""
+        return self.report["torque_limited_ticks"] == 0
+
+    def acceptable(self, fill: float = 0.95) -> bool:
+        """The issue's acceptance: filled to ``fill`` of capacity, every item inside and upright, within
+        the limits, no failure left unrecovered."""
+        return self.fill_ratio >= fill and self.all_placed_inside_and_upright and self.within_limits and self.recovered
+
+
+def run_scenario(config: ScenarioConfig, *, max_sim_s: float = 3600.0) -> RunOutcome:
+    task = BoxFillingTask(config)
+    task.run(max_sim_s=max_sim_s)
+    result = report(task)
+    placed = result["items_placed_robot"]
+    return RunOutcome(result, result["items_in_box"] == result["items_upright"] == placed)
+
+
+__all__ = ["RunOutcome", "run_scenario", "with_random_box_pose"]
