@@ -90,3 +90,23 @@ def test_cli_validate(capsys):
 def test_config_is_json_serializable():
     dumped = json.loads(parse_scenario({}).model_dump_json())
     assert dumped["controller"]["k_high_n_per_m"] == 1400.0
+
+
+def test_cli_run_rejects_a_bad_set_before_simulating(monkeypatch, capsys):
+    import cobot_fill.task.box_filling as box_filling
+
+    def must_not_run(*_args, **_kwargs):
+        raise AssertionError("the simulation started despite an invalid --set")
+
+    monkeypatch.setattr(box_filling, "BoxFillingTask", must_not_run)
+    code = main(["run", str(scenes_dir() / "autonomous.toml"), "--set", "controller.k_high_n_per_m=-5"])
+    assert code == 2
+    assert "controller.k_high_n_per_m" in capsys.readouterr().err
+
+
+def test_cli_validate_fails_on_a_bad_file(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[task]\nmax_retries = 99\n")
+    assert main(["validate", str(bad)]) == 2
+    assert "task.max_retries" in capsys.readouterr().err
+    assert main(["validate", str(tmp_path / "missing.toml")]) != 0
