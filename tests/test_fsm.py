@@ -51,6 +51,11 @@ def test_two_items_are_picked_from_the_conveyor_and_placed_in_the_box(two_item_r
     assert result["peak_place_force_n"] > 5.0  # the slides pressed against walls and items
     assert set(result["fsm_time_s"]) >= {"pick_from_conveyor", "move_to_start_pose", "place"}
     assert result["config"]["scene"]["items"]["count"] == 2
+    split = result["wall_time_split_s"]
+    assert set(split) == {"physics", "control", "render", "perception", "strategy", "other"}
+    assert all(v >= 0.0 for v in split.values())
+    assert split["physics"] > 0 and split["control"] > 0 and split["render"] > 0 and split["perception"] > 0
+    assert sum(split.values()) == pytest.approx(result["wall_time_s"], rel=0.02)
 
 
 def test_same_seed_same_report():
