@@ -193,8 +193,10 @@ class ContactDetectionMotion(Motion):
         self._remaining: NDArray[np.float64] | None = self.direction
         self.contact_axes: list[str] = []
         self.bias_n = np.zeros(3)
-        self._velocity = np.zeros(3)
-        """The target's velocity in the axes frame."""
+        self._velocity = [0.0, 0.0, 0.0]
+        """The target's velocity in the axes frame (floats: cheaper than an array for the per-axis ramp)."""
+        self._desired_key: object = False
+        self._desired: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._target_position = np.zeros(3)
         self._rotation = np.eye(3)
         self._travel = 0.0
@@ -258,18 +260,21 @@ class ContactDetectionMotion(Motion):
         if self.adapt_stiffness and remaining is not None:
             self.stiffness_direction = remaining
         velocity = self._velocity
-        desired_axes = np.zeros(3) if remaining is None else self.speed * (self.axes.T @ remaining)
-        # Per-axis rate limit: accelerate gently, stop quickly.
-        for i in range(3):
-            desired = float(desired_axes[i]) if abs(desired_axes[i]) > 1e-12 else 0.0
-            current = velocity[i]
-            rate = (self.stop_deceleration if abs(desired) < abs(current) else self.acceleration) * dt
-            velocity[i] = current + min(max(desired - current, -rate), rate)
+        if remaining is not self._desired_key:  # the remaining direction changed: new per-axis speeds
+            self._desired_key = remaining
+            axes_speed = np.zeros(3) if remaining is None else self.speed * (self.axes.T @ remaining)
+            self._desired = tuple(float(v) if abs(v) > 1e-12 else 0.0 for v in axes_speed)
+        if velocity != list(self._desired):
+            # Per-axis rate limit: accelerate gently, stop quickly.
+            for i, desired in enumerate(self._desired):
+                current = velocity[i]
+                rate = (self.stop_deceleration if abs(desired) < abs(current) else self.acceleration) * dt
+                velocity[i] = current + min(max(desired - current, -rate), rate)
         velocity_r = self.axes @ velocity
         step = velocity_r * dt
         self._target_position = self._target_position + step
         self._travel += math.sqrt(float(step @ step))
-        if self._outcome is not None and not velocity.any():
+        if self._outcome is not None and not any(velocity):
             self.event = MotionEvent(self.name, self._outcome, feedback.time_s, elapsed, self._travel,
                                      tuple(self.contact_axes), self._reason,
                                      tuple(float(v) for v in self.force_over_bias))
