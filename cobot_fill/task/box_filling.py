@@ -66,16 +66,10 @@ def blocked_sides(probabilities: np.ndarray, placement: Placement, *, occupied_f
     occupied (OP >= 0.5)."""
     size = placement.size_cells
     r, c = placement.goal_cell
-    rows, cols = probabilities.shape
-    occupied = probabilities >= 0.5
-
-    def side(index: int, limit: int, cells) -> bool:
-        return index < 0 or index >= limit or float(cells().mean()) >= occupied_fraction
-
-    return (side(c - 1, cols, lambda: occupied[r:r + size, c - 1]),
-            side(c + size, cols, lambda: occupied[r:r + size, c + size]),
-            side(r - 1, rows, lambda: occupied[r - 1, c:c + size]),
-            side(r + size, rows, lambda: occupied[r + size, c:c + size]))
+    # The ring of the goal subgrid, the grid's edge counting as occupied (a wall).
+    ring = np.pad(probabilities >= 0.5, 1, constant_values=True)[r:r + size + 2, c:c + size + 2]
+    return tuple(bool(side.mean() >= occupied_fraction)
+                 for side in (ring[1:-1, 0], ring[1:-1, -1], ring[0, 1:-1], ring[-1, 1:-1]))
 
 
 def seat_direction_in_box(probabilities: np.ndarray, placement: Placement) -> np.ndarray | None:
@@ -200,10 +194,10 @@ class BoxFillingTask:
         self._full_since: float | None = None
         self._static_since: float | None = None
         self._placing = False
-        self._grid_at_plan: np.ndarray | None = None
+        self._seat_b: np.ndarray | None = None
+        """Where to seat the item after its slide (unit 2-vector in B), from the grid it was planned on."""
         self._last_box = None
         """The last box detection (it chooses where the arm waits while the camera looks)."""
-        """The occupancy probabilities the placement was planned on (the seat reads them)."""
         self.runner.tick_hooks.append(self._watch)
         self.wall_time_s = 0.0
         self.perception_time_s = 0.0
@@ -339,24 +333,11 @@ class BoxFillingTask:
         if not self._holding():
             self._item_lost()
             return
-        self._go_to(self._observe_position())  # out of the camera's view of the box
-        frame = self._frame()
-        box = self._perceive(self.perception.detect_box, frame)
-        if box is None:
+        seen = self._look_at_box()
+        if seen is None:
             self._retry_or_give_up("box", "box not found", "retry_start")
             return
-        self._retries["box"] = 0
-        self._last_box = box
-        observe = self._observe_position()
-        if np.linalg.norm(observe - self.runner.controller.dynamics.tcp_position) > 0.005:
-            # The box is (now) under the arm here, or no longer: look again from where it is not.
-            self._go_to(observe)
-            frame = self._frame()
-            box = self._perceive(self.perception.detect_box, frame)
-            if box is None:
-                self._retry_or_give_up("box", "box not found", "retry_start")
-                return
-            self._last_box = box
+        frame, box = seen
         frames = self._frames(self.perception.frames_per_request)
         update = self._perceive(self.perception.update_grid, frames, box)
         if not update.static:
@@ -409,9 +390,25 @@ class BoxFillingTask:
             return
         self._retries["lower"] = 0
         self._placement, self._targets, self._box = placement, targets, box
-        self._grid_at_plan = self.perception.probabilities.copy()
+        self._seat_b = seat_direction_in_box(self.perception.probabilities, placement) if cfg.task.seat else None
         self.record.iterations[-1].placement = placement
         self.at_start()
+
+    def _look_at_box(self):
+        """(frame, box detection) seen from out of the camera's view of the box, or None. When the
+        detection puts the box under the arm where it looked from (or no longer), look again from the
+        other observe position."""
+        for _ in range(2):
+            self._go_to(self._observe_position())
+            frame = self._frame()
+            box = self._perceive(self.perception.detect_box, frame)
+            if box is None:
+                return None
+            self._retries["box"] = 0
+            self._last_box = box
+            if np.linalg.norm(self._observe_position() - self.runner.controller.dynamics.tcp_position) <= 0.005:
+                break
+        return frame, box
 
     def _go_up(self) -> None:
         position = self.runner.controller.dynamics.tcp_position + [0.0, 0.0, 0.1]
@@ -432,9 +429,7 @@ class BoxFillingTask:
 
         self.runner.tick_hooks.append(remember_release)
         rotation = self._box.box_in_robot[:3, :3]
-        seat = seat_direction_in_box(self._grid_at_plan, placement) if self.config.task.seat else None
-        if seat is not None:
-            seat = rotation @ np.array([seat[0], seat[1], 0.0])
+        seat = None if self._seat_b is None else rotation @ np.array([*self._seat_b, 0.0])
         result = slide_and_release(self.runner, targets.direction, axes=rotation, seat=seat)
         self.runner.tick_hooks.remove(remember_release)
         self._placing = False
