@@ -156,6 +156,124 @@ class StrategyConfig(StrictModel):
     exact choice."""
 
 
+class SafetyConfig(StrictModel):
+    """Working beside a human: the presence monitor that pauses the robot, and the collision reflex."""
+
+    monitor: bool = True
+    """Watch the box area with the camera while the robot moves; pause while something that is not the
+    robot rises above the items there (a hand, an arm), resume by itself once it is gone."""
+    monitor_rate_hz: Positive = 5.0
+    """Depth frames per second of sim time the monitor looks at while the robot moves [Hz]."""
+    monitor_resolution_px: tuple[Annotated[int, Field(ge=16, le=4096)], Annotated[int, Field(ge=16, le=4096)]] = (
+        160, 120)
+    """(width, height) of the monitor's depth frames: the camera's stream, downscaled [px]."""
+    monitor_margin_m: NonNegative = 0.30
+    """The watched zone: the box's inner floor grown by this on every side [m]."""
+    monitor_min_pixels: Annotated[int, Field(ge=1)] = 6
+    """Pixels above the items in the zone, off the robot, that count as a person [-]."""
+    monitor_clear_s: Positive = 1.0
+    """Resume after the zone has been seen clear for this long [s]."""
+    pause_ramp_s: Positive = 0.1
+    """A paused motion slows to rest (and later back to speed) over this time [s]."""
+    pause_timeout_s: Positive = 120.0
+    """A motion paused this long without a break fails (the FSM's retries take over) [s]."""
+    reflex: bool = True
+    """Collision reflex outside contact-detection motions (like Franka's): an unexpected external force
+    stops the motion compliantly; it resumes once the contact is gone."""
+    reflex_force_n: Positive = 20.0
+    """Reflex threshold on |F_ext| at the TCP [N] (franka_ros' default lower force threshold, 20 N)."""
+    reflex_torque_nm: tuple[Positive, Positive, Positive, Positive, Positive, Positive, Positive] = (
+        20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0)
+    """Reflex thresholds on the external joint torques [N m] (franka_ros' default lower torque
+    thresholds), for contacts on the arm away from the TCP."""
+    reflex_observer_gain_per_s: Positive = 400.0
+    """Gain of the reflex's own momentum observer [1/s]: 2.5 ms of lag, fast enough to stop within
+    10 ms (the contact-detection motions keep the smoother ``observer.gain_per_s``)."""
+    reflex_clear_s: Positive = 0.5
+    """After a reflex, resume once the external force has stayed below half the thresholds this long [s]."""
+    reflex_timeout_s: Positive = 30.0
+    """... or give the motion up after this long [s]."""
+    reflex_max_per_motion: Annotated[int, Field(ge=1, le=100)] = 3
+    """A motion that trips the reflex this many times fails (it keeps running into something) [-]."""
+    human_contact_limit_n: Positive = 140.0
+    """Limit of the robot-human contact force the report checks [N] (ISO/TS 15066, quasi-static, hand)."""
+
+
+HumanActionKind = Literal["add_item", "remove_item", "move_item", "move_box", "reach_into_box", "reach_to_robot"]
+
+
+class HumanActionConfig(StrictModel):
+    """One action of the scripted human (``[[human.actions]]``), done in the order of the file.
+
+    An action starts once the robot has placed ``after_robot_placed`` items and the sim time is at least
+    ``at_s``, then ``delay_s`` later (and after the previous action ended).
+    """
+
+    action: HumanActionKind
+    after_robot_placed: Annotated[int, Field(ge=0)] = 0
+    at_s: NonNegative = 0.0
+    delay_s: NonNegative = 0.0
+    cell: tuple[Annotated[int, Field(ge=0)], Annotated[int, Field(ge=0)]] | None = None
+    """(row, col) of an item-sized cell of the box (row along B's y): where to add an item, which to remove,
+    or where to reach. None: the human chooses (add: a free spot from the far corner, clear of the robot;
+    remove: the item nearest the far corner)."""
+    from_xy_m: tuple[Finite, Finite] | None = None
+    """``move_item``: take the item nearest this point of B [m]."""
+    to_xy_m: tuple[Finite, Finite] | None = None
+    """``move_item``: put it here, in B [m]; ``move_box``: the box's new centre in R [m]."""
+    to_yaw_rad: Finite | None = None
+    """``move_box``: the box's new yaw in R [rad] (None: keep it)."""
+    stay_s: NonNegative = 2.0
+    """``reach_into_box``: how long the hand stays in the box [s]."""
+    robot_body: str = "link4"
+    """``reach_to_robot``: the body of the arm the hand pushes."""
+    push_m: NonNegative = 0.05
+    """``reach_to_robot``: how far past first touch the hand pushes on [m]."""
+    speed_m_per_s: Annotated[float, Field(gt=0, le=1.6, allow_inf_nan=False)] | None = None
+    """Peak hand speed of this action [m/s] (None: ``human.speed_m_per_s``)."""
+
+    @model_validator(mode="after")
+    def _needs(self) -> HumanActionConfig:
+        if self.action == "move_item" and (self.from_xy_m is None or self.to_xy_m is None):
+            raise ValueError("move_item needs from_xy_m and to_xy_m")
+        if self.action == "move_box" and self.to_xy_m is None:
+            raise ValueError("move_box needs to_xy_m (the box's new centre in R)")
+        return self
+
+
+class HumanConfig(StrictModel):
+    """The scripted human co-worker: a hand and forearm (capsules the camera sees and the robot can touch)
+    moved along smooth paths, who works through ``actions``."""
+
+    enabled: bool = False
+    supply_items: Annotated[int, Field(ge=0, le=60)] = 0
+    """Items the human adds from: they stand on the bench at the human's side, out of the camera's view."""
+    supply_xy_m: tuple[Finite, Finite] = (0.30, 0.62)
+    """Where the human's supply begins on the bench, in R [m] (a row along +x)."""
+    shoulder_xyz_m: tuple[Finite, Finite, Finite] = (0.55, 1.00, 0.45)
+    """The human's shoulder, in R [m]: the forearm points from the hand towards it."""
+    rest_xyz_m: tuple[Finite, Finite, Finite] = (0.55, 0.78, 0.30)
+    """Where the hand waits between actions, out of the camera's view, in R [m]."""
+    speed_m_per_s: Annotated[float, Field(gt=0, le=1.6, allow_inf_nan=False)] = 1.0
+    """Peak hand speed of a reach [m/s] (at most 1.6 m/s: human speed, ISO/TS 15066)."""
+    carry_box_speed_m_per_s: Annotated[float, Field(gt=0, le=1.6, allow_inf_nan=False)] = 0.2
+    """Peak speed of the box while the human moves it [m/s] (the items in it ride along)."""
+    placement_noise_m: NonNegative = 0.0005
+    """Standard deviation of where the human puts an item down, per axis [m]."""
+    actions: tuple[HumanActionConfig, ...] = ()
+
+
+class VizConfig(StrictModel):
+    """The rerun recording (``cobot-fill run --rrd`` / ``--spawn``)."""
+
+    decimation_ticks: Annotated[int, Field(ge=1, le=10000)] = 20
+    """Log the time series every this many 1 ms ticks (20: 50 Hz)."""
+    images: bool = True
+    """Log the camera's RGB and depth at each perception request."""
+    scene_3d_period_s: Positive = 0.2
+    """Log the robot's and the items' 3D poses this often [s of sim time]."""
+
+
 class TaskConfig(StrictModel):
     """The box-filling task (FSM, BRIEF section 8)."""
 
@@ -179,6 +297,12 @@ class TaskConfig(StrictModel):
     start_clearance_m: NonNegative = 0.004
     """Put an item down this far off the occupied cells around the start subgrid [m] (beyond the paper:
     absorbs millimetres of perception and grasp error that would land it on a neighbour's rim)."""
+    start_search_step_m: NonNegative = 0.0015
+    """Beyond the paper: when the item put down at the start stops on something (a neighbour's rim in a
+    narrow lane or pocket), lift it a little and feel for the floor again this far off in 8 directions
+    (along B's y and x first), then twice as far — at most ``start_search_tries`` times — before giving
+    the start up [m]."""
+    start_search_tries: Annotated[int, Field(ge=0, le=16)] = 16
     seat: bool = True
     """Beyond the paper: after the slide along u, a short contact-detection move across u towards the
     goal's wall or neighbour on the side u does not reach (towards the corner when start = goal), so the
@@ -189,6 +313,14 @@ class TaskConfig(StrictModel):
     this from the goal's centre along an axis [m]."""
     max_items: Annotated[int, Field(ge=0)] | None = None
     """Stop after placing this many items (None: until the box is full or no item comes)."""
+    mode: Literal["fill", "reorganize"] = "fill"
+    """``fill``: pick from the conveyor and fill the box (paper 3.5); ``reorganize``: pick the items lying
+    in the box and compact them with Alg. 2 (paper Fig. 11)."""
+    reorganize_match_m: Positive = 0.02
+    """Alg. 2: a detected item within this of a reorganized pose is that item [m]."""
+    reorganize_others_as_obstacles: bool = True
+    """Beyond the paper: keep the items not yet reorganized in OG* (the paper removes every detected
+    item), so a goal or start never lies on an item that is still there."""
 
 
 class RobotConfig(StrictModel):
@@ -325,8 +457,23 @@ class SceneConfig(StrictModel):
     bench: BenchConfig = BenchConfig()
     box: BoxConfig = BoxConfig()
     items: ItemsConfig = ItemsConfig()
+    """The items the conveyor brings (``count``) and the size of every item."""
     conveyor: ConveyorConfig = ConveyorConfig()
     camera: CameraConfig = CameraConfig()
+    box_items_xy_m: tuple[tuple[Finite, Finite], ...] = ()
+    """Items standing in the box at the start: their centres in B [m] (the reorganize scenario)."""
+
+    @model_validator(mode="after")
+    def _box_items_fit(self) -> SceneConfig:
+        r = self.items.diameter_m / 2
+        box = self.box
+        for k, (x, y) in enumerate(self.box_items_xy_m):
+            if not (r <= x <= box.inner_length_m - r and r <= y <= box.inner_width_m - r):
+                raise ValueError(f"box_items_xy_m[{k}] = ({x}, {y}) is not inside the box's inner floor")
+            for j in range(k):
+                if math.dist((x, y), self.box_items_xy_m[j]) < 2 * r:
+                    raise ValueError(f"box_items_xy_m[{k}] overlaps box_items_xy_m[{j}]")
+        return self
 
     @model_validator(mode="after")
     def _box_on_bench(self) -> SceneConfig:
@@ -353,4 +500,14 @@ class ScenarioConfig(StrictModel):
     perception: PerceptionConfig = PerceptionConfig()
     strategy: StrategyConfig = StrategyConfig()
     task: TaskConfig = TaskConfig()
+    safety: SafetyConfig = SafetyConfig()
+    human: HumanConfig = HumanConfig()
+    viz: VizConfig = VizConfig()
     scene: SceneConfig = SceneConfig()
+
+    @model_validator(mode="after")
+    def _human_has_items(self) -> ScenarioConfig:
+        adds = sum(a.action == "add_item" for a in self.human.actions)
+        if self.human.enabled and adds > self.human.supply_items:
+            raise ValueError(f"human: {adds} add_item actions but only supply_items = {self.human.supply_items}")
+        return self

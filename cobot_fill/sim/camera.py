@@ -45,6 +45,11 @@ class SimCamera:
         """Frames rendered so far (a render is the expensive part)."""
         self.render_time_s = 0.0
         """Wall time spent rendering and noising frames, summed [s] (for the benchmarks)."""
+        self._depth_renderer: tuple[tuple[int, int], mujoco.Renderer, CameraModel] | None = None
+        self._depth_cache: tuple[tuple[int, int, int], RGBDFrame] | None = None
+        self.depth_renders = 0
+        """Low-resolution depth frames rendered (:meth:`capture_depth`)."""
+        self.depth_render_time_s = 0.0
         self.camera_model = self._camera_model()
         """Intrinsics from fovy and resolution, extrinsics T_C^R from the (fixed) camera's pose."""
         self.reset()
@@ -77,6 +82,7 @@ class SimCamera:
         """Forget stored states and frames (the World was reset)."""
         self._snapshots.clear()
         self._cache = None
+        self._depth_cache = None
         self._next_slot_time = -1.0
         self.on_step()
 
@@ -96,14 +102,7 @@ class SimCamera:
         slot = self._slot(self.data.time) - self.config.noise.latency_frames
         if self._cache is not None and self._cache[0] == slot:
             return self._cache[1]
-        snapshot = next((s for s in reversed(self._snapshots) if s[0] <= slot), self._snapshots[0])
-        _, qpos, mocap_pos, mocap_quat = snapshot
-        rd = self._render_data
-        rd.qpos[:] = qpos
-        rd.mocap_pos[:] = mocap_pos
-        rd.mocap_quat[:] = mocap_quat
-        rd.time = snapshot[0] * self.period_s
-        self._kinematics(rd)
+        rd = self._restore(slot)
         start = time.perf_counter()
         rgb, depth = self._render(rd)
         rgb, depth = self._add_noise(rgb, depth)
@@ -113,14 +112,61 @@ class SimCamera:
         self.renders += 1
         return frame
 
+    def _restore(self, slot: int) -> mujoco.MjData:
+        """The render data set to the stored state of ``slot`` (or the newest before it)."""
+        snapshot = next((s for s in reversed(self._snapshots) if s[0] <= slot), self._snapshots[0])
+        _, qpos, mocap_pos, mocap_quat = snapshot
+        rd = self._render_data
+        rd.qpos[:] = qpos
+        rd.mocap_pos[:] = mocap_pos
+        rd.mocap_quat[:] = mocap_quat
+        rd.time = snapshot[0] * self.period_s
+        self._kinematics(rd)
+        return rd
+
+    def capture_depth(self, width_px: int, height_px: int) -> RGBDFrame:
+        """A depth-only frame of the same stream at a lower resolution (the presence monitor's), with the
+        same latency and depth noise; its RGB is black. Much cheaper than :meth:`capture`."""
+        slot = self._slot(self.data.time) - self.config.noise.latency_frames
+        key = (slot, width_px, height_px)
+        if self._depth_cache is not None and self._depth_cache[0] == key:
+            return self._depth_cache[1]
+        if self._depth_renderer is None or self._depth_renderer[0] != (width_px, height_px):
+            if width_px > self.model.vis.global_.offwidth or height_px > self.model.vis.global_.offheight:
+                raise SimError(f"depth frames of {width_px} x {height_px} exceed the offscreen buffer")
+            renderer = self._new_renderer(height_px, width_px)
+            renderer.enable_depth_rendering()
+            model = CameraModel.from_fovy(float(self.model.cam_fovy[self.camera_id]), width_px, height_px,
+                                          self.camera_model.camera_in_robot)
+            self._depth_renderer = ((width_px, height_px), renderer, model)
+        _, renderer, model = self._depth_renderer
+        rd = self._restore(slot)
+        start = time.perf_counter()
+        renderer.update_scene(rd, self.camera_id)
+        depth = renderer.render().astype(np.float32)
+        noise = self.config.noise
+        if noise.enabled and noise.depth_std_at_1m_m > 0:
+            depth = depth + (noise.depth_std_at_1m_m * depth * depth * self.rng.standard_normal(depth.shape)).astype(
+                np.float32)
+        if noise.enabled and noise.missing_fraction > 0:
+            depth = np.where(self.rng.random(depth.shape) < noise.missing_fraction, np.float32(0.0), depth)
+        self.depth_render_time_s += time.perf_counter() - start
+        self.depth_renders += 1
+        frame = RGBDFrame(np.zeros((height_px, width_px, 3), dtype=np.uint8), depth, float(rd.time), model)
+        self._depth_cache = (key, frame)
+        return frame
+
+    def _new_renderer(self, height_px: int, width_px: int) -> mujoco.Renderer:
+        try:
+            return mujoco.Renderer(self.model, height_px, width_px)
+        except mujoco.FatalError as error:
+            raise SimError(
+                f"cannot create an OpenGL context for rendering ({error}); without a display, set "
+                "MUJOCO_GL=egl before mujoco is imported (importing cobot_fill first does it)") from error
+
     def _render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         if self._renderer is None:
-            try:
-                self._renderer = mujoco.Renderer(self.model, self.config.height_px, self.config.width_px)
-            except mujoco.FatalError as error:
-                raise SimError(
-                    f"cannot create an OpenGL context for rendering ({error}); without a display, set "
-                    "MUJOCO_GL=egl before mujoco is imported (importing cobot_fill first does it)") from error
+            self._renderer = self._new_renderer(self.config.height_px, self.config.width_px)
         renderer = self._renderer
         renderer.disable_depth_rendering()
         renderer.update_scene(data, self.camera_id)
@@ -149,3 +195,6 @@ class SimCamera:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if self._depth_renderer is not None:
+            self._depth_renderer[1].close()
+            self._depth_renderer = None

@@ -15,7 +15,7 @@ import math
 
 import mujoco
 
-from cobot_fill.config.models import SceneConfig
+from cobot_fill.config.models import HumanConfig, SceneConfig
 from cobot_fill.paths import panda_model_path
 from cobot_fill.sim.aruco import marker_texture, quiet_zone_scale
 
@@ -33,6 +33,22 @@ MARKER_GEOM = "aruco_marker"
 ITEM_PREFIX = "item_"
 ITEM_SPACING_M = 0.02  # gap between queued items on the belt
 
+
+#: The scripted human: two mocap bodies (hand, forearm). Their capsules collide with the robot only
+#: (contype 4 meets the robot's conaffinity... see HUMAN_CONTYPE) and are seen by the camera.
+HUMAN_HAND = "human_hand"
+HUMAN_FOREARM = "human_forearm"
+HUMAN_CONTYPE = 4
+HUMAN_CONAFFINITY = 2  # the robot's contype: human and robot collide; items, box and bench do not
+HAND_RADIUS_M = 0.045
+HAND_HALF_LENGTH_M = 0.05
+FOREARM_RADIUS_M = 0.04
+FOREARM_HALF_LENGTH_M = 0.13
+HAND_GRIP_GAP_M = 0.005
+"""The hand capsule's underside is this far above the hand's origin, the grip point on an item's top."""
+CARRY_WELD_PREFIX = "human_carry_"
+"""Weld constraints hand -> item k (``human_carry_item_k``) and hand -> box (``human_carry_box``),
+inactive until the human takes hold."""
 
 ITEM_MESH = "item_prism"
 ITEM_SIDES = 48
@@ -65,10 +81,34 @@ def _static_box(parent: mujoco.MjsBody, name: str, pos, half, rgba, material: st
     return geom
 
 
-def item_rest_positions(scene: SceneConfig) -> list[tuple[float, float, float]]:
-    """Initial item centres in R: the first waits at the pick station; the others wait in the feeder, a
-    staging grid on the bench behind the robot (out of the camera's view), from where the conveyor
-    (:class:`cobot_fill.sim.conveyor.Conveyor`) brings them one at a time."""
+def box_floor_point(scene: SceneConfig, x_b: float, y_b: float, z_b: float = 0.0) -> tuple[float, float, float]:
+    """A point given in B (at the configured box pose) in R [m]."""
+    box = scene.box
+    c, s = math.cos(box.yaw_rad), math.sin(box.yaw_rad)
+    u, v = x_b - box.inner_length_m / 2, y_b - box.inner_width_m / 2
+    return (box.center_x_m + c * u - s * v, box.center_y_m + s * u + c * v, box.floor_thickness_m + z_b)
+
+
+def item_counts(scene: SceneConfig, human: HumanConfig | None = None) -> tuple[int, int, int]:
+    """(conveyor items, items in the box at the start, the human's supply): items 0.. in that order."""
+    supply = human.supply_items if human is not None and human.enabled else 0
+    return scene.items.count, len(scene.box_items_xy_m), supply
+
+
+def human_supply_positions(scene: SceneConfig, human: HumanConfig) -> list[tuple[float, float, float]]:
+    """Where the human's supply items stand on the bench, in R [m]: rows along +x from ``supply_xy_m``."""
+    items = scene.items
+    pitch = items.diameter_m + ITEM_SPACING_M
+    x0, y0 = human.supply_xy_m
+    return [(x0 + (k % 8) * pitch, y0 + (k // 8) * pitch, items.height_m / 2 + 1e-4)
+            for k in range(human.supply_items if human.enabled else 0)]
+
+
+def item_rest_positions(scene: SceneConfig, human: HumanConfig | None = None) -> list[tuple[float, float, float]]:
+    """Initial item centres in R. Conveyor items: the first waits at the pick station; the others wait in
+    the feeder, a staging grid on the bench behind the robot (out of the camera's view), from where the
+    conveyor (:class:`cobot_fill.sim.conveyor.Conveyor`) brings them one at a time. Then the items
+    standing in the box (``box_items_xy_m``), then the human's supply."""
     conv, items = scene.conveyor, scene.items
     pitch = items.diameter_m + ITEM_SPACING_M
     positions = []
@@ -78,11 +118,36 @@ def item_rest_positions(scene: SceneConfig) -> list[tuple[float, float, float]]:
         else:
             row, col = divmod(k - 1, 6)
             positions.append((-0.40 - row * pitch, -0.25 + col * pitch, items.height_m / 2 + 1e-4))
+    positions += [box_floor_point(scene, x, y, items.height_m / 2 + 1e-4) for x, y in scene.box_items_xy_m]
+    if human is not None:
+        positions += human_supply_positions(scene, human)
     return positions
 
 
-def build_scene_spec(scene: SceneConfig) -> mujoco.MjSpec:
-    """The whole cell as an MjSpec (compile it with ``spec.compile()``)."""
+def _add_human(spec: mujoco.MjSpec, human: HumanConfig, item_names: list[str]) -> None:
+    """The hand and forearm (mocap capsules) at the rest pose, and the inactive carry welds."""
+    world = spec.worldbody
+    skin = [0.85, 0.66, 0.52, 1.0]
+    hand = world.add_body(name=HUMAN_HAND, mocap=True, pos=list(human.rest_xyz_m))
+    # The hand's capsule lies along its y axis (fingers ahead), its underside just above the grip point.
+    hand.add_geom(name="human_hand_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                  size=[HAND_RADIUS_M, HAND_HALF_LENGTH_M, 0.0], pos=[0.0, 0.0, HAND_RADIUS_M + HAND_GRIP_GAP_M],
+                  quat=[math.sqrt(0.5), -math.sqrt(0.5), 0.0, 0.0], rgba=skin,
+                  contype=HUMAN_CONTYPE, conaffinity=HUMAN_CONAFFINITY)
+    forearm = world.add_body(name=HUMAN_FOREARM, mocap=True, pos=list(human.rest_xyz_m))
+    forearm.add_geom(name="human_forearm_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                     size=[FOREARM_RADIUS_M, FOREARM_HALF_LENGTH_M, 0.0], rgba=[0.3, 0.4, 0.7, 1.0],
+                     contype=HUMAN_CONTYPE, conaffinity=HUMAN_CONAFFINITY)
+    for name in [*item_names, BOX_BODY]:
+        weld = spec.add_equality(name=f"{CARRY_WELD_PREFIX}{name}", type=mujoco.mjtEq.mjEQ_WELD,
+                                 objtype=mujoco.mjtObj.mjOBJ_BODY, name1=HUMAN_HAND, name2=name)
+        weld.active = False
+        weld.solref = [0.01, 1.0]
+
+
+def build_scene_spec(scene: SceneConfig, human: HumanConfig | None = None) -> mujoco.MjSpec:
+    """The whole cell as an MjSpec (compile it with ``spec.compile()``); with the human co-worker and his
+    supply of items when ``human.enabled``."""
     spec = mujoco.MjSpec.from_file(str(panda_model_path()))
     spec.modelname = "cobot_fill_cell"
     # Islands at rest (items in the box or on the belt, the box) sleep and cost nothing until something
@@ -157,7 +222,9 @@ def build_scene_spec(scene: SceneConfig) -> mujoco.MjSpec:
     # the normal state of a packed box: they push the pair apart at metres per second.
     items = scene.items
     spec.add_mesh(name=ITEM_MESH, uservert=item_prism_vertices(items.diameter_m / 2, items.height_m / 2))
-    for k, position in enumerate(item_rest_positions(scene)):
+    names = []
+    for k, position in enumerate(item_rest_positions(scene, human)):
+        names.append(f"{ITEM_PREFIX}{k}")
         body = world.add_body(name=f"{ITEM_PREFIX}{k}", pos=list(position))
         body.add_freejoint(name=f"{ITEM_PREFIX}{k}_joint")
         geom = body.add_geom(name=f"{ITEM_PREFIX}{k}_geom", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=ITEM_MESH,
@@ -165,6 +232,9 @@ def build_scene_spec(scene: SceneConfig) -> mujoco.MjSpec:
                              rgba=[0.42, 0.45, 0.5, 1], contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY,
                              condim=4, solref=[0.005, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0])
         geom.friction = [items.friction, 0.01, 0.0001]
+
+    if human is not None and human.enabled:
+        _add_human(spec, human, names)
 
     # Top-down camera and lights.
     world.add_camera(name=CAMERA_NAME, pos=[cam.x_m, cam.y_m, cam.height_m], quat=[1, 0, 0, 0], fovy=cam.fovy_deg)

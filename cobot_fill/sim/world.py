@@ -20,6 +20,7 @@ from cobot_fill.sim.camera import SimCamera
 from cobot_fill.sim.conveyor import Conveyor
 from cobot_fill.sim.exceptions import SimError
 from cobot_fill.sim.gripper import Gripper
+from cobot_fill.sim.human import HumanAgent
 from cobot_fill.sim.robot import PandaInterface
 
 TIMESTEP_S = 0.001
@@ -48,7 +49,7 @@ class World:
                  customize: Callable[[mujoco.MjSpec], None] | None = None) -> None:
         """``customize`` may add to the cell's MjSpec before it is compiled (e.g. a test's obstacle)."""
         self.config = config
-        self.spec = scene_mod.build_scene_spec(config.scene)
+        self.spec = scene_mod.build_scene_spec(config.scene, config.human)
         if customize is not None:
             customize(self.spec)
         self.model = self.spec.compile()
@@ -59,6 +60,8 @@ class World:
                                     torque_rate_limit_nm_per_s=config.controller.torque_rate_limit_nm_per_s)
         self.gripper = Gripper(self.model, self.data)
         self.conveyor = Conveyor(self.model, self.data, config.scene)
+        self.human: HumanAgent | None = None
+        """The scripted co-worker (``human.enabled``)."""
         self._arm_qpos = self.robot._qpos_idx
         self._finger_qpos = self.gripper._qpos
         self.rng = np.random.default_rng(config.seed if seed is None else seed)
@@ -66,6 +69,9 @@ class World:
         self.physics_time_s = 0.0
         """Wall time spent in mj_step, summed [s] (for the benchmarks)."""
         self.reset(seed)
+        if config.human.enabled:
+            self.human = HumanAgent(self.model, self.data, config, self.rng)
+            forward_all(self.model, self.data)
         self.camera = SimCamera(self.model, self.data, config.scene.camera, self.rng)
 
     @property
@@ -88,6 +94,9 @@ class World:
         self.data.qpos[self._finger_qpos] = 0.5 * width
         self.gripper.reset(width)
         self.conveyor.reset()
+        if self.human is not None:
+            self.human.rng = self.rng
+            self.human.reset()
         mujoco.mj_forward(self.model, self.data)
         # Power-up with brakes released: the arm starts holding itself against gravity (a real Panda's
         # gravity compensation); from here the controller's torque ramps under the rate limit.
@@ -99,12 +108,17 @@ class World:
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics ticks of 1 ms (the hand's servo runs every tick)."""
         dt = self.model.opt.timestep
+        human = self.human
         for _ in range(n):
             self.gripper.apply()
             self.conveyor.step(dt)
+            if human is not None:
+                human.step(float(self.data.time), dt)
             start = time.perf_counter()
             mujoco.mj_step(self.model, self.data)
             self.physics_time_s += time.perf_counter() - start
+            if human is not None:
+                human.measure_contacts()
             self.camera.on_step()
 
     # ----- ground truth (tests and metrics only) -----
@@ -144,7 +158,9 @@ class World:
         forward_all(self.model, self.data)
 
     def item_names(self) -> list[str]:
-        return [f"{scene_mod.ITEM_PREFIX}{k}" for k in range(self.config.scene.items.count)]
+        """Every item: the conveyor's, those in the box at the start, the human's supply."""
+        return [f"{scene_mod.ITEM_PREFIX}{k}" for k in range(sum(scene_mod.item_counts(self.config.scene,
+                                                                                         self.config.human)))]
 
     def arm_constraint_torque(self) -> NDArray[np.float64]:
         """MuJoCo's constraint forces on the 7 arm joints [N m] (contacts and limits): the test oracle of

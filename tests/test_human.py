@@ -1,0 +1,195 @@
+"""The scripted human co-worker (sim), the presence monitor's test, pausing a motion and the collision
+reflex — each on its own, in short runs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cobot_fill.config import ConfigError, parse_scenario
+from cobot_fill.perception.presence import presence_pixels
+from cobot_fill.planning import MotionOutcome, PointToPointMotion
+from cobot_fill.task.runner import CellRunner
+
+
+def human_scene(actions, **human):
+    return parse_scenario({"scene": {"items": {"count": 0}, "box_items_xy_m": [[0.03, 0.03], [0.20, 0.10]]},
+                           "human": {"enabled": True, "supply_items": 2, "actions": actions, **human}})
+
+
+def run_until_done(runner, limit_s=80.0, on_tick=None):
+    human = runner.world.human
+    while not human.done and runner.world.time_s < limit_s:
+        runner.tick()
+        if on_tick is not None:
+            on_tick()
+    assert human.done
+
+
+def in_box(world, name):
+    origin, rotation = world.site_pose("box_frame")
+    position, item_rotation = world.body_pose(name)
+    return rotation.T @ (position - origin), item_rotation
+
+
+def test_the_human_adds_moves_and_removes_items_and_moves_the_box_at_human_speed():
+    config = human_scene([
+        {"action": "add_item", "cell": [0, 2]},
+        {"action": "add_item"},  # a free spot of his choice: from the far corner
+        {"action": "move_item", "from_xy_m": [0.20, 0.10], "to_xy_m": [0.15, 0.18]},
+        {"action": "move_box", "to_xy_m": [0.53, 0.05], "to_yaw_rad": 0.3},
+        {"action": "remove_item", "cell": [0, 0]},
+    ])
+    runner = CellRunner(config)
+    world = runner.world
+    human = world.human
+    positions = []
+    run_until_done(runner, on_tick=lambda: positions.append(human.hand_position))
+    speeds = np.linalg.norm(np.diff(np.array(positions), axis=0), axis=1) / world.timestep_s
+    assert 0.5 < speeds.max() <= 1.6 + 1e-6
+    details = [e.detail for e in human.events if e.detail != "start"]
+    assert len(details) == 5 and human.items_added == 2 and human.items_removed == 1, details
+    # item_0 stood at cell (0, 0) and was taken out; item_1 moved; items 2 and 3 came from the supply.
+    local, _ = in_box(world, "item_1")
+    assert np.allclose(local[:2], [0.15, 0.18], atol=0.004)
+    local, _ = in_box(world, "item_2")
+    # Cell (0, 2) of the 4 x 5 cells, the box's 5 mm of slack spread between them.
+    assert np.allclose(local[:2], [2.5 * 0.305 / 5, 0.5 * 0.245 / 4], atol=0.004)
+    local, _ = in_box(world, "item_3")
+    assert np.allclose(local[:2], [0.305 - 0.0305, 0.245 - 0.0305], atol=0.004)  # in the far corner
+    local, _ = in_box(world, "item_0")
+    assert local[0] > 0.4 or local[1] > 0.4  # out of the box
+    for name in ("item_1", "item_2", "item_3"):
+        local, rotation = in_box(world, name)
+        assert abs(local[2] - 0.03) < 0.002 and rotation[2, 2] > math.cos(math.radians(3))
+    # The box stands at its new pose, the items in it carried along.
+    center, rotation = world.body_pose("box")
+    assert np.allclose(center[:2], [0.53, 0.05], atol=0.005)
+    assert abs(math.atan2(rotation[1, 0], rotation[0, 0]) - 0.3) < 0.01
+    assert human.peak_contact_force_n == 0.0  # he never touched the robot
+
+
+def test_presence_is_the_human_not_the_robot_over_the_box():
+    config = human_scene([{"action": "reach_into_box", "stay_s": 1.0, "cell": [3, 4], "at_s": 5.0}])
+    runner = CellRunner(config)
+    world = runner.world
+    box_in_robot = np.eye(4)
+    origin, rotation = world.site_pose("box_frame")
+    box_in_robot[:3, :3], box_in_robot[:3, 3] = rotation, origin
+    size = (config.scene.box.inner_length_m, config.scene.box.inner_width_m)
+
+    def pixels():
+        frame = world.camera.capture_depth(160, 120)
+        return presence_pixels(frame, box_in_robot, size, min_height_m=0.12, margin_m=0.3,
+                               robot_skeleton=runner.controller.dynamics.skeleton())
+
+    # The robot's hand over the box is the robot (filtered out by its own kinematics).
+    above = origin + rotation @ np.array([0.05, 0.05, 0.15])
+    runner.execute(PointToPointMotion(above, runner.controller.dynamics.tcp_rotation.copy(), config.planning))
+    assert pixels() == 0
+    seen = []
+    run_until_done(runner, on_tick=lambda: seen.append((world.human.hand_over_box(), pixels()))
+                   if runner.ticks % 100 == 0 else None)
+    assert any(over for over, _ in seen)
+    assert all(count >= 6 for over, count in seen if over)  # the hand over the box is always seen
+    assert seen[-1][1] == 0
+
+
+def test_a_paused_motion_comes_to_rest_and_resumes_on_its_own_time_law():
+    config = parse_scenario({"scene": {"items": {"count": 0}}})
+    runner = CellRunner(config)
+    start = runner.controller.dynamics.tcp_position.copy()
+    goal = start + [0.0, -0.2, 0.0]
+    pause = (0.6, 1.6)
+    runner.pause_check = lambda: pause[0] <= runner.world.time_s < pause[1]
+    speeds = []
+
+    def tcp_speed():
+        speeds.append((runner.world.time_s, float(np.linalg.norm(
+            runner.controller.dynamics.tcp_jacobian[:3] @ runner.world.robot.read_state().dq))))
+
+    event = runner.execute(PointToPointMotion(goal, runner.controller.dynamics.tcp_rotation.copy(), config.planning),
+                           on_tick=tcp_speed)
+    assert event.outcome is MotionOutcome.REACHED
+    assert np.linalg.norm(runner.controller.dynamics.tcp_position - goal) < 0.002
+    # The target stops within pause_ramp_s (0.1 s); the arm settles onto it (overdamped, ~0.15 s).
+    assert max(v for t, v in speeds if pause[0] + 0.15 <= t < pause[1]) < 0.015
+    assert max(v for t, v in speeds if pause[0] + 0.6 <= t < pause[1]) < 0.003
+    assert max(v for t, v in speeds if t < pause[0]) > 0.1
+    assert runner.paused_s > 0.8
+
+
+def test_a_push_on_the_arm_triggers_the_reflex_within_10_ms_and_the_motion_carries_on():
+    config = parse_scenario({"scene": {"items": {"count": 0}},
+                             "human": {"enabled": True, "actions": [
+                                 {"action": "reach_to_robot", "robot_body": "hand", "at_s": 0.5, "push_m": 0.06,
+                                  "speed_m_per_s": 0.25}]}})
+    runner = CellRunner(config)
+    human = runner.world.human
+    over = []
+    runner.tick_hooks.append(lambda: over.append(runner.world.time_s)
+                             if human.contact_force_n > config.safety.reflex_force_n and not over else None)
+    dynamics = runner.controller.dynamics
+    goal = dynamics.tcp_position + [0.15, 0.0, 0.0]
+    motion = PointToPointMotion(goal, dynamics.tcp_rotation.copy(), config.planning, max_speed_m_per_s=0.03)
+    event = runner.execute(motion)
+    assert runner.reflexes, "no reflex"
+    first = runner.reflexes[0]
+    assert over and 0.0 <= first.time_s - over[0] <= 0.010
+    assert first.outcome == "resumed"
+    assert event.outcome is MotionOutcome.REACHED
+    assert np.linalg.norm(dynamics.tcp_position - goal) < 0.003
+    assert 0.0 < human.peak_contact_force_n < config.safety.human_contact_limit_n
+
+
+def test_human_actions_are_validated_before_the_run():
+    with pytest.raises(ConfigError, match="move_item needs"):
+        parse_scenario({"human": {"actions": [{"action": "move_item"}]}})
+    with pytest.raises(ConfigError, match="supply_items"):
+        parse_scenario({"human": {"enabled": True, "actions": [{"action": "add_item"}]}})
+    with pytest.raises(ConfigError, match="speed_m_per_s"):
+        parse_scenario({"human": {"speed_m_per_s": 2.0}})
+    with pytest.raises(ConfigError, match="box_items_xy_m"):
+        parse_scenario({"scene": {"box_items_xy_m": [[0.01, 0.1]]}})
+
+
+def test_the_cli_records_a_run_for_rerun(tmp_path):
+    from cobot_fill.cli import main
+    from cobot_fill.paths import scenes_dir
+    from cobot_fill.viz import read_series
+
+    path = tmp_path / "run.rrd"
+    code = main(["run", str(scenes_dir() / "autonomous.toml"), "--set", "scene.items.count=1", "--set",
+                 "task.item_wait_s=1.0", "--quiet", "--rrd", str(path), "--max-sim-s", "60"])
+    assert code == 0 and path.stat().st_size > 10_000
+    series = read_series(path)
+    times, force = series["plots/force"]
+    assert force.shape[1] == 3 and len(times) > 1000  # 50 Hz over the run
+    assert np.isfinite(force).all()
+
+
+def test_the_fsm_records_a_reflex_and_carries_on():
+    """A push on the hand while the robot carries an item to the box: the reflex stops the motion within
+    10 ms of the contact force passing the threshold, the FSM records it and the item is still placed."""
+    from cobot_fill.task.box_filling import BoxFillingTask
+
+    config = parse_scenario({"scene": {"items": {"count": 1}}, "task": {"item_wait_s": 1.0},
+                             "human": {"enabled": True, "actions": [
+                                 {"action": "reach_to_robot", "robot_body": "hand", "at_s": 13.0,
+                                  "push_m": 0.05}]}})
+    task = BoxFillingTask(config)
+    human = task.human
+    over = []
+    task.runner.tick_hooks.append(lambda: over.append(task.now)
+                                  if human.contact_force_n > config.safety.reflex_force_n and not over else None)
+    task.run(max_sim_s=120.0)
+    assert task.record.reflexes, "no reflex"
+    first = task.record.reflexes[0]
+    assert over and 0.0 <= first.time_s - over[0] <= 0.010
+    assert first.outcome == "resumed"
+    assert task.record.failures["collision reflex"] >= 1
+    assert any("collision reflex" in note for _, _, note in task.record.transitions)
+    assert task.record.placed == 1 and task.record.end_reason == "no more items"
+    assert human.peak_contact_force_n < config.safety.human_contact_limit_n
