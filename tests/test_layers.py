@@ -41,3 +41,14 @@ def test_sim_does_not_import_the_controller():
     for path in (PACKAGE / "sim").rglob("*.py"):
         modules = imported_modules(path)
         assert not any(m.startswith("cobot_fill.control") for m in modules), f"{path} imports the controller"
+
+
+def test_viz_imports_none_of_the_layers():
+    """BRIEF section 2: viz (rerun) is used by all and imports none of them (nor mujoco)."""
+    paths = list((PACKAGE / "viz").rglob("*.py"))
+    assert paths
+    for path in paths:
+        modules = imported_modules(path)
+        assert not modules & SIM_ONLY, f"{path} imports mujoco"
+        assert not any(m.startswith(f"cobot_fill.{layer}") for m in modules
+                       for layer in ("control", "planning", "strategy", "perception", "sim", "task")), path

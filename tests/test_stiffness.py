@@ -94,8 +94,9 @@ def test_switching_stiffness_never_jumps_the_torque():
     """Pressing the fingertips 2 cm "into" the bench (28 N at 1400 N/m), the stiffness switches to the
     ellipsoid of a slide along x (z drops to k_low: the force to 4 N) and back. The impedance law's own
     torque (before the rate limiter) changes by < 1 N m per tick, so the limiter never has to act; an
-    unfiltered switch would jump it by ~10 N m."""
-    config = parse_scenario({"scene": {"items": {"count": 0}}})
+    unfiltered switch would jump it by ~10 N m. (The press is a point-to-point motion into the bench on
+    purpose: the collision reflex is off.)"""
+    config = parse_scenario({"scene": {"items": {"count": 0}}, "safety": {"reflex": False}})
     runner = CellRunner(config)
     start = runner.target
     above = np.array([0.45, -0.18, 0.1])

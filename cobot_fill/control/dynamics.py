@@ -72,6 +72,15 @@ class PandaDynamics:
         if coriolis_matrix:
             self._coriolis = pin.computeCoriolisMatrix(model, data, self._q, self._v)[:N, :N]
 
+    def skeleton(self, *, below_tcp_m: float = 0.07) -> NDArray[np.float64]:
+        """Points along the arm in R (10 x 3) [m]: the base, the joint origins of joints 1-7, the TCP, and a
+        point ``below_tcp_m`` further along the TCP's z (a held item); segments between consecutive points
+        with a radius bound the robot (valid after :meth:`update`)."""
+        points = [np.zeros(3)] + [self.data.oMi[j].translation for j in range(1, N + 1)]
+        points.append(self._tcp_position)
+        points.append(self._tcp_position + self._tcp_rotation[:, 2] * below_tcp_m)
+        return np.array(points)
+
     @property
     def mass_matrix(self) -> NDArray[np.float64]:
         """M(q) of the arm (7x7) [kg m^2], armature included."""

@@ -29,11 +29,20 @@ class ControlLoop:
         self.observer = MomentumObserver(
             gain_per_s=config.observer.gain_per_s, dt_s=dt_s, joint_damping=self.dynamics.joint_damping,
             pinv_damping=config.controller.pinv_damping)
+        safety = config.safety
+        self.reflex_observer = MomentumObserver(
+            gain_per_s=safety.reflex_observer_gain_per_s, dt_s=dt_s, joint_damping=self.dynamics.joint_damping,
+            pinv_damping=config.controller.pinv_damping) if safety.reflex else None
+        """A second, faster observer for the collision reflex (None when ``safety.reflex`` is off)."""
+        self._reflex_torque = np.array(safety.reflex_torque_nm)
+        self._reflex_force = safety.reflex_force_n
 
     def reset(self, q: NDArray[np.float64], dq: NDArray[np.float64], tau_measured: NDArray[np.float64]) -> None:
         """Initialise the observer and the torque-rate limiter from the measured state."""
         self.dynamics.update(q, dq, coriolis_matrix=True)
         self.observer.reset(self.dynamics, dq)
+        if self.reflex_observer is not None:
+            self.reflex_observer.reset(self.dynamics, dq)
         self.impedance.reset(tau_measured)
 
     def hold_target(self) -> CartesianTarget:
@@ -45,9 +54,21 @@ class ControlLoop:
         """Torque command [N m] for the measured state (q [rad], dq [rad/s], tau_J [N m])."""
         self.dynamics.update(q, dq, coriolis_matrix=True)
         self.observer.update(self.dynamics, dq, tau_measured)
+        if self.reflex_observer is not None:
+            self.reflex_observer.update(self.dynamics, dq, tau_measured)
         self.impedance.use_gains(*self.stiffness.update())
         return self.impedance.compute(q, dq, target)
 
     def external_wrench(self) -> NDArray[np.float64]:
         """Observer's F_ext at the TCP [N, N m], Franka sign (robot on environment), in R."""
         return self.observer.external_wrench(self.dynamics)
+
+    def reflex_level(self) -> float:
+        """How close the reflex observer's estimate is to the reflex thresholds: the largest of
+        |tau_ext,i| / threshold_i and |F_ext| / threshold (1 and above: a collision). 0 when the reflex
+        is off."""
+        if self.reflex_observer is None:
+            return 0.0
+        torque = float(np.max(np.abs(self.reflex_observer.residual) / self._reflex_torque))
+        force = float(np.linalg.norm(self.reflex_observer.external_wrench(self.dynamics)[:3])) / self._reflex_force
+        return max(torque, force)
