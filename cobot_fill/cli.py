@@ -34,6 +34,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     overrides = list(args.overrides) + ([f"seed={args.seed}"] if args.seed is not None else [])
     config = load_scenario(args.scenario, overrides)
     task = BoxFillingTask(config)
+    recording = None
+    if args.rrd or args.spawn:
+        from cobot_fill.task.recording import record_task
+
+        recording = record_task(task, path=args.rrd, spawn=args.spawn)
     interactive = sys.stdout.isatty() and not args.quiet
     last = [-1.0]
 
@@ -44,7 +49,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         line = f"t = {t.now:7.1f} s   placed {t.record.placed:3d}   state {t.state:<22}"
         print("\r" + line if interactive else line, end="" if interactive else "\n", flush=True)
 
-    task.run(max_sim_s=args.max_sim_s, progress=progress)
+    try:
+        task.run(max_sim_s=args.max_sim_s, progress=progress)
+    finally:
+        if recording is not None:
+            recording.close()
     if interactive:
         print()
     result = report(task)
@@ -53,7 +62,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
             json.dump(result, handle, indent=2)
     summary = {k: result[k] for k in ("scenario", "seed", "end_reason", "items_placed_robot", "items_in_box",
                                        "items_upright", "capacity", "fill_ratio", "compactness", "failures",
-                                       "sim_time_s", "wall_time_s", "real_time_factor", "peak_place_force_n")}
+                                       "sim_time_s", "wall_time_s", "real_time_factor", "peak_place_force_n",
+                                       "items_placed_human", "peak_human_contact_force_n")}
+    summary["pauses"] = result["pauses"]["count"]
+    summary["reflexes"] = len(result["reflexes"])
     summary["cycle_time_mean_s"] = result["cycle_time_s"]["mean"]
     width = max(len(k) for k in summary)
     print("\n".join(f"  {k:<{width}}  {v:.3f}" if isinstance(v, float) else f"  {k:<{width}}  {v}"
@@ -81,6 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--report", metavar="OUT.json", help="write the full report (BRIEF section 9) here")
     run.add_argument("--quiet", action="store_true", help="no progress display")
     run.add_argument("--max-sim-s", type=float, default=3600.0, help="stop after this much sim time [s]")
+    run.add_argument("--rrd", metavar="OUT.rrd", help="record the run for the rerun viewer (rerun OUT.rrd)")
+    run.add_argument("--spawn", action="store_true", help="stream the run to a rerun viewer started for it")
     run.set_defaults(func=_cmd_run)
     validate = sub.add_parser("validate", help="check a scenario file without running it")
     _add_config_arguments(validate, scenario_required=True)

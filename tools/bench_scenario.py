@@ -1,24 +1,65 @@
 #!/usr/bin/env python3
-"""Whole-run cost and outcome of the autonomous scenario, then of the default box at random poses.
+"""Whole-run cost and outcome of the three scenarios, each with and without the rerun recording, then
+of the default box at random poses.
 
-    python tools/bench_scenario.py [--json] [--seeds 5] [--scenario scenes/autonomous.toml]
+    python tools/bench_scenario.py [--json] [--seeds 5] [--scenarios autonomous collaborative reorganize]
 
-First the scenario as configured: wall time, sim time, real-time factor, and the share of wall time in
-physics (mj_step), control (state -> torque at 1 kHz), rendering (frames and their noise), perception,
-strategy and the rest (motions, FSM, gripper, bookkeeping). Target: whole-run real-time factor >= 5.
-Then ``--seeds`` more runs with the box at a random pose (seeds 0..N-1, the tests' ranges): fill ratio,
-items inside and upright, failures, and whether each meets the acceptance (>= 95 % of capacity, every
-item inside and upright, no torque limit reached, no failure left unrecovered).
+Per scenario: wall time, sim time, real-time factor, the share of wall time in physics (mj_step), control
+(state -> torque at 1 kHz), rendering (frames, their noise, the presence monitor's depth frames),
+perception, strategy and the rest (motions, FSM, gripper, human, bookkeeping); then the same run recorded
+to an .rrd file (``cobot-fill run --rrd``) and what the recording cost in wall time (target: at most
+20 %). The runs are deterministic, so both do the same work. Target: real-time factor >= 5 for the
+autonomous scenario. Then ``--seeds`` runs of the autonomous scenario with the box at a random pose (the
+tests' ranges) and whether each meets the acceptance.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import tempfile
+import time
+from pathlib import Path
 
 from cobot_fill.config import load_scenario
 from cobot_fill.experiments.scenario_runs import run_scenario, with_random_box_pose
 from cobot_fill.paths import scenes_dir
+from cobot_fill.task.box_filling import BoxFillingTask, report
+from cobot_fill.task.recording import record_task
+
+
+def timed_run(config, *, rrd: Path | None) -> tuple[dict, float]:
+    """(report, wall time [s]) of one run, recorded to ``rrd`` when given (closing the recording counts)."""
+    start = time.perf_counter()
+    task = BoxFillingTask(config)
+    recording = record_task(task, path=rrd) if rrd is not None else None
+    task.run(max_sim_s=1800.0)
+    if recording is not None:
+        recording.close()
+    wall = time.perf_counter() - start
+    return report(task), wall
+
+
+def scenario_costs(name: str, workdir: Path) -> dict:
+    config = load_scenario(scenes_dir() / f"{name}.toml")
+    plain, wall_plain = timed_run(config, rrd=None)
+    rrd = workdir / f"{name}.rrd"
+    recorded, wall_recorded = timed_run(config, rrd=rrd)
+    split = plain["wall_time_split_s"]
+    return {"scenario": name, "end_reason": plain["end_reason"], "items_placed_robot": plain["items_placed_robot"],
+            "items_placed_human": plain["items_placed_human"], "items_in_box": plain["items_in_box"],
+            "capacity": plain["capacity"], "fill_ratio": plain["fill_ratio"], "failures": plain["failures"],
+            "pauses": plain["pauses"], "reflexes": len(plain["reflexes"]),
+            "peak_human_contact_force_n": plain["peak_human_contact_force_n"],
+            "sim_time_s": plain["sim_time_s"], "wall_time_s": wall_plain,
+            "real_time_factor": plain["sim_time_s"] / wall_plain,
+            "wall_time_share": {k: v / plain["wall_time_s"] for k, v in split.items()},
+            "camera_renders": plain["camera_renders"],
+            "recorded": {"wall_time_s": wall_recorded, "real_time_factor": recorded["sim_time_s"] / wall_recorded,
+                         "same_outcome": recorded["items_in_box"] == plain["items_in_box"]
+                         and recorded["sim_time_s"] == plain["sim_time_s"],
+                         "rrd_mb": rrd.stat().st_size / 1e6,
+                         "logging_cost": wall_recorded / wall_plain - 1.0}}
 
 
 def summary(outcome) -> dict:
@@ -35,39 +76,40 @@ def summary(outcome) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", action="store_true")
-    parser.add_argument("--seeds", type=int, default=5, help="random box poses to run after the scenario")
-    parser.add_argument("--scenario", default=str(scenes_dir() / "autonomous.toml"))
+    parser.add_argument("--seeds", type=int, default=5, help="random box poses of the autonomous scenario")
+    parser.add_argument("--scenarios", nargs="*", default=["autonomous", "collaborative", "reorganize"])
     args = parser.parse_args()
-    config = load_scenario(args.scenario)
-    main_run = run_scenario(config)
-    r = main_run.report
-    split = r["wall_time_split_s"]
-    result = {"scenario": summary(main_run),
-              "wall_time_share": {k: v / r["wall_time_s"] for k, v in split.items()},
-              "wall_time_split_s": split,
-              "ticks": round(r["sim_time_s"] * 1000), "camera_renders": r["camera_renders"],
-              "random_poses": []}
+    result = {"scenarios": [], "random_poses": []}
+    with tempfile.TemporaryDirectory() as workdir:
+        for name in args.scenarios:
+            costs = scenario_costs(name, Path(workdir))
+            result["scenarios"].append(costs)
+            if not args.json:
+                c, rec = costs, costs["recorded"]
+                print(f"{name}: {c['items_in_box']}/{c['capacity']} in the box (robot {c['items_placed_robot']}, "
+                      f"human {c['items_placed_human']}), failures {c['failures']}, end: {c['end_reason']}; "
+                      f"pauses {c['pauses']['count']}, reflexes {c['reflexes']}, "
+                      f"peak human contact {c['peak_human_contact_force_n']}")
+                print(f"  sim {c['sim_time_s']:.1f} s in {c['wall_time_s']:.1f} s wall: RTF "
+                      f"{c['real_time_factor']:.2f}; {c['camera_renders']} renders")
+                print("  wall time share: " + ", ".join(f"{k} {v:.1%}" for k, v in c["wall_time_share"].items()))
+                print(f"  recorded: {rec['wall_time_s']:.1f} s wall (RTF {rec['real_time_factor']:.2f}), logging cost "
+                      f"{rec['logging_cost']:+.1%} (target <= 20 %), {rec['rrd_mb']:.1f} MB, same outcome "
+                      f"{rec['same_outcome']}", flush=True)
+    config = load_scenario(scenes_dir() / "autonomous.toml")
     for seed in range(args.seeds):
         result["random_poses"].append(summary(run_scenario(with_random_box_pose(config, seed))))
         if not args.json:
             s = result["random_poses"][-1]
-            print(f"  seed {seed}: {s['items_placed']}/{s['capacity']} fill {s['fill_ratio']:.2f} "
-                  f"inside+upright {s['inside_and_upright']} failures {s['failures']} -> "
+            print(f"  autonomous, random box pose, seed {seed}: {s['items_placed']}/{s['capacity']} fill "
+                  f"{s['fill_ratio']:.2f} inside+upright {s['inside_and_upright']} failures {s['failures']} -> "
                   f"{'ok' if s['acceptable'] else 'NOT ACCEPTABLE'} (RTF {s['real_time_factor']:.1f})", flush=True)
     poses = result["random_poses"]
     result["random_poses_acceptable"] = sum(p["acceptable"] for p in poses)
     if args.json:
         print(json.dumps(result, indent=2))
-        return
-    s = result["scenario"]
-    print(f"{config.name}: {s['items_placed']}/{s['capacity']} items, fill {s['fill_ratio']:.2f}, "
-          f"failures {s['failures']}, end: {s['end_reason']}")
-    print(f"  sim {s['sim_time_s']:.1f} s in {s['wall_time_s']:.1f} s wall: real-time factor "
-          f"{s['real_time_factor']:.2f} (target >= 5); cycle {s['cycle_time_mean_s']:.1f} s per item; "
-          f"{result['camera_renders']} renders")
-    print("  wall time share: " + ", ".join(f"{k} {v:.1%}" for k, v in result["wall_time_share"].items()))
-    if poses:
-        print(f"  random box poses: {result['random_poses_acceptable']}/{len(poses)} acceptable")
+    elif poses:
+        print(f"random box poses: {result['random_poses_acceptable']}/{len(poses)} acceptable")
 
 
 if __name__ == "__main__":

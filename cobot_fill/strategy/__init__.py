@@ -14,7 +14,7 @@ from cobot_fill.strategy.placement import (
     plan_placement,
     plan_placement_reference,
 )
-from cobot_fill.strategy.reorganize import ReorganizationStep, plan_reorganization
+from cobot_fill.strategy.reorganize import ReorganizationStep, plan_reorganization, reorganization_grid
 from cobot_fill.strategy.transforms import PlacementTargets, placement_in_robot_frame
 
 __all__ = [
@@ -29,5 +29,6 @@ __all__ = [
     "plan_placement",
     "plan_placement_reference",
     "plan_reorganization",
+    "reorganization_grid",
     "subgrid_size",
 ]

@@ -52,6 +52,33 @@ def match_reorganized(detected_items: Sequence[tuple[float, float]], reorganized
     return matched
 
 
+def reorganization_grid(probabilities: NDArray[np.float64], resolution: float, item_size: float,
+                        detected_items: Sequence[tuple[float, float]], reorganized_items: Sequence[tuple[float, float]],
+                        *, match_tolerance: float, shape: Shape = "circle", keep_unreorganized: bool = False,
+                        free_below: float = 0.2) -> tuple[NDArray[np.float64], list[bool]]:
+    """OG* of Alg. 2 and, per detection, whether it is a reorganized item.
+
+    OG* is OG without the cells of every detected item, the reorganized ones added back (OP = 1).
+    ``keep_unreorganized`` (beyond the paper): the cells of the items not yet reorganized keep their OG
+    values, so a plan never puts an item where another still stands."""
+    grid, _ = validate_grid(probabilities, resolution, item_size, free_below)
+    match_tolerance = check_positive(match_tolerance, "match_tolerance")
+    for name, items in (("detected_items", detected_items), ("reorganized_items", reorganized_items)):
+        for item in items:
+            if len(item) != 2 or not all(math.isfinite(v) for v in item):
+                raise ValueError(f"{name} must hold finite (x, y) pairs, got {item!r}")
+    matched = match_reorganized(detected_items, reorganized_items, match_tolerance)
+    og_star = grid.copy()
+    masks = [footprint_cells(grid.shape, resolution, xy, item_size, shape=shape) for xy in detected_items]
+    for mask, is_reorganized in zip(masks, matched, strict=True):  # removeOGPortions(OG*, detectedItems)
+        if not (keep_unreorganized and not is_reorganized):
+            og_star[mask] = 0.0
+    for mask, is_reorganized in zip(masks, matched, strict=True):  # addOGPortion for reorganized items
+        if is_reorganized:
+            og_star[mask] = 1.0
+    return og_star, matched
+
+
 def plan_reorganization(probabilities: NDArray[np.float64], resolution: float, item_size: float,
                         detected_items: Sequence[tuple[float, float]], reorganized_items: Sequence[tuple[float, float]],
                         *, match_tolerance: float, free_below: float = 0.2, shape: Shape = "circle",
@@ -65,19 +92,9 @@ def plan_reorganization(probabilities: NDArray[np.float64], resolution: float, i
     lie on an item that is still physically there; the paper (default) removes every detected item.
     """
     grid, _ = validate_grid(probabilities, resolution, item_size, free_below)
-    match_tolerance = check_positive(match_tolerance, "match_tolerance")
-    for name, items in (("detected_items", detected_items), ("reorganized_items", reorganized_items)):
-        for item in items:
-            if len(item) != 2 or not all(math.isfinite(v) for v in item):
-                raise ValueError(f"{name} must hold finite (x, y) pairs, got {item!r}")
-    matched = match_reorganized(detected_items, reorganized_items, match_tolerance)
-    og_star = grid.copy()
+    og_star, matched = reorganization_grid(grid, resolution, item_size, detected_items, reorganized_items,
+                                           match_tolerance=match_tolerance, shape=shape, free_below=free_below)
     masks = [footprint_cells(grid.shape, resolution, xy, item_size, shape=shape) for xy in detected_items]
-    for mask in masks:  # removeOGPortions(OG*, detectedItems)
-        og_star[mask] = 0.0
-    for mask, is_reorganized in zip(masks, matched, strict=True):  # addOGPortion for reorganized items
-        if is_reorganized:
-            og_star[mask] = 1.0
     for index, is_reorganized in enumerate(matched):
         if is_reorganized:
             continue

@@ -23,10 +23,18 @@ from transitions import Machine
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.perception import Perception
 from cobot_fill.planning import PointToPointMotion
-from cobot_fill.strategy import Placement, placement_in_robot_frame, plan_placement, subgrid_size
+from cobot_fill.strategy import (
+    Placement,
+    placement_in_robot_frame,
+    plan_placement,
+    plan_reorganization,
+    reorganization_grid,
+    subgrid_size,
+)
 from cobot_fill.task.fsm import STATES, TRANSITIONS
 from cobot_fill.task.primitives import lower_to_surface, pick, slide_and_release, tcp_height_above_item_bottom
-from cobot_fill.task.runner import CellRunner
+from cobot_fill.task.runner import CellRunner, ReflexEvent
+from cobot_fill.task.safety import PresenceMonitor
 
 #: The TCP pointing down with the Franka Hand's default yaw (finger axis along -y of R).
 DOWN = np.diag([1.0, -1.0, -1.0])
@@ -138,6 +146,37 @@ def finger_axis_in_box(probabilities: np.ndarray, resolution: float, placement: 
     return min(diagonals, key=lambda d: abs(float(d @ pull)))
 
 
+#: The open Franka Hand seen from above: the outer faces of its finger pads this far from the TCP along
+#: the finger axis, the pads this wide across it [m].
+PAD_OUTER_M = 0.046
+PAD_HALF_WIDTH_M = 0.011
+
+
+def pick_finger_axis(item_xy: tuple[float, float], others_xy, radius_m: float, inner_size_m: tuple[float, float],
+                     *, steps: int = 12) -> np.ndarray:
+    """The finger axis (unit 2-vector in B) for picking the item at ``item_xy`` out of the box: of
+    ``steps`` directions over 180 deg, the one whose open finger pads keep farthest from the other items
+    (``others_xy``, centres) and the walls."""
+    length, width = inner_size_m
+    best, best_clearance = np.array([1.0, 0.0]), -math.inf
+    center = np.asarray(item_xy, dtype=float)
+    others = np.asarray(others_xy, dtype=float).reshape(-1, 2)
+    for k in range(steps):
+        angle = math.pi * k / steps
+        axis = np.array([math.cos(angle), math.sin(angle)])
+        across = np.array([-axis[1], axis[0]])
+        pads = np.array([center + sign * PAD_OUTER_M * axis + side * PAD_HALF_WIDTH_M * across
+                         for sign in (-1.0, 1.0) for side in (-1.0, 0.0, 1.0)])
+        clearance = float(min(pads[:, 0].min(), (length - pads[:, 0]).min(), pads[:, 1].min(),
+                              (width - pads[:, 1]).min()))
+        if len(others):
+            distances = np.linalg.norm(pads[:, None, :] - others[None, :, :], axis=2) - radius_m
+            clearance = min(clearance, float(distances.min()))
+        if clearance > best_clearance + 1e-9:
+            best, best_clearance = axis, clearance
+    return best
+
+
 def hand_rotation(finger_axis_xy: np.ndarray | None) -> np.ndarray:
     """TCP rotation pointing down with the finger axis (hand y) along ``finger_axis_xy`` (either sign),
     the yaw kept within +-90 deg of the default so joint 7 stays in range."""
@@ -172,6 +211,10 @@ class TaskRecord:
     peak_place_force_n: float = 0.0
     end_reason: str = ""
     transitions: list[tuple[float, str, str]] = field(default_factory=list)
+    """(sim time, state entered or the state a reflex happened in, note)."""
+    reflexes: list[ReflexEvent] = field(default_factory=list)
+    reorganized_xy: list[tuple[float, float]] = field(default_factory=list)
+    """Reorganize mode: where each moved item ended, in B [m] (Alg. 2's reorganized list)."""
 
 
 class BoxFillingTask:
@@ -183,7 +226,9 @@ class BoxFillingTask:
         self.world = self.runner.world
         self.perception = Perception(config)
         self.record = TaskRecord()
-        self.machine = Machine(model=self, states=list(STATES), initial="pick_from_conveyor", auto_transitions=False,
+        self.reorganizing = config.task.mode == "reorganize"
+        initial = "pick_from_box" if self.reorganizing else "pick_from_conveyor"
+        self.machine = Machine(model=self, states=list(STATES), initial=initial, auto_transitions=False,
                                transitions=[{"trigger": t, "source": s, "dest": d} for t, s, d in TRANSITIONS],
                                after_state_change="_log_transition")
         self.home_position = self.runner.target.position.copy()
@@ -199,6 +244,21 @@ class BoxFillingTask:
         self._last_box = None
         """The last box detection (it chooses where the arm waits while the camera looks)."""
         self.runner.tick_hooks.append(self._watch)
+        self.monitor: PresenceMonitor | None = None
+        """Pauses motions while someone is in the box area (``safety.monitor``)."""
+        if config.safety.monitor:
+            self.monitor = PresenceMonitor(config, self.world, self.runner.controller, self.perception)
+            self.runner.pause_check = self.monitor
+        self.runner.reflex_hooks.append(self._on_reflex)
+        self.human = self.world.human
+        self._pick_xy_b: tuple[float, float] | None = None
+        """Reorganize mode: where the item in hand was picked from, in B [m]."""
+        self._planned_grid: np.ndarray | None = None
+        self._excluded_goals: list[tuple[int, int]] = []
+        """Goal cells given up after their start stayed blocked: planned as occupied (BRIEF section 8:
+        every failure needs a fallback)."""
+        self.observers: list = []
+        """Called with (task, kind, payload) at perception requests and plans (the rerun recorder)."""
         self.wall_time_s = 0.0
         self.perception_time_s = 0.0
         """Wall time in perception (frames already rendered), summed [s]."""
@@ -216,6 +276,23 @@ class BoxFillingTask:
 
     def _log_transition(self) -> None:
         self.record.transitions.append((self.now, self.state, ""))
+
+    def _on_reflex(self, event: ReflexEvent) -> None:
+        if not event.outcome:
+            self._fail("collision reflex")
+            self.record.transitions.append((event.time_s, self.state, f"collision reflex in {event.motion}"))
+        else:
+            self.record.reflexes.append(event)
+            self.record.transitions.append((self.now, self.state, f"reflex {event.outcome}"))
+
+    def _notify(self, kind: str, **payload) -> None:
+        for observer in self.observers:
+            observer(self, kind, payload)
+
+    def _count_placed(self) -> None:
+        self.record.placed += 1
+        if self.human is not None:
+            self.human.robot_placed = self.record.placed
 
     def _watch(self) -> None:
         if self._placing:
@@ -314,6 +391,8 @@ class BoxFillingTask:
             self._retry_or_give_up("marker", "marker not found", "retry_pick")
             return
         self._retries["marker"] = 0
+        if self.perception.last_box is None:  # the presence monitor needs to know where the box is
+            self._perceive(self.perception.detect_box, self._frame())
         pick_pose = detection.pick_in_robot
         items = cfg.scene.items
         item_position = pick_pose[:3, 3] + [0.0, 0.0, items.height_m / 2]
@@ -333,13 +412,10 @@ class BoxFillingTask:
         if not self._holding():
             self._item_lost()
             return
-        seen = self._look_at_box()
-        if seen is None:
-            self._retry_or_give_up("box", "box not found", "retry_start")
+        observed = self._observe_box("retry_start")
+        if observed is None:
             return
-        frame, box = seen
-        frames = self._frames(self.perception.frames_per_request)
-        update = self._perceive(self.perception.update_grid, frames, box)
+        frame, box, frames, update = observed
         if not update.static:
             self._static_since = self._static_since or self.now
             self.scene_not_static()
@@ -347,11 +423,25 @@ class BoxFillingTask:
         self._static_since = None
         items = cfg.scene.items
         strategy = cfg.strategy
+        grid = self.perception.probabilities
+        if self.reorganizing:
+            # Alg. 2: the held item is out of the box; plan on OG*.
+            detected = [d.center_xy for d in self._perceive(self.perception.detect_items, frames[-1], box)]
+            grid, _ = reorganization_grid(grid, self.perception.grid.resolution, items.diameter_m, detected,
+                                          self.record.reorganized_xy, match_tolerance=cfg.task.reorganize_match_m,
+                                          keep_unreorganized=cfg.task.reorganize_others_as_obstacles)
+        if self._excluded_goals:
+            grid = grid.copy()
+            size = subgrid_size(items.diameter_m, self.perception.grid.resolution)
+            for r, c in self._excluded_goals:
+                grid[r:r + size, c:c + size] = 1.0
         start = time.perf_counter()
-        placement = plan_placement(self.perception.probabilities, self.perception.grid.resolution, items.diameter_m,
+        placement = plan_placement(grid, self.perception.grid.resolution, items.diameter_m,
                                    goal_policy=strategy.goal_policy, start_offset_m=strategy.start_offset_m,
                                    clear_sweep=strategy.clear_sweep)
         self.strategy_time_s += time.perf_counter() - start
+        self._planned_grid = grid
+        self._notify("plan", grid=grid, placement=placement, box=box)
         if placement is None:
             self._full_since = self._full_since or self.now
             self.full()
@@ -363,12 +453,12 @@ class BoxFillingTask:
         # Beyond the paper: the start subgrid touches its neighbours exactly; with millimetres of
         # perception and grasp error the item could land on a neighbour's rim. Put it down a few
         # millimetres away from the occupied cells around the start.
-        shift_b = start_clearance_shift(self.perception.probabilities, placement, self.perception.grid.resolution,
+        shift_b = start_clearance_shift(grid, placement, self.perception.grid.resolution,
                                         cfg.task.start_clearance_m,
                                         (cfg.scene.box.inner_length_m, cfg.scene.box.inner_width_m))
         targets = replace(targets, start_position=targets.start_position + box.box_in_robot[:3, :3] @ shift_b)
         rotation = hand_rotation(box.box_in_robot[:3, :3][:2, :2] @ finger_axis_in_box(
-            self.perception.probabilities, self.perception.grid.resolution, placement))
+            grid, self.perception.grid.resolution, placement))
         above = targets.start_position + [0.0, 0.0, items.height_m + cfg.task.clearance_m +
                                           tcp_height_above_item_bottom(items.height_m, cfg.gripper.grasp_depth_m)]
         self.runner.execute(PointToPointMotion(above, rotation, cfg.planning))
@@ -383,16 +473,64 @@ class BoxFillingTask:
         # The item must stand on the floor: contact higher up means something is under the start.
         floor_tcp = box.box_in_robot[2, 3] + tcp_height_above_item_bottom(items.height_m, cfg.gripper.grasp_depth_m)
         if self.runner.controller.dynamics.tcp_position[2] > floor_tcp + 0.012:
+            self._feel_for_floor(box.box_in_robot[:3, :3], floor_tcp)
+        if self.runner.controller.dynamics.tcp_position[2] > floor_tcp + 0.012:
             self.blocked_log.append((self.now, float(self.runner.controller.dynamics.tcp_position[2]), float(floor_tcp),
                                      placement.start_cell, placement.goal_cell))
             self._go_up()
+            if self._retries["lower"] >= cfg.task.max_retries:
+                # Beyond the paper: a goal whose start stays blocked (a pocket barely wider than the item)
+                # is given up, not the run: it counts as occupied from now on and the next goal is tried.
+                self._fail("start pose blocked")
+                self._fail("goal given up")
+                self._excluded_goals.append(placement.goal_cell)
+                self._retries["lower"] = 0
+                self.record.transitions.append((self.now, self.state, f"goal {placement.goal_cell} given up"))
+                self.retry_start()
+                return
             self._retry_or_give_up("lower", "start pose blocked", "retry_start")
             return
         self._retries["lower"] = 0
         self._placement, self._targets, self._box = placement, targets, box
-        self._seat_b = seat_direction_in_box(self.perception.probabilities, placement) if cfg.task.seat else None
+        self._seat_b = seat_direction_in_box(grid, placement) if cfg.task.seat else None
         self.record.iterations[-1].placement = placement
         self.at_start()
+
+    def _observe_box(self, retry_trigger: str):
+        """(frame, box detection, fused frames, grid update) from out of the camera's view of the box, or
+        None after recording a 'box not found' (and firing ``retry_trigger`` or giving up)."""
+        seen = self._look_at_box()
+        if seen is None:
+            self._retry_or_give_up("box", "box not found", retry_trigger)
+            return None
+        frame, box = seen
+        frames = self._frames(self.perception.frames_per_request)
+        update = self._perceive(self.perception.update_grid, frames, box)
+        self._notify("perception", frame=frames[-1], box=box, static=update.static)
+        return frame, box, frames, update
+
+    def _feel_for_floor(self, box_rotation: np.ndarray, floor_tcp: float) -> bool:
+        """The held item stopped above the floor — on a neighbour's rim, in a lane barely wider than the
+        item: lift it a few millimetres, shift it by ``task.start_search_step_m`` to one side and lower
+        again, trying y then x of B, both ways, then twice as far. True once it stands on the floor."""
+        cfg = self.config.task
+        step = cfg.start_search_step_m
+        dynamics = self.runner.controller.dynamics
+        origin = dynamics.tcp_position.copy()
+        # Rings of 8 directions at one and two steps: the lane's or pocket's free band is a millimetre or two.
+        offsets = [(ring * step * math.cos(k * math.pi / 4), ring * step * math.sin(k * math.pi / 4))
+                   for ring in (1, 2) for k in (2, 6, 0, 4, 1, 5, 3, 7)][:cfg.start_search_tries]
+        for dx, dy in offsets:
+            if not self._holding():
+                return False
+            target = origin + box_rotation @ np.array([dx, dy, 0.0]) + [0.0, 0.0, 0.008]
+            self.runner.execute(PointToPointMotion(target, dynamics.tcp_rotation.copy(), self.config.planning,
+                                                   max_speed_m_per_s=0.05))
+            lowered = lower_to_surface(self.runner, max_travel_m=0.03)
+            self.record.transitions.append((self.now, self.state, f"felt for the floor at ({dx:+.4f}, {dy:+.4f})"))
+            if lowered.ok and dynamics.tcp_position[2] <= floor_tcp + 0.012:
+                return True
+        return False
 
     def _look_at_box(self):
         """(frame, box detection) seen from out of the camera's view of the box, or None. When the
@@ -440,7 +578,12 @@ class BoxFillingTask:
         iteration = self.record.iterations[-1]
         iteration.end_s = self.now
         iteration.ok = True
-        self.record.placed += 1
+        self._count_placed()
+        if self.reorganizing:
+            final = iteration.release_xy if iteration.release_xy is not None else placement.goal_xy
+            self.record.reorganized_xy.append((float(final[0]), float(final[1])))
+            self.reorganized()
+            return
         self.placed()
 
     def _check_placement(self, placement: Placement) -> None:
@@ -461,7 +604,84 @@ class BoxFillingTask:
             self.record.iterations.pop()
         self._go_up()
         self._go_home()
-        self.item_lost()
+        if self.reorganizing:
+            self.item_dropped()
+        else:
+            self.item_lost()
+
+    # ----- reorganizing (paper Fig. 11, Alg. 2) -----
+
+    def _do_pick_from_box(self) -> None:
+        """Look at the box, take the next item Alg. 2 would move, and pick it from the box."""
+        cfg = self.config
+        observed = self._observe_box("retry_pick")
+        if observed is None:
+            return
+        _, box, frames, update = observed
+        if not update.static:
+            self._static_since = self._static_since or self.now
+            if self.now - self._static_since > cfg.task.static_timeout_s:
+                self.record.end_reason = "scene never became static"
+                self.give_up()
+                return
+            self.runner.hold(cfg.task.static_wait_s)
+            self.retry_pick()
+            return
+        self._static_since = None
+        detected = self._perceive(self.perception.detect_items, frames[-1], box)
+        centers = [d.center_xy for d in detected]
+        items = cfg.scene.items
+        start = time.perf_counter()
+        step = plan_reorganization(self.perception.probabilities, self.perception.grid.resolution, items.diameter_m,
+                                   centers, self.record.reorganized_xy, match_tolerance=cfg.task.reorganize_match_m,
+                                   others_as_obstacles=cfg.task.reorganize_others_as_obstacles)
+        self.strategy_time_s += time.perf_counter() - start
+        self._notify("plan", grid=None if step is None else step.grid, placement=None if step is None else
+                     step.placement, box=box)
+        if step is None:
+            # Every item is reorganized; while the co-worker still has work to do, wait for it (at most
+            # task.item_wait_s after what he did last).
+            waiting = self.human is not None and not self.human.done
+            if waiting and self.now < cfg.task.item_wait_s + self._last_activity():
+                self.runner.hold(cfg.task.static_wait_s * 4)
+                self.retry_pick()
+                return
+            self.record.end_reason = "every item reorganized"
+            self.no_more_items()
+            return
+        goal = step.placement.goal_xy
+        if math.dist(goal, step.item_xy) <= cfg.task.reorganize_match_m:
+            # Already where Alg. 2 would put it: it joins the reorganized list as it stands.
+            self.record.reorganized_xy.append(tuple(float(v) for v in step.item_xy))
+            self.retry_pick()
+            return
+        self.record.iterations.append(Iteration(self.now))
+        others = [c for k, c in enumerate(centers) if k != step.item_index]
+        inner = (cfg.scene.box.inner_length_m, cfg.scene.box.inner_width_m)
+        axis_b = pick_finger_axis(step.item_xy, others, items.diameter_m / 2, inner)
+        rotation_b = box.box_in_robot[:3, :3]
+        item_position = rotation_b @ np.array([*step.item_xy, items.height_m / 2]) + box.box_in_robot[:3, 3]
+        result = pick(self.runner, item_position, hand_rotation(rotation_b[:2, :2] @ axis_b),
+                      item_width_m=items.diameter_m, item_height_m=items.height_m)
+        if not result.ok:
+            self.record.iterations.pop()
+            self.world.gripper.open()
+            self._go_up()
+            self._go_home()
+            self._retry_or_give_up("pick", result.cause, "retry_pick")
+            return
+        self._retries["pick"] = 0
+        self._pick_xy_b = step.item_xy
+        # Home with the hand turned back to its default yaw: turned, the 0.2 m long hand would reach
+        # over the box from home and spoil the camera's view of it.
+        self.runner.execute(PointToPointMotion(self.home_position, DOWN.copy(), cfg.planning))
+        self.picked()
+
+    def _last_activity(self) -> float:
+        """When the human last did something [s] (0 without a human)."""
+        if self.human is None or not self.human.events:
+            return 0.0
+        return self.human.events[-1].time_s
 
     def _do_wait_for_static_scene(self) -> None:
         if self._static_since is not None and self.now - self._static_since > self.config.task.static_timeout_s:
@@ -515,8 +735,8 @@ def wall_time_split(task: BoxFillingTask) -> dict[str, float]:
     (frames and their noise), perception, strategy, and the rest (motions, FSM, gripper, bookkeeping)."""
     world = task.world
     split = {"physics": world.physics_time_s, "control": task.runner.controller_time_s,
-             "render": world.camera.render_time_s, "perception": task.perception_time_s,
-             "strategy": task.strategy_time_s}
+             "render": world.camera.render_time_s + world.camera.depth_render_time_s,
+             "perception": task.perception_time_s, "strategy": task.strategy_time_s}
     split["other"] = max(task.wall_time_s - sum(split.values()), 0.0)
     return split
 
@@ -533,8 +753,10 @@ def report(task: BoxFillingTask) -> dict:
         "scenario": config.name,
         "seed": config.seed,
         "end_reason": record.end_reason,
+        "mode": config.task.mode,
         "items_placed_robot": record.placed,
-        "items_placed_human": 0,
+        "items_placed_human": task.human.items_added if task.human is not None else 0,
+        "items_removed_human": task.human.items_removed if task.human is not None else 0,
         "items_in_box": inside,
         "items_upright": upright,
         "capacity": cap,
@@ -550,7 +772,18 @@ def report(task: BoxFillingTask) -> dict:
         "real_time_factor": world.time_s / task.wall_time_s if task.wall_time_s > 0 else None,
         "wall_time_split_s": wall_time_split(task),
         "peak_place_force_n": record.peak_place_force_n,
-        "peak_human_contact_force_n": None,
+        "peak_human_contact_force_n": task.human.peak_contact_force_n if task.human is not None else None,
+        "human_contact_ticks": task.human.contact_ticks if task.human is not None else 0,
+        "human_contact_within_limit": (task.human is None or task.human.peak_contact_force_n
+                                       < config.safety.human_contact_limit_n),
+        "human_events": [] if task.human is None else [
+            {"time_s": e.time_s, "action": e.action, "detail": e.detail} for e in task.human.events],
+        "pauses": {"count": 0 if task.monitor is None else len(task.monitor.pauses),
+                   "paused_motion_s": task.runner.paused_s,
+                   "monitor_frames": 0 if task.monitor is None else task.monitor.frames},
+        "reflexes": [{"time_s": r.time_s, "motion": r.motion, "level": r.level, "outcome": r.outcome,
+                      "cleared_after_s": r.cleared_after_s} for r in record.reflexes],
+        "reorganized_xy_m": [list(xy) for xy in record.reorganized_xy],
         "fsm_time_s": dict(sorted(record.state_time_s.items())),
         "torque_limited_ticks": robot.saturated_ticks,
         "camera_renders": world.camera.renders,
@@ -558,5 +791,6 @@ def report(task: BoxFillingTask) -> dict:
     }
 
 
-__all__ = ["BoxFillingTask", "blocked_sides", "box_under_arm", "capacity", "hand_rotation", "items_in_box", "report",
+__all__ = ["BoxFillingTask", "blocked_sides", "box_under_arm", "capacity", "hand_rotation", "items_in_box",
+           "pick_finger_axis", "report",
            "seat_direction_in_box", "wall_time_split"]
