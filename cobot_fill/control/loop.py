@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -34,7 +36,7 @@ class ControlLoop:
             gain_per_s=safety.reflex_observer_gain_per_s, dt_s=dt_s, joint_damping=self.dynamics.joint_damping,
             pinv_damping=config.controller.pinv_damping) if safety.reflex else None
         """A second, faster observer for the collision reflex (None when ``safety.reflex`` is off)."""
-        self._reflex_torque = np.array(safety.reflex_torque_nm)
+        self._inverse_reflex_torque = 1.0 / np.array(safety.reflex_torque_nm)
         self._reflex_force = safety.reflex_force_n
 
     def reset(self, q: NDArray[np.float64], dq: NDArray[np.float64], tau_measured: NDArray[np.float64]) -> None:
@@ -53,9 +55,12 @@ class ControlLoop:
              target: CartesianTarget) -> NDArray[np.float64]:
         """Torque command [N m] for the measured state (q [rad], dq [rad/s], tau_J [N m])."""
         self.dynamics.update(q, dq, coriolis_matrix=True)
-        self.observer.update(self.dynamics, dq, tau_measured)
         if self.reflex_observer is not None:
-            self.reflex_observer.update(self.dynamics, dq, tau_measured)
+            terms = self.observer.terms(self.dynamics, dq)
+            self.observer.update(self.dynamics, dq, tau_measured, terms=terms)
+            self.reflex_observer.update(self.dynamics, dq, tau_measured, terms=terms)
+        else:
+            self.observer.update(self.dynamics, dq, tau_measured)
         self.impedance.use_gains(*self.stiffness.update())
         return self.impedance.compute(q, dq, target)
 
@@ -69,6 +74,6 @@ class ControlLoop:
         is off."""
         if self.reflex_observer is None:
             return 0.0
-        torque = float(np.max(np.abs(self.reflex_observer.residual) / self._reflex_torque))
-        force = float(np.linalg.norm(self.reflex_observer.external_wrench(self.dynamics)[:3])) / self._reflex_force
-        return max(torque, force)
+        torque = float(np.abs(self.reflex_observer.residual * self._inverse_reflex_torque).max())
+        force = self.reflex_observer.external_wrench(self.dynamics)[:3]
+        return max(torque, math.sqrt(float(force @ force)) / self._reflex_force)

@@ -49,12 +49,16 @@ class MomentumObserver:
         self._integral[:] = 0.0
         self.residual = np.zeros(7)
 
-    def update(self, dynamics: PandaDynamics, dq: NDArray[np.float64], tau_measured: NDArray[np.float64]) -> NDArray[
-        np.float64
-    ]:
-        """Advance one tick with the measured joint torque [N m]; returns the new residual."""
-        momentum = dynamics.mass_matrix @ dq
-        beta = dynamics.gravity - dynamics.coriolis_matrix.T @ dq + self.joint_damping * dq
+    def terms(self, dynamics: PandaDynamics,
+              dq: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(p = M dq, beta = g - C^T dq + D_j dq) of this tick: the same for every observer of the arm."""
+        return dynamics.mass_matrix @ dq, dynamics.gravity - dynamics.coriolis_matrix.T @ dq + self.joint_damping * dq
+
+    def update(self, dynamics: PandaDynamics, dq: NDArray[np.float64], tau_measured: NDArray[np.float64], *,
+               terms: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> NDArray[np.float64]:
+        """Advance one tick with the measured joint torque [N m]; returns the new residual. ``terms``:
+        :meth:`terms` of this tick when already computed (a second observer shares them)."""
+        momentum, beta = self.terms(dynamics, dq) if terms is None else terms
         self._integral += (tau_measured - beta + self.residual) * self.dt_s
         self.residual = self.gain * (momentum - self._p0 - self._integral)
         return self.residual

@@ -122,10 +122,13 @@ class RunRecorder:
     def log_frame(self, time_s: float, rgb: NDArray[np.uint8] | None, depth: NDArray[np.float32] | None) -> None:
         rr = self.rr
         self._at(time_s)
+        # JPEG for the colour image and millimetres in 16 bits for depth: a tenth of the raw bytes to encode
+        # and write (the recording's cost is mostly its images).
         if rgb is not None:
-            self.rec.log("camera/rgb", rr.Image(rgb))
+            self.rec.log("camera/rgb", rr.Image(rgb).compress(jpeg_quality=90))
         if depth is not None:
-            self.rec.log("camera/depth", rr.DepthImage(depth, meter=1.0))
+            millimetres = np.clip(np.nan_to_num(depth) * 1000.0, 0, 65535).astype(np.uint16)
+            self.rec.log("camera/depth", rr.DepthImage(millimetres, meter=1000.0))
 
     def log_grid(self, time_s: float, probabilities: NDArray[np.float64], *, goal_cell=None, start_cell=None,
                  size_cells: int = 0, direction=None) -> None:
