@@ -168,6 +168,18 @@ def test_the_cli_records_a_run_for_rerun(tmp_path):
     times, force = series["plots/force"]
     assert force.shape[1] == 3 and len(times) > 1000  # 50 Hz over the run
     assert np.isfinite(force).all()
+    try:
+        import matplotlib  # noqa: F401  (the optional "plot" extra)
+    except ImportError:
+        return
+    import subprocess
+    import sys
+
+    png = tmp_path / "traces.png"
+    tool = scenes_dir().parents[0] / "tools" / "plot_run.py"
+    if tool.exists():  # a source checkout
+        subprocess.run([sys.executable, str(tool), str(path), "-o", str(png)], check=True)
+        assert png.stat().st_size > 20_000
 
 
 def test_the_fsm_records_a_reflex_and_carries_on():
