@@ -143,13 +143,7 @@ class SimCamera:
         rd = self._restore(slot)
         start = time.perf_counter()
         renderer.update_scene(rd, self.camera_id)
-        depth = renderer.render().astype(np.float32)
-        noise = self.config.noise
-        if noise.enabled and noise.depth_std_at_1m_m > 0:
-            depth = depth + (noise.depth_std_at_1m_m * depth * depth * self.rng.standard_normal(depth.shape)).astype(
-                np.float32)
-        if noise.enabled and noise.missing_fraction > 0:
-            depth = np.where(self.rng.random(depth.shape) < noise.missing_fraction, np.float32(0.0), depth)
+        depth = self._depth_noise(renderer.render().astype(np.float32))
         self.depth_render_time_s += time.perf_counter() - start
         self.depth_renders += 1
         frame = RGBDFrame(np.zeros((height_px, width_px, 3), dtype=np.uint8), depth, float(rd.time), model)
@@ -177,19 +171,27 @@ class SimCamera:
         renderer.disable_depth_rendering()
         return rgb, depth
 
-    def _add_noise(self, rgb: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _depth_noise(self, depth: np.ndarray) -> np.ndarray:
+        """Depth noise growing with z^2 and missing pixels (when the noise model is on)."""
         noise = self.config.noise
         if not noise.enabled:
-            return rgb, depth
+            return depth
         rng = self.rng
         if noise.depth_std_at_1m_m > 0:
             depth = depth + (noise.depth_std_at_1m_m * depth * depth * rng.standard_normal(depth.shape)).astype(
                 np.float32)
         if noise.missing_fraction > 0:
             depth = np.where(rng.random(depth.shape) < noise.missing_fraction, np.float32(0.0), depth)
+        return depth.astype(np.float32)
+
+    def _add_noise(self, rgb: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        noise = self.config.noise
+        if not noise.enabled:
+            return rgb, depth
+        depth = self._depth_noise(depth)
         if noise.rgb_std > 0:
-            rgb = np.clip(rgb + rng.normal(0.0, noise.rgb_std, rgb.shape), 0, 255).astype(np.uint8)
-        return rgb, depth.astype(np.float32)
+            rgb = np.clip(rgb + self.rng.normal(0.0, noise.rgb_std, rgb.shape), 0, 255).astype(np.uint8)
+        return rgb, depth
 
     def close(self) -> None:
         if self._renderer is not None:

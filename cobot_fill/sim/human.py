@@ -247,13 +247,14 @@ class HumanAgent:
         """While the robot's hand works over the box, hold still until it is at least
         :data:`ROBOT_CLEARANCE_M` (in xy) from where the human is about to reach, as a person waits for a
         co-worker's arm to move off."""
-        def near() -> bool:
-            tcp = self.data.site_xpos[self._tcp_site]
-            return (self._over_box_area(tcp[:2], margin_m=0.0)
-                    and float(np.linalg.norm(tcp[:2] - np.asarray(xy)[:2])) < ROBOT_CLEARANCE_M)
-
-        while near():
+        while self._robot_working_near(xy):
             yield
+
+    def _robot_working_near(self, xy) -> bool:
+        """The robot's hand is over the box and within :data:`ROBOT_CLEARANCE_M` of ``xy`` (in R)."""
+        tcp = self.data.site_xpos[self._tcp_site][:2]
+        return (self._over_box_area(tcp, margin_m=0.0)
+                and float(np.linalg.norm(tcp - np.asarray(xy)[:2])) < ROBOT_CLEARANCE_M)
 
     def _transit_to(self, xy, *, speed: float | None = None, yaw: float | None = None) -> Iterator[None]:
         """Up to the transit height, across, and stop above ``xy`` (once the robot's hand is clear of it)."""
@@ -444,12 +445,7 @@ class HumanAgent:
         # Wait with the item until the robot's hand is clear of the spot, then look again: the robot
         # may have filled it meanwhile.
         spot = choose()
-        def robot_near(spot) -> bool:
-            tcp = self.data.site_xpos[self._tcp_site][:2]
-            return (float(np.linalg.norm(tcp - self._from_box(spot)[:2])) < ROBOT_CLEARANCE_M
-                    and self._over_box_area(tcp, margin_m=0.0))
-
-        while spot is not None and robot_near(spot):
+        while spot is not None and self._robot_working_near(self._from_box(spot)):
             yield
             spot = choose()
         if spot is None:

@@ -251,9 +251,6 @@ class BoxFillingTask:
             self.runner.pause_check = self.monitor
         self.runner.reflex_hooks.append(self._on_reflex)
         self.human = self.world.human
-        self._pick_xy_b: tuple[float, float] | None = None
-        """Reorganize mode: where the item in hand was picked from, in B [m]."""
-        self._planned_grid: np.ndarray | None = None
         self._excluded_goals: list[tuple[int, int]] = []
         """Goal cells given up after their start stayed blocked: planned as occupied (BRIEF section 8:
         every failure needs a fallback)."""
@@ -440,7 +437,6 @@ class BoxFillingTask:
                                    goal_policy=strategy.goal_policy, start_offset_m=strategy.start_offset_m,
                                    clear_sweep=strategy.clear_sweep)
         self.strategy_time_s += time.perf_counter() - start
-        self._planned_grid = grid
         self._notify("plan", grid=grid, placement=placement, box=box)
         if placement is None:
             self._full_since = self._full_since or self.now
@@ -671,7 +667,6 @@ class BoxFillingTask:
             self._retry_or_give_up("pick", result.cause, "retry_pick")
             return
         self._retries["pick"] = 0
-        self._pick_xy_b = step.item_xy
         # Home with the hand turned back to its default yaw: turned, the 0.2 m long hand would reach
         # over the box from home and spoil the camera's view of it.
         self.runner.execute(PointToPointMotion(self.home_position, DOWN.copy(), cfg.planning))

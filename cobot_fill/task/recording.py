@@ -79,7 +79,7 @@ class TaskRecording:
                 self.recorder.log_grid(now, grid)
             else:
                 self.recorder.log_grid(now, grid, goal_cell=placement.goal_cell, start_cell=placement.start_cell,
-                                       size_cells=placement.size_cells, direction=placement.direction)
+                                       size_cells=placement.size_cells)
 
     def close(self) -> None:
         task = self.task

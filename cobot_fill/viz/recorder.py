@@ -131,7 +131,7 @@ class RunRecorder:
             self.rec.log("camera/depth", rr.DepthImage(millimetres, meter=1000.0))
 
     def log_grid(self, time_s: float, probabilities: NDArray[np.float64], *, goal_cell=None, start_cell=None,
-                 size_cells: int = 0, direction=None) -> None:
+                 size_cells: int = 0) -> None:
         """The grid as a grey image (white = occupied), one pixel per cell, with the goal (green square),
         the start (red square) and u (black arrow from the start's centre to the goal's)."""
         rr = self.rr
