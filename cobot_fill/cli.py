@@ -1,13 +1,39 @@
-"""Command line: ``cobot-fill demo``, ``cobot-fill run SCENARIO.toml``, ``cobot-fill validate SCENARIO.toml``."""
+"""Command line: ``cobot-fill run SCENARIO.toml``, ``cobot-fill validate SCENARIO.toml``, ``cobot-fill demo``.
+
+Every failure is one line on stderr that names the file, key or action and the reason, with exit code 2
+for what is wrong before anything is simulated (arguments, the scenario, output paths) and 3 for a run
+that failed mid-way (its partial report still written when ``--report`` was given). No traceback reaches
+the user.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from dataclasses import asdict
+from pathlib import Path
 
 from cobot_fill.config import ConfigError, load_scenario
+
+CONFIG_ERROR = 2
+RUN_FAILED = 3
+
+
+class UsageError(Exception):
+    """A command-line argument is wrong (exit code 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad argument as one line (no usage block) and lets :func:`main` exit."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise UsageError(f"{self.prog}: {message} (see --help)")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
 
 
 def _add_config_arguments(parser: argparse.ArgumentParser, *, scenario_required: bool) -> None:
@@ -19,26 +45,77 @@ def _add_config_arguments(parser: argparse.ArgumentParser, *, scenario_required:
                         help="override a config key, e.g. --set controller.damping_ratio=0.9 (repeatable)")
 
 
+def _positive(name: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"{name} must be a positive finite number, got {text!r}")
+        return value
+
+    return parse
+
+
+def _load(args: argparse.Namespace, *, feasible: bool):
+    """The validated scenario (and, with ``feasible``, checked to be able to work), or ConfigError naming
+    the file."""
+    from cobot_fill.task.feasibility import check_scenario
+
+    overrides = list(args.overrides) + ([f"seed={args.seed}"] if getattr(args, "seed", None) is not None else [])
+    where = args.scenario if args.scenario is not None else "(defaults)"
+    try:
+        config = load_scenario(args.scenario, overrides)
+        return check_scenario(config) if feasible else config
+    except ConfigError as error:
+        message = str(error)
+        raise ConfigError(message if message.startswith(str(where)) else f"{where}: {message}") from None
+
+
+def _output_path(text: str | None, flag: str) -> Path | None:
+    """Check before simulating that ``text`` can be written: its folder exists and takes a file."""
+    if text is None:
+        return None
+    path = Path(text)
+    if path.is_dir():
+        raise ConfigError(f"{flag} {text}: is a folder, not a file")
+    folder = path.parent
+    if not folder.is_dir():
+        raise ConfigError(f"{flag} {text}: the folder {folder} does not exist")
+    existed = path.exists()
+    try:
+        with path.open("a"):
+            pass
+    except OSError as error:
+        raise ConfigError(f"{flag} {text}: cannot be written ({error.strerror or error})") from None
+    if not existed:
+        path.unlink()
+    return path
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from cobot_fill.demo import format_result, run_demo
 
-    config = load_scenario(args.scenario, args.overrides)
+    config = _load(args, feasible=False)
     result = run_demo(config, speed_m_per_s=args.speed)
     print(json.dumps(asdict(result), indent=2) if args.json else format_result(result))
     return 0
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from cobot_fill.task.box_filling import BoxFillingTask, report
+    config = _load(args, feasible=True)
+    report_path = _output_path(args.report, "--report")
+    rrd_path = _output_path(args.rrd, "--rrd")
+    from cobot_fill.task.box_filling import BoxFillingTask
+    from cobot_fill.task.report import build_report
 
-    overrides = list(args.overrides) + ([f"seed={args.seed}"] if args.seed is not None else [])
-    config = load_scenario(args.scenario, overrides)
     task = BoxFillingTask(config)
     recording = None
-    if args.rrd or args.spawn:
+    if rrd_path is not None or args.spawn:
         from cobot_fill.task.recording import record_task
 
-        recording = record_task(task, path=args.rrd, spawn=args.spawn)
+        recording = record_task(task, path=rrd_path, spawn=args.spawn)
     interactive = sys.stdout.isatty() and not args.quiet
     last = [-1.0]
 
@@ -49,50 +126,57 @@ def _cmd_run(args: argparse.Namespace) -> int:
         line = f"t = {t.now:7.1f} s   placed {t.record.placed:3d}   state {t.state:<22}"
         print("\r" + line if interactive else line, end="" if interactive else "\n", flush=True)
 
+    failure: str | None = None
     try:
         task.run(max_sim_s=args.max_sim_s, progress=progress)
+    except KeyboardInterrupt:
+        failure = "interrupted"
+    except Exception as error:  # the run failed mid-way: say where, keep what it did
+        failure = f"{type(error).__name__}: {error}"
     finally:
         if recording is not None:
             recording.close()
     if interactive:
         print()
-    result = report(task)
-    if args.report:
-        with open(args.report, "w") as handle:
-            json.dump(result, handle, indent=2)
-    summary = {k: result[k] for k in ("scenario", "seed", "end_reason", "items_placed_robot", "items_in_box",
-                                       "items_upright", "capacity", "fill_ratio", "compactness", "failures",
-                                       "sim_time_s", "wall_time_s", "real_time_factor", "peak_place_force_n",
-                                       "items_placed_human", "peak_human_contact_force_n")}
-    summary["pauses"] = result["pauses"]["count"]
-    summary["reflexes"] = len(result["reflexes"])
-    summary["cycle_time_mean_s"] = result["cycle_time_s"]["mean"]
-    width = max(len(k) for k in summary)
-    print("\n".join(f"  {k:<{width}}  {v:.3f}" if isinstance(v, float) else f"  {k:<{width}}  {v}"
-                    for k, v in summary.items()))
+    try:
+        report = build_report(task)
+    except Exception as error:  # a run that failed early may leave too little to report
+        if failure is None:
+            raise
+        report, failure = None, f"{failure} (and no report: {type(error).__name__}: {error})"
+    if report_path is not None and report is not None:
+        report_path.write_text(report.model_dump_json(indent=2))
+    if failure is not None:
+        written = f"; partial report in {report_path}" if report_path is not None and report is not None else ""
+        print(f"cobot-fill: {args.scenario}: the run failed at t = {task.now:.2f} s in state {task.state}: "
+              f"{_one_line(failure)}{written}", file=sys.stderr)
+        return RUN_FAILED
+    print(report.summary_text())
     return 0
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    config = load_scenario(args.scenario, args.overrides)
+    config = _load(args, feasible=True)
     print(f"{args.scenario}: valid (scenario {config.name!r}, seed {config.seed})")
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="cobot-fill", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="cobot-fill", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     demo = sub.add_parser("demo", help="follow Cartesian waypoints under impedance control; print error and timing")
     _add_config_arguments(demo, scenario_required=False)
-    demo.add_argument("--speed", type=float, default=0.25, help="peak TCP speed [m/s] (default 0.25)")
+    demo.add_argument("--speed", type=_positive("--speed"), default=0.25, help="peak TCP speed [m/s] (default 0.25)")
     demo.add_argument("--json", action="store_true", help="print the result as JSON")
     demo.set_defaults(func=_cmd_demo)
     run = sub.add_parser("run", help="run a box-filling scenario; print a summary (and write a JSON report)")
     _add_config_arguments(run, scenario_required=True)
     run.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
-    run.add_argument("--report", metavar="OUT.json", help="write the full report (BRIEF section 9) here")
+    run.add_argument("--report", metavar="OUT.json",
+                     help="write the full report here (docs/report.md; schema: docs/report.schema.json)")
     run.add_argument("--quiet", action="store_true", help="no progress display")
-    run.add_argument("--max-sim-s", type=float, default=3600.0, help="stop after this much sim time [s]")
+    run.add_argument("--max-sim-s", type=_positive("--max-sim-s"), default=3600.0,
+                     help="stop after this much sim time [s]")
     run.add_argument("--rrd", metavar="OUT.rrd", help="record the run for the rerun viewer (rerun OUT.rrd)")
     run.add_argument("--spawn", action="store_true", help="stream the run to a rerun viewer started for it")
     run.set_defaults(func=_cmd_run)
@@ -103,12 +187,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
     try:
+        args = build_parser().parse_args(argv)
         return int(args.func(args))
+    except UsageError as error:
+        print(_one_line(error), file=sys.stderr)
+        return CONFIG_ERROR
     except ConfigError as error:
-        print(f"cobot-fill: {error}", file=sys.stderr)
-        return 2
+        print(f"cobot-fill: {_one_line(error)}", file=sys.stderr)
+        return CONFIG_ERROR
+    except KeyboardInterrupt:
+        print("cobot-fill: interrupted", file=sys.stderr)
+        return RUN_FAILED
+    except Exception as error:  # anything else: one line, never a traceback
+        command = (argv if argv is not None else sys.argv[1:])[:1] or ["cobot-fill"]
+        print(f"cobot-fill: {command[0]} failed: {type(error).__name__}: {_one_line(error)}", file=sys.stderr)
+        return RUN_FAILED
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
 """``cobot-fill demo``: the arm follows a few Cartesian waypoints under impedance control and reports
-tracking error and timing. The main job until the box-filling task exists."""
+tracking error, what the impedance law asked of the torque limits, and timing."""
 
 from __future__ import annotations
 
@@ -35,7 +35,12 @@ class DemoResult:
     path_error_max_m: float
     waypoint_errors_m: tuple[float, ...]
     orientation_error_max_rad: float
-    torque_saturated_ticks: int
+    torque_demand_peak_ratio: float
+    """Largest |tau_law| / tau_max over the joints and ticks (the law's torque before saturation)."""
+    torque_demand_rate_peak_ratio: float
+    """Largest change the law asked for per tick / the rate limit's 1 N m."""
+    torque_limited_ticks: int
+    """Ticks where the law asked for more torque or a faster change than the limits allow."""
     min_joint_limit_margin_rad: float
 
 
@@ -67,6 +72,7 @@ def run_demo(config: ScenarioConfig, *, speed_m_per_s: float = 0.25, settle_s: f
     wall = time.perf_counter() - wall_start
     errors = np.array([np.linalg.norm(r.desired_position - r.measured_position) for r in record])
     sim_time = runner.world.time_s
+    demand = runner.controller.impedance.demand
     return DemoResult(
         waypoints=len(waypoints),
         sim_time_s=sim_time,
@@ -77,7 +83,9 @@ def run_demo(config: ScenarioConfig, *, speed_m_per_s: float = 0.25, settle_s: f
         path_error_max_m=float(errors.max()),
         waypoint_errors_m=tuple(waypoint_errors),
         orientation_error_max_rad=orientation_error_max,
-        torque_saturated_ticks=runner.world.robot.saturated_ticks,
+        torque_demand_peak_ratio=float(demand.peak_ratio.max()),
+        torque_demand_rate_peak_ratio=float(demand.peak_rate_ratio.max()),
+        torque_limited_ticks=demand.ticks_over_limit + demand.ticks_over_rate_limit,
         min_joint_limit_margin_rad=margin,
     )
 
@@ -95,6 +103,7 @@ def format_result(result: DemoResult) -> str:
                  f"max {1e3 * d['path_error_max_m']:.1f} mm")
     lines.append("  error at waypoints        " + ", ".join(f"{1e3 * e:.2f} mm" for e in d["waypoint_errors_m"]))
     lines.append(f"  orientation error (max)   {np.degrees(d['orientation_error_max_rad']):.3f} deg")
-    lines.append(f"  torque-limited ticks      {d['torque_saturated_ticks']}")
+    lines.append(f"  torque demand (peak)      {d['torque_demand_peak_ratio']:.2f} of the limit, rate "
+                 f"{d['torque_demand_rate_peak_ratio']:.2f} of the limit; {d['torque_limited_ticks']} ticks over")
     lines.append(f"  joint-limit margin (min)  {d['min_joint_limit_margin_rad']:.3f} rad")
     return "\n".join(lines)

@@ -11,9 +11,11 @@ from rerun.chunk import RrdReader
 
 from cobot_fill.config import load_scenario
 from cobot_fill.paths import scenes_dir
-from cobot_fill.task.box_filling import BoxFillingTask, capacity, items_in_box, report
+from cobot_fill.task.box_filling import BoxFillingTask
+from cobot_fill.task.events import PerceptionEvent
 from cobot_fill.task.recording import record_task
-from cobot_fill.viz import read_series
+from cobot_fill.task.report import build_report, capacity, items_in_box
+from cobot_fill.viz import read_images, read_series, read_states
 
 
 class Run:
@@ -39,25 +41,24 @@ def collaborative(tmp_path_factory):
 
     perceptions = []
     task.runner.tick_hooks.append(watch)
-    task.observers.append(lambda t, kind, payload: perceptions.append(t.now) if kind == "perception" else None)
+    task.observers.append(lambda t, event: perceptions.append(t.now) if isinstance(event, PerceptionEvent) else None)
     initial_box = world.body_pose("box")
     task.run(max_sim_s=900.0)
     recording.close()
-    run = Run(task, report(task), np.array(tcp_over_box), perceptions)
+    run = Run(task, build_report(task), np.array(tcp_over_box), perceptions)
     run.initial_box, run.path = initial_box, path
     return run
 
 
 def test_the_robot_and_the_human_fill_the_box(collaborative):
     result, task = collaborative.report, collaborative.task
-    print({k: result[k] for k in ("items_placed_robot", "items_placed_human", "items_in_box", "fill_ratio", "failures",
-                                  "end_reason", "pauses", "reflexes", "peak_human_contact_force_n",
-                                  "real_time_factor")})
-    assert result["items_placed_human"] == 8 and result["items_placed_robot"] >= 1
-    assert result["fill_ratio"] >= 0.95
+    print(result.summary())
+    assert result.items_placed_human == 8 and result.items_placed_robot >= 10
+    assert result.fill_ratio >= 0.95
     inside, upright = items_in_box(task.world, task.config)
-    assert inside == upright == result["items_placed_robot"] + result["items_placed_human"]
-    assert result["torque_limited_ticks"] == 0
+    assert inside == upright == result.items_placed_robot + result.items_placed_human
+    assert result.placement_success >= 10, [p.cause for p in result.placements if not p.success]
+    assert result.torque_demand.within_limits
 
 
 def test_the_box_move_is_followed(collaborative):
@@ -83,13 +84,16 @@ def test_the_robot_is_at_rest_while_the_hand_is_over_the_box(collaborative):
     # Stopped (a motion slowed to rest over 0.1 s, the arm settling onto it) before the hand got there.
     assert over[:, 1].max() < 0.02, over[np.argmax(over[:, 1])]
     assert np.percentile(over[:, 1], 99) < 0.005
-    assert collaborative.report["pauses"]["count"] >= 4
+    assert collaborative.report.pauses.count >= 4
 
 
-def test_no_contact_with_the_human_above_the_iso_limit(collaborative):
+def test_the_robot_never_touches_the_human(collaborative):
+    """The scenario's co-worker never pushes the arm, and the robot pauses whenever he reaches in: not a
+    single tick of contact (the ISO/TS 15066 limit would allow 140 N; this scenario needs none)."""
     result = collaborative.report
-    assert result["peak_human_contact_force_n"] < 140.0
-    assert result["human_contact_within_limit"]
+    assert result.human_contact_ticks == 0
+    assert result.peak_human_contact_force_n == 0.0
+    assert result.human_contact_within_limit
 
 
 def test_the_recording_holds_the_fig9_entities(collaborative):
@@ -107,14 +111,23 @@ def test_the_recording_holds_the_fig9_entities(collaborative):
     # The stiffness followed the slides: k_low across some of them, k_high outside.
     stiffness = series["plots/stiffness"][1]
     assert stiffness.min() < 400.0 and stiffness.max() > 1399.0
+    # The contact thresholds were drawn while contact motions ran (3 N below the bias going down).
+    times, thresholds = series["plots/force/threshold"]
+    assert thresholds.shape == (ticks // every, 3) and np.isfinite(thresholds[:, 2]).sum() > 100
+    assert np.isnan(thresholds).all(axis=1).sum() > len(times) / 2  # nothing drawn outside them
     perceptions = len(collaborative.perceptions)
     assert rows["camera/rgb"] == rows["camera/depth"] == perceptions > 10
     assert rows["world/box"] == perceptions
     plans = rows["grid/occupancy"]
     assert plans >= task.record.placed and rows["grid/goal"] == plans and rows["grid/u"] == plans
+    assert rows["camera/plan/goal"] == rows["camera/plan/u"] == plans
     assert rows["fsm/state"] >= len(task.record.transitions)
-    assert rows["plots/fsm_state"] >= len(task.record.transitions)
+    states = [state for _, state in read_states(path)]  # the initial state, then every transition
+    assert states[0] == "pick_from_conveyor"
+    assert states[1:] == [state for _, state, note in task.record.transitions if not note]
     assert rows["world/robot"] > task.now / task.config.viz.scene_3d_period_s * 0.9
+    grid_images = read_images(path, "grid/occupancy")
+    assert len(grid_images) == plans and grid_images[0][1].shape == task.perception.probabilities.shape
 
 
 def bounding_area(world, config, names):
@@ -125,19 +138,27 @@ def bounding_area(world, config, names):
     return float(span[0] * span[1])
 
 
-def test_reorganizing_compacts_the_items_while_the_human_changes_them():
+def test_reorganizing_compacts_the_items_while_the_human_changes_them(tmp_path):
     config = load_scenario(scenes_dir() / "reorganize.toml")
     task = BoxFillingTask(config)
     world = task.world
+    path = tmp_path / "reorganize.rrd"
+    recording = record_task(task, path=path)
     in_box = [f"item_{k}" for k in range(len(config.scene.box_items_xy_m))]
     before = bounding_area(world, config, in_box)
     task.run(max_sim_s=600.0)
-    result = report(task)
-    print({k: result[k] for k in ("end_reason", "items_placed_robot", "items_placed_human", "failures",
-                                  "reorganized_xy_m", "human_events")})
-    assert result["end_reason"] == "every item reorganized"
-    assert result["items_placed_human"] == 1
-    assert any(e["action"] == "move_item" and "to (" in e["detail"] for e in result["human_events"])
+    recording.close()
+    result = build_report(task)
+    print(result.summary(), result.reorganized_xy_m, result.human_events)
+    assert result.end_reason == "every item reorganized"
+    assert result.items_placed_human == 1
+    assert any(e.action == "move_item" and "to (" in e.detail for e in result.human_events)
+    # Fig. 11's panels are in the recording: OG and OG* of every plan, the detected items in the image.
+    og, og_star = read_images(path, "grid/occupancy"), read_images(path, "grid_star/occupancy")
+    assert len(og) == len(og_star) >= 4
+    assert any((a[1] != b[1]).any() for a, b in zip(og, og_star, strict=True))  # OG* is not OG
+    from cobot_fill.viz import read_rows
+    assert len(read_rows(path, "camera/items", "Points2D:positions")) >= 4
     names = in_box + ["item_3"]  # the human's item
     inside, upright = items_in_box(world, config)
     assert inside == upright == len(names) == 4

@@ -10,8 +10,9 @@ import pytest
 
 from cobot_fill.config import parse_scenario
 from cobot_fill.task import CellRunner
-from cobot_fill.task.box_filling import BoxFillingTask, items_in_box, report
+from cobot_fill.task.box_filling import BoxFillingTask
 from cobot_fill.task.fsm import STATES, TRANSITIONS
+from cobot_fill.task.report import build_report, items_in_box
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "fsm.md"
 
@@ -45,24 +46,32 @@ def test_two_items_are_picked_from_the_conveyor_and_placed_in_the_box(two_item_r
     assert task.record.placed == 2
     inside, upright = items_in_box(task.world, task.config)
     assert inside == upright == 2
-    result = report(task)
-    assert result["failures"] == {}
-    assert result["torque_limited_ticks"] == 0
-    assert result["peak_place_force_n"] > 5.0  # the slides pressed against walls and items
-    assert set(result["fsm_time_s"]) >= {"pick_from_conveyor", "move_to_start_pose", "place"}
-    assert result["config"]["scene"]["items"]["count"] == 2
-    split = result["wall_time_split_s"]
-    assert set(split) == {"physics", "control", "render", "perception", "strategy", "other"}
+    result = build_report(task)
+    assert result.failures == {}
+    assert result.torque_demand.within_limits
+    assert 0.1 < max(result.torque_demand.peak_ratio) < 1.0  # the law's own torque, before saturation
+    assert 0.05 < max(result.torque_demand.peak_rate_ratio) < 1.0
+    assert result.peak_place_force_n > 5.0  # the slides pressed against walls and items
+    assert set(result.fsm_time_s) >= {"pick_from_conveyor", "move_to_start_pose", "place"}
+    assert result.config.scene.items.count == 2
+    split = result.wall_time_split_s.model_dump()
     assert all(v >= 0.0 for v in split.values())
     assert split["physics"] > 0 and split["control"] > 0 and split["render"] > 0 and split["perception"] > 0
-    assert sum(split.values()) == pytest.approx(result["wall_time_s"], rel=0.02)
+    assert sum(split.values()) == pytest.approx(result.wall_time_s, rel=0.02)
+    # Placement from ground truth: the first two goals of the paper's scan, reached within millimetres.
+    assert [p.goal_cell for p in result.placements] == [(0, 0), (0, 6)]
+    assert result.placement_success == 2 and result.placement_success_ratio == 1.0
+    for placement in result.placements:
+        assert placement.success and placement.slide_ok and placement.in_goal_footprint and placement.on_floor
+        assert placement.position_error_m < 0.003 and placement.tilt_deg < 1.0
+        assert placement.item is not None and placement.final_xy_m is not None
 
 
 def test_same_seed_same_report():
     def run():
         task = BoxFillingTask(small_scene(scene={"items": {"count": 1}}))
         task.run(max_sim_s=100.0)
-        result = report(task)
+        result = build_report(task).model_dump(mode="json")
         for key in ("wall_time_s", "real_time_factor", "wall_time_split_s"):
             result.pop(key)
         return result
@@ -98,7 +107,11 @@ def test_cli_run_writes_a_report(tmp_path, capsys):
                  "task.item_wait_s=2", "--report", str(out), "--quiet", "--seed", "3"])
     assert code == 0
     result = json.loads(out.read_text())
+    import jsonschema
+
+    jsonschema.validate(result, json.loads((DOC.parent / "report.schema.json").read_text()))
     assert result["seed"] == 3 and result["items_placed_robot"] == 1
+    assert result["placement_success"] == 1 and result["torque_demand"]["within_limits"]
     assert "items_in_box" in capsys.readouterr().out
     assert main(["run", str(scenes_dir() / "autonomous.toml"), "--set", "controller.k_high_n_per_m=-3"]) == 2
 
@@ -133,7 +146,7 @@ def test_the_arm_waits_aside_when_the_box_is_under_it_at_home():
 
     import numpy as np
 
-    from cobot_fill.task.box_filling import box_under_arm
+    from cobot_fill.task.poses import box_under_arm
 
     def box_at(x, y, yaw, size=(0.305, 0.245)):
         c, s = math.cos(yaw), math.sin(yaw)

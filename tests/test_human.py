@@ -155,31 +155,60 @@ def test_human_actions_are_validated_before_the_run():
         parse_scenario({"scene": {"box_items_xy_m": [[0.01, 0.1]]}})
 
 
-def test_the_cli_records_a_run_for_rerun(tmp_path):
+@pytest.fixture(scope="module")
+def one_item_recording(tmp_path_factory):
     from cobot_fill.cli import main
     from cobot_fill.paths import scenes_dir
-    from cobot_fill.viz import read_series
 
-    path = tmp_path / "run.rrd"
+    path = tmp_path_factory.mktemp("rrd") / "run.rrd"
     code = main(["run", str(scenes_dir() / "autonomous.toml"), "--set", "scene.items.count=1", "--set",
                  "task.item_wait_s=1.0", "--quiet", "--rrd", str(path), "--max-sim-s", "60"])
-    assert code == 0 and path.stat().st_size > 10_000
+    assert code == 0
+    return path
+
+
+def test_the_cli_records_a_run_for_rerun(one_item_recording):
+    from cobot_fill.viz import read_series, read_states
+
+    path = one_item_recording
+    assert path.stat().st_size > 10_000
     series = read_series(path)
     times, force = series["plots/force"]
     assert force.shape[1] == 3 and len(times) > 1000  # 50 Hz over the run
     assert np.isfinite(force).all()
-    try:
-        import matplotlib  # noqa: F401  (the optional "plot" extra)
-    except ImportError:
-        return
+    states = [state for _, state in read_states(path)]
+    assert states[:3] == ["pick_from_conveyor", "move_to_start_pose", "place"]
+
+
+def test_the_recording_opens_laid_out_like_fig_9(one_item_recording):
+    """The .rrd carries a blueprint (rerun's layout): the FSM state, position, force and stiffness panels
+    over sim time, the camera, the grid and the 3D cell — not the viewer's automatic guess."""
+    from cobot_fill.viz import read_blueprint_views
+
+    views = {origin: kind for kind, _name, origin in read_blueprint_views(one_item_recording)}
+    assert views == {"/fsm": "StateTimeline", "/plots/position": "TimeSeries", "/plots/force": "TimeSeries",
+                     "/plots/stiffness": "TimeSeries", "/camera": "2D", "/grid": "2D", "/world": "3D"}
+
+
+def test_plot_run_draws_fig_9_with_the_states_shaded_and_the_thresholds(one_item_recording, tmp_path):
+    pytest.importorskip("matplotlib", reason="the optional plot extra: pip install '.[plot]'")
+    import json
     import subprocess
     import sys
 
-    png = tmp_path / "traces.png"
+    from cobot_fill.paths import scenes_dir
+
     tool = scenes_dir().parents[0] / "tools" / "plot_run.py"
-    if tool.exists():  # a source checkout
-        subprocess.run([sys.executable, str(tool), str(path), "-o", str(png)], check=True)
-        assert png.stat().st_size > 20_000
+    if not tool.exists():
+        pytest.skip("tools/ is in a source checkout only")
+    png = tmp_path / "traces.png"
+    done = subprocess.run([sys.executable, str(tool), str(one_item_recording), "-o", str(png), "--json"],
+                          check=True, capture_output=True, text=True)
+    result = json.loads(done.stdout)
+    assert png.stat().st_size > 20_000
+    # Pick, move to the start, place; then the pick state again, waiting for an item that never comes.
+    assert result["shaded"] == {"pick_from_conveyor": 2, "move_to_start_pose": 1, "place": 1}
+    assert result["threshold_points"] > 100  # the down and slide thresholds, while those motions ran
 
 
 def test_the_fsm_records_a_reflex_and_carries_on():

@@ -1,4 +1,4 @@
-"""Layer rule (BRIEF section 2): control, planning, strategy and perception never import mujoco."""
+"""Layer rule (docs/architecture.md): control, planning, strategy and perception never import mujoco."""
 
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ def test_sim_does_not_import_the_controller():
 
 
 def test_viz_imports_none_of_the_layers():
-    """BRIEF section 2: viz (rerun) is used by all and imports none of them (nor mujoco)."""
+    """viz (rerun) is used by all and imports none of them (nor mujoco)."""
     paths = list((PACKAGE / "viz").rglob("*.py"))
     assert paths
     for path in paths:

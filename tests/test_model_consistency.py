@@ -1,5 +1,5 @@
 """MuJoCo and Pinocchio load the same panda.xml and must agree on M(q), g(q), C dq, the tcp pose and
-the tcp Jacobian (issue: foundation; BRIEF section 2)."""
+the tcp Jacobian (one robot description, docs/model.md)."""
 
 from __future__ import annotations
 

@@ -155,7 +155,9 @@ def test_per_axis_stop_runs_in_the_given_frame():
     velocity_in_box = box.T @ target.twist[:3]
     assert abs(velocity_in_box[0]) < 1e-12 and velocity_in_box[1] < 0.0
     np.testing.assert_allclose(motion.stiffness_direction, box @ [0.0, -1.0, 0.0], atol=1e-12)
-    wrench = np.concatenate([box @ [-7.5, -7.5, 0.0], np.zeros(3)])
+    # Iteration 6: the y axis goes on alone, its threshold raised to the full 10 N.
+    assert motion.axis_thresholds_n == {"y": pytest.approx(10.0)}
+    wrench = np.concatenate([box @ [-7.5, -10.5, 0.0], np.zeros(3)])
     while motion.event is None and t < 1.0:
         t += 0.001
         target = motion.update(MotionFeedback(t, position, rotation, wrench))
@@ -165,3 +167,40 @@ def test_per_axis_stop_runs_in_the_given_frame():
     with pytest.raises(ValueError, match="rotation"):
         ContactDetectionMotion(u, threshold_n=1.0, speed_m_per_s=0.1, max_travel_m=1, max_duration_s=1,
                                axes=2 * np.eye(3))
+
+
+@pytest.mark.parametrize(("raise_threshold", "stops_at_7_5_n"), [(True, False), (False, True)])
+def test_the_remaining_axis_of_a_diagonal_slide_goes_on_at_the_full_threshold(raise_threshold, stops_at_7_5_n):
+    """The paper's iteration 6: once the contact along y is detected, the motion goes on along x only and
+    F_ext,th(x) rises from 10 N / sqrt 2 to 10 N. With the rise switched off (the old behaviour), 7.5 N
+    on x ends the slide; with it (the default), 7.5 N is not a contact and 10.5 N is."""
+    from cobot_fill.planning import MotionFeedback
+
+    u = np.array([-1.0, -1.0, 0.0]) / np.sqrt(2)
+    motion = ContactDetectionMotion(u, threshold_n=10.0, speed_m_per_s=0.03, max_travel_m=1.0, max_duration_s=10.0,
+                                    raise_threshold=raise_threshold)
+    position, rotation, t = np.zeros(3), np.eye(3), 0.0
+
+    def run(force_xy, ticks):
+        nonlocal t
+        wrench = np.array([*force_xy, 0.0, 0.0, 0.0, 0.0])
+        for _ in range(ticks):
+            t += 0.001
+            motion.update(MotionFeedback(t, position, rotation, wrench))
+
+    motion.start(MotionFeedback(t, position, rotation, np.zeros(6)))
+    assert motion.axis_thresholds_n == {"x": pytest.approx(10 / np.sqrt(2)), "y": pytest.approx(10 / np.sqrt(2))}
+    run((0.0, -7.5), 50)  # y meets its wall
+    assert motion.contact_axes == ["y"]
+    assert motion.axis_thresholds_n == {"x": pytest.approx(10.0 if raise_threshold else 10 / np.sqrt(2))}
+    lines = motion.threshold_lines_in_robot()  # for the plots: where F_x meets the test, in R
+    assert lines[0] == pytest.approx(-(10.0 if raise_threshold else 10 / np.sqrt(2))) and np.isnan(lines[1:]).all()
+    run((-7.5, -7.5), 50)
+    assert (motion.contact_axes == ["y", "x"]) is stops_at_7_5_n
+    run((-10.5, -7.5), 50)
+    assert motion.contact_axes == ["y", "x"]
+    run((-10.5, -7.5), 200)
+    assert motion.event is not None and motion.event.outcome is MotionOutcome.CONTACT
+    # The config switch reaches the motion.
+    config = parse_scenario({"planning": {"raise_threshold_on_axis_stop": raise_threshold}})
+    assert contact_motion_from_config(u, config.planning, threshold_n=10.0).raise_threshold is raise_threshold

@@ -72,7 +72,7 @@ def test_pressing_down_reads_negative_z_of_the_expected_size(pressing_runner):
     estimate = pressing_runner.controller.external_wrench()
     assert estimate[2] < 0.0
     tcp_z = pressing_runner.world.tcp_pose()[0][2]
-    k_z = pressing_runner.config.controller.translational_stiffness_n_per_m[2]
+    k_z = pressing_runner.config.controller.base_translational_stiffness[2]
     expected = k_z * (tcp_z - pressing_runner.target.position[2])
     assert estimate[2] == pytest.approx(-expected, abs=1.0)
     assert 20.0 < -estimate[2] < 35.0

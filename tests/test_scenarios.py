@@ -1,7 +1,8 @@
-"""The box-filling task's acceptance (issue 6): the autonomous scenario fills the default box, and a small
-box at random poses, to >= 95 % of capacity with every item inside and upright, no torque or torque-rate
-limit reached and no failure left unrecovered — with the default perception noise (depth noise growing
-with z^2, missing pixels, RGB noise, a frame of latency) on in every run.
+"""The box-filling task's acceptance: the autonomous scenario fills the default box, and a small box at
+random poses, to >= 95 % of capacity with every item inside and upright, every placement settled within
+tolerance of its goal (ground truth), the impedance law never asking for more torque or torque rate than
+the Panda allows, and no failure left unrecovered — with the default perception noise (depth noise
+growing with z^2, missing pixels, RGB noise, a frame of latency) on in every run.
 
 More seeds on the default box: ``python tools/bench_scenario.py --seeds 10``.
 """
@@ -32,12 +33,13 @@ def autonomous():
 
 def test_autonomous_scenario_fills_the_default_box(autonomous):
     result = autonomous.report
-    print({k: result[k] for k in ("items_placed_robot", "capacity", "fill_ratio", "failures", "end_reason",
-                                  "real_time_factor")})
-    assert result["capacity"] == 20
-    assert result["fill_ratio"] >= 0.95
+    print(result.summary())
+    assert result.capacity == 20
+    assert result.fill_ratio >= 0.95
     assert autonomous.all_placed_inside_and_upright
-    assert autonomous.within_limits
+    assert autonomous.all_placements_succeeded, [p.cause for p in result.placements if not p.success]
+    assert max(p.position_error_m for p in result.placements) < result.config.task.placement_tolerance_m
+    assert autonomous.within_limits, result.torque_demand
     assert autonomous.recovered
     assert autonomous.acceptable()
 
@@ -55,8 +57,8 @@ def test_small_box_at_a_random_pose_is_filled(seed):
     outcome = run_scenario(config, max_sim_s=400.0)
     result = outcome.report
     print(seed, config.scene.box.center_x_m, config.scene.box.center_y_m, config.scene.box.yaw_rad,
-          {k: result[k] for k in ("items_placed_robot", "fill_ratio", "failures", "end_reason")})
-    assert result["capacity"] == 6
+          result.summary(), outcome.verdicts())
+    assert result.capacity == 6
     assert outcome.acceptable()
 
 

@@ -1,5 +1,5 @@
 """Beyond the paper: which sides of a goal subgrid are blocked, and where an item is seated after its
-slide (``task.seat``)."""
+slide (``additions.seat``)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cobot_fill.strategy import Placement
-from cobot_fill.task.box_filling import blocked_sides, seat_direction_in_box
+from cobot_fill.strategy.grid_geometry import blocked_sides, seat_direction_in_box
 
 D = 6
 

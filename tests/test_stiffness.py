@@ -63,7 +63,7 @@ def test_modes(mode, along, across):
     np.testing.assert_allclose(adapter.desired_stiffness @ u, along * u, atol=1e-9)
     np.testing.assert_allclose(adapter.desired_stiffness @ [0, 0, 1.0], [0, 0, across], atol=1e-9)
     adapter.set_motion_direction(None)
-    np.testing.assert_allclose(adapter.desired_stiffness, np.diag(config.translational_stiffness_n_per_m))
+    np.testing.assert_allclose(adapter.desired_stiffness, np.diag(config.base_translational_stiffness))
 
 
 def rise_time_95(dt_s: float) -> float:
@@ -103,7 +103,8 @@ def test_switching_stiffness_never_jumps_the_torque():
     runner.execute(PointToPointMotion(above, start.rotation, config.planning))
     runner.execute(PointToPointMotion(above - [0, 0, 0.11], start.rotation, config.planning, max_speed_m_per_s=0.05))
     runner.hold(0.5)
-    saturated_before = runner.world.robot.saturated_ticks
+    demand = runner.controller.impedance.demand
+    over_before = demand.ticks_over_rate_limit
     force_before = runner.controller.external_wrench()[2]
     previous = runner.controller.impedance.last_unsaturated_torque.copy()
     worst = 0.0
@@ -119,4 +120,4 @@ def test_switching_stiffness_never_jumps_the_torque():
             force_soft = runner.controller.external_wrench()[2]
     assert force_before < -20.0 and force_soft > -8.0  # the switch really changed the contact force
     assert worst < 1.0
-    assert runner.world.robot.saturated_ticks == saturated_before
+    assert demand.ticks_over_rate_limit == over_before  # the law never asked the rate limiter to act

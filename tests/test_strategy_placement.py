@@ -1,4 +1,4 @@
-"""Alg. 1 (items placing strategy), exact per BRIEF section 7, fast == reference, and the extensions."""
+"""Alg. 1 (items placing strategy), exact per docs/strategy.md, fast == reference, and the extensions."""
 
 from __future__ import annotations
 
@@ -207,3 +207,34 @@ def test_subgrid_size_is_robust_to_float_division():
     assert subgrid_size(0.06, 0.01) == 6
     assert subgrid_size(0.061, 0.01) == 7
     assert subgrid_size(0.06, 0.001) == 60
+
+
+def grid_with_items(shape, *cells, size=6):
+    grid = np.zeros(shape)
+    for r, c in cells:
+        grid[r:r + size, c:c + size] = 0.95
+    return grid
+
+
+def test_clear_sweep_takes_the_start_that_reaches_the_goal_past_no_neighbour():
+    """The last goal of a row: the paper's ring weights choose the diagonal start (6, 6) (weight 15 against
+    16), whose slide would sweep the item across its neighbour at (0, 6); ``clear_sweep`` takes the start
+    straight below (6, 12) instead."""
+    grid = grid_with_items((12, 18), (0, 0), (0, 6))
+    paper = plan_placement(grid, RES, ITEM)
+    assert paper == plan_placement_reference(grid, RES, ITEM)
+    assert paper.goal_cell == (0, 12) and paper.start_cell == (6, 6)
+    ours = plan_placement(grid, RES, ITEM, clear_sweep=True)
+    assert ours.goal_cell == (0, 12) and ours.start_cell == (6, 12)
+    assert ours.direction == pytest.approx((0.0, -1.0))
+
+
+def test_clear_sweep_with_no_clear_start_goes_down_at_the_goal():
+    """A pocket whose only free border grid is a diagonal one past a neighbour: the paper slides from it
+    (shoving the neighbour); ``clear_sweep`` puts the item down at the goal, as the paper does when it has
+    no candidate at all."""
+    grid = grid_with_items((12, 12), (0, 0), (6, 6))
+    paper = plan_placement(grid, RES, ITEM)
+    assert paper.goal_cell == (0, 6) and paper.start_cell == (6, 0)
+    ours = plan_placement(grid, RES, ITEM, clear_sweep=True)
+    assert ours.goal_cell == (0, 6) and ours.start_cell == (0, 6) and ours.direction is None

@@ -24,11 +24,12 @@ from pathlib import Path
 from cobot_fill.config import load_scenario
 from cobot_fill.experiments.scenario_runs import run_scenario, with_random_box_pose
 from cobot_fill.paths import scenes_dir
-from cobot_fill.task.box_filling import BoxFillingTask, report
+from cobot_fill.task.box_filling import BoxFillingTask
 from cobot_fill.task.recording import record_task
+from cobot_fill.task.report import RunReport, build_report
 
 
-def timed_run(config, *, rrd: Path | None) -> tuple[dict, float]:
+def timed_run(config, *, rrd: Path | None) -> tuple[RunReport, float]:
     """(report, wall time [s]) of one run, recorded to ``rrd`` when given (closing the recording counts)."""
     start = time.perf_counter()
     task = BoxFillingTask(config)
@@ -37,7 +38,7 @@ def timed_run(config, *, rrd: Path | None) -> tuple[dict, float]:
     if recording is not None:
         recording.close()
     wall = time.perf_counter() - start
-    return report(task), wall
+    return build_report(task), wall
 
 
 def scenario_costs(name: str, workdir: Path) -> dict:
@@ -45,32 +46,36 @@ def scenario_costs(name: str, workdir: Path) -> dict:
     plain, wall_plain = timed_run(config, rrd=None)
     rrd = workdir / f"{name}.rrd"
     recorded, wall_recorded = timed_run(config, rrd=rrd)
-    split = plain["wall_time_split_s"]
-    return {"scenario": name, "end_reason": plain["end_reason"], "items_placed_robot": plain["items_placed_robot"],
-            "items_placed_human": plain["items_placed_human"], "items_in_box": plain["items_in_box"],
-            "capacity": plain["capacity"], "fill_ratio": plain["fill_ratio"], "failures": plain["failures"],
-            "pauses": plain["pauses"], "reflexes": len(plain["reflexes"]),
-            "peak_human_contact_force_n": plain["peak_human_contact_force_n"],
-            "sim_time_s": plain["sim_time_s"], "wall_time_s": wall_plain,
-            "real_time_factor": plain["sim_time_s"] / wall_plain,
-            "wall_time_share": {k: v / plain["wall_time_s"] for k, v in split.items()},
-            "camera_renders": plain["camera_renders"],
-            "recorded": {"wall_time_s": wall_recorded, "real_time_factor": recorded["sim_time_s"] / wall_recorded,
-                         "same_outcome": recorded["items_in_box"] == plain["items_in_box"]
-                         and recorded["sim_time_s"] == plain["sim_time_s"],
+    split = plain.wall_time_split_s.model_dump()
+    return {"scenario": name, "end_reason": plain.end_reason, "items_placed_robot": plain.items_placed_robot,
+            "items_placed_human": plain.items_placed_human, "items_in_box": plain.items_in_box,
+            "capacity": plain.capacity, "fill_ratio": plain.fill_ratio, "failures": plain.failures,
+            "placement_success": plain.placement_success, "placements": len(plain.placements),
+            "torque_within_limits": plain.torque_demand.within_limits,
+            "pauses": plain.pauses.model_dump(), "reflexes": len(plain.reflexes),
+            "peak_human_contact_force_n": plain.peak_human_contact_force_n,
+            "human_contact_ticks": plain.human_contact_ticks,
+            "sim_time_s": plain.sim_time_s, "wall_time_s": wall_plain,
+            "real_time_factor": plain.sim_time_s / wall_plain,
+            "cycle_time_mean_s": plain.cycle_time_s.mean,
+            "wall_time_share": {k: v / plain.wall_time_s for k, v in split.items()},
+            "camera_renders": plain.camera_renders,
+            "recorded": {"wall_time_s": wall_recorded, "real_time_factor": recorded.sim_time_s / wall_recorded,
+                         "same_outcome": recorded.items_in_box == plain.items_in_box
+                         and recorded.sim_time_s == plain.sim_time_s,
                          "rrd_mb": rrd.stat().st_size / 1e6,
                          "logging_cost": wall_recorded / wall_plain - 1.0}}
 
 
 def summary(outcome) -> dict:
     r = outcome.report
-    return {"seed": r["seed"], "box_pose": [r["config"]["scene"]["box"][k] for k in ("center_x_m", "center_y_m",
-                                                                                    "yaw_rad")],
-            "items_placed": r["items_placed_robot"], "capacity": r["capacity"], "fill_ratio": r["fill_ratio"],
-            "inside_and_upright": outcome.all_placed_inside_and_upright, "failures": r["failures"],
-            "end_reason": r["end_reason"], "acceptable": outcome.acceptable(), "sim_time_s": r["sim_time_s"],
-            "wall_time_s": r["wall_time_s"], "real_time_factor": r["real_time_factor"],
-            "cycle_time_mean_s": r["cycle_time_s"]["mean"]}
+    box = r.config.scene.box
+    return {"seed": r.seed, "box_pose": [box.center_x_m, box.center_y_m, box.yaw_rad],
+            "items_placed": r.items_placed_robot, "capacity": r.capacity, "fill_ratio": r.fill_ratio,
+            "placement_success": r.placement_success, "verdicts": outcome.verdicts(), "failures": r.failures,
+            "end_reason": r.end_reason, "acceptable": outcome.acceptable(), "sim_time_s": r.sim_time_s,
+            "wall_time_s": r.wall_time_s, "real_time_factor": r.real_time_factor,
+            "cycle_time_mean_s": r.cycle_time_s.mean}
 
 
 def main() -> None:
@@ -87,9 +92,11 @@ def main() -> None:
             if not args.json:
                 c, rec = costs, costs["recorded"]
                 print(f"{name}: {c['items_in_box']}/{c['capacity']} in the box (robot {c['items_placed_robot']}, "
-                      f"human {c['items_placed_human']}), failures {c['failures']}, end: {c['end_reason']}; "
-                      f"pauses {c['pauses']['count']}, reflexes {c['reflexes']}, "
-                      f"peak human contact {c['peak_human_contact_force_n']}")
+                      f"human {c['items_placed_human']}), placements {c['placement_success']}/{c['placements']} "
+                      f"succeeded, torque within limits {c['torque_within_limits']}, failures {c['failures']}, "
+                      f"end: {c['end_reason']}; pauses {c['pauses']['count']}, reflexes {c['reflexes']}, "
+                      f"peak human contact {c['peak_human_contact_force_n']} ({c['human_contact_ticks']} ticks)")
+                print(f"  cycle time {c['cycle_time_mean_s']:.1f} s per item")
                 print(f"  sim {c['sim_time_s']:.1f} s in {c['wall_time_s']:.1f} s wall: RTF "
                       f"{c['real_time_factor']:.2f}; {c['camera_renders']} renders")
                 print("  wall time share: " + ", ".join(f"{k} {v:.1%}" for k, v in c["wall_time_share"].items()))
@@ -102,7 +109,8 @@ def main() -> None:
         if not args.json:
             s = result["random_poses"][-1]
             print(f"  autonomous, random box pose, seed {seed}: {s['items_placed']}/{s['capacity']} fill "
-                  f"{s['fill_ratio']:.2f} inside+upright {s['inside_and_upright']} failures {s['failures']} -> "
+                  f"{s['fill_ratio']:.2f} placements {s['placement_success']}/{s['items_placed']} "
+                  f"failures {s['failures']} -> "
                   f"{'ok' if s['acceptable'] else 'NOT ACCEPTABLE'} (RTF {s['real_time_factor']:.1f})", flush=True)
     poses = result["random_poses"]
     result["random_poses_acceptable"] = sum(p["acceptable"] for p in poses)

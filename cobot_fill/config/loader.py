@@ -17,16 +17,23 @@ class ConfigError(ValueError):
 
 
 def _format(error: ValidationError) -> str:
-    lines = []
+    """One line: ``invalid configuration: key: reason (got value); key: reason ...``."""
+    parts = []
     for item in error.errors():
         key = ".".join(str(part) for part in item["loc"]) or "<root>"
         reason = item["msg"]
         if item["type"] == "extra_forbidden":
             reason = "unknown key"
         got = item.get("input")
-        shown = "" if item["type"] in ("extra_forbidden", "missing") or isinstance(got, dict) else f" (got {got!r})"
-        lines.append(f"{key}: {reason}{shown}")
-    return "invalid configuration:\n  " + "\n  ".join(lines)
+        shown = "" if item["type"] in ("extra_forbidden", "missing") or isinstance(got, dict | list) else (
+            f" (got {_short(got)})")
+        parts.append(f"{key}: {reason}{shown}")
+    return "invalid configuration: " + "; ".join(parts)
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def parse_scenario(data: Mapping[str, Any]) -> ScenarioConfig:
@@ -72,10 +79,19 @@ def load_scenario(path: str | Path | None = None, overrides: Iterable[str] = ())
     if path is not None:
         path = Path(path)
         try:
-            with path.open("rb") as handle:
-                data = tomllib.load(handle)
+            data = tomllib.loads(path.read_bytes().decode("utf-8"))
         except FileNotFoundError:
-            raise ConfigError(f"scenario file not found: {path}") from None
+            raise ConfigError(f"{path}: scenario file not found") from None
+        except IsADirectoryError:
+            raise ConfigError(f"{path}: is a folder, not a scenario file") from None
+        except OSError as error:
+            raise ConfigError(f"{path}: cannot be read ({error.strerror or error})") from None
+        except UnicodeDecodeError as error:
+            raise ConfigError(f"{path}: not a text file (not UTF-8 at byte {error.start})") from None
         except tomllib.TOMLDecodeError as error:
             raise ConfigError(f"{path}: not valid TOML: {error}") from None
+        try:
+            return parse_scenario(apply_overrides(data, overrides))
+        except ConfigError as error:
+            raise ConfigError(f"{path}: {error}") from None
     return parse_scenario(apply_overrides(data, overrides))

@@ -1,7 +1,9 @@
 """Pydantic models of a scenario file (TOML). Units are in the key names; all floats must be finite.
 
 The defaults are the paper's numbers where it gives them (k_high = 1400 N/m, k_low = 200 N/m, f = 0.005
-at 1 kHz, i.e. a 0.2 s time constant) and Franka's limits; the rest are documented choices.
+at 1 kHz, i.e. a 0.2 s time constant, 3 N and 10 N contact thresholds) and Franka's limits; the rest are
+documented choices. Our additions to the paper's method (``additions``) are on by default;
+``scenes/paper.toml`` switches every one off.
 """
 
 from __future__ import annotations
@@ -28,10 +30,11 @@ class StrictModel(BaseModel):
 class ControllerConfig(StrictModel):
     """Cartesian impedance controller gains (paper eqs. 5-9) and limits."""
 
-    translational_stiffness_n_per_m: Vec3Positive = (1400.0, 1400.0, 1400.0)
-    """Stiffness along the x, y, z axes of R used outside adaptive phases [N/m]."""
+    translational_stiffness_n_per_m: Vec3Positive | None = None
+    """Stiffness along the x, y, z axes of R used outside adaptive phases [N/m] (None: ``k_high_n_per_m``
+    along every axis, the paper's robot, stiff wherever it does not slide)."""
     rotational_stiffness_nm_per_rad: Vec3Positive = (60.0, 60.0, 60.0)
-    """Rotational stiffness about x, y, z of R [N m/rad]; constant (BRIEF section 4)."""
+    """Rotational stiffness about x, y, z of R [N m/rad]; constant (the paper adapts only translation)."""
     damping_ratio: Positive = 1.0
     """Damping ratio zeta used when no explicit damping is given."""
     translational_damping_n_s_per_m: Vec3Positive | None = None
@@ -65,6 +68,13 @@ class ControllerConfig(StrictModel):
     )
     """Limit of the change of commanded torque [N m/s]; at most Franka's 1000 N m/s."""
 
+    @property
+    def base_translational_stiffness(self) -> tuple[float, float, float]:
+        """The stiffness outside adaptive phases, x, y, z of R [N/m]."""
+        if self.translational_stiffness_n_per_m is None:
+            return (self.k_high_n_per_m,) * 3
+        return self.translational_stiffness_n_per_m
+
 
 class ObserverConfig(StrictModel):
     """Generalized-momentum observer of the external joint torques."""
@@ -74,7 +84,7 @@ class ObserverConfig(StrictModel):
 
 
 class PlanningConfig(StrictModel):
-    """Motions (paper 3.4, BRIEF section 5)."""
+    """Motions (paper 3.4)."""
 
     profile: Literal["quintic", "ruckig"] = "quintic"
     """Point-to-point time law: fifth-order polynomial (the paper) or jerk-limited Ruckig."""
@@ -105,10 +115,14 @@ class PlanningConfig(StrictModel):
     """... or that lasts this long [s]."""
     per_axis_stop: bool = True
     """Stop each axis of a diagonal slide on its own contact and continue along the other (paper iter. 6)."""
+    raise_threshold_on_axis_stop: bool = True
+    """When an axis of a diagonal slide stops, project the threshold on the remaining direction again: the
+    axis left goes on with the full ``slide_threshold_n`` (paper iter. 6: "F_ext,th(x) raises"). ``false``
+    keeps the first projection (about 7 N each on a diagonal)."""
 
 
 class PerceptionConfig(StrictModel):
-    """Perception from the top-down camera (paper 3.1, BRIEF section 6)."""
+    """Perception from the top-down camera (paper 3.1)."""
 
     grid_resolution_m: Positive = 0.01
     """Occupancy grid cell size [m] (the paper: 1 cm)."""
@@ -150,10 +164,6 @@ class StrategyConfig(StrictModel):
     """``scan``: the paper's first empty subgrid; ``contact``: the most enclosed empty subgrid."""
     start_offset_m: Positive | None = None
     """Start further than one subgrid from the goal, up to this distance, when space allows [m]."""
-    clear_sweep: bool = True
-    """Prefer starts whose slide to the goal crosses no occupied cell (beyond the paper: its weights
-    can choose a diagonal start past a neighbour, which the slide then shoves). ``false``: the paper's
-    exact choice."""
 
 
 class SafetyConfig(StrictModel):
@@ -275,7 +285,7 @@ class VizConfig(StrictModel):
 
 
 class TaskConfig(StrictModel):
-    """The box-filling task (FSM, BRIEF section 8)."""
+    """The box-filling task (the FSM of ``docs/fsm.md``)."""
 
     max_retries: Annotated[int, Field(ge=0, le=20)] = 3
     """Retries of a failed step (marker not found, box not found, grasp failed, contact never found)
@@ -295,22 +305,22 @@ class TaskConfig(StrictModel):
     clearance_m: Positive = 0.03
     """Height of a held item's bottom above the other items' tops on the way to the start [m]."""
     start_clearance_m: NonNegative = 0.004
-    """Put an item down this far off the occupied cells around the start subgrid [m] (beyond the paper:
-    absorbs millimetres of perception and grasp error that would land it on a neighbour's rim)."""
+    """``additions.start_clearance``: put an item down this far off the occupied cells around the start
+    subgrid [m]."""
     start_search_step_m: NonNegative = 0.0015
-    """Beyond the paper: when the item put down at the start stops on something (a neighbour's rim in a
-    narrow lane or pocket), lift it a little and feel for the floor again this far off in 8 directions
-    (along B's y and x first), then twice as far — at most ``start_search_tries`` times — before giving
-    the start up [m]."""
+    """``additions.feel_for_floor``: when the item put down at the start stops on something (a
+    neighbour's rim in a narrow lane or pocket), lift it a little and feel for the floor again this far
+    off in 8 directions (along B's y and x first), then twice as far — at most ``start_search_tries``
+    times — before giving the start up [m]."""
     start_search_tries: Annotated[int, Field(ge=0, le=16)] = 16
-    seat: bool = True
-    """Beyond the paper: after the slide along u, a short contact-detection move across u towards the
-    goal's wall or neighbour on the side u does not reach (towards the corner when start = goal), so the
-    item ends against both, not where the start clearance or the grasp offset left it. ``false``: the
-    paper's slide along u only."""
-    placement_tolerance_m: NonNegative = 0.01
-    """A placement ends 'outside the goal subgrid' when the item stops further than half a subgrid plus
-    this from the goal's centre along an axis [m]."""
+    placement_tolerance_m: Positive = 0.015
+    """A placement succeeds when the item's settled centre (ground truth, once the arm has left) is
+    within this of the goal subgrid's centre [m], the item upright and the slide ended in contact. One
+    grid cell plus 5 mm: the goal is the first free subgrid of a perceived 1 cm grid, so a half-covered
+    cell beside a wall or a neighbour moves it a cell away from where the slide (and the seat) then
+    correctly bring the item into contact; 5 mm is the box's slack and the perception error."""
+    placement_max_tilt_deg: Annotated[float, Field(gt=0, le=45, allow_inf_nan=False)] = 5.0
+    """... and tilted by less than this from the box's vertical [deg] (``items_upright`` too)."""
     max_items: Annotated[int, Field(ge=0)] | None = None
     """Stop after placing this many items (None: until the box is full or no item comes)."""
     mode: Literal["fill", "reorganize"] = "fill"
@@ -318,9 +328,41 @@ class TaskConfig(StrictModel):
     in the box and compact them with Alg. 2 (paper Fig. 11)."""
     reorganize_match_m: Positive = 0.02
     """Alg. 2: a detected item within this of a reorganized pose is that item [m]."""
+
+
+class AdditionsConfig(StrictModel):
+    """Our additions to the paper's method, one switch each (``docs/additions.md`` says what each fixes
+    and ``tools/exp_ablation.py`` measures what it buys). All ``false`` is the paper's pipeline
+    (``scenes/paper.toml``)."""
+
+    clear_sweep: bool = True
+    """Alg. 1: prefer starts whose slide to the goal crosses no occupied cell (the paper's ring weights can
+    choose a diagonal start past a neighbour, which the slide then shoves)."""
+    start_clearance: bool = True
+    """Put the item down ``task.start_clearance_m`` off the occupied cells and walls around the start (the
+    start subgrid touches its neighbours exactly; millimetres of error land the item on a rim)."""
+    feel_for_floor: bool = True
+    """A start where the item stops above the floor is felt around (``task.start_search_*``) before it is
+    given up (in a lane barely wider than the item, the item rests on a neighbour's rim)."""
+    give_up_blocked_goals: bool = True
+    """A goal whose start stays blocked after ``task.max_retries`` looks counts as occupied from then on,
+    and the next goal is tried; the paper's FSM has no such branch (the run ends there)."""
+    slide_axes_in_box_frame: bool = True
+    """The slide's axes stop one by one in the box's frame, not in R's (in a box at any yaw, R's axes do
+    not meet the walls square: an axis stops on the wrong wall)."""
+    second_slide_pass: bool = True
+    """After a diagonal slide, a second pass along u from rest (an axis stops for good on its first
+    contact, even a neighbour's side it was passing; the second pass lets it reach its real contact)."""
+    seat: bool = True
+    """After the slide, a short contact move across u towards the goal's blocked side (the start clearance
+    and the grasp offset would otherwise stay in the box; a row drifts out of its subgrids)."""
     reorganize_others_as_obstacles: bool = True
-    """Beyond the paper: keep the items not yet reorganized in OG* (the paper removes every detected
-    item), so a goal or start never lies on an item that is still there."""
+    """Alg. 2: keep the items not yet reorganized in OG* (the paper removes every detected item, so a goal
+    or start can lie on an item that is still there)."""
+
+    def names(self) -> tuple[str, ...]:
+        """The additions' names, in the order of the file."""
+        return tuple(type(self).model_fields)
 
 
 class RobotConfig(StrictModel):
@@ -500,6 +542,7 @@ class ScenarioConfig(StrictModel):
     perception: PerceptionConfig = PerceptionConfig()
     strategy: StrategyConfig = StrategyConfig()
     task: TaskConfig = TaskConfig()
+    additions: AdditionsConfig = AdditionsConfig()
     safety: SafetyConfig = SafetyConfig()
     human: HumanConfig = HumanConfig()
     viz: VizConfig = VizConfig()

@@ -37,7 +37,7 @@ def cartesian_gains_from_config(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(K, D) 6x6 from the config; ``translational_stiffness`` (3x3) replaces the configured diagonal."""
     if translational_stiffness is None:
-        k_t = np.diag(config.translational_stiffness_n_per_m)
+        k_t = np.diag(config.base_translational_stiffness)
     else:
         k_t = np.asarray(translational_stiffness, dtype=float)
     k_r = np.diag(config.rotational_stiffness_nm_per_rad)

@@ -1,4 +1,4 @@
-"""Cartesian impedance controller (paper eqs. 4-7, as fixed in BRIEF section 4).
+"""Cartesian impedance controller (paper eqs. 4-7; the maths and signs in ``docs/control.md``).
 
     tau = J^T F_c + tau_null + C(q, dq) dq + g(q)
     F_c = K_c (X_d - X_m) + D_c (dX_d - dX_m)                               (eq. 7)
@@ -8,7 +8,8 @@ J is the 6x7 TCP Jacobian in R's axes, J^+ = J^T (J J^T + lambda^2 I)^-1 the dam
 J^T J^{+T} = J^T (J J^T + lambda^2 I)^-1 J. The orientation part of X_d - X_m is
 :func:`cobot_fill.control.rotations.orientation_error`. The simulator adds no gravity compensation (a
 real Panda does), so g(q) is added here. The commanded torque is then saturated like franka_ros: at most
-1 N m change per 1 ms tick and within Franka's torque limits. A non-finite result raises
+1 N m change per 1 ms tick and within Franka's torque limits; :attr:`CartesianImpedanceController.demand`
+keeps what the law asked for before that (:mod:`cobot_fill.control.torque_demand`). A non-finite result raises
 :class:`ControlError` and leaves the previous command in place.
 """
 
@@ -27,6 +28,7 @@ from cobot_fill.control.dynamics import PandaDynamics
 from cobot_fill.control.exceptions import ControlError, GainError
 from cobot_fill.control.gains import cartesian_gains_from_config, check_spd
 from cobot_fill.control.linalg import damped_pinv_transpose_solve
+from cobot_fill.control.torque_demand import TorqueDemand
 
 
 def _zero_twist() -> NDArray[np.float64]:
@@ -76,6 +78,8 @@ class CartesianImpedanceController:
         """F_c of the last tick [N, N m]."""
         self.last_unsaturated_torque = np.zeros(7)
         """The impedance law's torque of the last tick before the rate and magnitude limits [N m]."""
+        self.demand = TorqueDemand(franka.TAU_MAX, self.max_torque_delta)
+        """The law's torque against the limits, before saturation, over every tick so far."""
 
     @property
     def stiffness(self) -> NDArray[np.float64]:
@@ -125,6 +129,7 @@ class CartesianImpedanceController:
         if not math.isfinite(tau.sum()):  # a NaN or an inf anywhere makes the sum non-finite
             raise ControlError(f"non-finite torque from the impedance law: {tau}")
         self.last_unsaturated_torque = tau
+        self.demand.observe(tau, self._tau_previous)
         if self._tau_previous is not None:
             tau = franka.saturate_torque(tau, self._tau_previous, self.max_torque_delta)
         else:

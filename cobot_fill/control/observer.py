@@ -9,7 +9,7 @@ obeys dr/dt = K_o (tau_ext - r): a first-order filtered estimate of tau_ext, the
 exerts on the joints, with no acceleration measurement. The wrench at the TCP follows from
 tau_ext = J^T F_env with a damped pseudo-inverse, F_env = (J J^T + lambda^2 I)^-1 J r.
 
-Sign (Franka's ``O_F_ext_hat_K``, BRIEF section 3): :meth:`MomentumObserver.external_wrench` returns the
+Sign (Franka's ``O_F_ext_hat_K``, ``docs/control.md``): :meth:`MomentumObserver.external_wrench` returns the
 wrench the robot applies to the environment, F_ext = -F_env, in R's axes at the TCP. Pressing down on
 the bench gives F_ext[2] < 0.
 """

@@ -1,4 +1,4 @@
-"""Self-tuning stiffness (paper eqs. 8-9, BRIEF section 4): the ellipsoid along the motion direction and
+"""Self-tuning stiffness (paper eqs. 8-9; ``docs/motions.md``): the ellipsoid along the motion direction and
 its rate-independent smoothing.
 
 Eq. 8: K_des = U Sigma_k U^T, D_des = U Sigma_d U^T with Sigma_k = diag(k_high, k_low, k_low) and

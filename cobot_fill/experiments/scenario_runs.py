@@ -1,5 +1,5 @@
-"""Scenario runs for the acceptance tests and ``tools/bench_scenario.py``: a scenario as configured, or
-with the box at a random pose on the bench, run to its end, summarised from the report and ground truth."""
+"""Scenario runs for the acceptance tests and the tools: a scenario as configured, or with the box at a
+random pose on the bench, run to its end, judged from the typed report (ground truth included)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cobot_fill.config import ScenarioConfig, parse_scenario
-from cobot_fill.task.box_filling import BoxFillingTask, report
+from cobot_fill.task.box_filling import BoxFillingTask
+from cobot_fill.task.report import RunReport, build_report
 
 #: Where a random box pose may put the box centre [m] (in R) — in reach, in the camera's view, clear of
 #: the conveyor — and its yaw range [rad].
@@ -32,38 +33,53 @@ def with_random_box_pose(config: ScenarioConfig, seed: int, *, x_range_m=BOX_X_R
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """A finished run: its report and what ground truth says about the box at the end."""
+    """A finished run and the acceptance's verdicts on it."""
 
-    report: dict
-    all_placed_inside_and_upright: bool
-    """Every item the robot placed is inside the box and upright (BRIEF section 9 from ground truth)."""
+    report: RunReport
 
     @property
     def fill_ratio(self) -> float:
-        return self.report["fill_ratio"]
+        return self.report.fill_ratio
+
+    @property
+    def all_placed_inside_and_upright(self) -> bool:
+        """Every item the robot placed is inside the box and upright (ground truth at the end), and none
+        was there before."""
+        r = self.report
+        return r.items_in_box == r.items_upright == r.items_placed_robot + r.items_placed_human - r.items_removed_human
+
+    @property
+    def all_placements_succeeded(self) -> bool:
+        """Every placement settled within tolerance of its goal, upright, after a slide that met contact."""
+        return self.report.placement_success == len(self.report.placements)
 
     @property
     def recovered(self) -> bool:
         """The run ended normally (no more items, box full, the requested count), not by giving up."""
-        return not self.report["end_reason"].startswith("gave up") and self.report["end_reason"] != "sim time limit"
+        reason = self.report.end_reason
+        return not reason.startswith("gave up") and reason != "sim time limit"
 
     @property
     def within_limits(self) -> bool:
-        """The controller never asked for more torque or torque rate than the Panda allows."""
-        return self.report["torque_limited_ticks"] == 0
+        """The impedance law never asked for more torque or torque rate than the Panda allows."""
+        return self.report.torque_demand.within_limits
 
     def acceptable(self, fill: float = 0.95) -> bool:
-        """The issue's acceptance: filled to ``fill`` of capacity, every item inside and upright, within
-        the limits, no failure left unrecovered."""
-        return self.fill_ratio >= fill and self.all_placed_inside_and_upright and self.within_limits and self.recovered
+        """The acceptance: filled to ``fill`` of capacity, every item inside and upright, every placement a
+        success, within the limits, no failure left unrecovered."""
+        return (self.fill_ratio >= fill and self.all_placed_inside_and_upright and self.all_placements_succeeded
+                and self.within_limits and self.recovered)
+
+    def verdicts(self) -> dict[str, bool]:
+        return {"fill": self.fill_ratio >= 0.95, "inside_and_upright": self.all_placed_inside_and_upright,
+                "placements": self.all_placements_succeeded, "within_limits": self.within_limits,
+                "recovered": self.recovered}
 
 
 def run_scenario(config: ScenarioConfig, *, max_sim_s: float = 3600.0) -> RunOutcome:
     task = BoxFillingTask(config)
     task.run(max_sim_s=max_sim_s)
-    result = report(task)
-    placed = result["items_placed_robot"]
-    return RunOutcome(result, result["items_in_box"] == result["items_upright"] == placed)
+    return RunOutcome(build_report(task))
 
 
 __all__ = ["RunOutcome", "run_scenario", "with_random_box_pose"]

@@ -1,4 +1,5 @@
-"""Occupancy grid of the box floor (paper eqs. 1-3, BRIEF section 6), in log-odds, from depth frames.
+"""Occupancy grid of the box floor (paper eqs. 1-3, its eq. 3 with the sign fixed; ``docs/perception.md``),
+in log-odds, from depth frames.
 
 Cells cover the inner floor in B at ``resolution_m`` (default 1 cm): ``probabilities[r, c]`` with rows
 along B's y and columns along B's x. Each frame's valid depth pixels are deprojected into B; pixels

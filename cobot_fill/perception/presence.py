@@ -1,4 +1,4 @@
-"""Is someone in the box area? The presence monitor's test on one depth frame (BRIEF section 6: what
+"""Is someone in the box area? The presence monitor's test on one depth frame (``docs/human.md``: what
 rises far above the items is transient, a human arm; the robot pauses while it is there).
 
 A pixel counts when its point lies over the box's inner floor grown by a margin, higher above the floor

@@ -1,4 +1,4 @@
-"""Motions for the impedance controller (paper 3.4, BRIEF section 5). No MuJoCo here.
+"""Motions for the impedance controller (paper 3.4; ``docs/motions.md``). No MuJoCo here.
 
 Point-to-point (quintic or Ruckig) and contact-detection motions run tick by tick on controller-side
 feedback and end with a :class:`MotionEvent`.

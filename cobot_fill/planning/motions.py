@@ -1,4 +1,4 @@
-"""Motions as the FSM sees them (paper 3.4, BRIEF section 5): each runs tick by tick on what the
+"""Motions as the FSM sees them (paper 3.4; ``docs/motions.md``): each runs tick by tick on what the
 controller knows (TCP pose from the measured joints, the observer's external wrench, sim time) and ends
 with one :class:`MotionEvent`, the acknowledgement the FSM consumes.
 
@@ -7,7 +7,8 @@ with one :class:`MotionEvent`, the acknowledgement the FSM consumes.
   along the motion exceeds a threshold added to the bias sampled when the motion starts. With several
   axes (a diagonal slide), the threshold is projected on each axis (10 N -> about 7 N each) and each axis
   stops on its own contact while the others go on, the stiffness adapting to the remaining direction
-  (the paper's iteration 6). The axes are R's by default; ``axes`` gives another frame (the box's, so
+  and the threshold projected on it again (the paper's iteration 6: once one axis is left, its threshold
+  rises to the full 10 N). The axes are R's by default; ``axes`` gives another frame (the box's, so
   that each axis stops at its own wall in a box at any yaw). Travel and duration are bounded: no
   contact within them is a failure.
 
@@ -69,6 +70,16 @@ class MotionFeedback:
     tcp_rotation: NDArray[np.float64]
     external_wrench: NDArray[np.float64]
     """F_ext [N, N m], Franka sign, in R."""
+    target_position: NDArray[np.float64] | None = None
+    """The pose the controller holds now (the last target), if known: motions start from it, so that the
+    target — and with it the impedance law's torque — never jumps when one motion follows another."""
+    target_rotation: NDArray[np.float64] | None = None
+
+    def start_pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(position, rotation) a motion starts from: the held target, or the measured TCP pose."""
+        if self.target_position is None or self.target_rotation is None:
+            return self.tcp_position.copy(), self.tcp_rotation.copy()
+        return self.target_position.copy(), self.target_rotation.copy()
 
 
 class Motion(ABC):
@@ -110,7 +121,7 @@ class PointToPointMotion(Motion):
     def start(self, feedback: MotionFeedback) -> None:
         c = self.config
         self._t0 = feedback.time_s
-        p0, r0 = feedback.tcp_position.copy(), feedback.tcp_rotation.copy()
+        p0, r0 = feedback.start_pose()
         if c.profile == "ruckig":
             limits = CartesianLimits(self.max_speed, c.max_acceleration_m_per_s2, c.max_jerk_m_per_s3,
                                      c.max_angular_speed_rad_per_s, c.max_acceleration_m_per_s2, c.max_jerk_m_per_s3)
@@ -139,13 +150,15 @@ class _Axis:
 
 
 class ContactDetectionMotion(Motion):
-    """Move along ``direction`` until contact (BRIEF section 5); see the module docstring.
+    """Move along ``direction`` until contact (paper 3.4); see the module docstring.
 
     The target accelerates to ``speed_m_per_s`` at ``acceleration_m_per_s2`` and, on an axis that met
     contact (or on every axis when the motion fails), decelerates to rest at ``stop_deceleration_m_per_s2``
     (0.03 m/s stops in 10 ms and 0.15 mm at the default 3 m/s^2), so the damping's feed-forward never
     jumps. The event is emitted when the target is at rest. ``adapt_stiffness``: ask for the stiffness
-    ellipsoid along the (remaining) motion direction.
+    ellipsoid along the (remaining) motion direction. ``raise_threshold``: when an axis stops, project
+    ``threshold_n`` on the remaining direction again (the paper's iteration 6; False keeps each axis at its
+    first projection, about 7 N on a diagonal).
     """
 
     name = "contact_detection"
@@ -153,7 +166,8 @@ class ContactDetectionMotion(Motion):
     def __init__(self, direction: NDArray[np.float64], *, threshold_n: float, speed_m_per_s: float,
                  max_travel_m: float, max_duration_s: float, acceleration_m_per_s2: float = 0.5,
                  stop_deceleration_m_per_s2: float = 3.0, per_axis: bool = True, adapt_stiffness: bool = False,
-                 axes: NDArray[np.float64] | None = None, name: str | None = None) -> None:
+                 raise_threshold: bool = True, axes: NDArray[np.float64] | None = None,
+                 name: str | None = None) -> None:
         super().__init__()
         u = np.asarray(direction, dtype=float)
         norm = float(np.linalg.norm(u))
@@ -180,6 +194,7 @@ class ContactDetectionMotion(Motion):
         self.max_travel_m = max_travel_m
         self.max_duration_s = max_duration_s
         self.adapt_stiffness = adapt_stiffness
+        self.raise_threshold = raise_threshold
         if name is not None:
             self.name = name
         d = self._direction_axes
@@ -221,20 +236,58 @@ class ContactDetectionMotion(Motion):
             self._remaining = self.axes @ (remaining / norm) if norm > 0 else None
         return self._remaining
 
+    def _project_threshold(self) -> None:
+        """The threshold projected on the direction of the axes still moving (iteration 6)."""
+        moving = [axis for axis in self._axes if not axis.stopped]
+        norm = math.sqrt(sum(self._direction_axes[axis.index] ** 2 for axis in moving))
+        for axis in moving:
+            axis.threshold_n = self.threshold_n * abs(float(self._direction_axes[axis.index])) / norm
+
+    @property
+    def axis_thresholds_n(self) -> dict[str, float]:
+        """The threshold over the bias of each axis still tested now [N] (axis name -> threshold); the
+        whole threshold along u under the name of every active axis when the test is along u alone."""
+        if self._axes:
+            return {AXIS_NAMES[axis.index]: axis.threshold_n for axis in self._axes if not axis.stopped}
+        return {} if self.contact_axes else {AXIS_NAMES[i]: self.threshold_n for i in self._active_indices}
+
+    def threshold_lines_in_robot(self) -> NDArray[np.float64]:
+        """Where F_ext (Franka sign, in R) meets the contact test on each axis of R [N]: bias + sign x
+        threshold on an axis of R that this motion tests (its axes frame aligned with R's within 1 deg),
+        NaN on the others — for plots of F_ext with the thresholds drawn (the paper's Fig. 9)."""
+        lines = np.full(3, np.nan)
+        if self.event is not None:
+            return lines
+        if self._axes:
+            tested = [(axis.index, axis.sign, axis.threshold_n) for axis in self._axes if not axis.stopped]
+        elif not self.contact_axes and len(self._active_indices) == 1:
+            index = self._active_indices[0]
+            tested = [(index, math.copysign(1.0, self._direction_axes[index]), self.threshold_n)]
+        else:
+            tested = []
+        for index, sign, threshold in tested:
+            column = self.axes[:, index]
+            along = int(np.argmax(np.abs(column)))
+            if abs(column[along]) >= math.cos(math.radians(1.0)):
+                lines[along] = self.bias_n[along] + math.copysign(1.0, column[along]) * sign * threshold
+        return lines
+
     def start(self, feedback: MotionFeedback) -> None:
         self._t0 = self._last_time = feedback.time_s
         self.bias_n = feedback.external_wrench[:3].copy()
-        self._target_position = feedback.tcp_position.copy()
-        self._rotation = feedback.tcp_rotation.copy()
+        self._target_position, self._rotation = feedback.start_pose()
         self.stiffness_direction = self._remaining_direction() if self.adapt_stiffness else None
 
     def _detect(self, force: NDArray[np.float64], time_s: float) -> None:
         if self._axes:
             force = self.axes.T @ force
+            stopped = False
             for axis in self._axes:
                 if not axis.stopped and force[axis.index] * axis.sign >= axis.threshold_n:
-                    axis.stopped = True
+                    axis.stopped = stopped = True
                     self.contact_axes.append(AXIS_NAMES[axis.index])
+            if stopped and self.raise_threshold:
+                self._project_threshold()
         elif not self.contact_axes and float(force @ self.direction) >= self.threshold_n:
             self.contact_axes = [AXIS_NAMES[i] for i in self._active_indices]
         if self._outcome is None and self._remaining_direction() is None:
@@ -292,6 +345,7 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
                                   acceleration_m_per_s2=config.contact_acceleration_m_per_s2,
                                   max_travel_m=config.contact_max_travel_m if max_travel_m is None else max_travel_m,
                                   max_duration_s=config.contact_max_duration_s, per_axis=config.per_axis_stop,
+                                  raise_threshold=config.raise_threshold_on_axis_stop,
                                   adapt_stiffness=adapt_stiffness, axes=axes, name=name)
 
 

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from cobot_fill.config.models import HumanActionConfig, ScenarioConfig
 from cobot_fill.sim import scene as scene_mod
 from cobot_fill.sim.exceptions import SimError
+from cobot_fill.strategy.footprint import item_cells
 
 #: Height of the hand's grip point above the bench while travelling between places [m]: low enough to
 #: be in the camera's view at the box's far edge (the view narrows with height).
@@ -343,10 +344,9 @@ class HumanAgent:
 
     def _cells(self) -> tuple[int, int]:
         """(rows, cols) of item-sized cells in the box (the robot's D-grid count)."""
-        res = self.config.perception.grid_resolution_m
-        pitch = math.ceil(self.config.scene.items.diameter_m / res - 1e-9) * res
         box = self.config.scene.box
-        return int(box.inner_width_m // pitch + 1e-9), int(box.inner_length_m // pitch + 1e-9)
+        return item_cells(box.inner_length_m, box.inner_width_m, self.config.scene.items.diameter_m,
+                          self.config.perception.grid_resolution_m)
 
     def _cell_center(self, cell: tuple[int, int]) -> NDArray[np.float64]:
         """The centre of item-sized cell (row, col) in B: the box's slack spread evenly between the cells

@@ -1,11 +1,11 @@
-"""Items placing and reorganizing strategies (paper Alg. 1 and 2, made exact in BRIEF section 7).
+"""Items placing and reorganizing strategies (paper Alg. 1 and 2, made exact in ``docs/strategy.md``).
 
 Pure functions on occupancy grids: ``probabilities[r, c]`` is the occupancy probability of the cell in
 row r (along the box's y) and column c (along its x), cell (0, 0) at B's origin corner. No simulator,
 no perception here.
 """
 
-from cobot_fill.strategy.footprint import footprint_cells, subgrid_size
+from cobot_fill.strategy.footprint import footprint_cells, item_cells, subgrid_size
 from cobot_fill.strategy.placement import (
     BORDER_ORDER,
     GoalPolicy,
@@ -25,6 +25,7 @@ __all__ = [
     "PlacementTargets",
     "ReorganizationStep",
     "footprint_cells",
+    "item_cells",
     "placement_in_robot_frame",
     "plan_placement",
     "plan_placement_reference",

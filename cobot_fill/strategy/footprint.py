@@ -32,6 +32,14 @@ def subgrid_size(item_size: float, resolution: float) -> int:
     return max(1, math.ceil(item_size / resolution * (1.0 - _CEIL_TOLERANCE)))
 
 
+def item_cells(inner_length_m: float, inner_width_m: float, item_size: float, resolution: float) -> tuple[int, int]:
+    """(rows, cols) of D x D item subgrids that fit a box floor of ``inner_length_m`` (along x: columns)
+    by ``inner_width_m`` (along y: rows) in a grid of ``resolution`` (the box's capacity is their product)."""
+    size = subgrid_size(item_size, resolution)
+    return (int(math.floor(inner_width_m / resolution + 1e-9) // size),
+            int(math.floor(inner_length_m / resolution + 1e-9) // size))
+
+
 def footprint_cells(shape_rc: tuple[int, int], resolution: float, center_xy: tuple[float, float],
                     item_size: float, *, shape: Shape = "circle") -> NDArray[np.bool_]:
     """Mask of the cells whose square intersects the item's footprint (a disc of diameter ``item_size``

@@ -1,4 +1,4 @@
-"""Items placing strategy (paper Alg. 1), exactly as BRIEF section 7 states it, and beyond.
+"""Items placing strategy (paper Alg. 1), made exact (``docs/strategy.md``), and beyond.
 
 - D = ceil(d / res). Scan r = 0..rows-D, c = 0..cols-D in that order; the first D x D subgrid whose
   cells all have OP < ``free_below`` (0.2) is the goal. None empty: the box is full (return None).
@@ -15,13 +15,16 @@ Two implementations with identical results: :func:`plan_placement_reference` mir
 and is the test oracle; :func:`plan_placement` (summed-area tables) is used at run time. Ring weights
 are summed with ``math.fsum`` in both, so equal rings give bit-identical weights and ties break alike.
 
-Beyond the paper (selectable; the defaults are the paper's behaviour):
+Beyond the paper (each selectable and off by default here; the task turns ``clear_sweep`` on through
+``additions.clear_sweep``, ``docs/additions.md``):
 
 - ``goal_policy="contact"``: among all empty goal subgrids, the one with the most blocked ring cells
   (occupied, or outside the grid: walls) wins, ties by scan order: a deepest-bottom-left-fill style score
   that packs tighter than the first empty subgrid in scan order.
-- ``clear_sweep``: prefer starts from which the item reaches the goal without crossing occupied cells
-  (the paper's weights can pick a diagonal start past a neighbour, and the slide then shoves it).
+- ``clear_sweep``: only starts from which the item reaches the goal without crossing occupied cells
+  (the paper's weights can pick a diagonal start past a neighbour, and the slide then shoves it); when
+  no candidate is clear, start = goal (the peg-in-hole drop the paper makes when it has no candidate),
+  not a slide through a neighbour.
 - ``start_offset_m``: the start may be further than one D from the goal, up to this distance between
   the centres, when the start subgrid and every subgrid on the way to the adjacent position are empty; this is
   the paper's human-inspired safety margin (0.05 m with eyes open, 0.16 m blindfolded) made a function
@@ -39,7 +42,7 @@ from numpy.typing import NDArray
 
 from cobot_fill.strategy.footprint import check_positive, subgrid_size
 
-#: The 8 border directions, as multiples of the offset, in the tie-breaking order of BRIEF section 7.
+#: The 8 border directions, as multiples of the offset, in the tie-breaking order of the module docstring.
 BORDER_ORDER: tuple[tuple[int, int], ...] = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 
 
@@ -124,7 +127,7 @@ def _outer_cells_op_loops(grid: NDArray[np.float64], r: int, c: int, size: int) 
 
 def plan_placement_reference(probabilities: NDArray[np.float64], resolution: float, item_size: float, *,
                              free_below: float = 0.2) -> Placement | None:
-    """Alg. 1 with the paper's loops (BRIEF section 7); the oracle of :func:`plan_placement`."""
+    """Alg. 1 with the paper's loops (the module docstring); the oracle of :func:`plan_placement`."""
     grid, size = validate_grid(probabilities, resolution, item_size, free_below)
     rows, cols = grid.shape
     for r in range(rows - size + 1):
@@ -168,15 +171,15 @@ def _ring_weight(padded: NDArray[np.float64], r: int, c: int, size: int) -> floa
 def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_size: float, *,
                    free_below: float = 0.2, goal_policy: GoalPolicy | str = GoalPolicy.SCAN,
                    start_offset_m: float | None = None, clear_sweep: bool = False) -> Placement | None:
-    """Alg. 1 (BRIEF section 7): the goal and start subgrids for an item of size ``item_size`` [m].
+    """Alg. 1 (the module docstring): the goal and start subgrids for an item of size ``item_size`` [m].
 
     ``probabilities``: occupancy probabilities (rows along the box's y, columns along its x);
     ``resolution`` [m/cell]; ``item_size``: diameter of a circular item or side of a square one [m].
     Returns None when no D x D subgrid is empty (the box is full). ``goal_policy`` and
     ``start_offset_m`` select the behaviours beyond the paper (see the module docstring);
     ``clear_sweep`` keeps only start candidates from which the item's square, moved cell by cell to the
-    goal, crosses no occupied cell (a diagonal start past a neighbour would push it), falling back to the
-    paper's candidates when none is clear.
+    goal, crosses no occupied cell (a diagonal start past a neighbour would push it); with none clear the
+    item goes down at the goal (start = goal).
     """
     grid, size = validate_grid(probabilities, resolution, item_size, free_below)
     policy = GoalPolicy(goal_policy)
@@ -210,7 +213,7 @@ def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_s
         if clear_sweep and all(empty[r + dr * k, c + dc * k] for k in range(1, size)) and (
                 best_clear is None or weight < best_clear[0]):
             best_clear = (weight, start)
-    if best_clear is not None:
+    if clear_sweep:
         best = best_clear
     return _make_placement((r, c), (r, c) if best is None else best[1], size, resolution)
 

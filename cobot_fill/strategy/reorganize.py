@@ -1,4 +1,4 @@
-"""Items reorganizing strategy (paper Alg. 2, BRIEF section 7).
+"""Items reorganizing strategy (paper Alg. 2; ``docs/strategy.md``).
 
 OG* is OG without the cells of every detected item; the items already reorganized are added back; the
 next detected item that is not reorganized is moved with Alg. 1 on OG*. Its final pose then joins the

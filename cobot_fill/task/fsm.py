@@ -1,4 +1,5 @@
-"""The box-filling finite state machine (paper 3.5, BRIEF section 8), on the ``transitions`` library.
+"""The box-filling finite state machine (paper 3.5; the table is also in ``docs/fsm.md``), on the
+``transitions`` library.
 
 The paper's three states — Pick from conveyor, Move to start pose, Place — iterate while items arrive
 and the grid has space; reorganizing (``task.mode = "reorganize"``, paper Fig. 11) replaces Pick from

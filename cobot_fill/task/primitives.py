@@ -7,18 +7,21 @@ motion events it consumed and, on failure, the cause.
   height (``grasp_depth_m`` below the item's top), grasp with the set force, lift; a grasp that does not
   close on the item, or an item lost during the lift, is a failure.
 - :func:`lower_to_surface`: contact-detection down (3 N) until the held item touches the surface.
+- :func:`feel_for_floor`: a held item stopped above the floor is lifted, shifted a little and lowered
+  again around where it stopped (``additions.feel_for_floor``).
 - :func:`slide_and_release`: contact-detection along u (10 N, projected on the axes), with the
   stiffness ellipsoid along the remaining direction of motion, then release and retreat upwards.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from cobot_fill.control import CartesianTarget
 from cobot_fill.planning import MotionEvent, MotionOutcome, PointToPointMotion, contact_motion_from_config
 from cobot_fill.task.runner import CellRunner
 
@@ -39,6 +42,8 @@ class PrimitiveResult:
     ok: bool = True
     events: list[MotionEvent] = field(default_factory=list)
     cause: str = ""
+    notes: list[tuple[float, str]] = field(default_factory=list)
+    """What it tried along the way: (sim time [s], words), for the FSM's transition log."""
 
     def fail(self, cause: str) -> PrimitiveResult:
         self.ok = False
@@ -97,11 +102,20 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
     return result
 
 
-#: Hold this long at the measured pose after a slide before letting go [s].
-RELAX_BEFORE_RELEASE_S = 0.05
+#: Speed at which the target is brought back to the measured pose after pressing on a contact [m/s]: the
+#: force of the pressing spring fades out over a tenth of a second instead of vanishing in one tick.
+RELAX_SPEED_M_PER_S = 0.1
 
 #: Hold this long before a contact-detection motion, so the force bias is sampled at rest [s].
 SETTLE_BEFORE_CONTACT_S = 0.25
+
+
+def relax(runner: CellRunner) -> MotionEvent:
+    """Bring the target back to the measured TCP position, smoothly (the orientation target kept): after a
+    contact motion the target stands past the contact, pressing with the threshold force; the next motion
+    should start from rest, and the hand must not lunge when it lets go."""
+    return move_to(runner, runner.controller.dynamics.tcp_position.copy(), runner.target.rotation,
+                   max_speed_m_per_s=RELAX_SPEED_M_PER_S)
 
 
 def lower_to_surface(runner: CellRunner, *, max_travel_m: float | None = None) -> PrimitiveResult:
@@ -117,14 +131,74 @@ def lower_to_surface(runner: CellRunner, *, max_travel_m: float | None = None) -
     return result
 
 
+def feel_for_floor(runner: CellRunner, *, box_rotation: NDArray[np.float64], floor_tcp_z: float, step_m: float,
+                   tries: int, holding: Callable[[], bool], tolerance_m: float = 0.012) -> list[tuple[float, float]]:
+    """The held item stopped above the floor — on a neighbour's rim, in a lane barely wider than the
+    item: lift it a few millimetres, shift it by ``step_m`` to one side and lower again, trying y then x of
+    the box (``box_rotation``: B in R), both ways, then the diagonals, then twice as far (at most
+    ``tries``), until the TCP is within ``tolerance_m`` of ``floor_tcp_z`` (the item on the floor) or
+    ``holding()`` says the item is gone. Returns the offsets tried (in B [m]), the last one the one that
+    found the floor if any."""
+    dynamics = runner.controller.dynamics
+    origin = dynamics.tcp_position.copy()
+    # Rings of 8 directions at one and two steps: the lane's or pocket's free band is a millimetre or two.
+    offsets = [(ring * step_m * math.cos(k * math.pi / 4), ring * step_m * math.sin(k * math.pi / 4))
+               for ring in (1, 2) for k in (2, 6, 0, 4, 1, 5, 3, 7)][:tries]
+    tried = []
+    for dx, dy in offsets:
+        if not holding():
+            break
+        tried.append((dx, dy))
+        target = origin + box_rotation @ np.array([dx, dy, 0.0]) + [0.0, 0.0, 0.008]
+        move_to(runner, target, max_speed_m_per_s=0.05)
+        lowered = lower_to_surface(runner, max_travel_m=0.03)
+        if lowered.ok and dynamics.tcp_position[2] <= floor_tcp_z + tolerance_m:
+            break
+    return tried
+
+
+def put_down(runner: CellRunner, above: NDArray[np.float64], rotation: NDArray[np.float64], *, floor_tcp_z: float,
+             max_travel_m: float, holding: Callable[[], bool], box_rotation: NDArray[np.float64] | None = None,
+             step_m: float = 0.0, tries: int = 0, tolerance_m: float = 0.012) -> PrimitiveResult:
+    """Carry the held item to ``above`` (TCP position, hand at ``rotation``), then lower it until it touches
+    a surface. It must stand on the floor (the TCP within ``tolerance_m`` of ``floor_tcp_z``); if it stopped
+    higher and ``tries`` > 0, :func:`feel_for_floor` around there (``box_rotation``: B in R, ``step_m``).
+    Failures: ``item lost``, ``contact never found``, ``start pose blocked`` (the note says how high)."""
+    result = PrimitiveResult("put_down")
+    result.events.append(move_to(runner, above, rotation))
+    if not holding():
+        return result.fail("item lost")
+    lowered = lower_to_surface(runner, max_travel_m=max_travel_m)
+    result.events += lowered.events
+    if not lowered.ok:
+        return result.fail("contact never found")
+    dynamics = runner.controller.dynamics
+    above_floor = float(dynamics.tcp_position[2] - floor_tcp_z)
+    if above_floor > tolerance_m and tries > 0:
+        result.notes.append((runner.world.time_s, f"the item stopped {above_floor * 1000:.0f} mm above the floor: "
+                                                  "feeling for it around there"))
+        tried = feel_for_floor(runner, box_rotation=box_rotation, floor_tcp_z=floor_tcp_z, step_m=step_m,
+                               tries=tries, holding=holding, tolerance_m=tolerance_m)
+        above_floor = float(dynamics.tcp_position[2] - floor_tcp_z)
+        found = above_floor <= tolerance_m
+        where = f"found it {tried[-1][0] * 1e3:+.1f}, {tried[-1][1] * 1e3:+.1f} mm off (in B)" if found else "not found"
+        result.notes.append((runner.world.time_s, f"felt for the floor at {len(tried)} offsets: {where}"))
+    if above_floor > tolerance_m:
+        result.notes.append((runner.world.time_s, f"the item stopped {above_floor * 1000:.0f} mm above the floor"))
+        return result.fail("start pose blocked")
+    return result
+
+
 def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None, *, retreat_height_m: float = 0.10,
                       max_travel_m: float | None = None, axes: NDArray[np.float64] | None = None,
-                      seat: NDArray[np.float64] | None = None) -> PrimitiveResult:
+                      seat: NDArray[np.float64] | None = None, second_pass: bool = True) -> PrimitiveResult:
     """Slide along ``direction`` (a unit vector in R's xy-plane; None: just release) until contact,
     stiff along the motion and soft across it, then release and retreat. ``axes``: the frame whose axes
-    stop one by one (the box's; R's when None). ``seat``: after the slide, a short contact-detection move
-    along this unit vector (``planning.seat_threshold_n``, at most ``planning.seat_max_travel_m``; no
-    contact there is not a failure)."""
+    stop one by one (the box's; R's when None). ``second_pass`` (``additions.second_slide_pass``): after
+    a slide that stopped on more than one axis, slide along u once more from rest. ``seat``
+    (``additions.seat``): after the slide, a short contact-detection move along this unit vector
+    (``planning.seat_threshold_n``, at most ``planning.seat_max_travel_m``; no contact there is not a
+    failure)."""
     result = PrimitiveResult("slide_and_release")
     cfg = runner.config
     if direction is not None:
@@ -136,25 +210,26 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
         result.events.append(event)
         if event.outcome is not MotionOutcome.CONTACT:
             result.fail(f"contact never found: {event.reason}")
-        elif len(event.contact_axes) > 1:
+        elif second_pass and len(event.contact_axes) > 1:
             # Beyond the paper: an axis stops for good on its first contact, even when that obstacle was
             # only passing (a neighbour's side during a diagonal slide). A second pass along u, from
             # rest, lets a freed axis go on to its real contact; axes still pressing stop at once.
             again = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
                                                threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
                                                name="slide_again", max_travel_m=max_travel_m, axes=axes)
+            relax(runner)
             runner.hold(SETTLE_BEFORE_CONTACT_S)
             result.events.append(runner.execute(again))
     if seat is not None and result.ok:
+        relax(runner)
         runner.hold(SETTLE_BEFORE_CONTACT_S)
         result.events.append(runner.execute(contact_motion_from_config(
             np.asarray(seat, dtype=float), cfg.planning, threshold_n=cfg.planning.seat_threshold_n,
             adapt_stiffness=True, name="seat", max_travel_m=cfg.planning.seat_max_travel_m, axes=axes)))
-    # Release where the hand is: the slide's target ends a little past the contact (the stop ramp), and
-    # with the item let go the TCP would lunge there and shove the item and its neighbours with the pads.
-    dynamics = runner.controller.dynamics
-    runner.target = CartesianTarget(dynamics.tcp_position.copy(), runner.target.rotation)
-    runner.hold(RELAX_BEFORE_RELEASE_S)
+    # Release where the hand is: the slide's target ends past the contact (pressing with the threshold
+    # force), and with the item let go the TCP would lunge there and shove the item and its neighbours
+    # with the pads.
+    relax(runner)
     gripper = runner.world.gripper
     gripper.release(cfg.gripper.speed_m_per_s, cfg.gripper.release_opening_m)
     # Retreat only once the fingers are open: pads still touching the item would lift it with them.

@@ -1,19 +1,23 @@
 """Wire a :class:`~cobot_fill.viz.RunRecorder` to a running task: what is logged, from where, how often.
 
 Every ``viz.decimation_ticks`` ticks a row of the Fig. 9 traces (the target's and the controller's TCP
-position, the observer's F_ext, the diagonal of the stiffness being applied); each FSM transition; at each
-perception request the frame, and with each plan the grid with goal, start and u and the box pose; every
-``viz.scene_3d_period_s`` the robot's skeleton (from the controller's model), the items and the human's
-hand (ground truth, for the viewer only).
+position, the observer's F_ext with the running contact motion's thresholds, the diagonal of the stiffness
+being applied); each FSM transition; at each perception request the frame and the box pose; with each plan
+the grid (OG, and OG* when reorganizing) with goal, start and u, the same drawn into the camera image and,
+when reorganizing, the detected items; every ``viz.scene_3d_period_s`` the robot's skeleton (from the
+controller's model), the items and the human's hand (ground truth, for the viewer only).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from cobot_fill.strategy import subgrid_size
-from cobot_fill.task.fsm import STATES
+from cobot_fill.planning import ContactDetectionMotion
+from cobot_fill.strategy.reorganize import match_reorganized
+from cobot_fill.task.events import PerceptionEvent, PlanEvent
 from cobot_fill.viz import RunRecorder
+
+_NO_THRESHOLD = np.full(3, np.nan)
 
 
 class TaskRecording:
@@ -29,9 +33,10 @@ class TaskRecording:
         self._count = 0
         self._next_scene_s = 0.0
         self._transitions_seen = 0
+        self._camera = None
+        """The camera model of the last perception request (to draw plans into its image)."""
         items = config.scene.items
         self._item_radius, self._item_height = items.diameter_m / 2, items.height_m
-        self._size = subgrid_size(items.diameter_m, config.perception.grid_resolution_m)
         box = config.scene.box
         self._inner = (box.inner_length_m, box.inner_width_m)
         self._wall = box.wall_height_m
@@ -39,21 +44,27 @@ class TaskRecording:
         task.observers.append(self._on_event)
         recorder.log_state(task.now, task.state)
 
+    def _log_transitions(self) -> None:
+        record = self.task.record
+        for time_s, state, note in record.transitions[self._transitions_seen:]:
+            self.recorder.log_state(time_s, state, note)
+        self._transitions_seen = len(record.transitions)
+
     def _on_tick(self) -> None:
         self._count += 1
         task = self.task
-        record = task.record
-        if len(record.transitions) > self._transitions_seen:
-            for time_s, state, note in record.transitions[self._transitions_seen:]:
-                self.recorder.log_state(time_s, state, note)
-            self._transitions_seen = len(record.transitions)
+        if len(task.record.transitions) > self._transitions_seen:
+            self._log_transitions()
         if self._count % self.every:
             return
         runner = task.runner
         controller = runner.controller
         now = task.now
+        motion = runner.motion
+        threshold = (motion.threshold_lines_in_robot() if isinstance(motion, ContactDetectionMotion)
+                     else _NO_THRESHOLD)
         self.recorder.add_sample(now, runner.target.position, controller.dynamics.tcp_position,
-                                 controller.external_wrench()[:3], np.diag(controller.stiffness.stiffness))
+                                 controller.external_wrench()[:3], threshold, np.diag(controller.stiffness.stiffness))
         if now >= self._next_scene_s:
             self._next_scene_s = now + self.scene_period_s
             world = task.world
@@ -62,37 +73,55 @@ class TaskRecording:
             self.recorder.log_scene(now, controller.dynamics.skeleton(), items, self._item_radius, self._item_height,
                                     hand)
 
-    def _on_event(self, task, kind: str, payload: dict) -> None:
-        now = task.now
-        if kind == "perception":
-            frame = payload["frame"]
+    def _on_event(self, task, event) -> None:
+        if isinstance(event, PerceptionEvent):
+            self._camera = event.frame.camera
             if self.images:
-                self.recorder.log_frame(now, frame.rgb, frame.depth)
-            box = payload["box"]
-            self.recorder.log_box(now, box.box_in_robot, self._inner, self._wall)
-            if not payload["static"]:
-                self.recorder.log_text(now, "fsm/state", "scene not static: waiting", level="WARN")
-        elif kind == "plan":
-            grid = payload["grid"] if payload["grid"] is not None else task.perception.probabilities
-            placement = payload["placement"]
-            if placement is None:
-                self.recorder.log_grid(now, grid)
-            else:
-                self.recorder.log_grid(now, grid, goal_cell=placement.goal_cell, start_cell=placement.start_cell,
-                                       size_cells=placement.size_cells)
+                self.recorder.log_frame(event.time_s, event.frame.rgb, event.frame.depth)
+            self.recorder.log_box(event.time_s, event.box.box_in_robot, self._inner, self._wall)
+            if not event.static:
+                self.recorder.log_text(event.time_s, "fsm/state", "scene not static: waiting", level="WARN")
+        elif isinstance(event, PlanEvent):
+            self._log_plan(event)
+
+    def _in_image(self, box_in_robot: np.ndarray, xy_b: np.ndarray) -> np.ndarray:
+        """Pixels of points (N x 2) of B at the items' top height."""
+        points = np.column_stack([xy_b, np.full(len(xy_b), self._item_height)])
+        return self._camera.project(points @ box_in_robot[:3, :3].T + box_in_robot[:3, 3])
+
+    def _log_plan(self, event: PlanEvent) -> None:
+        recorder, placement, t = self.recorder, event.placement, event.time_s
+        overlay = {} if placement is None else {"goal_cell": placement.goal_cell, "start_cell": placement.start_cell,
+                                                "size_cells": placement.size_cells}
+        reorganizing = self.task.reorganizing
+        recorder.log_grid(t, event.occupancy, **({} if reorganizing else overlay))
+        if reorganizing:
+            recorder.log_grid(t, event.grid, root="grid_star", **overlay)
+        if self._camera is None:
+            return
+        pose = event.box.box_in_robot
+        if placement is None:
+            recorder.log_camera_plan(t, None, None)
+        else:
+            side = placement.size_cells * self.task.perception.grid.resolution
+            square = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]) * side
+            recorder.log_camera_plan(t, self._in_image(pose, square + placement.goal_xy),
+                                     self._in_image(pose, square + placement.start_xy))
+        if reorganizing and event.detected_xy:
+            done = match_reorganized(event.detected_xy, event.reorganized_xy, self.task.config.task.reorganize_match_m)
+            pixels = self._in_image(pose, np.array(event.detected_xy))
+            edge = self._in_image(pose, np.array(event.detected_xy[:1]) + [self._item_radius, 0.0])
+            recorder.log_detected_items(t, pixels, done, float(np.linalg.norm(edge[0] - pixels[0])))
 
     def close(self) -> None:
-        task = self.task
-        for time_s, state, note in task.record.transitions[self._transitions_seen:]:
-            self.recorder.log_state(time_s, state, note)
-        self._transitions_seen = len(task.record.transitions)
+        self._log_transitions()
         self.recorder.close()
 
 
 def record_task(task, *, path=None, spawn: bool = False) -> TaskRecording:
     """Start recording ``task`` to ``path`` (.rrd) and/or a spawned viewer."""
     recorder = RunRecorder(path=path, spawn=spawn, application_id="cobot_fill",
-                           recording_id=f"{task.config.name}-seed{task.config.seed}", states=STATES)
+                           recording_id=f"{task.config.name}-seed{task.config.seed}", reorganize=task.reorganizing)
     return TaskRecording(task, recorder)
 
 

@@ -14,18 +14,7 @@ from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.control import CartesianTarget, ControlLoop
 from cobot_fill.planning import ContactDetectionMotion, Motion, MotionEvent, MotionFeedback, MotionOutcome
 from cobot_fill.sim import World
-
-
-@dataclass(frozen=True)
-class ReflexEvent:
-    """A collision reflex: when [s], in which motion, how far over the thresholds (>= 1), and how it ended
-    (``resumed`` or ``gave up``) with the time it took to clear [s]."""
-
-    time_s: float
-    motion: str
-    level: float
-    outcome: str = ""
-    cleared_after_s: float = 0.0
+from cobot_fill.task.events import ReflexEvent
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,6 +60,8 @@ class CellRunner:
         self.reflexes: list[ReflexEvent] = []
         self.reflex_hooks: list[Callable[[ReflexEvent], None]] = []
         """Called when a collision reflex triggers and when it ends."""
+        self.motion: Motion | None = None
+        """The motion being executed (None between motions)."""
 
     def tick(self, target: CartesianTarget | None = None) -> NDArray[np.float64]:
         """One tick towards ``target`` (default: the last one). Returns the applied torque."""
@@ -112,7 +103,8 @@ class CellRunner:
         dynamics = self.controller.dynamics
         # The controller replaces (never mutates) these arrays each tick, so no copies are needed.
         return MotionFeedback(self.world.time_s if time_s is None else time_s, dynamics.tcp_position,
-                              dynamics.tcp_rotation, self.controller.external_wrench())
+                              dynamics.tcp_rotation, self.controller.external_wrench(), self.target.position,
+                              self.target.rotation)
 
     def _apply_stiffness_direction(self, direction: NDArray[np.float64] | None) -> None:
         """Adapt the stiffness when the motion's direction object changes (motions keep one object per
@@ -123,6 +115,7 @@ class CellRunner:
         self.controller.stiffness.set_motion_direction(direction)
 
     def start_motion(self, motion: Motion) -> None:
+        self.motion = motion
         motion.start(self.feedback())
         self._apply_stiffness_direction(motion.stiffness_direction)
 
@@ -140,7 +133,7 @@ class CellRunner:
                 on_tick: Callable[[], None] | None = None) -> MotionEvent:
         """Run a motion to its end (sim time) and return its acknowledgement event.
 
-        Supervised (BRIEF section 8, ``safety``): while :attr:`pause_check` says so the motion runs on its
+        Supervised (``safety``, ``docs/human.md``): while :attr:`pause_check` says so the motion runs on its
         own clock, slowed to rest over ``pause_ramp_s`` and back to speed after; outside contact-detection
         motions a collision reflex (:meth:`_reflex`) stops it compliantly and resumes it."""
         safety = self.config.safety
@@ -153,6 +146,7 @@ class CellRunner:
                     on_tick()
             if on_tick is not None:
                 on_tick()
+            self.motion = None
             return event
         dt = self.world.timestep_s
         ramp = dt / safety.pause_ramp_s
@@ -196,6 +190,7 @@ class CellRunner:
             clock += scale * dt
         if on_tick is not None:
             on_tick()
+        self.motion = None
         return motion.event
 
     def _reflex(self, motion: Motion, *, last: bool = False) -> bool:

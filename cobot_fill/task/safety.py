@@ -1,4 +1,4 @@
-"""Working beside a human (BRIEF sections 6 and 8): the presence monitor that pauses the robot's motions
+"""Working beside a human (``docs/human.md``): the presence monitor that pauses the robot's motions
 while someone is in the box area, from the camera's depth stream and the robot's own kinematics.
 
 While a motion runs, the runner asks :meth:`PresenceMonitor.__call__` every tick; at ``monitor_rate_hz``

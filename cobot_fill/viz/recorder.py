@@ -1,14 +1,22 @@
-"""A run as a rerun recording: the paper's Fig. 9 traces, the FSM, the camera, the grid, the 3D scene.
+"""A run as a rerun recording: the paper's Fig. 9 traces, the FSM, the camera, the grids, the 3D scene,
+and a blueprint that lays them out like Fig. 9 when the recording is opened (``rerun run.rrd``).
 
 Entities (timeline ``sim``, sim time):
 
 - ``plots/position/desired``, ``plots/position/measured``: TCP position x, y, z in R [m];
-  ``plots/force``: the observer's F_ext x, y, z [N] (Franka sign); ``plots/stiffness``: the diagonal of
-  the translational stiffness K in R [N/m]. Each row holds the three axes (series named x, y, z).
-- ``fsm/state``: a text entry per state change; ``plots/fsm_state``: the state's index.
-- ``camera/rgb``, ``camera/depth``: the frame of each perception request.
-- ``grid/occupancy`` (image, a pixel per cell, row 0 at the top), ``grid/goal``, ``grid/start``
-  (boxes, in cells) and ``grid/u`` (arrow from the start's centre to the goal's).
+  ``plots/force``: the observer's F_ext x, y, z [N] (Franka sign); ``plots/force/threshold``: where F_ext
+  meets the running contact-detection motion's test on each axis of R (bias + threshold; NaN where no
+  axis of R is tested); ``plots/stiffness``: the diagonal of the translational stiffness K in R [N/m].
+  Each row holds the three axes (series named x, y, z).
+- ``fsm/phase``: the FSM state (a state change per transition, coloured like the paper's Fig. 9:
+  picking light red, moving to the start light green, placing light blue); ``fsm/state``: a text entry
+  per transition with its note.
+- ``camera/rgb``, ``camera/depth``: the frame of each perception request; ``camera/plan/goal``,
+  ``camera/plan/start`` (squares) and ``camera/plan/u`` (arrow) of each plan drawn into the image;
+  ``camera/items``: the items detected when reorganizing (green: already reorganized).
+- ``grid/occupancy`` (OG: image, a pixel per cell, row 0 at the top), ``grid/goal``, ``grid/start``
+  (boxes, in cells) and ``grid/u`` (arrow from the start's centre to the goal's); when reorganizing
+  also ``grid_star/occupancy`` (OG*, the grid Alg. 2 planned on) with the same overlays.
 - ``world/box`` (transform of B and the inner floor), ``world/robot`` (the arm's skeleton),
   ``world/items`` (item centres), ``world/human`` (the hand), at a decimated rate.
 
@@ -29,10 +37,25 @@ SERIES = {
     "plots/position/desired": ("x desired", "y desired", "z desired"),
     "plots/position/measured": ("x measured", "y measured", "z measured"),
     "plots/force": ("Fx", "Fy", "Fz"),
+    "plots/force/threshold": ("Fx threshold", "Fy threshold", "Fz threshold"),
     "plots/stiffness": ("Kx", "Ky", "Kz"),
 }
-ENTITIES = (*SERIES, "plots/fsm_state", "fsm/state", "camera/rgb", "camera/depth", "grid/occupancy", "grid/goal",
-            "grid/start", "grid/u", "world/box", "world/robot", "world/items")
+#: Colours of the x, y, z series (RGB), and their lighter versions for targets and thresholds.
+SERIES_COLORS = ((214, 39, 40), (44, 160, 44), (31, 119, 180))
+SERIES_COLORS_LIGHT = ((255, 152, 150), (152, 223, 138), (174, 199, 232))
+#: The FSM states' colours (RGBA) in the recording and the plots: the paper's Fig. 9 shading.
+PHASE_COLORS = {
+    "pick_from_conveyor": (255, 190, 190, 255),
+    "pick_from_box": (255, 190, 190, 255),
+    "move_to_start_pose": (190, 235, 190, 255),
+    "place": (185, 210, 255, 255),
+    "wait_for_static_scene": (230, 230, 230, 255),
+    "box_full": (210, 210, 210, 255),
+    "done": (160, 160, 160, 255),
+}
+ENTITIES = (*SERIES, "fsm/phase", "fsm/state", "camera/rgb", "camera/depth", "camera/plan/goal", "camera/plan/start",
+            "camera/plan/u", "camera/items", "grid/occupancy", "grid/goal", "grid/start", "grid/u",
+            "grid_star/occupancy", "world/box", "world/robot", "world/items")
 TIMELINE = "sim"
 FLUSH_ROWS = 5000
 
@@ -43,39 +66,84 @@ def _rerun():
     return rr
 
 
+def blueprint(*, reorganize: bool = False):
+    """The layout a recording opens with: the Fig. 9 panels (FSM state, TCP position, F_ext with the
+    contact thresholds, stiffness) over sim time on the left; the camera with the plan, the grid (and OG*
+    when reorganizing) and the 3D cell on the right."""
+    import rerun.blueprint as rrb
+
+    grids = [rrb.Spatial2DView(origin="/grid", name="occupancy grid OG: goal, start, u")]
+    if reorganize:
+        grids.append(rrb.Spatial2DView(origin="/grid_star", name="OG* (Alg. 2)"))
+    # The four panels show the whole run, like the paper's figure (zoom in on any of them).
+    whole_run = rrb.TimeRange(start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
+
+    def axis():
+        return rrb.TimeAxis(link=rrb.components.LinkAxis.Independent, view_range=whole_run)
+
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.StateTimelineView(origin="/fsm", name="FSM state", time_view=axis()),
+                rrb.TimeSeriesView(origin="/plots/position", name="TCP position in R [m]: desired, measured",
+                                   axis_x=axis()),
+                rrb.TimeSeriesView(origin="/plots/force", name="F_ext [N] and contact thresholds", axis_x=axis()),
+                rrb.TimeSeriesView(origin="/plots/stiffness", name="stiffness [N/m]", axis_x=axis()),
+                row_shares=[1, 3, 3, 3],
+            ),
+            rrb.Vertical(
+                rrb.Horizontal(
+                    rrb.Spatial2DView(origin="/camera", contents=["$origin/rgb", "$origin/plan/**", "$origin/items"],
+                                      name="camera: the plan and the items"),
+                    *grids,
+                ),
+                rrb.Spatial3DView(origin="/world", name="the cell"),
+                row_shares=[1, 1],
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
 class RunRecorder:
-    """Writes one run to ``path`` (an .rrd file) and/or a spawned viewer."""
+    """Writes one run to ``path`` (an .rrd file) and/or a spawned viewer, with :func:`blueprint`."""
 
     def __init__(self, *, path: str | Path | None = None, spawn: bool = False, application_id: str = "cobot_fill",
-                 recording_id: str | None = None, states: Sequence[str] = ()) -> None:
+                 recording_id: str | None = None, reorganize: bool = False) -> None:
         rr = _rerun()
         if path is None and not spawn:
             raise ValueError("a recording needs a path or spawn=True")
         self.rr = rr
         self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
+        layout = blueprint(reorganize=reorganize)
         if path is not None and spawn:
             self.rec.spawn(connect=False)  # start a viewer, then stream to it and to the file
             self.rec.set_sinks(rr.FileSink(str(path)), rr.GrpcSink())
+            self.rec.send_blueprint(layout)
         elif path is not None:
-            self.rec.save(str(path))
+            self.rec.save(str(path), default_blueprint=layout)
         else:
-            self.rec.spawn()
+            self.rec.spawn(default_blueprint=layout)
         self.path = None if path is None else Path(path)
-        self.states = list(states)
         self._times: list[float] = []
         self._rows: dict[str, list[NDArray[np.float64]]] = {name: [] for name in SERIES}
-        self._state_times: list[float] = []
-        self._state_values: list[float] = []
         for name, labels in SERIES.items():
-            self.rec.log(name, rr.SeriesLines(names=list(labels)), static=True)
-        self.rec.log("plots/fsm_state", rr.SeriesLines(names=["state"]), static=True)
+            # x red, y green, z blue, as in the paper's Fig. 9; desired and thresholds lighter and thinner.
+            light = name.endswith(("desired", "threshold"))
+            colors = SERIES_COLORS_LIGHT if light else SERIES_COLORS
+            self.rec.log(name, rr.SeriesLines(names=list(labels), colors=[list(c) for c in colors],
+                                              widths=[1.0 if light else 1.5] * 3), static=True)
+        self.rec.log("fsm/phase", rr.StateConfiguration(values=list(PHASE_COLORS),
+                                                        colors=[list(c) for c in PHASE_COLORS.values()]), static=True)
         self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self.rows_logged = 0
 
     # ----- time series -----
 
     def add_sample(self, time_s: float, desired: NDArray[np.float64], measured: NDArray[np.float64],
-                   force: NDArray[np.float64], stiffness_diag: NDArray[np.float64]) -> None:
+                   force: NDArray[np.float64], threshold: NDArray[np.float64],
+                   stiffness_diag: NDArray[np.float64]) -> None:
         """One row of the Fig. 9 traces (buffered)."""
         self._times.append(time_s)
         rows = self._rows
@@ -83,6 +151,7 @@ class RunRecorder:
         rows["plots/position/desired"].append(np.array(desired, dtype=float))
         rows["plots/position/measured"].append(np.array(measured, dtype=float))
         rows["plots/force"].append(np.array(force, dtype=float))
+        rows["plots/force/threshold"].append(np.array(threshold, dtype=float))
         rows["plots/stiffness"].append(np.array(stiffness_diag, dtype=float))
         if len(self._times) >= FLUSH_ROWS:
             self.flush()
@@ -97,12 +166,6 @@ class RunRecorder:
                 rows.clear()
             self.rows_logged += len(self._times)
             self._times.clear()
-        if self._state_times:
-            times = rr.TimeColumn(TIMELINE, duration=np.asarray(self._state_times))
-            self.rec.send_columns("plots/fsm_state", indexes=[times],
-                                  columns=rr.Scalars.columns(scalars=np.asarray(self._state_values)))
-            self._state_times.clear()
-            self._state_values.clear()
 
     # ----- events -----
 
@@ -110,10 +173,11 @@ class RunRecorder:
         self.rec.set_time(TIMELINE, duration=time_s)
 
     def log_state(self, time_s: float, state: str, note: str = "") -> None:
+        """A transition (``note`` empty) or a note about the current state."""
         self._at(time_s)
         self.rec.log("fsm/state", self.rr.TextLog(f"{state}{': ' + note if note else ''}"))
-        self._state_times.append(time_s)
-        self._state_values.append(float(self.states.index(state)) if state in self.states else -1.0)
+        if not note:
+            self.rec.log("fsm/phase", self.rr.StateChange(state=state))
 
     def log_text(self, time_s: float, entity: str, text: str, level: str = "INFO") -> None:
         self._at(time_s)
@@ -130,27 +194,50 @@ class RunRecorder:
             millimetres = np.clip(np.nan_to_num(depth) * 1000.0, 0, 65535).astype(np.uint16)
             self.rec.log("camera/depth", rr.DepthImage(millimetres, meter=1000.0))
 
-    def log_grid(self, time_s: float, probabilities: NDArray[np.float64], *, goal_cell=None, start_cell=None,
-                 size_cells: int = 0) -> None:
-        """The grid as a grey image (white = occupied), one pixel per cell, with the goal (green square),
-        the start (red square) and u (black arrow from the start's centre to the goal's)."""
+    def log_grid(self, time_s: float, probabilities: NDArray[np.float64], *, root: str = "grid", goal_cell=None,
+                 start_cell=None, size_cells: int = 0) -> None:
+        """A grid under ``root`` (``grid``: OG, ``grid_star``: OG*) as a grey image (white = occupied), one
+        pixel per cell, with the goal (green square), the start (red square) and u (black arrow from the
+        start's centre to the goal's)."""
         rr = self.rr
         self._at(time_s)
         image = np.clip(probabilities * 255.0, 0, 255).astype(np.uint8)
-        self.rec.log("grid/occupancy", rr.Image(image))
+        self.rec.log(f"{root}/occupancy", rr.Image(image))
         if goal_cell is None:
-            self.rec.log("grid/goal", rr.Clear(recursive=False))
-            self.rec.log("grid/start", rr.Clear(recursive=False))
-            self.rec.log("grid/u", rr.Clear(recursive=False))
+            for name in ("goal", "start", "u"):
+                self.rec.log(f"{root}/{name}", rr.Clear(recursive=False))
             return
         (gr, gc), (sr, sc) = goal_cell, start_cell
-        self.rec.log("grid/goal", rr.Boxes2D(mins=[[gc, gr]], sizes=[[size_cells, size_cells]], colors=[[0, 200, 0]],
-                                             labels=["goal"]))
-        self.rec.log("grid/start", rr.Boxes2D(mins=[[sc, sr]], sizes=[[size_cells, size_cells]],
-                                              colors=[[220, 0, 0]], labels=["start"]))
+        self.rec.log(f"{root}/goal", rr.Boxes2D(mins=[[gc, gr]], sizes=[[size_cells, size_cells]],
+                                                colors=[[0, 200, 0]], labels=["goal"]))
+        self.rec.log(f"{root}/start", rr.Boxes2D(mins=[[sc, sr]], sizes=[[size_cells, size_cells]],
+                                                 colors=[[220, 0, 0]], labels=["start"]))
         half = size_cells / 2
-        origin = [sc + half, sr + half]
-        self.rec.log("grid/u", rr.Arrows2D(origins=[origin], vectors=[[gc - sc, gr - sr]], colors=[[0, 0, 0]]))
+        self.rec.log(f"{root}/u", rr.Arrows2D(origins=[[sc + half, sr + half]], vectors=[[gc - sc, gr - sr]],
+                                              colors=[[0, 0, 0]]))
+
+    def log_camera_plan(self, time_s: float, goal_px: NDArray[np.float64] | None, start_px: NDArray[np.float64] | None
+                        ) -> None:
+        """The plan drawn into the camera image: the goal and start squares (4 x 2 pixel corners each,
+        None: no plan) and u from the start's centre to the goal's."""
+        rr = self.rr
+        self._at(time_s)
+        if goal_px is None or start_px is None:
+            for name in ("goal", "start", "u"):
+                self.rec.log(f"camera/plan/{name}", rr.Clear(recursive=False))
+            return
+        self.rec.log("camera/plan/goal", rr.LineStrips2D([np.vstack([goal_px, goal_px[:1]])], colors=[[0, 200, 0]]))
+        self.rec.log("camera/plan/start", rr.LineStrips2D([np.vstack([start_px, start_px[:1]])], colors=[[220, 0, 0]]))
+        start, goal = start_px.mean(axis=0), goal_px.mean(axis=0)
+        self.rec.log("camera/plan/u", rr.Arrows2D(origins=[start], vectors=[goal - start], colors=[[255, 255, 0]]))
+
+    def log_detected_items(self, time_s: float, pixels: NDArray[np.float64], reorganized: Sequence[bool],
+                           radius_px: float) -> None:
+        """Items detected in the box (Alg. 2): their centres in the image, green when already reorganized."""
+        rr = self.rr
+        self._at(time_s)
+        colors = [[0, 220, 0] if done else [255, 140, 0] for done in reorganized]
+        self.rec.log("camera/items", rr.Points2D(np.reshape(pixels, (-1, 2)), radii=radius_px, colors=colors))
 
     def log_box(self, time_s: float, box_in_robot: NDArray[np.float64], inner_size_m: tuple[float, float],
                 wall_height_m: float) -> None:
@@ -179,38 +266,3 @@ class RunRecorder:
         self.flush()
         self.rec.flush()
         self.rec.disconnect()
-
-
-def read_series(path: str | Path) -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
-    """The time series of a recording: entity -> (times [s], values (N x k)), read back with rerun's own
-    reader."""
-    from rerun.chunk import RrdReader
-
-    out: dict[str, tuple[list, list]] = {}
-    for chunk in RrdReader(str(path)).stream():
-        entity = str(chunk.entity_path).lstrip("/")
-        if not entity.startswith("plots/"):
-            continue
-        batch = chunk.to_record_batch()
-        names = batch.schema.names
-        scalar_columns = [n for n in names if n.endswith("Scalars:scalars") or n.endswith(":scalars")]
-        if TIMELINE not in names or not scalar_columns:
-            continue
-        import pyarrow as pa
-
-        times = batch.column(TIMELINE).cast(pa.int64()).to_pylist()  # nanoseconds of the duration timeline
-        values = batch.column(scalar_columns[0]).to_pylist()
-        bucket = out.setdefault(entity, ([], []))
-        for t, v in zip(times, values, strict=True):
-            if t is None or v is None:
-                continue
-            bucket[0].append(t * 1e-9)
-            bucket[1].append(v)
-    result = {}
-    for entity, (times, values) in out.items():
-        order = np.argsort(times, kind="stable")
-        result[entity] = (np.asarray(times)[order], np.asarray(values, dtype=float)[order])
-    return result
-
-
-__all__ = ["ENTITIES", "RunRecorder", "SERIES", "read_series"]

@@ -1,0 +1,137 @@
+"""Grid geometry around a placement, in the box frame B (pure NumPy, no simulator): what borders the
+start and the goal subgrids, where to seat an item after its slide, how to turn the hand's fingers so
+that they stay clear of the neighbours and walls.
+
+Grids are indexed as everywhere in :mod:`cobot_fill.strategy`: ``probabilities[r, c]``, rows along B's
+y, columns along B's x, cell (0, 0) at B's origin corner. Vectors are 2-vectors (x, y) in B.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cobot_fill.strategy.placement import Placement
+
+
+def start_clearance_shift(probabilities: np.ndarray, placement: Placement, resolution: float,
+                          clearance_m: float, box_size_m: tuple[float, float]) -> np.ndarray:
+    """A shift (3-vector in B) of ``clearance_m`` away from what borders the start subgrid: occupied cells
+    on its ring, and walls where the grid's edge is the wall (the x = 0 and y = 0 sides always; the far
+    sides only when the box is not wider than the grid by more than a millimetre). Zero when the ring is
+    free."""
+    size = placement.size_cells
+    r, c = placement.start_cell
+    rows, cols = probabilities.shape
+    padded = np.pad(probabilities >= 0.5, 1, constant_values=False)
+    padded[0, :] = padded[:, 0] = True  # the walls at y = 0 and x = 0
+    padded[-1, :] = box_size_m[1] - rows * resolution < 1e-3
+    padded[:, -1] = box_size_m[0] - cols * resolution < 1e-3
+    block = padded[r:r + size + 2, c:c + size + 2].copy()
+    block[1:-1, 1:-1] = False
+    ys, xs = np.nonzero(block)
+    if xs.size == 0:
+        return np.zeros(3)
+    center = (size + 1) / 2
+    away = np.array([center - xs.mean(), center - ys.mean()])
+    norm = float(np.linalg.norm(away))
+    if norm < 1e-9:
+        return np.zeros(3)
+    shift = clearance_m * away / norm
+    return np.array([shift[0], shift[1], 0.0])
+
+
+def blocked_sides(probabilities: np.ndarray, placement: Placement, *, occupied_fraction: float = 0.3
+                  ) -> tuple[bool, bool, bool, bool]:
+    """Which sides of the goal subgrid are blocked — (-x, +x, -y, +y) in B: the grid's edge (a wall,
+    with whatever slack the box has past the grid) or a ring column/row at least ``occupied_fraction``
+    occupied (OP >= 0.5)."""
+    size = placement.size_cells
+    r, c = placement.goal_cell
+    # The ring of the goal subgrid, the grid's edge counting as occupied (a wall).
+    ring = np.pad(probabilities >= 0.5, 1, constant_values=True)[r:r + size + 2, c:c + size + 2]
+    return tuple(bool(side.mean() >= occupied_fraction)
+                 for side in (ring[1:-1, 0], ring[1:-1, -1], ring[0, 1:-1], ring[-1, 1:-1]))
+
+
+def seat_direction_in_box(probabilities: np.ndarray, placement: Placement) -> np.ndarray | None:
+    """Where to seat the item after the slide, in B (unit 2-vector; None: nowhere): on each axis of B
+    that u does not move along (both when start = goal), towards the goal's blocked side when only one
+    of the two is blocked.
+
+    Done after the slide, not mixed into it: pressed across u while sliding past a row of round
+    neighbours, the item would drop into the groove between two of them and stop there."""
+    u = np.zeros(2) if placement.direction is None else np.array(placement.direction, dtype=float)
+    left, right, low, high = blocked_sides(probabilities, placement)
+    seat = np.array([float(right and not left) - float(left and not right),
+                     float(high and not low) - float(low and not high)])
+    seat[np.abs(u) > 1e-9] = 0.0
+    norm = float(np.linalg.norm(seat))
+    return None if norm < 1e-9 else seat / norm
+
+
+
+def finger_axis_in_box(probabilities: np.ndarray, resolution: float, placement: Placement) -> np.ndarray:
+    """The finger axis (unit 2-vector in B) for placing an item: one of the box diagonals, the one most
+    perpendicular to the direction from the goal to its occupied surroundings.
+
+    The finger pads stand out of the held item by their thickness at the height of the other items'
+    tops. Along a box diagonal they point into the gaps between the four axis neighbours; of the two
+    diagonals, the one across the neighbours' side keeps the pads clear of them while the item slides
+    in (in a row-by-row fill the neighbours are to the left and below: the fingers go along (1, -1)).
+    """
+    size = placement.size_cells
+    r, c = placement.goal_cell
+    rows, cols = probabilities.shape
+    r0, r1, c0, c1 = max(r - size, 0), min(r + 2 * size, rows), max(c - size, 0), min(c + 2 * size, cols)
+    window = probabilities[r0:r1, c0:c1] >= 0.5
+    pull = np.zeros(2)
+    if window.any():
+        ys, xs = np.nonzero(window)
+        pull = np.array([(xs + c0 + 0.5).mean() * resolution - placement.goal_xy[0],
+                         (ys + r0 + 0.5).mean() * resolution - placement.goal_xy[1]])
+    # Walls pull too: a goal against a wall has its neighbour there.
+    width, height = cols * resolution, rows * resolution
+    gx, gy = placement.goal_xy
+    pull += np.array([(gx < size * resolution) * -1.0 + (gx > width - size * resolution) * 1.0,
+                      (gy < size * resolution) * -1.0 + (gy > height - size * resolution) * 1.0]) * 0.01
+    diagonals = (np.array([1.0, -1.0]) / math.sqrt(2), np.array([1.0, 1.0]) / math.sqrt(2))
+    if not pull.any():
+        return diagonals[0]
+    return min(diagonals, key=lambda d: abs(float(d @ pull)))
+
+
+#: The open Franka Hand seen from above: the outer faces of its finger pads this far from the TCP along
+#: the finger axis, the pads this wide across it [m].
+PAD_OUTER_M = 0.046
+PAD_HALF_WIDTH_M = 0.011
+
+
+def pick_finger_axis(item_xy: tuple[float, float], others_xy, radius_m: float, inner_size_m: tuple[float, float],
+                     *, steps: int = 12) -> np.ndarray:
+    """The finger axis (unit 2-vector in B) for picking the item at ``item_xy`` out of the box: of
+    ``steps`` directions over 180 deg, the one whose open finger pads keep farthest from the other items
+    (``others_xy``, centres) and the walls."""
+    length, width = inner_size_m
+    best, best_clearance = np.array([1.0, 0.0]), -math.inf
+    center = np.asarray(item_xy, dtype=float)
+    others = np.asarray(others_xy, dtype=float).reshape(-1, 2)
+    for k in range(steps):
+        angle = math.pi * k / steps
+        axis = np.array([math.cos(angle), math.sin(angle)])
+        across = np.array([-axis[1], axis[0]])
+        pads = np.array([center + sign * PAD_OUTER_M * axis + side * PAD_HALF_WIDTH_M * across
+                         for sign in (-1.0, 1.0) for side in (-1.0, 0.0, 1.0)])
+        clearance = float(min(pads[:, 0].min(), (length - pads[:, 0]).min(), pads[:, 1].min(),
+                              (width - pads[:, 1]).min()))
+        if len(others):
+            distances = np.linalg.norm(pads[:, None, :] - others[None, :, :], axis=2) - radius_m
+            clearance = min(clearance, float(distances.min()))
+        if clearance > best_clearance + 1e-9:
+            best, best_clearance = axis, clearance
+    return best
+
+
+__all__ = ["PAD_HALF_WIDTH_M", "PAD_OUTER_M", "blocked_sides", "finger_axis_in_box", "pick_finger_axis",
+           "seat_direction_in_box", "start_clearance_shift"]

@@ -1,0 +1,69 @@
+"""What the box-filling task tells its observers (the recording, the report's ground-truth judge), as
+small frozen dataclasses. Observers are called as ``observer(task, event)`` and dispatch on the type.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cobot_fill.perception.box_detection import BoxDetection
+from cobot_fill.perception.camera import RGBDFrame
+from cobot_fill.strategy import Placement
+
+
+@dataclass(frozen=True)
+class ReflexEvent:
+    """A collision reflex: when [s], in which motion, how far over the thresholds (>= 1), and how it ended
+    (``resumed`` or ``gave up``) with the time it took to clear [s]."""
+
+    time_s: float
+    motion: str
+    level: float
+    outcome: str = ""
+    cleared_after_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class PerceptionEvent:
+    """A look at the box: the last fused frame, the box detection, whether the scene was static."""
+
+    time_s: float
+    frame: RGBDFrame
+    box: BoxDetection
+    static: bool
+
+
+@dataclass(frozen=True)
+class PlanEvent:
+    """A plan of the placing strategy: the grid it planned on (OG, or OG* when reorganizing), the fused
+    occupancy grid OG itself, the placement (None: no free subgrid), and, when reorganizing, the item
+    centres detected and those already reorganized (in B [m])."""
+
+    time_s: float
+    box: BoxDetection
+    grid: NDArray[np.float64]
+    occupancy: NDArray[np.float64]
+    placement: Placement | None
+    detected_xy: tuple[tuple[float, float], ...] = ()
+    reorganized_xy: tuple[tuple[float, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class PlacedEvent:
+    """An item was released in the box and the arm has left it: the placement it was planned with, the
+    box pose it was planned in (T_B^R, perceived), where the TCP let go (in R; None if never seen open),
+    and how the place primitive ended (``cause`` empty when the slide met its contact)."""
+
+    time_s: float
+    iteration: int
+    placement: Placement
+    box_in_robot: NDArray[np.float64]
+    release_tcp: NDArray[np.float64] | None
+    slide_ok: bool
+    cause: str = ""
+
+
+__all__ = ["PerceptionEvent", "PlacedEvent", "PlanEvent", "ReflexEvent"]

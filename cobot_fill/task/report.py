@@ -1,0 +1,342 @@
+"""The run report: a pydantic model (:class:`RunReport`, its JSON schema in ``docs/report.schema.json``)
+built from the task's record and ground truth (``docs/report.md`` says what every key means).
+
+Ground truth judges, never steers: :class:`PlacementJudge` watches the task's :class:`PlacedEvent`s and,
+once the arm has left an item, reads the item's settled pose from the simulator and compares it with the
+goal the strategy chose. The robot itself only ever saw camera frames.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from cobot_fill.config.models import ScenarioConfig
+from cobot_fill.strategy import item_cells
+from cobot_fill.task.events import PlacedEvent
+
+#: An item whose settled centre stands further than this above or below half its height over the box
+#: floor is not on the floor (it rests on something, or lies on its side) [m].
+ON_FLOOR_TOLERANCE_M = 0.005
+
+
+class ReportModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class TorqueDemandReport(ReportModel):
+    """The impedance law's torque before saturation against Franka's limits, over the whole run."""
+
+    peak_ratio: list[float] = Field(description="largest |tau_law| / tau_max per joint (above 1: over the limit)")
+    ticks_over_limit: int = Field(description="ticks where some joint's |tau_law| exceeded its limit")
+    peak_rate_ratio: list[float] = Field(description="largest |tau_law - tau_cmd(previous tick)| / (rate limit x "
+                                                     "dt) per joint (above 1: the rate limiter acted)")
+    ticks_over_rate_limit: int = Field(description="ticks where some joint's change exceeded the rate limit")
+    rate_limit_nm_per_s: float
+    ticks: int
+    within_limits: bool = Field(description="no tick over either limit")
+
+
+class PlacementResult(ReportModel):
+    """One item the robot placed: its goal, where it settled once the arm had left, and the verdict."""
+
+    iteration: int = Field(description="index of the iteration (pick-and-place cycle) in the run")
+    time_s: float = Field(description="sim time the arm had left the item [s]")
+    item: str | None = Field(description="the simulator's body (ground truth); None: no item under the release")
+    goal_cell: tuple[int, int]
+    start_cell: tuple[int, int]
+    direction: tuple[float, float] | None = Field(description="u in B (None: start = goal)")
+    goal_xy_m: tuple[float, float] = Field(description="the goal subgrid's centre in B [m]")
+    settled_xy_m: tuple[float, float] | None = Field(description="the item's centre in B once the arm had left [m]")
+    position_error_m: float | None = Field(description="|settled - goal| in B's plane [m]")
+    tilt_deg: float | None = Field(description="the item's axis from the box's vertical [deg]")
+    on_floor: bool
+    in_goal_footprint: bool = Field(description="the settled centre lies inside the goal subgrid's square")
+    slide_ok: bool = Field(description="the place primitive ended in contact")
+    success: bool = Field(description="slide ok, within task.placement_tolerance_m of the goal, upright, on the floor")
+    failure: str | None = Field(description="the first reason it is not a success, by kind (None: a success): "
+                                            "slide failed, no item under the hand, off the goal, tilted, "
+                                            "not on the floor")
+    cause: str = Field(description="every reason it is not a success, in words ('' when it is)")
+    final_xy_m: tuple[float, float] | None = Field(description="the item's centre in B at the end of the run [m]")
+    moved_after_m: float | None = Field(description="how far it moved between settling and the end of the run [m]")
+
+
+class CycleTimes(ReportModel):
+    mean: float | None
+    max: float | None
+    per_item: list[float] = Field(description="sim seconds from the start of each completed iteration to its end")
+
+
+class PauseReport(ReportModel):
+    count: int
+    paused_motion_s: float
+    monitor_frames: int
+
+
+class ReflexReport(ReportModel):
+    time_s: float
+    motion: str
+    level: float
+    outcome: str
+    cleared_after_s: float
+
+
+class HumanEventReport(ReportModel):
+    time_s: float
+    action: str
+    detail: str
+
+
+class WallTimeSplit(ReportModel):
+    """Where the wall time went [s]."""
+
+    physics: float
+    control: float
+    render: float
+    perception: float
+    strategy: float
+    other: float
+
+
+class RunReport(ReportModel):
+    """Everything a run reports (``cobot-fill run --report``); ``docs/report.md`` explains each key."""
+
+    scenario: str
+    seed: int
+    end_reason: str
+    mode: str
+    items_placed_robot: int = Field(description="items the robot released in the box")
+    items_placed_human: int
+    items_removed_human: int
+    items_in_box: int = Field(description="ground truth at the end: centres inside the inner rectangle")
+    items_upright: int = Field(description="... of which standing on the floor, tilted < task.placement_max_tilt_deg")
+    capacity: int = Field(description="items the floor holds in a D-grid")
+    fill_ratio: float = Field(description="items_in_box / capacity")
+    compactness: float = Field(description="item footprint area in the box / floor area")
+    placement_success: int = Field(description="placements that succeeded (see PlacementResult.success)")
+    placement_success_ratio: float | None = Field(description="placement_success / placements (None: none)")
+    placements: list[PlacementResult]
+    placement_failures: dict[str, int] = Field(description="failed placements by kind of cause")
+    failures: dict[str, int] = Field(description="every failure the FSM met, by cause, recovered ones included")
+    cycle_time_s: CycleTimes
+    sim_time_s: float
+    wall_time_s: float
+    real_time_factor: float | None
+    wall_time_split_s: WallTimeSplit
+    peak_place_force_n: float = Field(description="largest |F_ext| while placing [N]")
+    peak_human_contact_force_n: float | None = Field(description="None without a human")
+    human_contact_ticks: int
+    human_contact_within_limit: bool
+    human_events: list[HumanEventReport]
+    pauses: PauseReport
+    reflexes: list[ReflexReport]
+    reorganized_xy_m: list[tuple[float, float]]
+    fsm_time_s: dict[str, float]
+    torque_demand: TorqueDemandReport
+    camera_renders: int
+    config: ScenarioConfig
+
+    def summary(self) -> dict[str, object]:
+        """The headline figures, for the CLI's summary."""
+        return {
+            "scenario": self.scenario, "seed": self.seed, "end_reason": self.end_reason,
+            "items_placed_robot": self.items_placed_robot, "items_placed_human": self.items_placed_human,
+            "items_in_box": self.items_in_box, "items_upright": self.items_upright, "capacity": self.capacity,
+            "fill_ratio": self.fill_ratio, "placement_success": f"{self.placement_success} of {len(self.placements)}",
+            "failures": self.failures, "cycle_time_mean_s": self.cycle_time_s.mean, "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s, "real_time_factor": self.real_time_factor,
+            "peak_place_force_n": self.peak_place_force_n,
+            "torque_demand_peak": max(self.torque_demand.peak_ratio, default=0.0),
+            "torque_rate_demand_peak": max(self.torque_demand.peak_rate_ratio, default=0.0),
+            "torque_within_limits": self.torque_demand.within_limits,
+            "peak_human_contact_force_n": self.peak_human_contact_force_n,
+            "pauses": self.pauses.count, "reflexes": len(self.reflexes),
+        }
+
+    def summary_text(self) -> str:
+        rows = self.summary()
+        width = max(len(k) for k in rows)
+        return "\n".join(f"  {k:<{width}}  {v:.3f}" if isinstance(v, float) else f"  {k:<{width}}  {v}"
+                         for k, v in rows.items())
+
+
+# ----- ground truth -----
+
+def _tilt_deg(box_rotation: np.ndarray, item_rotation: np.ndarray) -> float:
+    return math.degrees(math.acos(min(1.0, abs(float((box_rotation.T @ item_rotation)[2, 2])))))
+
+
+class PlacementJudge:
+    """The report's ground-truth observer of placements (see the module docstring). Attach it to a task's
+    observers; :meth:`finish` adds where each item stands at the end."""
+
+    def __init__(self, world, config: ScenarioConfig) -> None:
+        self.world = world
+        self.config = config
+        self.results: list[PlacementResult] = []
+
+    def __call__(self, _task, event) -> None:
+        if isinstance(event, PlacedEvent):
+            self.results.append(self.judge(event))
+
+    def _in_box(self, name: str) -> tuple[np.ndarray, float]:
+        """(centre in the true B (3,), tilt [deg]) of an item now."""
+        origin, rotation = self.world.site_pose("box_frame")
+        position, item_rotation = self.world.body_pose(name)
+        return rotation.T @ (position - origin), _tilt_deg(rotation, item_rotation)
+
+    def _goal_in_true_box(self, event: PlacedEvent) -> np.ndarray:
+        """The goal's centre in the simulator's B. Perception resolves the box's 180 deg symmetry on its
+        own, so its B may sit at the opposite corner of the simulator's: then the goal is mirrored."""
+        _, rotation = self.world.site_pose("box_frame")
+        goal = np.array(event.placement.goal_xy)
+        if float(rotation[:, 0] @ event.box_in_robot[:3, 0]) < 0.0:
+            box = self.config.scene.box
+            goal = np.array([box.inner_length_m, box.inner_width_m]) - goal
+        return goal
+
+    def judge(self, event: PlacedEvent) -> PlacementResult:
+        config, placement = self.config, event.placement
+        task = config.task
+        goal = self._goal_in_true_box(event)
+        item = None
+        if event.release_tcp is not None:
+            names = self.world.item_names()
+            xy = np.array([self.world.body_pose(n)[0][:2] for n in names])
+            distances = np.linalg.norm(xy - event.release_tcp[:2], axis=1)
+            nearest = int(np.argmin(distances))
+            if distances[nearest] <= config.scene.items.diameter_m / 2:
+                item = names[nearest]
+        common = dict(iteration=event.iteration, time_s=event.time_s, item=item, goal_cell=placement.goal_cell,
+                      start_cell=placement.start_cell, direction=placement.direction, goal_xy_m=tuple(goal),
+                      slide_ok=event.slide_ok, final_xy_m=None, moved_after_m=None)
+        if item is None:
+            return PlacementResult(**common, settled_xy_m=None, position_error_m=None, tilt_deg=None, on_floor=False,
+                                   in_goal_footprint=False, success=False,
+                                   failure="slide failed" if not event.slide_ok else "no item under the hand",
+                                   cause=event.cause or "no item under the hand at release")
+        local, tilt = self._in_box(item)
+        error = float(np.hypot(*(local[:2] - goal)))
+        half_subgrid = 0.5 * placement.size_cells * config.perception.grid_resolution_m
+        in_footprint = bool(np.all(np.abs(local[:2] - goal) <= half_subgrid))
+        on_floor = abs(float(local[2]) - config.scene.items.height_m / 2) <= ON_FLOOR_TOLERANCE_M
+        failures = [(kind, words) for kind, words, failed in (
+            ("slide failed", event.cause, not event.slide_ok),
+            ("off the goal", f"settled {error * 1000:.1f} mm from the goal", error > task.placement_tolerance_m),
+            ("tilted", f"tilted {tilt:.1f} deg", tilt >= task.placement_max_tilt_deg),
+            ("not on the floor", "not on the floor", not on_floor)) if failed]
+        return PlacementResult(**common, settled_xy_m=(float(local[0]), float(local[1])), position_error_m=error,
+                               tilt_deg=tilt, on_floor=on_floor, in_goal_footprint=in_footprint,
+                               success=not failures, failure=failures[0][0] if failures else None,
+                               cause="; ".join(words for _, words in failures))
+
+    def finish(self) -> list[PlacementResult]:
+        """The results with where each item stands at the end of the run."""
+        finished = []
+        for result in self.results:
+            if result.item is not None and result.settled_xy_m is not None:
+                local, _ = self._in_box(result.item)
+                final = (float(local[0]), float(local[1]))
+                result = result.model_copy(update={"final_xy_m": final,
+                                                   "moved_after_m": math.dist(final, result.settled_xy_m)})
+            finished.append(result)
+        return finished
+
+
+def capacity(config: ScenarioConfig) -> int:
+    """Items the box floor holds in a D-grid."""
+    box = config.scene.box
+    rows, cols = item_cells(box.inner_length_m, box.inner_width_m, config.scene.items.diameter_m,
+                            config.perception.grid_resolution_m)
+    return rows * cols
+
+
+def items_in_box(world, config: ScenarioConfig) -> tuple[int, int]:
+    """Ground truth: (items inside the box's inner rectangle, of which upright on the floor)."""
+    origin, rotation = world.site_pose("box_frame")
+    box, h = config.scene.box, config.scene.items.height_m
+    inside = upright = 0
+    for name in world.item_names():
+        position, item_rotation = world.body_pose(name)
+        local = rotation.T @ (position - origin)
+        if 0 <= local[0] <= box.inner_length_m and 0 <= local[1] <= box.inner_width_m and local[2] < h:
+            inside += 1
+            upright += int(_tilt_deg(rotation, item_rotation) < config.task.placement_max_tilt_deg
+                           and abs(local[2] - h / 2) <= ON_FLOOR_TOLERANCE_M)
+    return int(inside), int(upright)
+
+
+def wall_time_split(task) -> WallTimeSplit:
+    """Where the run's wall time went [s]: physics (mj_step), control (state -> torque), rendering
+    (frames and their noise), perception, strategy, and the rest (motions, FSM, gripper, bookkeeping)."""
+    world = task.world
+    split = {"physics": world.physics_time_s, "control": task.runner.controller_time_s,
+             "render": world.camera.render_time_s + world.camera.depth_render_time_s,
+             "perception": task.perception_time_s, "strategy": task.strategy_time_s}
+    split["other"] = max(task.wall_time_s - sum(split.values()), 0.0)
+    return WallTimeSplit(**split)
+
+
+def torque_demand_report(task) -> TorqueDemandReport:
+    impedance = task.runner.controller.impedance
+    demand = impedance.demand
+    return TorqueDemandReport(peak_ratio=[float(v) for v in demand.peak_ratio],
+                              ticks_over_limit=demand.ticks_over_limit,
+                              peak_rate_ratio=[float(v) for v in demand.peak_rate_ratio],
+                              ticks_over_rate_limit=demand.ticks_over_rate_limit,
+                              rate_limit_nm_per_s=impedance.config.torque_rate_limit_nm_per_s, ticks=demand.ticks,
+                              within_limits=demand.within_limits)
+
+
+def build_report(task) -> RunReport:
+    """The report of a task (a :class:`~cobot_fill.task.box_filling.BoxFillingTask`), run or stopped."""
+    config, record, world, human = task.config, task.record, task.world, task.human
+    inside, upright = items_in_box(world, config)
+    cap = capacity(config)
+    box, items = config.scene.box, config.scene.items
+    placements = task.judge.finish()
+    succeeded = sum(p.success for p in placements)
+    placement_failures = Counter(p.failure for p in placements if p.failure is not None)
+    cycle_times = [it.end_s - it.start_s for it in record.iterations if it.end_s > 0.0]
+    monitor = task.monitor
+    return RunReport(
+        scenario=config.name, seed=config.seed, end_reason=record.end_reason, mode=config.task.mode,
+        items_placed_robot=record.placed,
+        items_placed_human=human.items_added if human is not None else 0,
+        items_removed_human=human.items_removed if human is not None else 0,
+        items_in_box=inside, items_upright=upright, capacity=cap, fill_ratio=inside / cap if cap else 0.0,
+        compactness=inside * math.pi * items.diameter_m ** 2 / 4 / (box.inner_length_m * box.inner_width_m),
+        placement_success=succeeded, placement_success_ratio=succeeded / len(placements) if placements else None,
+        placements=placements, placement_failures=dict(sorted(placement_failures.items())),
+        failures=dict(sorted(record.failures.items())),
+        cycle_time_s=CycleTimes(mean=float(np.mean(cycle_times)) if cycle_times else None,
+                                max=float(np.max(cycle_times)) if cycle_times else None, per_item=cycle_times),
+        sim_time_s=world.time_s, wall_time_s=task.wall_time_s,
+        real_time_factor=world.time_s / task.wall_time_s if task.wall_time_s > 0 else None,
+        wall_time_split_s=wall_time_split(task), peak_place_force_n=record.peak_place_force_n,
+        peak_human_contact_force_n=human.peak_contact_force_n if human is not None else None,
+        human_contact_ticks=human.contact_ticks if human is not None else 0,
+        human_contact_within_limit=(human is None
+                                    or human.peak_contact_force_n < config.safety.human_contact_limit_n),
+        human_events=[] if human is None else [HumanEventReport(time_s=e.time_s, action=e.action, detail=e.detail)
+                                               for e in human.events],
+        pauses=PauseReport(count=0 if monitor is None else len(monitor.pauses), paused_motion_s=task.runner.paused_s,
+                           monitor_frames=0 if monitor is None else monitor.frames),
+        reflexes=[ReflexReport(time_s=r.time_s, motion=r.motion, level=r.level, outcome=r.outcome,
+                               cleared_after_s=r.cleared_after_s) for r in record.reflexes],
+        reorganized_xy_m=[(float(x), float(y)) for x, y in record.reorganized_xy],
+        fsm_time_s=dict(sorted(record.state_time_s.items())),
+        torque_demand=torque_demand_report(task), camera_renders=world.camera.renders, config=config)
+
+
+def report_json_schema() -> dict:
+    """The JSON schema of :class:`RunReport` (``tools/write_report_schema.py`` writes it to docs/)."""
+    return RunReport.model_json_schema()
+
+
+__all__ = ["PlacementJudge", "PlacementResult", "RunReport", "TorqueDemandReport", "build_report", "capacity",
+           "items_in_box", "report_json_schema", "wall_time_split"]
