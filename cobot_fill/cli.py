@@ -64,13 +64,13 @@ def _load(args: argparse.Namespace, *, feasible: bool):
     from cobot_fill.task.feasibility import check_scenario
 
     overrides = list(args.overrides) + ([f"seed={args.seed}"] if getattr(args, "seed", None) is not None else [])
-    where = args.scenario if args.scenario is not None else "(defaults)"
+    where = str(Path(args.scenario)) if args.scenario is not None else "(defaults)"
     try:
         config = load_scenario(args.scenario, overrides)
         return check_scenario(config) if feasible else config
     except ConfigError as error:
-        message = str(error)
-        raise ConfigError(message if message.startswith(str(where)) else f"{where}: {message}") from None
+        message = str(error)  # the loader names the file itself; the other checks do not
+        raise ConfigError(message if message.startswith(where) else f"{where}: {message}") from None
 
 
 def _output_path(text: str | None, flag: str) -> Path | None:
