@@ -32,14 +32,18 @@ class TorqueDemand:
         tau_max = np.asarray(tau_max, dtype=float)
         if tau_max.ndim != 1 or np.any(tau_max <= 0) or not max_delta > 0:
             raise ValueError("tau_max must be positive per joint and max_delta > 0")
+        n = tau_max.size
         self.tau_max = tau_max
         self.max_delta = float(max_delta)
-        self._inverse_tau_max = 1.0 / tau_max
-        self._inverse_delta = 1.0 / self.max_delta
-        self.peak_ratio = np.zeros_like(tau_max)
-        """Largest |tau_law| / tau_max seen, per joint."""
-        self.peak_rate_ratio = np.zeros_like(tau_max)
-        """Largest |tau_law - tau_cmd(previous)| / max_delta seen, per joint."""
+        # One buffer of 2n ratios (magnitude, then rate) keeps the per-tick cost to a few array operations.
+        self._scale = np.concatenate([1.0 / tau_max, np.full(n, 1.0 / self.max_delta)])
+        self._ratios = np.zeros(2 * n)
+        self._peaks = np.zeros(2 * n)
+        self._n = n
+        self.peak_ratio = self._peaks[:n]
+        """Largest |tau_law| / tau_max seen, per joint (a view, updated in place)."""
+        self.peak_rate_ratio = self._peaks[n:]
+        """Largest |tau_law - tau_cmd(previous)| / max_delta seen, per joint (a view, updated in place)."""
         self.ticks = 0
         self.ticks_over_limit = 0
         """Ticks where some joint's |tau_law| exceeded its limit."""
@@ -49,15 +53,18 @@ class TorqueDemand:
     def observe(self, tau_law: NDArray[np.float64], tau_previous: NDArray[np.float64] | None) -> None:
         """Account one tick: the law's torque and the command of the previous tick (None: no rate test)."""
         self.ticks += 1
-        ratio = np.abs(tau_law) * self._inverse_tau_max
-        np.maximum(self.peak_ratio, ratio, out=self.peak_ratio)
-        if ratio.max() > _OVER:
-            self.ticks_over_limit += 1
-        if tau_previous is not None:
-            rate = np.abs(tau_law - tau_previous) * self._inverse_delta
-            np.maximum(self.peak_rate_ratio, rate, out=self.peak_rate_ratio)
-            if rate.max() > _OVER:
-                self.ticks_over_rate_limit += 1
+        ratios, n = self._ratios, self._n
+        ratios[:n] = tau_law
+        if tau_previous is None:
+            ratios[n:] = 0.0
+        else:
+            np.subtract(tau_law, tau_previous, out=ratios[n:])
+        np.abs(ratios, out=ratios)
+        np.multiply(ratios, self._scale, out=ratios)
+        np.maximum(self._peaks, ratios, out=self._peaks)
+        if ratios.max() > _OVER:  # rare: find out which limit
+            self.ticks_over_limit += int(ratios[:n].max() > _OVER)
+            self.ticks_over_rate_limit += int(ratios[n:].max() > _OVER)
 
     @property
     def within_limits(self) -> bool:
@@ -65,8 +72,7 @@ class TorqueDemand:
         return self.ticks_over_limit == 0 and self.ticks_over_rate_limit == 0
 
     def reset(self) -> None:
-        self.peak_ratio[:] = 0.0
-        self.peak_rate_ratio[:] = 0.0
+        self._peaks[:] = 0.0
         self.ticks = self.ticks_over_limit = self.ticks_over_rate_limit = 0
 
 
