@@ -11,7 +11,8 @@ A seed k puts the default box (0.305 x 0.245 m, 20 items of 6 cm) at the random 
 ``--poses default`` keeps the box where the scenario has it and varies only the seed. Per variant: fill
 (items in the box / capacity), placement success (placements that settled within
 ``task.placement_tolerance_m`` of their goal, upright, after a slide that met contact), items the robot
-placed, cycle time, how the runs ended and the failures by cause, summed over the seeds. Runs are
+placed, cycle time, in how many runs the impedance law stayed within the torque and torque-rate limits,
+how the runs ended and the failures by cause, summed over the seeds. Runs are
 sequential, one process; ``--cache DIR`` keeps each run's report there and reuses it.
 
 ``additions.reorganize_others_as_obstacles`` acts only when reorganizing (Alg. 2): in this filling
@@ -81,7 +82,7 @@ def summarize(reports: list[RunReport]) -> dict:
             "items_placed_robot": spread([r.items_placed_robot for r in reports]),
             "cycle_time_s": spread([r.cycle_time_s.mean for r in reports]),
             "failures": dict(failures.most_common()), "end_reasons": dict(ends.most_common()),
-            "torque_within_limits": all(r.torque_demand.within_limits for r in reports)}
+            "runs_within_torque_limits": sum(r.torque_demand.within_limits for r in reports)}
 
 
 def _pm(stat: dict, fmt: str) -> str:
@@ -89,13 +90,15 @@ def _pm(stat: dict, fmt: str) -> str:
 
 
 def table(results: dict[str, dict]) -> str:
-    lines = ["| variant | fill | placement success | placed | cycle time [s] | ended | failures (sum over seeds) |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| variant | fill | placement success | placed | cycle time [s] | law within the torque limits | ended "
+             "| failures (sum over seeds) |",
+             "|---|---|---|---|---|---|---|---|"]
     for name, s in results.items():
         ends = ", ".join(f"{k} ×{v}" for k, v in s["end_reasons"].items())
         failures = ", ".join(f"{k} ×{v}" for k, v in s["failures"].items()) or "none"
         lines.append(f"| {name} | {_pm(s['fill'], '.3f')} | {_pm(s['placement_success'], '.3f')} | "
-                     f"{_pm(s['items_placed_robot'], '.1f')} | {_pm(s['cycle_time_s'], '.1f')} | {ends} | {failures} |")
+                     f"{_pm(s['items_placed_robot'], '.1f')} | {_pm(s['cycle_time_s'], '.1f')} | "
+                     f"{s['runs_within_torque_limits']}/{s['runs']} runs | {ends} | {failures} |")
     return "\n".join(lines)
 
 
