@@ -393,6 +393,12 @@ class BenchConfig(StrictModel):
     height_m: Positive = 0.75
     """Height of the bench top above the floor [m]."""
 
+    def holds_box(self, box: BoxConfig, center_xy: tuple[float, float]) -> bool:
+        """Whether ``box`` centred at ``center_xy`` (in R [m]) stands on the bench at any yaw."""
+        half_diag = 0.5 * math.hypot(box.inner_length_m, box.inner_width_m) + box.wall_thickness_m
+        return (abs(center_xy[0] - self.center_x_m) + half_diag <= self.size_x_m / 2
+                and abs(center_xy[1] - self.center_y_m) + half_diag <= self.size_y_m / 2)
+
 
 class BoxConfig(StrictModel):
     """The open box to fill; B is at its inner floor corner, x along the long inner side."""
@@ -519,12 +525,7 @@ class SceneConfig(StrictModel):
 
     @model_validator(mode="after")
     def _box_on_bench(self) -> SceneConfig:
-        b, box = self.bench, self.box
-        half_diag = 0.5 * math.hypot(box.inner_length_m, box.inner_width_m) + box.wall_thickness_m
-        if (
-            abs(box.center_x_m - b.center_x_m) + half_diag > b.size_x_m / 2
-            or abs(box.center_y_m - b.center_y_m) + half_diag > b.size_y_m / 2
-        ):
+        if not self.bench.holds_box(self.box, (self.box.center_x_m, self.box.center_y_m)):
             raise ValueError("box: the box does not fit on the bench at this pose")
         return self
 

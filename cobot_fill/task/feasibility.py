@@ -153,10 +153,7 @@ def _human_problems(config: ScenarioConfig, camera: CameraModel) -> list[str]:
                                 f"({box.inner_length_m} x {box.inner_width_m} m, in B)")
         if action.action == "move_box" and action.to_xy_m is not None:
             yaw = box.yaw_rad if action.to_yaw_rad is None else action.to_yaw_rad
-            bench = config.scene.bench
-            half_diag = 0.5 * math.hypot(box.inner_length_m, box.inner_width_m) + box.wall_thickness_m
-            if (abs(action.to_xy_m[0] - bench.center_x_m) + half_diag > bench.size_x_m / 2
-                    or abs(action.to_xy_m[1] - bench.center_y_m) + half_diag > bench.size_y_m / 2):
+            if not config.scene.bench.holds_box(box, action.to_xy_m):
                 problems.append(f"{key}.to_xy_m: the moved box would not fit on the bench")
             problems += _box_problems(config, f"{key}.to_xy_m", action.to_xy_m, yaw, camera)
         if action.action == "reach_to_robot" and action.robot_body not in bodies:
