@@ -46,6 +46,7 @@ def valid_report() -> dict:
             "human_contact_within_limit": True, "human_events": [], "pauses": {"count": 0, "paused_motion_s": 0.0,
                                                                                "monitor_frames": 0},
             "reflexes": [], "reorganized_xy_m": [], "fsm_time_s": {}, "torque_demand": demand, "camera_renders": 0,
+            "perception_errors": [],
             "config": json.loads(parse_scenario({}).model_dump_json())}
 
 

@@ -121,6 +121,27 @@ class PlanningConfig(StrictModel):
     keeps the first projection (about 7 N each on a diagonal)."""
 
 
+class PerceptionErrorConfig(StrictModel):
+    """Errors injected into what perception reports, to measure how the method copes with it (default:
+    none; ``docs/perception.md``). Each is drawn once per iteration (a pick-and-place cycle) from a
+    generator seeded by the scenario's seed, apart from the camera's noise, and holds for the whole
+    iteration, as a wrong estimate would."""
+
+    box_xy_std_m: NonNegative = 0.0
+    """Standard deviation of the detected box pose's offset along each of R's x and y [m]."""
+    box_yaw_std_rad: NonNegative = 0.0
+    """Standard deviation of the detected box yaw's offset, about the box's centre [rad]."""
+    grid_flip_fraction: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 0.0
+    """Share of the occupancy grid's cells whose belief the strategy sees flipped (p -> 1 - p)."""
+    marker_xy_std_m: NonNegative = 0.0
+    """Standard deviation of the pick pose's offset from the marker along each of R's x and y [m]."""
+
+    @property
+    def enabled(self) -> bool:
+        return any(v > 0 for v in (self.box_xy_std_m, self.box_yaw_std_rad, self.grid_flip_fraction,
+                                   self.marker_xy_std_m))
+
+
 class PerceptionConfig(StrictModel):
     """Perception from the top-down camera (paper 3.1)."""
 
@@ -137,6 +158,8 @@ class PerceptionConfig(StrictModel):
     4 frames."""
     marker_refine_with_depth: bool = True
     """Refine the ArUco pose with the depth over the marker (distance and normal)."""
+    error: PerceptionErrorConfig = PerceptionErrorConfig()
+    """Injected errors (default none): :class:`PerceptionErrorConfig`."""
 
 
 class GripperConfig(StrictModel):
@@ -164,6 +187,11 @@ class StrategyConfig(StrictModel):
     """``scan``: the paper's first empty subgrid; ``contact``: the most enclosed empty subgrid."""
     start_offset_m: Positive | None = None
     """Start further than one subgrid from the goal, up to this distance, when space allows [m]."""
+    method: Literal["place_and_slide", "peg_in_hole"] = "place_and_slide"
+    """``place_and_slide``: the paper's method, put down at a free start and slide along u to the goal;
+    ``peg_in_hole``: the baseline it argues against, lowered straight down at the goal (start = goal)
+    with the same contact detection and released where it stopped, a jam (contact above the floor)
+    included."""
 
 
 class SafetyConfig(StrictModel):

@@ -14,6 +14,7 @@ from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.perception.aruco import ArucoLocalizer, MarkerDetection, pick_in_marker_from_offset
 from cobot_fill.perception.box_detection import BoxDetection, BoxDetector
 from cobot_fill.perception.camera import RGBDFrame
+from cobot_fill.perception.error_injection import InjectedError, PerceptionErrors
 from cobot_fill.perception.items import CircleDetector, DetectedItem
 from cobot_fill.perception.occupancy import GridUpdate, OccupancyGrid
 
@@ -21,7 +22,8 @@ from cobot_fill.perception.occupancy import GridUpdate, OccupancyGrid
 class Perception:
     """Conveyor localization, box detection, the occupancy grid and item detection, from config."""
 
-    def __init__(self, config: ScenarioConfig) -> None:
+    def __init__(self, config: ScenarioConfig, *, seed: int | None = None) -> None:
+        """``seed`` (default: the scenario's) seeds the injected errors (``perception.error``)."""
         scene, p = config.scene, config.perception
         conveyor, box, items = scene.conveyor, scene.box, scene.items
         self.aruco = ArucoLocalizer(dictionary=conveyor.marker_dictionary, marker_id=conveyor.marker_id,
@@ -38,23 +40,48 @@ class Perception:
                                             inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m)
         self.frames_per_request = p.grid_frames
         self.last_box: BoxDetection | None = None
+        """The last box detection as measured (without injected errors): it breaks the next one's symmetry."""
+        self.errors = (PerceptionErrors(p.error, config.seed if seed is None else seed, self.grid.shape)
+                       if p.error.enabled else None)
+        self._measured: dict[int, tuple[BoxDetection, BoxDetection]] = {}  # id(acting) -> (acting, measured)
+
+    def begin_iteration(self) -> InjectedError | None:
+        """A new pick-and-place cycle: draw its injected errors (None when none are configured)."""
+        if self.errors is None:
+            return None
+        self._measured.clear()
+        return self.errors.begin_iteration()
 
     def locate_conveyor(self, frame: RGBDFrame) -> MarkerDetection | None:
-        return self.aruco.detect(frame)
+        detection = self.aruco.detect(frame)
+        return detection if detection is None or self.errors is None else self.errors.marker(detection)
 
     def detect_box(self, frame: RGBDFrame) -> BoxDetection | None:
         """The box, its corner kept stable across calls (the previous detection breaks the symmetry)."""
         detection = self.box_detector.detect(frame, previous=self.last_box)
-        if detection is not None:
-            self.last_box = detection
-        return detection
+        if detection is None:
+            return None
+        self.last_box = detection
+        if self.errors is None:
+            return detection
+        acting = self.errors.box(detection)
+        self._measured[id(acting)] = (acting, detection)  # the pair keeps the id valid
+        return acting
+
+    def _as_measured(self, box: BoxDetection) -> BoxDetection:
+        """The measured detection behind ``box`` (itself when no error was injected into it): the grid and
+        the items in the box are seen in the box as measured, so only where the robot acts is off."""
+        acting, measured = self._measured.get(id(box), (None, None))
+        return measured if acting is box else box
 
     def update_grid(self, frames: Sequence[RGBDFrame], box: BoxDetection) -> GridUpdate:
-        return self.grid.update(frames, box.box_in_robot)
+        return self.grid.update(frames, self._as_measured(box).box_in_robot)
 
     def detect_items(self, frame: RGBDFrame, box: BoxDetection) -> list[DetectedItem]:
-        return self.item_detector.detect(frame, box.box_in_robot)
+        return self.item_detector.detect(frame, self._as_measured(box).box_in_robot)
 
     @property
     def probabilities(self) -> np.ndarray:
-        return self.grid.probabilities
+        """The grid's belief as the strategy sees it (flipped cells included, ``perception.error``)."""
+        p = self.grid.probabilities
+        return p if self.errors is None else self.errors.grid(p)

@@ -42,7 +42,7 @@ class BoxFillingTask:
         self.config = check_scenario(config)
         self.runner = runner if runner is not None else CellRunner(config, seed=seed)
         self.world = self.runner.world
-        self.perception = Perception(config)
+        self.perception = Perception(config, seed=seed)
         self.record = TaskRecord()
         self.reorganizing = config.task.mode == "reorganize"
         initial = "pick_from_box" if self.reorganizing else "pick_from_conveyor"
@@ -56,6 +56,7 @@ class BoxFillingTask:
         self._full_since: float | None = None
         self._static_since: float | None = None
         self._placing = False
+        self._jam = ""  # peg-in-hole: why the item stood above the floor when it was let go ('' if it did not)
         self._last_box = None  # the last box seen from the observe position: it chooses where the arm waits
         self.runner.tick_hooks.append(self._watch)
         self.monitor: PresenceMonitor | None = None
@@ -194,6 +195,7 @@ class BoxFillingTask:
             self.no_more_items()
             return
         self.record.iterations.append(Iteration(self.now))
+        self.perception.begin_iteration()
         detection = self._perceive(self.perception.locate_conveyor, self._frame())
         if detection is None:
             self.record.iterations.pop()
@@ -254,15 +256,21 @@ class BoxFillingTask:
         tcp_above_bottom = tcp_height_above_item_bottom(items.height_m, cfg.gripper.grasp_depth_m)
         above = plan.targets.start_position + [0.0, 0.0, items.height_m + cfg.task.clearance_m + tcp_above_bottom]
         # The item must stand on the floor: contact higher up means something is under the start.
+        peg = cfg.strategy.method == "peg_in_hole"
         result = put_down(self.runner, above, plan.rotation, floor_tcp_z=box.box_in_robot[2, 3] + tcp_above_bottom,
                           max_travel_m=items.height_m + cfg.task.clearance_m + 0.05, holding=self._holding,
                           box_rotation=box.box_in_robot[:3, :3], step_m=cfg.task.start_search_step_m,
-                          tries=cfg.task.start_search_tries if cfg.additions.feel_for_floor else 0)
+                          tries=cfg.task.start_search_tries if cfg.additions.feel_for_floor and not peg else 0)
         self.record.transitions += [(time_s, self.state, note) for time_s, note in result.notes]
         if result.cause == "item lost":
             self._item_lost()
             return
-        if not result.ok:
+        self._jam = ""
+        if peg and result.cause == "start pose blocked":
+            # Peg-in-hole has no free start to fall back on: it lets go where the item stopped.
+            self._fail("jam")
+            self._jam = "jam: " + (result.notes[-1][1] if result.notes else "the item stopped above the floor")
+        elif not result.ok:
             self._go_up()
             if result.cause == "start pose blocked":
                 self._start_blocked(plan)
@@ -344,6 +352,7 @@ class BoxFillingTask:
         self._placing = False
         if not result.ok:
             self._fail(result.cause)
+        jammed, self._jam = self._jam, ""
         iteration = self.record.iterations[-1]
         release_tcp = release[0] if release else None
         if release_tcp is not None:
@@ -351,12 +360,12 @@ class BoxFillingTask:
             iteration.release_xy = (float(local[0]), float(local[1]))
         self._go_home()
         iteration.end_s = self.now
-        iteration.ok = result.ok
+        iteration.ok = result.ok and not jammed
         self.record.placed += 1
         if self.human is not None:
             self.human.robot_placed = self.record.placed
         self._notify(PlacedEvent(self.now, len(self.record.iterations) - 1, plan.placement, box.box_in_robot,
-                                 release_tcp, result.ok, result.cause))
+                                 release_tcp, result.ok and not jammed, jammed or result.cause, bool(jammed)))
         if self.reorganizing:
             final = iteration.release_xy if iteration.release_xy is not None else plan.placement.goal_xy
             self.record.reorganized_xy.append((float(final[0]), float(final[1])))
@@ -382,6 +391,7 @@ class BoxFillingTask:
     def _do_pick_from_box(self) -> None:
         """Look at the box, take the next item Alg. 2 would move, and pick it from the box."""
         cfg = self.config
+        self.perception.begin_iteration()
         observed = self._observe_box("retry_pick")
         if observed is None:
             return

@@ -64,6 +64,8 @@ class PlacedEvent:
     release_tcp: NDArray[np.float64] | None
     slide_ok: bool
     cause: str = ""
+    jammed: bool = False
+    """Peg-in-hole: the item stopped on something above the floor and was let go there."""
 
 
 __all__ = ["PerceptionEvent", "PlacedEvent", "PlanEvent", "ReflexEvent"]

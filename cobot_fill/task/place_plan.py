@@ -1,5 +1,6 @@
 """One placement planned from the fused occupancy grid (paper 3.2-3.3): Alg. 1 on the grid (goals given
-up count as occupied), eq. 10 into R, and what shapes the motions there — the start clearance
+up count as occupied; ``strategy.method = "peg_in_hole"`` keeps its goal and puts the start there), eq. 10
+into R, and what shapes the motions there — the start clearance
 (``additions.start_clearance``), the seat direction (``additions.seat``) and the hand's finger axis.
 Pure: grids, poses and the config in, a :class:`PlacePlan` out.
 """
@@ -57,15 +58,18 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, *, box_in_robo
                                start_offset_m=config.strategy.start_offset_m, clear_sweep=additions.clear_sweep)
     if placement is None:
         return grid, None
+    peg = config.strategy.method == "peg_in_hole"
+    if peg:  # the baseline: straight down at the goal
+        placement = replace(placement, start_cell=placement.goal_cell, start_xy=placement.goal_xy, direction=None)
     box_in_camera = np.linalg.inv(camera_in_robot) @ box_in_robot
     targets = placement_in_robot_frame(placement, box_in_camera=box_in_camera, camera_in_robot=camera_in_robot)
-    if additions.start_clearance:
+    if additions.start_clearance and not peg:
         box = config.scene.box
         shift_b = start_clearance_shift(grid, placement, res, config.task.start_clearance_m,
                                         (box.inner_length_m, box.inner_width_m))
         targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ shift_b)
     rotation = hand_rotation(box_in_robot[:2, :2] @ finger_axis_in_box(grid, res, placement))
-    seat = seat_direction_in_box(grid, placement) if additions.seat else None
+    seat = seat_direction_in_box(grid, placement) if additions.seat and not peg else None
     return grid, PlacePlan(placement, targets, rotation, seat, grid)
 
 

@@ -58,7 +58,8 @@ class PlacementResult(ReportModel):
     slide_ok: bool = Field(description="the place primitive ended in contact")
     success: bool = Field(description="slide ok, within task.placement_tolerance_m of the goal, upright, on the floor")
     failure: str | None = Field(description="the first reason it is not a success, by kind (None: a success): "
-                                            "slide failed, no item under the hand, off the goal, tilted, "
+                                            "slide failed, jam (peg-in-hole: let go on something above "
+                                            "the floor), no item under the hand, off the goal, tilted, "
                                             "not on the floor")
     cause: str = Field(description="every reason it is not a success, in words ('' when it is)")
     final_xy_m: tuple[float, float] | None = Field(description="the item's centre in B at the end of the run [m]")
@@ -102,6 +103,16 @@ class WallTimeSplit(ReportModel):
     other: float
 
 
+class InjectedErrorReport(ReportModel):
+    """The errors one iteration's perception was given on purpose (``perception.error``)."""
+
+    iteration: int = Field(description="the draw's index (one per iteration begun, retried picks included)")
+    box_dxy_m: tuple[float, float] = Field(description="offset of the detected box pose along R's x, y [m]")
+    box_dyaw_rad: float = Field(description="offset of the detected box yaw, about its centre [rad]")
+    marker_dxy_m: tuple[float, float] = Field(description="offset of the pick pose along R's x, y [m]")
+    flipped_cells: int = Field(description="grid cells whose belief the strategy saw flipped")
+
+
 class RunReport(ReportModel):
     """Everything a run reports (``cobot-fill run --report``); ``docs/report.md`` explains each key."""
 
@@ -138,6 +149,8 @@ class RunReport(ReportModel):
     fsm_time_s: dict[str, float]
     torque_demand: TorqueDemandReport
     camera_renders: int
+    perception_errors: list[InjectedErrorReport] = Field(
+        description="the errors injected into perception, per iteration (empty when perception.error is off)")
     config: ScenarioConfig
 
     def summary(self) -> dict[str, object]:
@@ -217,7 +230,8 @@ class PlacementJudge:
         if item is None:
             return PlacementResult(**common, settled_xy_m=None, position_error_m=None, tilt_deg=None, on_floor=False,
                                    in_goal_footprint=False, success=False,
-                                   failure="slide failed" if not event.slide_ok else "no item under the hand",
+                                   failure=("jam" if event.jammed else "slide failed") if not event.slide_ok
+                                   else "no item under the hand",
                                    cause=event.cause or "no item under the hand at release")
         local, tilt = self._in_box(item)
         error = float(np.hypot(*(local[:2] - goal)))
@@ -225,7 +239,7 @@ class PlacementJudge:
         in_footprint = bool(np.all(np.abs(local[:2] - goal) <= half_subgrid))
         on_floor = abs(float(local[2]) - config.scene.items.height_m / 2) <= ON_FLOOR_TOLERANCE_M
         failures = [(kind, words) for kind, words, failed in (
-            ("slide failed", event.cause, not event.slide_ok),
+            ("jam" if event.jammed else "slide failed", event.cause, not event.slide_ok),
             ("off the goal", f"settled {error * 1000:.1f} mm from the goal", error > task.placement_tolerance_m),
             ("tilted", f"tilted {tilt:.1f} deg", tilt >= task.placement_max_tilt_deg),
             ("not on the floor", "not on the floor", not on_floor)) if failed]
@@ -330,7 +344,12 @@ def build_report(task) -> RunReport:
                                cleared_after_s=r.cleared_after_s) for r in record.reflexes],
         reorganized_xy_m=[(float(x), float(y)) for x, y in record.reorganized_xy],
         fsm_time_s=dict(sorted(record.state_time_s.items())),
-        torque_demand=torque_demand_report(task), camera_renders=world.camera.renders, config=config)
+        torque_demand=torque_demand_report(task), camera_renders=world.camera.renders,
+        perception_errors=[] if task.perception.errors is None else [
+            InjectedErrorReport(iteration=e.iteration, box_dxy_m=e.box_dxy_m, box_dyaw_rad=e.box_dyaw_rad,
+                                marker_dxy_m=e.marker_dxy_m, flipped_cells=e.flipped_cells)
+            for e in task.perception.errors.drawn],
+        config=config)
 
 
 def report_json_schema() -> dict:
