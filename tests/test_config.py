@@ -110,3 +110,31 @@ def test_cli_validate_fails_on_a_bad_file(tmp_path, capsys):
     assert main(["validate", str(bad)]) == 2
     assert "task.max_retries" in capsys.readouterr().err
     assert main(["validate", str(tmp_path / "missing.toml")]) != 0
+
+
+def test_a_scenario_includes_others_in_order_and_its_own_keys_win(tmp_path):
+    (tmp_path / "base.toml").write_text('name = "base"\n[controller]\nk_low_n_per_m = 150.0\ndamping_ratio = 0.9\n')
+    (tmp_path / "tuned.toml").write_text("[controller]\nk_low_n_per_m = 250.0\n")
+    (tmp_path / "s.toml").write_text('include = ["base.toml", "tuned.toml"]\nseed = 4\n[controller]\n'
+                                     'k_high_n_per_m = 1300.0\n')
+    config = load_scenario(tmp_path / "s.toml")
+    assert (config.name, config.seed) == ("base", 4)
+    assert config.controller.k_low_n_per_m == 250.0  # the later include wins over the earlier
+    assert config.controller.damping_ratio == 0.9 and config.controller.k_high_n_per_m == 1300.0
+    assert load_scenario(tmp_path / "s.toml", ["controller.k_low_n_per_m=99"]).controller.k_low_n_per_m == 99
+
+
+@pytest.mark.parametrize("text, message", [
+    ('include = "base.toml"\n', "include: expected a list of file names"),
+    ('include = ["missing.toml"]\n', "include missing.toml"),
+    ('include = ["s.toml"]\n', "includes itself"),
+    ('include = ["loop.toml"]\n', "includes itself"),
+    ('include = ["bad.toml"]\n', "controller.k_low_n_per_m"),
+])
+def test_bad_includes_name_the_file_and_the_reason(tmp_path, text, message):
+    (tmp_path / "loop.toml").write_text('include = ["s.toml"]\n')
+    (tmp_path / "bad.toml").write_text("[controller]\nk_low_n_per_m = -1.0\n")
+    (tmp_path / "s.toml").write_text(text)
+    with pytest.raises(ConfigError) as error:
+        load_scenario(tmp_path / "s.toml")
+    assert str(error.value).startswith(str(tmp_path / "s.toml")) and message in str(error.value)

@@ -73,23 +73,55 @@ def _deep_copy(data: Mapping[str, Any]) -> dict[str, Any]:
     return {k: _deep_copy(v) if isinstance(v, Mapping) else v for k, v in data.items()}
 
 
+def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``over`` laid on it, tables merged key by key (a copy)."""
+    result = _deep_copy(base)
+    for key, value in over.items():
+        if isinstance(value, Mapping) and isinstance(result.get(key), dict):
+            result[key] = _merge(result[key], value)
+        else:
+            result[key] = _deep_copy(value) if isinstance(value, Mapping) else value
+    return result
+
+
+def _read_toml(path: Path, chain: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """A scenario file's data with its ``include`` list resolved: each included file (relative to this
+    one) laid on the previous ones in order, then this file's own keys on top."""
+    try:
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: scenario file not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a folder, not a scenario file") from None
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot be read ({error.strerror or error})") from None
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{path}: not a text file (not UTF-8 at byte {error.start})") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{path}: not valid TOML: {error}") from None
+    includes = data.pop("include", [])
+    if not isinstance(includes, list) or not all(isinstance(i, str) and i for i in includes):
+        raise ConfigError(f"{path}: include: expected a list of file names, e.g. include = [\"base.toml\"]")
+    merged: dict[str, Any] = {}
+    for name in includes:
+        included = (path.parent / name).resolve()
+        if included in chain or included == path.resolve():
+            raise ConfigError(f"{path}: include: {name} includes itself (through {included.name})")
+        try:
+            merged = _merge(merged, _read_toml(included, (*chain, path.resolve())))
+        except ConfigError as error:
+            raise ConfigError(f"{path}: include {name}: {error}") from None
+    return _merge(merged, data)
+
+
 def load_scenario(path: str | Path | None = None, overrides: Iterable[str] = ()) -> ScenarioConfig:
-    """Load a scenario TOML file (``None``: all defaults), apply overrides, validate."""
+    """Load a scenario TOML file (``None``: all defaults), apply overrides, validate. A file may start
+    from others: ``include = ["base.toml", "tuned.toml"]`` (relative to it) lays each on the previous
+    ones, then the file's own keys on top."""
     data: dict[str, Any] = {}
     if path is not None:
         path = Path(path)
-        try:
-            data = tomllib.loads(path.read_bytes().decode("utf-8"))
-        except FileNotFoundError:
-            raise ConfigError(f"{path}: scenario file not found") from None
-        except IsADirectoryError:
-            raise ConfigError(f"{path}: is a folder, not a scenario file") from None
-        except OSError as error:
-            raise ConfigError(f"{path}: cannot be read ({error.strerror or error})") from None
-        except UnicodeDecodeError as error:
-            raise ConfigError(f"{path}: not a text file (not UTF-8 at byte {error.start})") from None
-        except tomllib.TOMLDecodeError as error:
-            raise ConfigError(f"{path}: not valid TOML: {error}") from None
+        data = _read_toml(path)
         try:
             return parse_scenario(apply_overrides(data, overrides))
         except ConfigError as error:
