@@ -1,4 +1,6 @@
-"""Command line: ``cobot-fill run SCENARIO.toml``, ``cobot-fill validate SCENARIO.toml``, ``cobot-fill demo``.
+"""Command line: ``cobot-fill run SCENARIO.toml``, ``cobot-fill validate SCENARIO.toml``, ``cobot-fill demo``,
+and, with the ``sweep`` extra, ``cobot-fill sweep SCENARIO.toml`` and ``cobot-fill tune SCENARIO.toml``
+(``docs/experiments.md``).
 
 Every failure is one line on stderr that names the file, key or action and the reason, with exit code 2
 for what is wrong before anything is simulated (arguments, the scenario, output paths) and 3 for a run
@@ -155,10 +157,89 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_int(name: str):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{name} must be at least 1, got {text!r}")
+        return value
+
+    return parse
+
+
+def _out_dir(text: str) -> Path:
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"--out {text}: is a file, not a folder")
+    if not path.parent.is_dir():
+        raise ConfigError(f"--out {text}: the folder {path.parent} does not exist")
+    return path
+
+
+def _sweep_errors(call):
+    """Run ``call``; a SweepError becomes a usage error (exit 2), an interrupted sweep exit 3."""
+    from cobot_fill.experiments.sweep import SweepError
+
+    try:
+        return call()
+    except SweepError as error:
+        raise UsageError(f"cobot-fill: {error}") from None
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from cobot_fill.experiments.sweep import parse_seeds, parse_vary, sweep
+
+    out = _out_dir(args.out)
+    _load(args, feasible=True)  # the base scenario first: its errors name the file
+
+    def call():
+        records = sweep(args.scenario, seeds=parse_seeds(args.seeds), vary=[parse_vary(v) for v in args.vary],
+                        base_overrides=args.overrides, workers=args.workers, out=out, address=args.address,
+                        max_sim_s=args.max_sim_s, quiet=args.quiet, retry_failed=args.retry_failed)
+        failed = sum(not r.ok for r in records)
+        print(f"{len(records)} runs ({failed} failed) in {out / 'runs.jsonl'}; {out / 'summary.csv'}")
+        return 0
+
+    return _sweep_errors(call)
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from cobot_fill.experiments.sweep import parse_seeds
+    from cobot_fill.experiments.tune import parse_param, tune
+
+    out = _out_dir(args.out)
+    _load(args, feasible=True)
+
+    def call():
+        result = tune(args.scenario, params=[parse_param(p) for p in args.param], trials=args.trials,
+                      seeds=parse_seeds(args.seeds), objective=args.objective, base_overrides=args.overrides,
+                      workers=args.workers, out=out, address=args.address, max_sim_s=args.max_sim_s,
+                      quiet=args.quiet)
+        print(result.text())
+        return 0
+
+    return _sweep_errors(call)
+
+
 def _cmd_validate(args: argparse.Namespace) -> int:
     config = _load(args, feasible=True)
     print(f"{args.scenario}: valid (scenario {config.name!r}, seed {config.seed})")
     return 0
+
+
+def _add_experiment_arguments(parser: argparse.ArgumentParser, *, out: str) -> None:
+    parser.add_argument("--seeds", default="0:1", metavar="A:B", help="seeds A to B-1 of each variant (default 0:1)")
+    parser.add_argument("--workers", type=_positive_int("--workers"), default=1,
+                        help="runs at a time (default 1; one CPU each)")
+    parser.add_argument("--out", required=True, metavar="DIR", help=out)
+    parser.add_argument("--address", default=None, metavar="ADDR",
+                        help="an existing Ray cluster (default: start a local Ray with --workers CPUs)")
+    parser.add_argument("--max-sim-s", type=_positive("--max-sim-s"), default=3600.0,
+                        help="sim time limit per run [s]")
+    parser.add_argument("--quiet", action="store_true", help="no progress display")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -180,6 +261,23 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--rrd", metavar="OUT.rrd", help="record the run for the rerun viewer (rerun OUT.rrd)")
     run.add_argument("--spawn", action="store_true", help="stream the run to a rerun viewer started for it")
     run.set_defaults(func=_cmd_run)
+    sweep = sub.add_parser("sweep", help="many runs on Ray: the product of --vary values and seeds (sweep extra)")
+    _add_config_arguments(sweep, scenario_required=True)
+    _add_experiment_arguments(sweep, out="the sweep's folder: runs.jsonl, summary.csv, summary.png")
+    sweep.add_argument("--vary", action="append", default=[], metavar="KEY=V1,V2,...",
+                       help="values of a config key to run (repeatable: the cartesian product)")
+    sweep.add_argument("--retry-failed", action="store_true", help="run the failed runs of the folder again")
+    sweep.set_defaults(func=_cmd_sweep)
+    tune = sub.add_parser("tune", help="tune config keys with optuna, trials evaluated on Ray (sweep extra)")
+    _add_config_arguments(tune, scenario_required=True)
+    _add_experiment_arguments(tune, out="the study's folder: study.db, runs.jsonl, best.toml, trials.png")
+    tune.add_argument("--param", action="append", default=[], required=True, metavar="KEY=LOW:HIGH[:log]",
+                      help="a float key to tune in [LOW, HIGH] (log: sampled on a log scale; repeatable)")
+    tune.add_argument("--trials", type=_positive_int("--trials"), default=20, help="trials in all (default 20)")
+    tune.add_argument("--objective", default="default",
+                      help="default (placement success, then peak place force, then cycle time), "
+                           "success, fill, force or cycle")
+    tune.set_defaults(func=_cmd_tune)
     validate = sub.add_parser("validate", help="check a scenario file without running it")
     _add_config_arguments(validate, scenario_required=True)
     validate.set_defaults(func=_cmd_validate)
