@@ -131,5 +131,10 @@ def test_peg_in_hole_plans_straight_down_at_the_goal(config):
     assert peg.placement.goal_cell == slide.placement.goal_cell
     assert peg.placement.start_cell == peg.placement.goal_cell and peg.placement.direction is None
     assert peg.targets.direction is None and peg.seat_b is None
-    np.testing.assert_allclose(peg.targets.start_position, peg.targets.goal_position)  # no clearance shift
     np.testing.assert_allclose(peg.targets.goal_position, slide.targets.goal_position)
+    # The put-down point is the goal, kept the start clearance (4 mm) off the corner walls, diagonally.
+    shift = peg.targets.start_position - peg.targets.goal_position
+    np.testing.assert_allclose(shift, [0.004 / np.sqrt(2), 0.004 / np.sqrt(2), 0.0], atol=1e-9)
+    bare = parse_scenario({"strategy": {"method": "peg_in_hole"}, "additions": {"start_clearance": False}})
+    _, bare_peg = plan_place(grid, bare, box_in_robot=box, camera_in_robot=camera)
+    np.testing.assert_allclose(bare_peg.targets.start_position, bare_peg.targets.goal_position)

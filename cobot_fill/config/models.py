@@ -189,9 +189,9 @@ class StrategyConfig(StrictModel):
     """Start further than one subgrid from the goal, up to this distance, when space allows [m]."""
     method: Literal["place_and_slide", "peg_in_hole"] = "place_and_slide"
     """``place_and_slide``: the paper's method, put down at a free start and slide along u to the goal;
-    ``peg_in_hole``: the baseline it argues against, lowered straight down at the goal (start = goal)
-    with the same contact detection and released where it stopped, a jam (contact above the floor)
-    included."""
+    ``peg_in_hole``: the baseline it argues against, lowered straight down at the goal (start = goal,
+    kept ``task.start_clearance_m`` off the occupied sides when ``additions.start_clearance`` is on) with
+    the same contact detection and released where it stopped, a jam (contact above the floor) included."""
 
 
 class SafetyConfig(StrictModel):

@@ -12,11 +12,12 @@ Simulator ground truth only judges the outcome; the robot acts on its controller
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from cobot_fill.config import parse_scenario
+from cobot_fill.config import apply_overrides, parse_scenario
 from cobot_fill.task import CellRunner
 from cobot_fill.task.primitives import lower_to_surface, move_to, pick, slide_and_release, tcp_height_above_item_bottom
 
@@ -41,17 +42,21 @@ class TrialResult:
     cause: str = ""
 
 
-def run_trial(mode: str, seed: int, *, misalignment_m: float | None = None) -> TrialResult:
-    """One insertion in stiffness ``mode``; the misalignment comes from ``seed`` unless given."""
+def run_trial(mode: str, seed: int, *, misalignment_m: float | None = None,
+              overrides: Sequence[str] = ()) -> TrialResult:
+    """One insertion in stiffness ``mode``; the misalignment comes from ``seed`` unless given;
+    ``overrides`` (``key=value``) change the controller's other keys (e.g. its k_low)."""
     rng = np.random.default_rng(seed)
     misalignment = float(rng.uniform(0.0, MAX_MISALIGNMENT_M)) if misalignment_m is None else misalignment_m
     d = 0.06
-    config = parse_scenario({
+    config = parse_scenario(apply_overrides({
         "seed": seed,
         "controller": {"stiffness_mode": mode},
         "scene": {"items": {"count": 5, "diameter_m": d},
                   "box": {"inner_length_m": 5 * d + SLOT_CLEARANCE_M, "inner_width_m": 0.24}},
-    })
+    }, overrides))
+    if config.controller.stiffness_mode != mode or config.seed != seed:
+        raise ValueError("overrides: give the mode and the seed as arguments, not as overrides")
     runner = CellRunner(config, seed=seed)
     world = runner.world
     world.conveyor.enabled = False  # the scene is arranged by hand
@@ -89,6 +94,21 @@ def _result(mode, seed, misalignment, world, slot_center_x, d, outcome, axes, tr
     gap = float(item_b[1] - d / 2)
     success = abs(x_offset) <= 0.005 and abs(gap) <= 0.002 and not cause
     return TrialResult(mode, seed, misalignment, success, x_offset, gap, outcome, tuple(axes), float(travel), cause)
+
+
+def trial_summary(overrides: Sequence[str]) -> dict:
+    """A sweep's run (:mod:`cobot_fill.experiments.sweep`): the trial of the mode and seed in
+    ``overrides`` (``controller.stiffness_mode=...``, ``seed=...``; the rest passed on), as a dict."""
+    rest, mode, seed = [], "adaptive", 0
+    for override in overrides:
+        key, _, value = override.partition("=")
+        if key == "controller.stiffness_mode":
+            mode = value
+        elif key == "seed":
+            seed = int(value)
+        else:
+            rest.append(override)
+    return asdict(run_trial(mode, seed, overrides=rest))
 
 
 def run_experiment(seeds, modes=("adaptive", "stiff", "compliant")) -> dict:

@@ -63,7 +63,7 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, *, box_in_robo
         placement = replace(placement, start_cell=placement.goal_cell, start_xy=placement.goal_xy, direction=None)
     box_in_camera = np.linalg.inv(camera_in_robot) @ box_in_robot
     targets = placement_in_robot_frame(placement, box_in_camera=box_in_camera, camera_in_robot=camera_in_robot)
-    if additions.start_clearance and not peg:
+    if additions.start_clearance:  # peg-in-hole too: its put-down point keeps the same margin
         box = config.scene.box
         shift_b = start_clearance_shift(grid, placement, res, config.task.start_clearance_m,
                                         (box.inner_length_m, box.inner_width_m))
