@@ -458,12 +458,15 @@ def write_summary_png(rows: Sequence[dict[str, Any]], path: Path, *, metric: str
     names = [r["variant"] for r in rows]
     means = [r.get(f"{metric}_mean") for r in rows]
     stds = [r.get(f"{metric}_std") or 0.0 for r in rows]
-    fig, ax = plt.subplots(figsize=(max(4.0, 0.9 * len(rows) + 2), 3.6), dpi=120)
+    fig, ax = plt.subplots(figsize=(max(5.0, 0.9 * len(rows) + 2.5), 3.8), dpi=120)
     xs = range(len(rows))
     ax.errorbar(xs, [m if m is not None else math.nan for m in means], yerr=stds, fmt="o", capsize=4)
     ax.set_xticks(list(xs), names, rotation=30 if len(rows) > 3 else 0, ha="right" if len(rows) > 3 else "center",
                   fontsize=8)
-    ax.set_ylabel(f"{metric} (mean ± std over seeds)")
+    ax.set_ylabel(f"{metric}\n(mean ± std over seeds)", fontsize=8)
+    if metric.endswith("_ratio"):
+        ax.set_ylim(-0.03, 1.05)
+    ax.set_xlim(-0.5, len(rows) - 0.5)
     ax.set_title(title or f"{metric} per variant ({sum(r['runs'] for r in rows)} runs)", fontsize=9)
     ax.grid(alpha=0.3)
     fig.tight_layout()
