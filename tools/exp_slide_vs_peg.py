@@ -24,8 +24,10 @@ item jammed on a wall's rim sticks out of the box, the scene never reads static,
 Per strategy and sigma: placement success pooled over all placements of the seeds (settled within
 ``task.placement_tolerance_m`` of the goal, upright, on the floor, after a slide that met its contact;
 for peg-in-hole, after a put-down that reached the floor) with its Wilson 95 % interval, jams per
-placement, peak place force, fill, cycle time. The crossover: the sigma at which the pooled success falls
-below 90 % (linear between the measured points). ``--offsets`` adds the start-offset study (the paper's
+placement, peak place force, fill, cycle time; and the first placement's success alone (the corner: two
+walls, no neighbour, so no grid quantization against a neighbour's edge), from the runs that recorded
+each placement's outcome. The crossover: the sigma at which the success falls below 90 % (linear between
+the measured points; 0 when it is below at no error). ``--offsets`` adds the start-offset study (the paper's
 subjects started 0.05 m from the goal with eyes open, 0.16 m blindfolded): ours with
 ``strategy.start_offset_m`` in {0.10, 0.16} m at sigma 4 and 12 mm, ``--offset-seeds`` seeds each, beside
 the default (one item, 0.06 m) from the main runs.
@@ -92,8 +94,12 @@ def point(records: list[RunRecord]) -> dict:
         return sum(values) / len(values) if values else None
 
     low, high = wilson(succeeded, placements)
+    firsts = [s["placement_outcomes"][0] is None for s in done if s.get("placement_outcomes")]
+    first_low, first_high = wilson(sum(firsts), len(firsts))
     return {"runs": len(records), "failed_runs": len(records) - len(done), "placements": placements,
             "success": succeeded / placements if placements else None, "success_ci95": [low, high],
+            "first_runs": len(firsts), "first_success": sum(firsts) / len(firsts) if firsts else None,
+            "first_success_ci95": [first_low, first_high],
             "jams_per_placement": jams / placements if placements else None, "fill": mean("fill_ratio"),
             "peak_force_n": mean("peak_place_force_n"), "cycle_time_s": mean("cycle_time_mean_s")}
 
@@ -115,23 +121,26 @@ def figure(results: dict, path: Path, seeds: int) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=130)
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.0), dpi=130, sharey=True)
     labels = {"ours": "place-and-slide, ours", "paper": "place-and-slide, the paper's pipeline",
               "peg": "peg-in-hole (start = goal)"}
-    for strategy, marker in zip(STRATEGIES, "osD", strict=True):
-        rows = results[strategy]
-        xs = [r["sigma_mm"] for r in rows]
-        ys = [r["success"] for r in rows]
-        err = [[y - r["success_ci95"][0] for y, r in zip(ys, rows, strict=True)],
-               [r["success_ci95"][1] - y for y, r in zip(ys, rows, strict=True)]]
-        ax.errorbar(xs, ys, yerr=err, marker=marker, capsize=3, label=labels[strategy])
-    ax.axhline(0.9, color="grey", lw=0.8, ls="--")
-    ax.set_xlabel("box pose error sigma [mm] (per axis; yaw sigma / 0.4 m)")
-    ax.set_ylabel("placement success (pooled, Wilson 95 %)")
-    ax.set_ylim(-0.02, 1.02)
-    ax.set_title(f"6 items into the default box, {seeds} seeds per point", fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="lower left")
+    panels = (("success", f"every placement (6 items into the default box, {seeds} seeds per point)"),
+              ("first_success", "the first placement only: the corner, walls and no neighbour"))
+    for ax, (key, title) in zip(axes, panels, strict=True):
+        for k, (strategy, marker) in enumerate(zip(STRATEGIES, "osD", strict=True)):
+            rows = [r for r in results[strategy] if r[key] is not None]
+            xs = [r["sigma_mm"] + 0.15 * (k - 1) for r in rows]
+            ys = [r[key] for r in rows]
+            err = [[y - r[f"{key}_ci95"][0] for y, r in zip(ys, rows, strict=True)],
+                   [r[f"{key}_ci95"][1] - y for y, r in zip(ys, rows, strict=True)]]
+            ax.errorbar(xs, ys, yerr=err, marker=marker, capsize=3, label=labels[strategy])
+        ax.axhline(0.9, color="grey", lw=0.8, ls="--")
+        ax.set_xlabel("box pose error sigma [mm] (per axis; yaw sigma / 0.4 m)")
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("placement success (Wilson 95 % interval)")
+    axes[0].set_ylim(-0.02, 1.02)
+    axes[0].legend(fontsize=8, loc="lower left")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -142,12 +151,13 @@ def _f(value, fmt: str) -> str:
 
 
 def table(results: dict) -> str:
-    lines = ["| strategy | sigma [mm] | runs | placements | success (95 % CI) | jams / placement | fill | "
-             "peak force [N] | cycle [s] |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| strategy | sigma [mm] | runs | placements | success (95 % CI) | first placement (runs) | "
+             "jams / placement | fill | peak force [N] | cycle [s] |", "|---|---|---|---|---|---|---|---|---|---|"]
     for strategy, rows in results.items():
         for r in rows:
             lines.append(f"| {strategy} | {r['sigma_mm']:g} | {r['runs']} | {r['placements']} | "
                          f"{_f(r['success'], '.2f')} ({r['success_ci95'][0]:.2f}-{r['success_ci95'][1]:.2f}) | "
+                         f"{_f(r['first_success'], '.2f')} ({r['first_runs']}) | "
                          f"{_f(r['jams_per_placement'], '.2f')} | {_f(r['fill'], '.2f')} | "
                          f"{_f(r['peak_force_n'], '.1f')} | {_f(r['cycle_time_s'], '.1f')} |")
     return "\n".join(lines)
@@ -189,6 +199,8 @@ def main(argv: list[str] | None = None) -> int:
     results = {s: [{"sigma_mm": sigma, **point(records_of(strategy_pairs(s) + error_pairs(sigma)))}
                    for sigma in SIGMAS_MM] for s in strategies}
     crossovers = {s: crossover(SIGMAS_MM, [r["success"] for r in results[s]]) for s in strategies}
+    first_crossovers = {s: crossover(SIGMAS_MM, [r["first_success"] for r in results[s]])
+                        if any(r["first_success"] is not None for r in results[s]) else "no data" for s in strategies}
     offsets = None
     if args.offsets:
         offsets = [{"start_offset_m": 0.06, "sigma_mm": sigma, **point(records_of(strategy_pairs("ours")
@@ -202,12 +214,19 @@ def main(argv: list[str] | None = None) -> int:
         figure(results, args.figure, args.seeds)
     if args.json:
         print(json.dumps({"seeds": args.seeds, "sigmas_mm": SIGMAS_MM, "results": results,
-                          "crossover_90_mm": crossovers, "start_offsets": offsets}, indent=2))
+                          "crossover_90_mm": crossovers, "first_placement_crossover_90_mm": first_crossovers,
+                          "start_offsets": offsets}, indent=2))
         return 0
     print(f"Placement success against the box pose error, {args.seeds} seeds per point:\n")
     print(table(results))
+    def said(c):
+        if isinstance(c, str):
+            return c
+        return "not within 12 mm" if c is None else ("already at 0 mm" if c == 0 else f"{c:.1f} mm")
+
     print("\nSigma at which pooled placement success falls below 90 %: "
-          + ", ".join(f"{s}: {'not within 12 mm' if c is None else f'{c:.1f} mm'}" for s, c in crossovers.items()))
+          + ", ".join(f"{s}: {said(c)}" for s, c in crossovers.items()))
+    print("... the first placement's success: " + ", ".join(f"{s}: {said(c)}" for s, c in first_crossovers.items()))
     if offsets:
         print("\nStart offset (ours):\n\n| start offset [m] | sigma [mm] | runs | placements | success (95 % CI) | "
               "cycle [s] |\n|---|---|---|---|---|---|")

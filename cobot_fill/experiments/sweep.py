@@ -147,6 +147,8 @@ class RunSummary(BaseModel):
     wall_time_s: float
     real_time_factor: float | None
     box_error_rms_m: float | None = Field(description="RMS of the injected box offsets (None: none injected)")
+    placement_outcomes: list[str | None] | None = Field(
+        default=None, description="each placement in order: its failure kind, None for a success")
 
     @classmethod
     def of(cls, report) -> RunSummary:
@@ -162,7 +164,8 @@ class RunSummary(BaseModel):
                    failures=report.failures, cycle_time_mean_s=report.cycle_time_s.mean,
                    peak_place_force_n=report.peak_place_force_n,
                    torque_within_limits=report.torque_demand.within_limits, sim_time_s=report.sim_time_s,
-                   wall_time_s=report.wall_time_s, real_time_factor=report.real_time_factor, box_error_rms_m=rms)
+                   wall_time_s=report.wall_time_s, real_time_factor=report.real_time_factor, box_error_rms_m=rms,
+                   placement_outcomes=[p.failure for p in report.placements])
 
 
 class RunRecord(BaseModel):
