@@ -212,3 +212,13 @@ def test_ray_and_optuna_load_only_when_a_sweep_starts():
             "print(sorted(m for m in ('ray', 'optuna') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_a_run_whose_worker_died_runs_again_and_a_failed_one_only_when_asked():
+    from cobot_fill.experiments.sweep import _again
+
+    died = _record("a", ok=False).model_copy(update={"error": "worker failed: NodeDiedError: node went away"})
+    failed = _record("b", ok=False)
+    assert _again(died, retry_failed=False) and _again(died, retry_failed=True)
+    assert not _again(failed, retry_failed=False) and _again(failed, retry_failed=True)
+    assert not _again(_record("c"), retry_failed=True)

@@ -193,6 +193,11 @@ def run_scenario_summary(scenario: str | None, max_sim_s: float, overrides: Sequ
     return RunSummary.of(build_report(task)).model_dump(mode="json")
 
 
+def _short(exc: BaseException, limit: int = 300) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def _execute(fn: Callable[..., dict[str, Any]], spec: RunSpec, overrides: list[str], args: tuple) -> dict[str, Any]:
     """A run in a worker: its record, with any exception as the run's error (a run never stops a sweep)."""
     start = time.perf_counter()
@@ -293,13 +298,23 @@ class Progress:
             print(file=self.stream)
 
 
+WORKER_FAILED = "worker failed: "
+
+
+def _again(record: RunRecord, retry_failed: bool) -> bool:
+    """Whether a recorded run runs again: a failed one with ``retry_failed``; one whose worker died
+    (the node went away, the process crashed) always, since that may not have been the run's doing."""
+    return not record.ok and (retry_failed or (record.error or "").startswith(WORKER_FAILED))
+
+
 def run_specs(specs: Sequence[RunSpec], store: ResultStore, *, fn: Callable[..., dict[str, Any]], args: tuple,
               base_overrides: Sequence[str] = (), workers: int = 1, address: str | None = None,
               quiet: bool = False, retry_failed: bool = False) -> list[RunRecord]:
-    """Run every spec not already in ``store`` (a failed one again with ``retry_failed``) as Ray tasks,
+    """Run every spec not already in ``store`` (a failed one again with ``retry_failed``, one whose worker
+    died always) as Ray tasks,
     at most ``workers`` at a time, each ``fn(*args, overrides)`` in a worker; add each record to the store
     as it finishes. Returns the store's records of ``specs``, in their order."""
-    todo = [s for s in specs if s.run_id not in store or (retry_failed and not store.records[s.run_id].ok)]
+    todo = [s for s in specs if s.run_id not in store or _again(store.records[s.run_id], retry_failed)]
     progress = Progress(len(specs), len(specs) - len(todo), quiet)
     if todo:
         ray = start_ray(workers, address)
@@ -320,7 +335,8 @@ def run_specs(specs: Sequence[RunSpec], store: ResultStore, *, fn: Callable[...,
                     except Exception as exc:  # the worker itself died: recorded like a failed run
                         record = RunRecord(run_id=spec.run_id, variant=dict(spec.variant), seed=spec.seed,
                                            overrides=spec.overrides(base_overrides), ok=False,
-                                           error=f"worker failed: {type(exc).__name__}: {exc}", wall_s=0.0,
+                                           error=f"{WORKER_FAILED}{type(exc).__name__}: {_short(exc)}",
+                                           wall_s=0.0,
                                            summary=None)
                     store.add(record)
                     progress.update(record)
