@@ -47,14 +47,17 @@ def _add_config_arguments(parser: argparse.ArgumentParser, *, scenario_required:
                         help="override a config key, e.g. --set controller.damping_ratio=0.9 (repeatable)")
 
 
-def _positive(name: str):
-    def parse(text: str) -> float:
+def _positive(name: str, kind: type = float):
+    """An argparse type: a positive finite number (``kind`` int: a positive whole number)."""
+    what, positive = ("whole number", "positive whole number") if kind is int else ("number", "positive finite number")
+
+    def parse(text: str):
         try:
-            value = float(text)
+            value = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"{name} must be a {what}, got {text!r}") from None
         if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"{name} must be a positive finite number, got {text!r}")
+            raise argparse.ArgumentTypeError(f"{name} must be a {positive}, got {text!r}")
         return value
 
     return parse
@@ -157,19 +160,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive_int(name: str):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be at least 1, got {text!r}")
-        return value
-
-    return parse
-
-
 def _out_dir(text: str) -> Path:
     path = Path(text)
     if path.exists() and not path.is_dir():
@@ -232,7 +222,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 def _add_experiment_arguments(parser: argparse.ArgumentParser, *, out: str) -> None:
     parser.add_argument("--seeds", default="0:1", metavar="A:B", help="seeds A to B-1 of each variant (default 0:1)")
-    parser.add_argument("--workers", type=_positive_int("--workers"), default=1,
+    parser.add_argument("--workers", type=_positive("--workers", int), default=1,
                         help="runs at a time (default 1; one CPU each)")
     parser.add_argument("--out", required=True, metavar="DIR", help=out)
     parser.add_argument("--address", default=None, metavar="ADDR",
@@ -273,7 +263,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_experiment_arguments(tune, out="the study's folder: study.db, runs.jsonl, best.toml, trials.png")
     tune.add_argument("--param", action="append", default=[], required=True, metavar="KEY=LOW:HIGH[:log]",
                       help="a float key to tune in [LOW, HIGH] (log: sampled on a log scale; repeatable)")
-    tune.add_argument("--trials", type=_positive_int("--trials"), default=20, help="trials in all (default 20)")
+    tune.add_argument("--trials", type=_positive("--trials", int), default=20, help="trials in all (default 20)")
     tune.add_argument("--objective", default="default",
                       help="default (placement success, then peak place force, then cycle time), "
                            "success, fill, force or cycle")

@@ -1,0 +1,210 @@
+"""What a sweep runs and keeps (``docs/experiments.md``): run specs from ``--vary`` values and seeds, each
+with an id derived from its variant and seed; the summary a scenario run gives back; and ``runs.jsonl``,
+the store of records that a killed writer cannot tear. No Ray here (:mod:`cobot_fill.experiments.sweep`
+runs them).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import statistics
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class SweepError(Exception):
+    """A sweep cannot start or go on (bad arguments, a folder holding another sweep, Ray missing)."""
+
+
+
+# ----- what a sweep runs -----
+
+def parse_seeds(text: str) -> range:
+    """``A:B`` -> seeds A, A+1, ..., B-1 (``N`` alone: 0..N-1)."""
+    first, sep, last = text.partition(":")
+    try:
+        start, stop = (int(first), int(last)) if sep else (0, int(first))
+    except ValueError:
+        raise SweepError(f"--seeds {text!r}: expected A:B (seeds A to B-1), e.g. 0:4") from None
+    if start < 0 or stop <= start:
+        raise SweepError(f"--seeds {text!r}: expected 0 <= A < B")
+    return range(start, stop)
+
+
+def _split_top_level(text: str) -> list[str]:
+    """Split on commas outside brackets and quotes (``[1, 2],[3, 4]`` is two values)."""
+    parts, depth, quote, current = [], 0, "", []
+    for char in text:
+        if quote:
+            quote = "" if char == quote else quote
+        elif char in "\"'":
+            quote = char
+        elif char in "[{":
+            depth += 1
+        elif char in "]}":
+            depth -= 1
+        elif char == "," and depth == 0:
+            parts.append("".join(current).strip())
+            current = []
+            continue
+        current.append(char)
+    parts.append("".join(current).strip())
+    return parts
+
+
+def parse_vary(text: str) -> tuple[str, list[str]]:
+    """``KEY=V1,V2,...`` -> (KEY, [V1, V2, ...]); values are TOML (a bare word is a string)."""
+    key, sep, values = text.partition("=")
+    key = key.strip()
+    if not sep or not key or not values.strip():
+        raise SweepError(f"--vary {text!r}: expected KEY=V1,V2,... e.g. controller.k_low_n_per_m=150,300")
+    parts = _split_top_level(values)
+    if any(not p for p in parts):
+        raise SweepError(f"--vary {text!r}: an empty value")
+    if len(set(parts)) != len(parts):
+        raise SweepError(f"--vary {text!r}: a value is given twice")
+    return key, parts
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep: its variant (the varied keys and their values, as written), seed and id."""
+
+    variant: tuple[tuple[str, str], ...]
+    seed: int
+    run_id: str = field(init=False)
+
+    def __post_init__(self) -> None:
+        key = json.dumps({"variant": [list(kv) for kv in self.variant], "seed": self.seed}, sort_keys=True)
+        object.__setattr__(self, "run_id", hashlib.sha256(key.encode()).hexdigest()[:16])
+
+    @property
+    def variant_name(self) -> str:
+        return ", ".join(f"{k}={v}" for k, v in self.variant) or "(base)"
+
+    def overrides(self, base: Sequence[str] = ()) -> list[str]:
+        """The ``--set`` overrides of this run: the base ones, the variant's, then the seed."""
+        return [*base, *(f"{k}={v}" for k, v in self.variant), f"seed={self.seed}"]
+
+
+def plan_runs(vary: Sequence[tuple[str, Sequence[str]]], seeds: Iterable[int]) -> list[RunSpec]:
+    """The cartesian product of every ``vary`` (key, values) and the seeds, seed by seed (so that a sweep
+    stopped half-way has every variant at its first seeds)."""
+    keys = [k for k, _ in vary]
+    if len(set(keys)) != len(keys):
+        raise SweepError(f"--vary names a key twice: {sorted(k for k in keys if keys.count(k) > 1)}")
+    variants: list[tuple[tuple[str, str], ...]] = [()]
+    for key, values in vary:
+        variants = [(*v, (key, value)) for v in variants for value in values]
+    return [RunSpec(variant, seed) for seed in seeds for variant in variants]  # seed by seed: a part is even
+
+
+# ----- what a run gives back -----
+
+class RunSummary(BaseModel):
+    """A scenario run's headline figures, from its :class:`~cobot_fill.task.report.RunReport`."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    scenario: str
+    end_reason: str
+    fill_ratio: float
+    items_placed_robot: int
+    items_in_box: int
+    capacity: int
+    placements: int
+    placement_success: int
+    placement_success_ratio: float | None
+    jams: int = Field(description="placements let go on something above the floor (peg-in-hole)")
+    placement_failures: dict[str, int]
+    failures: dict[str, int]
+    cycle_time_mean_s: float | None
+    peak_place_force_n: float
+    torque_within_limits: bool
+    sim_time_s: float
+    wall_time_s: float
+    real_time_factor: float | None
+    box_error_rms_m: float | None = Field(description="RMS of the injected box offsets (None: none injected)")
+    placement_outcomes: list[str | None] | None = Field(
+        default=None, description="each placement in order: its failure kind, None for a success")
+
+    @classmethod
+    def of(cls, report) -> RunSummary:
+        drawn = report.perception_errors
+        rms = (math.sqrt(statistics.fmean(e.box_dxy_m[0] ** 2 + e.box_dxy_m[1] ** 2 for e in drawn))
+               if drawn else None)
+        return cls(scenario=report.scenario, end_reason=report.end_reason, fill_ratio=report.fill_ratio,
+                   items_placed_robot=report.items_placed_robot, items_in_box=report.items_in_box,
+                   capacity=report.capacity, placements=len(report.placements),
+                   placement_success=report.placement_success,
+                   placement_success_ratio=report.placement_success_ratio,
+                   jams=report.placement_failures.get("jam", 0), placement_failures=report.placement_failures,
+                   failures=report.failures, cycle_time_mean_s=report.cycle_time_s.mean,
+                   peak_place_force_n=report.peak_place_force_n,
+                   torque_within_limits=report.torque_demand.within_limits, sim_time_s=report.sim_time_s,
+                   wall_time_s=report.wall_time_s, real_time_factor=report.real_time_factor, box_error_rms_m=rms,
+                   placement_outcomes=[p.failure for p in report.placements])
+
+
+class RunRecord(BaseModel):
+    """One line of ``runs.jsonl``."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    run_id: str
+    variant: dict[str, str] = Field(description="the varied keys and their values, as given to --vary")
+    seed: int
+    overrides: list[str] = Field(description="every override of the run (--set, --vary, the seed)")
+    ok: bool
+    error: str | None = Field(description="why the run failed (None: it finished)")
+    wall_s: float = Field(description="the run's wall time in its worker [s]")
+    summary: dict[str, Any] | None = Field(description="the run's figures (RunSummary for a scenario run)")
+
+
+# ----- where results go -----
+
+class ResultStore:
+    """``runs.jsonl``: read tolerantly, written atomically (a whole new file renamed over the old)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.records: dict[str, RunRecord] = {}
+        self.dropped = 0
+        """Lines of the file as found that were not whole records (a partial line from an older writer)."""
+        if self.path.exists():
+            for line in self.path.read_text().splitlines():
+                try:
+                    record = RunRecord.model_validate_json(line)
+                except ValueError:
+                    self.dropped += int(bool(line.strip()))
+                    continue
+                self.records[record.run_id] = record
+            if self.dropped:
+                self._write()
+
+    def __contains__(self, run_id: str) -> bool:
+        return run_id in self.records
+
+    def add(self, record: RunRecord) -> None:
+        self.records[record.run_id] = record
+        self._write()
+
+    def _write(self) -> None:
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with tmp.open("w") as f:
+            for record in self.records.values():
+                f.write(record.model_dump_json() + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, self.path)
+
+
+__all__ = ["ResultStore", "RunRecord", "RunSpec", "RunSummary", "SweepError", "parse_seeds", "parse_vary",
+           "plan_runs"]
