@@ -68,15 +68,21 @@ def test_two_items_are_picked_from_the_conveyor_and_placed_in_the_box(two_item_r
 
 
 def test_same_seed_same_report():
+    # With injected perception errors too: they are seeded like the rest.
+    errors = {"box_xy_std_m": 0.002, "box_yaw_std_rad": 0.005, "marker_xy_std_m": 0.001}
+
     def run():
-        task = BoxFillingTask(small_scene(scene={"items": {"count": 1}}))
+        task = BoxFillingTask(small_scene(scene={"items": {"count": 1}}, perception={"error": errors}))
         task.run(max_sim_s=100.0)
         result = build_report(task).model_dump(mode="json")
         for key in ("wall_time_s", "real_time_factor", "wall_time_split_s"):
             result.pop(key)
         return result
 
-    assert run() == run()
+    first = run()
+    assert first == run()
+    drawn = first["perception_errors"]
+    assert len(drawn) >= 1 and all(e["box_dxy_m"] != [0.0, 0.0] and e["marker_dxy_m"] != [0.0, 0.0] for e in drawn)
 
 
 def test_hidden_marker_gives_bounded_retries_and_a_recorded_failure():
