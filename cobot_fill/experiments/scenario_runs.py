@@ -78,8 +78,11 @@ class RunOutcome:
 
 def run_scenario(config: ScenarioConfig, *, max_sim_s: float = 3600.0) -> RunOutcome:
     task = BoxFillingTask(config)
-    task.run(max_sim_s=max_sim_s)
-    return RunOutcome(build_report(task))
+    try:
+        task.run(max_sim_s=max_sim_s)
+        return RunOutcome(build_report(task))
+    finally:
+        task.world.close()
 
 
 __all__ = ["RunOutcome", "run_scenario", "with_random_box_pose"]

@@ -44,8 +44,11 @@ def run_scenario_summary(scenario: str | None, max_sim_s: float, overrides: Sequ
     from cobot_fill.task.report import build_report
 
     task = BoxFillingTask(load_scenario(scenario, overrides))
-    task.run(max_sim_s=max_sim_s)
-    return RunSummary.of(build_report(task)).model_dump(mode="json")
+    try:
+        task.run(max_sim_s=max_sim_s)
+        return RunSummary.of(build_report(task)).model_dump(mode="json")
+    finally:
+        task.world.close()
 
 
 def _short(exc: BaseException, limit: int = 300) -> str:
@@ -135,7 +138,9 @@ def run_specs(specs: Sequence[RunSpec], store: ResultStore, *, fn: Callable[...,
     progress = Progress(len(specs), len(specs) - len(todo), quiet)
     if todo:
         ray = start_ray(workers, address)
-        remote = ray.remote(num_cpus=1, max_retries=0)(_execute)
+        # max_calls=1: every run in a fresh worker process, with its own MuJoCo and EGL context, so that
+        # nothing one run leaves in its process (a scenario run grows it by about 150 MB) reaches the next.
+        remote = ray.remote(num_cpus=1, max_retries=0, max_calls=1)(_execute)
         fn_ref = ray.put(fn)
         pending: dict[Any, RunSpec] = {}
         queue = list(todo)

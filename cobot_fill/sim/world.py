@@ -121,6 +121,11 @@ class World:
                 human.measure_contacts()
             self.camera.on_step()
 
+    def close(self) -> None:
+        """Free the camera's renderers (their GL contexts and buffers: about 90 MB a scenario run that
+        Python's collector does not give back). The world can still step; a new frame renders anew."""
+        self.camera.close()
+
     # ----- ground truth (tests and metrics only) -----
 
     def site_pose(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
