@@ -45,6 +45,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from cobot_fill.config import load_scenario  # noqa: E402
+from cobot_fill.experiments.runs import pooled_placements  # noqa: E402
 from cobot_fill.experiments.sweep import RunRecord, summarize, sweep, write_summary_csv  # noqa: E402
 
 SIGMAS_MM = (0, 2, 4, 6, 8, 12)
@@ -85,8 +86,7 @@ def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
 
 def point(records: list[RunRecord]) -> dict:
     done = [r.summary for r in records if r.ok and r.summary]
-    placements = sum(s["placements"] for s in done)
-    succeeded = sum(s["placement_success"] for s in done)
+    succeeded, placements = pooled_placements(done)
     jams = sum(s["jams"] for s in done)
 
     def mean(key):

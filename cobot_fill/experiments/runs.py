@@ -153,6 +153,12 @@ class RunSummary(BaseModel):
                    placement_outcomes=[p.failure for p in report.placements])
 
 
+def pooled_placements(summaries: Iterable[dict[str, Any]]) -> tuple[int, int]:
+    """(placements that succeeded, placements) summed over run summaries: success pooled over runs."""
+    summaries = list(summaries)
+    return sum(s["placement_success"] for s in summaries), sum(s["placements"] for s in summaries)
+
+
 class RunRecord(BaseModel):
     """One line of ``runs.jsonl``."""
 
@@ -207,4 +213,4 @@ class ResultStore:
 
 
 __all__ = ["ResultStore", "RunRecord", "RunSpec", "RunSummary", "SweepError", "parse_seeds", "parse_vary",
-           "plan_runs"]
+           "plan_runs", "pooled_placements"]

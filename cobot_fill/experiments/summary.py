@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from cobot_fill.experiments.runs import RunRecord
+from cobot_fill.experiments.runs import RunRecord, pooled_placements
 
 INSTALL_HINT = "install the sweep extra: pip install \"cobot-fill[sweep]\" (in a checkout: pip install \".[sweep]\")"
 
@@ -44,10 +44,9 @@ def summarize(records: Sequence[RunRecord], metrics: Sequence[str] = SCENARIO_ME
             mean, std = _spread([s.get(metric) for s in done])
             row[f"{metric}_mean"], row[f"{metric}_std"] = mean, std
         if done and "placements" in done[0]:
-            placements = sum(s["placements"] for s in done)
+            succeeded, placements = pooled_placements(done)
             row["placements"] = placements
-            row["placement_success_pooled"] = (sum(s["placement_success"] for s in done) / placements
-                                               if placements else None)
+            row["placement_success_pooled"] = succeeded / placements if placements else None
             causes, failures = Counter(), Counter()
             for s in done:
                 causes.update(s["placement_failures"])

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from cobot_fill.config import ConfigError, load_scenario
+from cobot_fill.experiments.runs import pooled_placements
 from cobot_fill.experiments.sweep import (
     INSTALL_HINT,
     ResultStore,
@@ -71,8 +72,8 @@ def parse_param(text: str) -> Param:
 
 def score(summaries: Sequence[dict[str, Any]], objective: str) -> float:
     """The objective's value over a trial's run summaries (the module docstring)."""
-    placements = sum(s["placements"] for s in summaries)
-    success = sum(s["placement_success"] for s in summaries) / placements if placements else 0.0
+    succeeded, placements = pooled_placements(summaries)
+    success = succeeded / placements if placements else 0.0
 
     def mean(key: str) -> float:
         values = [s[key] for s in summaries if s.get(key) is not None]
