@@ -103,7 +103,7 @@ def test_a_paused_motion_comes_to_rest_and_resumes_on_its_own_time_law():
     start = runner.controller.dynamics.tcp_position.copy()
     goal = start + [0.0, -0.2, 0.0]
     pause = (0.6, 1.6)
-    runner.pause_check = lambda: pause[0] <= runner.world.time_s < pause[1]
+    runner.speed_check = lambda: 0.0 if pause[0] <= runner.world.time_s < pause[1] else 1.0
     speeds = []
 
     def tcp_speed():

@@ -44,8 +44,16 @@ def valid_report() -> dict:
                                                                               "perception", "strategy", "other")},
             "peak_place_force_n": 0.0, "peak_human_contact_force_n": None, "human_contact_ticks": 0,
             "human_contact_within_limit": True, "human_events": [], "pauses": {"count": 0, "paused_motion_s": 0.0,
+                                                                               "slowed_motion_s": 0.0,
                                                                                "monitor_frames": 0},
             "reflexes": [], "reorganized_xy_m": [], "fsm_time_s": {}, "torque_demand": demand, "camera_renders": 0,
+            "safety": {"contacts": [], "peak_transient_n": {"hand": 0.0, "forearm": 0.0},
+                       "peak_quasi_static_n": {"hand": 0.0, "forearm": 0.0},
+                       "quasi_static_limit_n": {"hand": 140.0, "forearm": 160.0}, "longest_contact_s": 0.0,
+                       "max_reflex_latency_s": None, "unanswered_contacts": 0, "stops": [],
+                       "max_stop_after_human_left_s": None, "stopped_s": 0.0, "slowed_s": 0.0,
+                       "min_separation_m": None, "reflex_torque_demand": demand, "human_withdrawals": 0,
+                       "human_gave_up": 0, "items_lost": 0, "within_limits": True},
             "perception_errors": [],
             "config": json.loads(parse_scenario({}).model_dump_json())}
 

@@ -213,6 +213,15 @@ class SafetyConfig(StrictModel):
     """Resume after the zone has been seen clear for this long [s]."""
     pause_ramp_s: Positive = 0.1
     """A paused motion slows to rest (and later back to speed) over this time [s]."""
+    ssm: bool = True
+    """Speed and separation monitoring (ISO 10218-2), with the presence monitor: the motion's speed scales
+    with the human's distance to the arm, measured in the monitor's depth frames over the whole view —
+    full speed above ``ssm_full_speed_m``, stopped below ``ssm_stop_m``, linear between."""
+    ssm_full_speed_m: Positive = 0.5
+    ssm_stop_m: Positive = 0.2
+    ssm_robot_radius_m: NonNegative = 0.07
+    """The separation is measured from the arm's surface: the distance to its skeleton (segments through
+    the joints, from the controller's model) less this radius [m]."""
     pause_timeout_s: Positive = 120.0
     """A motion paused this long without a break fails (the FSM's retries take over) [s]."""
     reflex: bool = True
@@ -227,6 +236,10 @@ class SafetyConfig(StrictModel):
     reflex_observer_gain_per_s: Positive = 400.0
     """Gain of the reflex's own momentum observer [1/s]: 2.5 ms of lag, fast enough to stop within
     10 ms (the contact-detection motions keep the smoother ``observer.gain_per_s``)."""
+    reflex_contact_margin_n: Positive = 30.0
+    """During a contact-detection motion the force along its direction is expected up to its threshold
+    plus this [N]; more, a force across it above ``reflex_force_n``, or a joint torque the TCP force does
+    not explain (a contact on another link) trips the reflex."""
     reflex_clear_s: Positive = 0.5
     """After a reflex, resume once the external force has stayed below half the thresholds this long [s]."""
     reflex_timeout_s: Positive = 30.0
@@ -235,6 +248,13 @@ class SafetyConfig(StrictModel):
     """A motion that trips the reflex this many times fails (it keeps running into something) [-]."""
     human_contact_limit_n: Positive = 140.0
     """Limit of the robot-human contact force the report checks [N] (ISO/TS 15066, quasi-static, hand)."""
+
+    @model_validator(mode="after")
+    def _ssm_band(self) -> SafetyConfig:
+        if self.ssm_stop_m >= self.ssm_full_speed_m:
+            raise ValueError(f"ssm_stop_m ({self.ssm_stop_m}) must be below ssm_full_speed_m "
+                             f"({self.ssm_full_speed_m})")
+        return self
 
 
 HumanActionKind = Literal["add_item", "remove_item", "move_item", "move_box", "reach_into_box", "reach_to_robot"]
@@ -268,7 +288,19 @@ class HumanActionConfig(StrictModel):
     push_m: NonNegative = 0.05
     """``reach_to_robot``: how far past first touch the hand pushes on [m]."""
     speed_m_per_s: Annotated[float, Field(gt=0, le=1.6, allow_inf_nan=False)] | None = None
-    """Peak hand speed of this action [m/s] (None: ``human.speed_m_per_s``)."""
+    """Peak hand speed of this action [m/s] (None: ``human.speed_m_per_s``); ``reach_to_robot``: of the
+    push (None: 0.25 m/s)."""
+    wait_for_robot: bool = True
+    """Wait (at most ``human.wait_for_robot_s``) for the robot's hand to move off where he reaches; False:
+    reach in at once, whatever the robot does (the robot then pauses for him)."""
+    near_robot: bool = False
+    """``remove_item``: take the item nearest the robot's hand (the one it may be sliding towards)."""
+    during: Literal["any", "free_motion", "contact", "slide", "paused", "hold"] = "any"
+    """Start only while the robot does this (after the other triggers): a point-to-point motion, a
+    contact-detection motion down, a slide (or its seat), a motion stopped by the monitor, holding between
+    motions — a scripted trouble's timing. The human learns it as he would by looking."""
+    during_timeout_s: Positive = 120.0
+    """... waiting for that at most this long, then starting anyway (noted in his events) [s]."""
 
     @model_validator(mode="after")
     def _needs(self) -> HumanActionConfig:
@@ -298,6 +330,17 @@ class HumanConfig(StrictModel):
     """Peak speed of the box while the human moves it [m/s] (the items in it ride along)."""
     placement_noise_m: NonNegative = 0.0005
     """Standard deviation of where the human puts an item down, per axis [m]."""
+    push_force_n: Annotated[float, Field(gt=0, le=250, allow_inf_nan=False)] = 50.0
+    """The most the human pulls his hand or forearm towards where he means it to be [N] (the weight of
+    what he carries comes on top): a person pushes with tens of newtons; he does not impose a
+    displacement."""
+    withdraw_after_s: Positive = 3.0
+    """Blocked by the robot for this long, the human withdraws his hand and tries again [s]."""
+    max_withdrawals: Annotated[int, Field(ge=0, le=10)] = 2
+    """... and after this many withdrawals in one action he gives the action up [-]."""
+    wait_for_robot_s: Positive = 20.0
+    """The longest the human waits for the robot's hand to move off where he is going, before he goes
+    there anyway (the robot then pauses for him) [s]."""
     actions: tuple[HumanActionConfig, ...] = ()
 
 

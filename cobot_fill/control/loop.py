@@ -68,12 +68,28 @@ class ControlLoop:
         """Observer's F_ext at the TCP [N, N m], Franka sign (robot on environment), in R."""
         return self.observer.external_wrench(self.dynamics)
 
-    def reflex_level(self) -> float:
-        """How close the reflex observer's estimate is to the reflex thresholds: the largest of
-        |tau_ext,i| / threshold_i and |F_ext| / threshold (1 and above: a collision). 0 when the reflex
-        is off."""
-        if self.reflex_observer is None:
+    def reflex_level(self, expected_directions: NDArray[np.float64] | None = None,
+                     expected_bound_n: float = 0.0) -> float:
+        """How close the reflex observer's estimate is to the reflex thresholds (1 and above: a collision;
+        0 when the reflex is off): the largest of |tau_ext,i| / threshold_i and |F_ext| / threshold.
+
+        A contact-detection motion expects a force: ``expected_directions`` (3 x k, unit columns in R) are
+        the directions it pushes along, each up to ``expected_bound_n``. That part of F_ext, and the joint
+        torques it explains (J_v^T f), are taken out; what is left — a force across them, a torque the TCP
+        force does not explain (a contact on another link) — is held to the thresholds as always, and the
+        force along a direction to ``expected_bound_n``."""
+        observer = self.reflex_observer
+        if observer is None:
             return 0.0
-        torque = float(np.abs(self.reflex_observer.residual * self._inverse_reflex_torque).max())
-        force = self.reflex_observer.external_wrench(self.dynamics)[:3]
-        return max(torque, math.sqrt(float(force @ force)) / self._reflex_force)
+        residual = observer.residual
+        force = observer.external_wrench(self.dynamics)[:3]
+        along_level = 0.0
+        if expected_directions is not None:
+            along = expected_directions.T @ force
+            along_level = float(along.max()) / expected_bound_n
+            expected = expected_directions @ np.clip(along, 0.0, expected_bound_n)
+            force = force - expected
+            # residual = tau_ext = -J^T F_ext: the expected force explains -J_v^T f of it.
+            residual = residual + self.dynamics.tcp_jacobian[:3].T @ expected
+        torque = float(np.abs(residual * self._inverse_reflex_torque).max())
+        return max(torque, math.sqrt(float(force @ force)) / self._reflex_force, along_level)

@@ -11,6 +11,7 @@ import json
 import math
 import os
 import statistics
+from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -134,6 +135,9 @@ class RunSummary(BaseModel):
     box_error_rms_m: float | None = Field(description="RMS of the injected box offsets (None: none injected)")
     placement_outcomes: list[str | None] | None = Field(
         default=None, description="each placement in order: its failure kind, None for a success")
+    safety: dict[str, Any] | None = Field(
+        default=None, description="the report's safety headline (runs with a human): peaks per region, the "
+                                  "longest contact, reflex latencies, stops after the human left, items lost")
 
     @classmethod
     def of(cls, report) -> RunSummary:
@@ -150,7 +154,22 @@ class RunSummary(BaseModel):
                    peak_place_force_n=report.peak_place_force_n,
                    torque_within_limits=report.torque_demand.within_limits, sim_time_s=report.sim_time_s,
                    wall_time_s=report.wall_time_s, real_time_factor=report.real_time_factor, box_error_rms_m=rms,
-                   placement_outcomes=[p.failure for p in report.placements])
+                   placement_outcomes=[p.failure for p in report.placements],
+                   safety=_safety_headline(report) if report.config.human.enabled else None)
+
+
+def _safety_headline(report) -> dict[str, Any]:
+    s = report.safety
+    return {"peak_transient_n": s.peak_transient_n, "peak_quasi_static_n": s.peak_quasi_static_n,
+            "longest_contact_s": s.longest_contact_s, "max_reflex_latency_s": s.max_reflex_latency_s,
+            "unanswered_contacts": s.unanswered_contacts, "contacts": len(s.contacts),
+            "crossed": sum(c.crossed_s is not None for c in s.contacts),
+            "contacts_by_activity": dict(sorted(Counter(c.robot_activity for c in s.contacts).items())),
+            "stops": len(s.stops), "max_stop_after_human_left_s": s.max_stop_after_human_left_s,
+            "timed_out_stops": sum(x.outcome == "timed out" for x in s.stops),
+            "stopped_s": s.stopped_s, "slowed_s": s.slowed_s, "items_lost": s.items_lost,
+            "human_withdrawals": s.human_withdrawals, "human_gave_up": s.human_gave_up,
+            "reflexes": len(report.reflexes), "within_limits": s.within_limits}
 
 
 def pooled_placements(summaries: Iterable[dict[str, Any]]) -> tuple[int, int]:

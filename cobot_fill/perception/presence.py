@@ -5,9 +5,14 @@ A pixel counts when its point lies over the box's inner floor grown by a margin,
 than the items plus a margin, and away from the robot itself: the arm is in view while it places, so its
 links are filtered out with the robot's own kinematics (a skeleton of segments with a radius, from the
 controller's model — what a real cell's robot self-filter does).
+
+Speed and separation monitoring (ISO 10218-2) measures, in the same frame, the distance from the arm to the
+nearest of those points over the whole view (:func:`separation_m`).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,32 +29,61 @@ def segment_distance(points: NDArray[np.float64], a: NDArray[np.float64], b: NDA
     return np.linalg.norm(points - (a + t[:, None] * ab), axis=1)
 
 
+def non_robot_points(frame: RGBDFrame, floor_z_m: float, *, min_height_m: float,
+                     robot_skeleton: NDArray[np.float64] | None = None,
+                     robot_radius_m: float = 0.13) -> NDArray[np.float64]:
+    """The points of ``frame`` (N x 3, in R) at least ``min_height_m`` above ``floor_z_m`` and farther than
+    ``robot_radius_m`` from the segments joining consecutive points of ``robot_skeleton`` (K x 3, in R)."""
+    camera = frame.camera
+    heights = camera.height_image(frame.depth)
+    with np.errstate(invalid="ignore"):
+        high = heights > floor_z_m + min_height_m
+    if not high.any():
+        return np.zeros((0, 3))
+    points = camera.deproject(frame.depth, high)
+    if robot_skeleton is not None and len(points):
+        points = points[skeleton_distance(points, robot_skeleton) >= robot_radius_m]
+    return points
+
+
+def skeleton_distance(points: NDArray[np.float64], skeleton: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Distance of each point (N x 3) to the nearest segment of the skeleton (K x 3 points) [m]."""
+    distance = np.full(len(points), np.inf)
+    for a, b in zip(skeleton[:-1], skeleton[1:], strict=True):
+        np.minimum(distance, segment_distance(points, a, b), out=distance)
+    return distance
+
+
+def in_zone(points: NDArray[np.float64], box_in_robot: NDArray[np.float64], inner_size_m: tuple[float, float],
+            margin_m: float) -> NDArray[np.bool_]:
+    """Which points lie over the box's inner floor (T_B^R ``box_in_robot``) grown by ``margin_m``."""
+    local = (points - box_in_robot[:3, 3]) @ box_in_robot[:3, :3]
+    length, width = inner_size_m
+    return ((local[:, 0] > -margin_m) & (local[:, 0] < length + margin_m) & (local[:, 1] > -margin_m)
+            & (local[:, 1] < width + margin_m))
+
+
 def presence_pixels(frame: RGBDFrame, box_in_robot: NDArray[np.float64], inner_size_m: tuple[float, float], *,
                     min_height_m: float, margin_m: float, robot_skeleton: NDArray[np.float64] | None = None,
                     robot_radius_m: float = 0.13) -> int:
     """Pixels of ``frame`` showing something that is not the robot over the box area: inside the inner
     floor of the box at ``box_in_robot`` (T_B^R) grown by ``margin_m``, at least ``min_height_m`` above
-    the floor, and farther than ``robot_radius_m`` from the segments joining consecutive points of
-    ``robot_skeleton`` (K x 3, in R)."""
-    camera = frame.camera
-    floor_z = float(box_in_robot[2, 3])
-    heights = camera.height_image(frame.depth)
-    with np.errstate(invalid="ignore"):
-        high = heights > floor_z + min_height_m
-    if not high.any():
-        return 0
-    points = camera.deproject(frame.depth, high)
-    local = (points - box_in_robot[:3, 3]) @ box_in_robot[:3, :3]
-    length, width = inner_size_m
-    inside = ((local[:, 0] > -margin_m) & (local[:, 0] < length + margin_m) & (local[:, 1] > -margin_m)
-              & (local[:, 1] < width + margin_m))
-    points = points[inside]
-    if robot_skeleton is not None and len(points):
-        near = np.zeros(len(points), dtype=bool)
-        for a, b in zip(robot_skeleton[:-1], robot_skeleton[1:], strict=True):
-            near |= segment_distance(points, a, b) < robot_radius_m
-        points = points[~near]
-    return int(len(points))
+    the floor, and farther than ``robot_radius_m`` from the robot's skeleton (:func:`non_robot_points`)."""
+    points = non_robot_points(frame, float(box_in_robot[2, 3]), min_height_m=min_height_m,
+                              robot_skeleton=robot_skeleton, robot_radius_m=robot_radius_m)
+    return int(in_zone(points, box_in_robot, inner_size_m, margin_m).sum()) if len(points) else 0
 
 
-__all__ = ["presence_pixels", "segment_distance"]
+def separation_m(points: NDArray[np.float64], skeleton: NDArray[np.float64], *, surface_radius_m: float,
+                 min_points: int) -> float:
+    """Speed and separation monitoring's distance: from the arm's surface (its skeleton less
+    ``surface_radius_m``) to the ``min_points``-th nearest of ``points`` (what is not the robot: fewer
+    than that are noise) [m]; inf when there are fewer."""
+    if len(points) < min_points:
+        return math.inf
+    distance = skeleton_distance(points, skeleton)
+    return float(np.partition(distance, min_points - 1)[min_points - 1]) - surface_radius_m
+
+
+__all__ = ["in_zone", "non_robot_points", "presence_pixels", "segment_distance", "separation_m",
+           "skeleton_distance"]

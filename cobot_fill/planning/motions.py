@@ -272,6 +272,14 @@ class ContactDetectionMotion(Motion):
                 lines[along] = self.bias_n[along] + math.copysign(1.0, column[along]) * sign * threshold
         return lines
 
+    def expected_force_directions(self) -> NDArray[np.float64]:
+        """The directions (3 x k, unit columns in R) this motion may push along: each active axis with its
+        sign (those that met contact keep pressing), or u itself when the test is along u alone — the
+        collision reflex expects a force there (``ControlLoop.reflex_level``)."""
+        if self._axes:
+            return np.column_stack([self.axes[:, axis.index] * axis.sign for axis in self._axes])
+        return self.direction[:, None]
+
     def start(self, feedback: MotionFeedback) -> None:
         self._t0 = self._last_time = feedback.time_s
         self.bias_n = feedback.external_wrench[:3].copy()

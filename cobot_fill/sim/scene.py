@@ -34,18 +34,13 @@ ITEM_PREFIX = "item_"
 ITEM_SPACING_M = 0.02  # gap between queued items on the belt
 
 
-#: The scripted human: two mocap bodies (hand, forearm). Their capsules collide with the robot only
-#: (contype 4 meets the robot's conaffinity... see HUMAN_CONTYPE) and are seen by the camera.
+#: The scripted human: a hand and a forearm that give way (``sim/human/body.py``). Their capsules collide
+#: with the robot only (contype 4 meets the robot's conaffinity 2; items, box and bench do not) and are
+#: seen by the camera.
 HUMAN_HAND = "human_hand"
 HUMAN_FOREARM = "human_forearm"
 HUMAN_CONTYPE = 4
 HUMAN_CONAFFINITY = 2  # the robot's contype: human and robot collide; items, box and bench do not
-HAND_RADIUS_M = 0.045
-HAND_HALF_LENGTH_M = 0.05
-FOREARM_RADIUS_M = 0.04
-FOREARM_HALF_LENGTH_M = 0.13
-HAND_GRIP_GAP_M = 0.005
-"""The hand capsule's underside is this far above the hand's origin, the grip point on an item's top."""
 CARRY_WELD_PREFIX = "human_carry_"
 """Weld constraints hand -> item k (``human_carry_item_k``) and hand -> box (``human_carry_box``),
 inactive until the human takes hold."""
@@ -125,19 +120,11 @@ def item_rest_positions(scene: SceneConfig, human: HumanConfig | None = None) ->
 
 
 def _add_human(spec: mujoco.MjSpec, human: HumanConfig, item_names: list[str]) -> None:
-    """The hand and forearm (mocap capsules) at the rest pose, and the inactive carry welds."""
-    world = spec.worldbody
-    skin = [0.85, 0.66, 0.52, 1.0]
-    hand = world.add_body(name=HUMAN_HAND, mocap=True, pos=list(human.rest_xyz_m))
-    # The hand's capsule lies along its y axis (fingers ahead), its underside just above the grip point.
-    hand.add_geom(name="human_hand_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                  size=[HAND_RADIUS_M, HAND_HALF_LENGTH_M, 0.0], pos=[0.0, 0.0, HAND_RADIUS_M + HAND_GRIP_GAP_M],
-                  quat=[math.sqrt(0.5), -math.sqrt(0.5), 0.0, 0.0], rgba=skin,
-                  contype=HUMAN_CONTYPE, conaffinity=HUMAN_CONAFFINITY)
-    forearm = world.add_body(name=HUMAN_FOREARM, mocap=True, pos=list(human.rest_xyz_m))
-    forearm.add_geom(name="human_forearm_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                     size=[FOREARM_RADIUS_M, FOREARM_HALF_LENGTH_M, 0.0], rgba=[0.3, 0.4, 0.7, 1.0],
-                     contype=HUMAN_CONTYPE, conaffinity=HUMAN_CONAFFINITY)
+    """The hand and forearm (bodies that give way, :mod:`cobot_fill.sim.human.body`) at the rest pose, and
+    the inactive carry welds."""
+    from cobot_fill.sim.human import body as human_body
+
+    human_body.add_to_spec(spec, human, contype=HUMAN_CONTYPE, conaffinity=HUMAN_CONAFFINITY)
     for name in [*item_names, BOX_BODY]:
         weld = spec.add_equality(name=f"{CARRY_WELD_PREFIX}{name}", type=mujoco.mjtEq.mjEQ_WELD,
                                  objtype=mujoco.mjtObj.mjOBJ_BODY, name1=HUMAN_HAND, name2=name)

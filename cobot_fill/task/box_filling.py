@@ -31,6 +31,7 @@ from cobot_fill.task.record import Iteration, TaskRecord
 from cobot_fill.task.report import PlacementJudge
 from cobot_fill.task.runner import CellRunner
 from cobot_fill.task.safety import PresenceMonitor
+from cobot_fill.task.safety_judge import SafetyJudge
 
 
 class BoxFillingTask:
@@ -63,13 +64,18 @@ class BoxFillingTask:
         """Pauses motions while someone is in the box area (``safety.monitor``)."""
         if config.safety.monitor:
             self.monitor = PresenceMonitor(config, self.world, self.runner.controller, self.perception)
-            self.runner.pause_check = self.monitor
+            self.runner.speed_check = self.monitor
         self.runner.reflex_hooks.append(self._on_reflex)
         self.human = self.world.human
         self._excluded_goals: list[tuple[int, int]] = []
         """Goal cells given up after their start stayed blocked (``additions.give_up_blocked_goals``):
         planned as occupied."""
         self.judge = PlacementJudge(self.world, config)  # ground truth for the report, never for decisions
+        self.safety_judge: SafetyJudge | None = None
+        """When the human was in the monitored volume (ground truth, for the report)."""
+        if self.human is not None:
+            self.safety_judge = SafetyJudge(self.world, config, self.runner.controller)
+            self.runner.tick_hooks.append(self.safety_judge)
         self.observers: list = [self.judge]
         self.wall_time_s = 0.0
         self.perception_time_s = 0.0  # wall time in perception (frames already rendered) [s]
@@ -98,6 +104,8 @@ class BoxFillingTask:
             observer(self, event)
 
     def _watch(self) -> None:
+        if self.human is not None:
+            self.human.robot_activity = self.runner.activity
         if self._placing:
             force = float(np.linalg.norm(self.runner.controller.external_wrench()[:3]))
             self.record.peak_place_force_n = max(self.record.peak_place_force_n, force)

@@ -12,32 +12,17 @@ import math
 from collections import Counter
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.strategy import item_cells
 from cobot_fill.task.events import PlacedEvent
+from cobot_fill.task.report_models import ReportModel, TorqueDemandReport, torque_demand_of
+from cobot_fill.task.safety_judge import SafetyReport, safety_report
 
 #: An item whose settled centre stands further than this above or below half its height over the box
 #: floor is not on the floor (it rests on something, or lies on its side) [m].
 ON_FLOOR_TOLERANCE_M = 0.005
-
-
-class ReportModel(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-class TorqueDemandReport(ReportModel):
-    """The impedance law's torque before saturation against Franka's limits, over the whole run."""
-
-    peak_ratio: list[float] = Field(description="largest |tau_law| / tau_max per joint (above 1: over the limit)")
-    ticks_over_limit: int = Field(description="ticks where some joint's |tau_law| exceeded its limit")
-    peak_rate_ratio: list[float] = Field(description="largest |tau_law - tau_cmd(previous tick)| / (rate limit x "
-                                                     "dt) per joint (above 1: the rate limiter acted)")
-    ticks_over_rate_limit: int = Field(description="ticks where some joint's change exceeded the rate limit")
-    rate_limit_nm_per_s: float
-    ticks: int
-    within_limits: bool = Field(description="no tick over either limit")
 
 
 class PlacementResult(ReportModel):
@@ -73,8 +58,9 @@ class CycleTimes(ReportModel):
 
 
 class PauseReport(ReportModel):
-    count: int
-    paused_motion_s: float
+    count: int = Field(description="pauses for someone in the box area")
+    paused_motion_s: float = Field(description="sim time motions spent stopped (presence or separation) [s]")
+    slowed_motion_s: float = Field(description="sim time motions spent slowed by separation monitoring [s]")
     monitor_frames: int
 
 
@@ -147,7 +133,8 @@ class RunReport(ReportModel):
     reflexes: list[ReflexReport]
     reorganized_xy_m: list[tuple[float, float]]
     fsm_time_s: dict[str, float]
-    torque_demand: TorqueDemandReport
+    torque_demand: TorqueDemandReport = Field(description="the impedance law's torque outside collision reflexes")
+    safety: SafetyReport
     camera_renders: int
     perception_errors: list[InjectedErrorReport] = Field(
         description="the errors injected into perception, per iteration (empty when perception.error is off)")
@@ -297,13 +284,7 @@ def wall_time_split(task) -> WallTimeSplit:
 
 def torque_demand_report(task) -> TorqueDemandReport:
     impedance = task.runner.controller.impedance
-    demand = impedance.demand
-    return TorqueDemandReport(peak_ratio=[float(v) for v in demand.peak_ratio],
-                              ticks_over_limit=demand.ticks_over_limit,
-                              peak_rate_ratio=[float(v) for v in demand.peak_rate_ratio],
-                              ticks_over_rate_limit=demand.ticks_over_rate_limit,
-                              rate_limit_nm_per_s=impedance.config.torque_rate_limit_nm_per_s, ticks=demand.ticks,
-                              within_limits=demand.within_limits)
+    return torque_demand_of(impedance.demand, impedance.config.torque_rate_limit_nm_per_s)
 
 
 def build_report(task) -> RunReport:
@@ -339,12 +320,13 @@ def build_report(task) -> RunReport:
         human_events=[] if human is None else [HumanEventReport(time_s=e.time_s, action=e.action, detail=e.detail)
                                                for e in human.events],
         pauses=PauseReport(count=0 if monitor is None else len(monitor.pauses), paused_motion_s=task.runner.paused_s,
+                           slowed_motion_s=task.runner.slowed_s,
                            monitor_frames=0 if monitor is None else monitor.frames),
         reflexes=[ReflexReport(time_s=r.time_s, motion=r.motion, level=r.level, outcome=r.outcome,
                                cleared_after_s=r.cleared_after_s) for r in record.reflexes],
         reorganized_xy_m=[(float(x), float(y)) for x, y in record.reorganized_xy],
         fsm_time_s=dict(sorted(record.state_time_s.items())),
-        torque_demand=torque_demand_report(task), camera_renders=world.camera.renders,
+        torque_demand=torque_demand_report(task), safety=safety_report(task), camera_renders=world.camera.renders,
         perception_errors=[] if task.perception.errors is None else [
             InjectedErrorReport(iteration=e.iteration, box_dxy_m=e.box_dxy_m, box_dyaw_rad=e.box_dyaw_rad,
                                 marker_dxy_m=e.marker_dxy_m, flipped_cells=e.flipped_cells)

@@ -10,9 +10,18 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from cobot_fill import franka
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.control import CartesianTarget, ControlLoop
-from cobot_fill.planning import ContactDetectionMotion, Motion, MotionEvent, MotionFeedback, MotionOutcome
+from cobot_fill.control.torque_demand import TorqueDemand
+from cobot_fill.planning import (
+    ContactDetectionMotion,
+    Motion,
+    MotionEvent,
+    MotionFeedback,
+    MotionOutcome,
+    PointToPointMotion,
+)
 from cobot_fill.sim import World
 from cobot_fill.task.events import ReflexEvent
 
@@ -52,14 +61,29 @@ class CellRunner:
         self.controller_time_s = 0.0
         """Wall time spent in the controller (read state -> torque), summed over ticks [s]."""
         self.ticks = 0
-        self.pause_check: Callable[[], bool] | None = None
-        """Asked every tick of a motion: True pauses it (the motion slows to rest on its own time law and
-        waits), False lets it go on (the task's presence monitor)."""
+        self.speed_check: Callable[[], float] | None = None
+        """Asked every tick of a motion: the speed it may go at, 0 to 1 of its own (the task's presence
+        monitor: 0 while someone is in the box area, speed and separation monitoring around it). The motion
+        runs on its own clock, ramped to that scale over ``safety.pause_ramp_s``."""
         self.paused_s = 0.0
-        """Sim time motions spent paused (at scale 0), summed [s]."""
+        """Sim time motions spent stopped (at scale 0), summed [s]."""
+        self.slowed_s = 0.0
+        """Sim time motions spent slowed (scale between 0 and 1), summed [s]."""
+        self.stops: list[tuple[float, float | None, str]] = []
+        """Each time a motion came to a stop for the monitor: (start, end or None, outcome: ``resumed``,
+        ``timed out``, ``ended`` — the motion ended otherwise while stopped) [s of sim time]."""
         self.reflexes: list[ReflexEvent] = []
         self.reflex_hooks: list[Callable[[ReflexEvent], None]] = []
         """Called when a collision reflex triggers and when it ends."""
+        self.reflex_watch = config.safety.reflex and self.controller.reflex_observer is not None
+        """The collision reflex watches every tick of motions, holds and waits (``safety.reflex``)."""
+        self.reflex_demand = TorqueDemand(franka.TAU_MAX, self.controller.impedance.max_torque_delta)
+        """What the law asked for during reflexes (the target jumps to the measured pose: the rate limiter
+        acts), kept apart from the impedance law's own :attr:`demand <cobot_fill.control.impedance.
+        CartesianImpedanceController.demand>`."""
+        self._in_reflex = False
+        self.scale = 1.0
+        """The speed scale of the motion running now (1 between motions)."""
         self.motion: Motion | None = None
         """The motion being executed (None between motions)."""
 
@@ -91,9 +115,52 @@ class CellRunner:
                                          self.controller.dynamics.tcp_position.copy(), applied))
 
     def hold(self, duration_s: float, *, record: list[TickRecord] | None = None) -> None:
-        """Keep the current target for ``duration_s`` of sim time."""
+        """Keep the current target for ``duration_s`` of sim time; pushed meanwhile, the reflex yields and
+        the arm comes back to the held pose (:meth:`_reflex_then_return`)."""
         target = self.target
-        self.run(lambda _t: target, duration_s, record=record)
+        for _ in range(int(round(duration_s / self.world.timestep_s))):
+            applied = self.tick(target)
+            if record is not None:
+                record.append(TickRecord(self.world.time_s, target.position.copy(),
+                                         self.controller.dynamics.tcp_position.copy(), applied))
+            if self._reflex_tripped():
+                self._reflex_then_return(target)
+
+    def _reflex_then_return(self, target: CartesianTarget) -> None:
+        """A reflex while holding ``target`` (between motions, waiting on the gripper): yield until the
+        contact has cleared, then back to the held pose with a point-to-point (itself watched)."""
+        self._reflex(None, "hold")
+        self.execute(PointToPointMotion(target.position, target.rotation, self.config.planning,
+                                        max_speed_m_per_s=RETURN_SPEED_M_PER_S))
+        self.target = target
+
+    @property
+    def activity(self) -> str:
+        """What the arm is doing now: ``reflex``, ``hold`` (between motions), ``paused`` (a motion at scale
+        0), ``slide`` (a slide, its second pass or the seat), ``contact`` (another contact-detection motion)
+        or ``free_motion``."""
+        motion = self.motion
+        if self._in_reflex:
+            return "reflex"
+        if motion is None:
+            return "hold"
+        if self.scale == 0.0:
+            return "paused"
+        if isinstance(motion, ContactDetectionMotion):
+            return "slide" if motion.name.startswith(("slide", "seat")) else "contact"
+        return "free_motion"
+
+    def _reflex_tripped(self, motion: Motion | None = None, *, moving: bool = True) -> bool:
+        """The reflex observer is over its thresholds (what a contact-detection ``motion`` that is
+        ``moving`` expects aside: stopped by the monitor, it expects nothing new)."""
+        if not self.reflex_watch or self._in_reflex:
+            return False
+        if moving and isinstance(motion, ContactDetectionMotion) and motion.event is None:
+            level = self.controller.reflex_level(motion.expected_force_directions(),
+                                                 motion.threshold_n + self.config.safety.reflex_contact_margin_n)
+        else:
+            level = self.controller.reflex_level()
+        return level >= 1.0
 
     # ----- motions -----
 
@@ -133,13 +200,12 @@ class CellRunner:
                 on_tick: Callable[[], None] | None = None) -> MotionEvent:
         """Run a motion to its end (sim time) and return its acknowledgement event.
 
-        Supervised (``safety``, ``docs/human.md``): while :attr:`pause_check` says so the motion runs on its
-        own clock, slowed to rest over ``pause_ramp_s`` and back to speed after; outside contact-detection
-        motions a collision reflex (:meth:`_reflex`) stops it compliantly and resumes it."""
+        Supervised (``safety``, ``docs/human.md``): the motion runs on its own clock at the scale
+        :attr:`speed_check` asks for (ramped over ``pause_ramp_s``; stopped for longer than
+        ``pause_timeout_s`` it fails), and a collision reflex (:meth:`_reflex`) stops it compliantly and
+        starts it again from where the arm is."""
         safety = self.config.safety
-        guarded = (safety.reflex and self.controller.reflex_observer is not None
-                   and not isinstance(motion, ContactDetectionMotion))
-        if self.pause_check is None and not guarded:
+        if self.speed_check is None and not self.reflex_watch:
             self.start_motion(motion)
             while (event := self.step_motion(motion, record=record)) is None:
                 if on_tick is not None:
@@ -152,8 +218,8 @@ class CellRunner:
         ramp = dt / safety.pause_ramp_s
         clock = self.world.time_s
         self.start_motion(motion)
-        scale = 0.0 if self.pause_check is not None and self.pause_check() else 1.0
-        paused_for = 0.0
+        scale = self.scale = 1.0 if self.speed_check is None else self.speed_check()
+        stopped_for = 0.0
         reflexes = 0
         while True:
             target = motion.update(self.feedback(clock))
@@ -168,65 +234,90 @@ class CellRunner:
                 break
             if on_tick is not None:
                 on_tick()
-            if guarded and self.controller.reflex_level() >= 1.0:
-                reflexes += 1
-                if not self._reflex(motion, last=reflexes >= safety.reflex_max_per_motion):
+            if self._reflex_tripped(motion, moving=scale > 0.0):
+                # Only a motion that moves can keep running into something; pushed while stopped, it was
+                # someone else's doing.
+                reflexes += scale > 0.0
+                if not self._reflex(motion, motion.name, last=reflexes >= safety.reflex_max_per_motion):
                     break
                 clock = self.world.time_s
                 motion.start(self.feedback(clock))
                 continue
-            if self.pause_check is not None:
-                scale = max(scale - ramp, 0.0) if self.pause_check() else min(scale + ramp, 1.0)
+            if self.speed_check is not None:
+                wanted = self.speed_check()
+                scale = max(scale - ramp, wanted) if scale > wanted else min(scale + ramp, wanted)
                 if scale == 0.0:
+                    if stopped_for == 0.0:
+                        self.stops.append((self.world.time_s, None, ""))
                     self.paused_s += dt
-                    paused_for += dt
-                    if paused_for >= safety.pause_timeout_s:
+                    stopped_for += dt
+                    if stopped_for >= safety.pause_timeout_s:
                         now = self.world.time_s
+                        self._end_stop("timed out")
+                        stopped_for = 0.0
                         motion.event = MotionEvent(motion.name, MotionOutcome.FAILED, now, 0.0, 0.0,
                                                    reason=f"paused for {safety.pause_timeout_s:.0f} s")
                         break
                 else:
-                    paused_for = 0.0
+                    if stopped_for > 0.0:
+                        self._end_stop("resumed")
+                    stopped_for = 0.0
+                    if scale < 1.0:
+                        self.slowed_s += dt
+            self.scale = scale
             clock += scale * dt
+        self.scale = 1.0
+        if stopped_for > 0.0:
+            self._end_stop("ended")
         if on_tick is not None:
             on_tick()
         self.motion = None
         return motion.event
 
-    def _reflex(self, motion: Motion, *, last: bool = False) -> bool:
-        """The collision reflex: follow the measured pose (the arm yields to the push, damped) until the
-        external force has stayed below half the thresholds for ``reflex_clear_s``; True to resume the
-        motion, False when it did not clear within ``reflex_timeout_s`` or this was the motion's ``last``
-        allowed reflex (``safety.reflex_max_per_motion``): the motion then fails."""
+    def _end_stop(self, outcome: str) -> None:
+        start, _, _ = self.stops[-1]
+        self.stops[-1] = (start, self.world.time_s, outcome)
+
+    def _reflex(self, motion: Motion | None, name: str, *, last: bool = False) -> bool:
+        """The collision reflex: zero Cartesian stiffness — the target follows the measured pose, damping
+        and gravity kept, so the arm gives way to the push — until the external force has stayed below half
+        the thresholds for ``reflex_clear_s``; True to go on, False when it did not clear within
+        ``reflex_timeout_s`` or this was the motion's ``last`` allowed reflex
+        (``safety.reflex_max_per_motion``): the motion (if any) then fails. ``name``: what was running."""
         safety = self.config.safety
         start = self.world.time_s
-        event = ReflexEvent(start, motion.name, self.controller.reflex_level())
+        event = ReflexEvent(start, name, self.controller.reflex_level())
         self.reflexes.append(event)
         for hook in self.reflex_hooks:
             hook(event)
         clear_since: float | None = None
         dynamics = self.controller.dynamics
-        while True:
-            self.tick(CartesianTarget(dynamics.tcp_position.copy(), dynamics.tcp_rotation.copy()))
-            now = self.world.time_s
-            if self.controller.reflex_level() < 0.5:
-                clear_since = now if clear_since is None else clear_since
-                if now - clear_since >= safety.reflex_clear_s:
-                    outcome, ok = "resumed", True
-                    if last:
-                        outcome, ok = "gave up", False
-                        motion.event = MotionEvent(
-                            motion.name, MotionOutcome.FAILED, now, now - start, 0.0,
-                            reason=f"collision reflex {safety.reflex_max_per_motion} times in one motion")
+        impedance = self.controller.impedance
+        law_demand, impedance.demand = impedance.demand, self.reflex_demand
+        self._in_reflex = True
+        try:
+            while True:
+                self.tick(CartesianTarget(dynamics.tcp_position.copy(), dynamics.tcp_rotation.copy()))
+                now = self.world.time_s
+                if self.controller.reflex_level() < 0.5:
+                    clear_since = now if clear_since is None else clear_since
+                    if now - clear_since >= safety.reflex_clear_s:
+                        outcome, ok = "resumed", True
+                        if last:
+                            outcome, ok = "gave up", False
+                            reason = f"collision reflex {safety.reflex_max_per_motion} times in one motion"
+                        break
+                else:
+                    clear_since = None
+                if now - start >= safety.reflex_timeout_s:
+                    outcome, ok = "gave up", False
+                    reason = f"collision reflex: the contact did not clear within {safety.reflex_timeout_s:.0f} s"
                     break
-            else:
-                clear_since = None
-            if now - start >= safety.reflex_timeout_s:
-                outcome, ok = "gave up", False
-                motion.event = MotionEvent(motion.name, MotionOutcome.FAILED, now, now - start, 0.0,
-                                           reason=f"collision reflex: the contact did not clear within "
-                                                  f"{safety.reflex_timeout_s:.0f} s")
-                break
+        finally:
+            self._in_reflex = False
+            impedance.demand = law_demand
+        if not ok and motion is not None:
+            motion.event = MotionEvent(motion.name, MotionOutcome.FAILED, now, now - start, 0.0, reason=reason)
         self.target = CartesianTarget(dynamics.tcp_position.copy(), dynamics.tcp_rotation.copy())
         done = ReflexEvent(event.time_s, event.motion, event.level, outcome, self.world.time_s - start)
         self.reflexes[-1] = done
@@ -235,10 +326,18 @@ class CellRunner:
         return ok
 
     def wait_until(self, predicate: Callable[[], bool], timeout_s: float) -> bool:
-        """Hold the target until ``predicate()`` is true or ``timeout_s`` of sim time passed."""
+        """Hold the target until ``predicate()`` is true or ``timeout_s`` of sim time passed (a reflex
+        meanwhile as in :meth:`hold`)."""
         deadline = self.world.time_s + timeout_s
+        target = self.target
         while not predicate():
             if self.world.time_s >= deadline:
                 return False
-            self.tick()
+            self.tick(target)
+            if self._reflex_tripped():
+                self._reflex_then_return(target)
         return True
+
+
+#: Speed of the way back to a held pose after a reflex [m/s].
+RETURN_SPEED_M_PER_S = 0.05

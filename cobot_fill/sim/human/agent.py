@@ -1,15 +1,16 @@
-"""The scripted human co-worker: a hand and a forearm (mocap capsules) that the camera sees and the robot
-can touch, moved along smooth minimum-jerk paths at human speeds, working through the scenario's
-``[[human.actions]]`` in order.
+"""The scripted human co-worker: works through the scenario's ``[[human.actions]]`` in order, moving his
+hand (and with it the forearm, :mod:`.body`) along smooth paths at human speeds.
 
 Each action starts once its trigger holds (the robot has placed ``after_robot_placed`` items, the sim time
 is at least ``at_s``) and ``delay_s`` has passed. The human carries items and the box with a weld
 constraint from the hand (his grip, not the robot's grasp) and knows the scene as a person does: from
-ground truth, which stays in ``sim``. His capsules collide with the robot only, and every contact between
-the two is measured (:attr:`HumanAgent.peak_contact_force_n`).
+ground truth, which stays in ``sim``.
 
-Reaches go through a transit height above the bench and come down vertically, so the hand enters the
-camera's view well before it is over the box.
+Paths are the quintic (minimum-jerk) time law of the robot's own point-to-point motions. Reaches go
+through a transit height above the bench and come down vertically, so the hand enters the camera's view
+well before it is over the box. Touched by the robot, the human stops pushing after a reaction time and
+waits for the contact to go; blocked longer than ``human.withdraw_after_s`` he withdraws the hand and
+tries again, and after ``human.max_withdrawals`` he gives the action up. Every wait of his is bounded.
 """
 
 from __future__ import annotations
@@ -23,9 +24,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.config.models import HumanActionConfig, ScenarioConfig
+from cobot_fill.planning.point_to_point import QUINTIC_PEAK_VELOCITY, quintic_time_scaling
 from cobot_fill.sim import scene as scene_mod
 from cobot_fill.sim.exceptions import SimError
-from cobot_fill.strategy.footprint import item_cells
+from cobot_fill.sim.human import queries
+from cobot_fill.sim.human.body import FOREARM, HAND, HAND_GRIP_GAP_M, ContactMeter, HumanBody
 
 #: Height of the hand's grip point above the bench while travelling between places [m]: low enough to
 #: be in the camera's view at the box's far edge (the view narrows with height).
@@ -38,19 +41,19 @@ EDGE_PAUSE_S = 0.6
 YAW_RATE_MAX = 1.5
 #: Shortest move [s].
 MIN_MOVE_S = 0.25
-#: A person touched by the robot stops the hand after this reaction time [s] (simple visual/tactile
-#: reaction times are 0.15-0.25 s) and holds it until the contact has been gone this long [s].
+#: A person touched by the robot stops pushing after this reaction time [s] (simple visual/tactile
+#: reaction times are 0.15-0.25 s); the contact is gone once it has stayed below NOTICE_FORCE_N [N] for
+#: CONTACT_GONE_S [s].
 REACTION_S = 0.15
 CONTACT_GONE_S = 0.5
-#: Contact force the human notices [N].
 NOTICE_FORCE_N = 5.0
 #: The human reaches to a place only once the robot's hand is this far from it, in xy [m].
 ROBOT_CLEARANCE_M = 0.25
-
-
-def min_jerk(s: float) -> float:
-    """The minimum-jerk time law on [0, 1] (peak speed 1.875 x the mean)."""
-    return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+#: Blocks of a move that got the hand less than this far [m] count as one (he keeps bumping the robot).
+BLOCK_PROGRESS_M = 0.02
+#: Withdrawing: this far away from the robot and back towards the shoulder [m], then a pause [s].
+WITHDRAW_M = 0.15
+WITHDRAW_PAUSE_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -62,12 +65,16 @@ class HumanEvent:
     detail: str
 
 
+class _GiveUp(Exception):
+    """The action is given up (the robot kept blocking the hand)."""
+
+
 def _yaw_quat(yaw: float) -> NDArray[np.float64]:
     return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
 
 
 class HumanAgent:
-    """Runs every physics tick (:meth:`step`, called by the World before ``mj_step``)."""
+    """Runs every physics tick (:meth:`step` before ``mj_step``, :meth:`measure_contacts` after)."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, config: ScenarioConfig,
                  rng: np.random.Generator) -> None:
@@ -76,9 +83,11 @@ class HumanAgent:
         self.config = config
         self.human = config.human
         self.rng = rng
-        self._hand = int(model.body(scene_mod.HUMAN_HAND).mocapid[0])
-        self._forearm = int(model.body(scene_mod.HUMAN_FOREARM).mocapid[0])
-        self._geoms = (model.geom("human_hand_geom").id, model.geom("human_forearm_geom").id)
+        self.body = HumanBody(model, data, config.human)
+        arm = [model.jnt_dofadr[model.joint(f"joint{k}").id] for k in range(1, 8)]
+        self.meter = ContactMeter(model, data, force_threshold_n=config.safety.reflex_force_n,
+                                  torque_thresholds_nm=config.safety.reflex_torque_nm, arm_dofs=arm,
+                                  filter_per_s=config.safety.reflex_observer_gain_per_s)
         self._box_site = model.site(scene_mod.BOX_FRAME_SITE).id
         self._tcp_site = model.site("tcp").id
         counts = scene_mod.item_counts(config.scene, config.human)
@@ -87,26 +96,26 @@ class HumanAgent:
         self._supply_names = self.item_names[counts[0] + counts[1]:]
         self._weld = {name: model.equality(f"{scene_mod.CARRY_WELD_PREFIX}{name}").id
                       for name in [*self.item_names, scene_mod.BOX_BODY]}
-        self._force = np.zeros(6)
         self.reset()
 
     def reset(self) -> None:
         self.robot_placed = 0
         """Items the robot has placed so far (the task keeps it up to date; it triggers actions)."""
+        self.robot_activity = "hold"
+        """What the robot's arm is doing (the task keeps it up to date: ``CellRunner.activity``)."""
         self.events: list[HumanEvent] = []
         self.items_added = 0
         self.items_removed = 0
-        self.peak_contact_force_n = 0.0
-        """Largest robot-human contact force seen so far [N] (normal and friction)."""
-        self.contact_ticks = 0
-        """Ticks with a robot-human contact."""
-        self.first_contact_s: float | None = None
-        self.contact_force_n = 0.0
-        """The robot-human contact force of the last step [N]."""
+        self.withdrawals = 0
+        self.meter.reset()
         self._touched_s: float | None = None
         self._untouched_s = 0.0
         self._queue = list(self.human.actions)
         self._script: Iterator[None] | None = None
+        self._action = ""
+        self._current: HumanActionConfig | None = None
+        self._action_withdrawals = 0
+        self._may_give_up = True
         self._carrying: str | None = None
         self._supply = list(self._supply_names)
         self._set_aside = 0
@@ -114,7 +123,9 @@ class HumanAgent:
         self._yaw = self._facing_yaw(self._position)
         self._at_rest = True
         self.data.eq_active[list(self._weld.values())] = 0
-        self._apply()
+        self.body.carry(None)
+        self.body.hand.place(self._position, _yaw_quat(self._yaw))
+        self.body.forearm.place(*self._forearm_pose(self._position))
 
     # ----- what the human is doing (ground truth) -----
 
@@ -129,47 +140,70 @@ class HumanAgent:
 
     @property
     def hand_position(self) -> NDArray[np.float64]:
-        return self._position.copy()
+        """Where the hand's grip point is (the hand body, not where he means it to be)."""
+        return self.body.hand.position
+
+    @property
+    def peak_contact_force_n(self) -> float:
+        """Largest robot-human contact force of a tick so far [N] (normal and friction, both regions)."""
+        return self.meter.peak_n
+
+    @property
+    def contact_ticks(self) -> int:
+        return self.meter.contact_ticks
+
+    @property
+    def contact_force_n(self) -> float:
+        """The robot-human contact force of the last step [N]."""
+        return self.meter.total_n
+
+    @property
+    def first_contact_s(self) -> float | None:
+        return self.meter.episodes[0].start_s if self.meter.episodes else None
 
     def hand_over_box(self, margin_m: float = 0.0) -> bool:
         """Whether any part of the hand capsule is over the box's inner floor (grown by ``margin_m``)."""
-        origin = self.data.site_xpos[self._box_site]
-        rotation = self.data.site_xmat[self._box_site].reshape(3, 3)
-        local = rotation.T @ (self._position - origin)
+        local = self._to_box(self.hand_position)
         box = self.config.scene.box
-        reach = scene_mod.HAND_RADIUS_M + scene_mod.HAND_HALF_LENGTH_M + margin_m
+        reach = HAND.radius_m + HAND.half_length_m + margin_m
         return bool(-reach <= local[0] <= box.inner_length_m + reach and -reach <= local[1] <= box.inner_width_m + reach
                     and local[2] < 0.6)
+
+    def capsule_points(self) -> NDArray[np.float64]:
+        """Points along the axes of the hand's and the forearm's capsules (ground truth, in R): their ends
+        and middles (each capsule is within its radius of them)."""
+        points = []
+        for region in (HAND, FOREARM):
+            geom = self.model.geom(f"human_{region.name}_geom").id
+            centre = self.data.geom_xpos[geom]
+            axis = self.data.geom_xmat[geom].reshape(3, 3)[:, 2] * region.half_length_m
+            points += [centre - axis, centre, centre + axis]
+        return np.array(points)
 
     # ----- the tick -----
 
     def step(self, time_s: float, dt: float) -> None:
-        if self._script is None:
-            if not self._queue:
-                return
+        if self._script is None and self._queue:
             action = self._queue[0]
-            if self.robot_placed < action.after_robot_placed or time_s < action.at_s:
-                return
-            self._queue.pop(0)
-            self._script = self._run(action, time_s)
-        try:
-            next(self._script)
-        except StopIteration:
-            self._script = None
+            if self.robot_placed >= action.after_robot_placed and time_s >= action.at_s:
+                self._queue.pop(0)
+                self._script = self._run(action)
+        if self._script is not None:
+            try:
+                next(self._script)
+            except StopIteration:
+                self._script = None
         self._apply()
+        self.body.apply(dt)
 
     def measure_contacts(self) -> None:
         """Robot-human contact forces of the last step (called by the World after ``mj_step``)."""
-        if self._at_rest:
-            return
-        total = 0.0
-        if self.data.ncon:
-            geoms = self.data.contact.geom
-            hand, forearm = self._geoms
-            for i in np.flatnonzero(((geoms == hand) | (geoms == forearm)).any(axis=1)):
-                mujoco.mj_contactForce(self.model, self.data, int(i), self._force)
-                total += float(np.linalg.norm(self._force[:3]))
-        self.contact_force_n = total
+        known = len(self.meter.episodes)
+        self.meter.measure()
+        for episode in self.meter.episodes[known:]:
+            episode.robot_activity = self.robot_activity
+            episode.action = self._action
+        total = self.meter.total_n
         now = float(self.data.time)
         if total >= NOTICE_FORCE_N:
             if self._touched_s is None:
@@ -177,31 +211,29 @@ class HumanAgent:
             self._untouched_s = now
         elif self._touched_s is not None and now - self._untouched_s >= CONTACT_GONE_S:
             self._touched_s = None
-        if total > 0.0:
-            self.contact_ticks += 1
-            if self.first_contact_s is None:
-                self.first_contact_s = now
-            self.peak_contact_force_n = max(self.peak_contact_force_n, total)
 
     def _stopped_by_contact(self) -> bool:
         """The human has noticed a contact with the robot and reacted to it (and it is not gone yet)."""
         return self._touched_s is not None and float(self.data.time) - self._touched_s >= REACTION_S
 
     def _apply(self) -> None:
-        data = self.data
-        data.mocap_pos[self._hand] = self._position
-        data.mocap_quat[self._hand] = _yaw_quat(self._yaw)
-        # The forearm runs from the wrist (behind the hand) towards the shoulder.
-        wrist = self._position + [0.0, 0.0, scene_mod.HAND_GRIP_GAP_M + scene_mod.HAND_RADIUS_M]
+        self.body.hand.reference = self._position
+        self.body.hand.reference_quat = _yaw_quat(self._yaw)
+        forearm = self._forearm_pose(self.body.hand.position)
+        self.body.forearm.reference, self.body.forearm.reference_quat = forearm
+
+    def _forearm_pose(self, hand: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The forearm's pose for the hand's grip point at ``hand``: from the wrist (behind the hand) towards
+        the shoulder."""
+        wrist = hand + [0.0, 0.0, HAND_GRIP_GAP_M + HAND.radius_m]
         forward = np.array([-math.sin(self._yaw), math.cos(self._yaw), 0.0])  # the hand's y axis
-        wrist = wrist - forward * scene_mod.HAND_HALF_LENGTH_M
+        wrist = wrist - forward * HAND.half_length_m
         to_shoulder = np.asarray(self.human.shoulder_xyz_m) - wrist
         norm = float(np.linalg.norm(to_shoulder))
         axis = to_shoulder / norm if norm > 1e-6 else np.array([0.0, 0.0, 1.0])
-        data.mocap_pos[self._forearm] = wrist + axis * scene_mod.FOREARM_HALF_LENGTH_M
         quat = np.zeros(4)
         mujoco.mju_quatZ2Vec(quat, axis)
-        data.mocap_quat[self._forearm] = quat
+        return wrist + axis * FOREARM.half_length_m, quat
 
     def _facing_yaw(self, position: NDArray[np.float64]) -> float:
         """Yaw of a hand at ``position`` reaching away from the shoulder (its y axis forwards)."""
@@ -209,46 +241,110 @@ class HumanAgent:
         forward = position[:2] - shoulder[:2]
         return math.atan2(-forward[0], forward[1]) if np.linalg.norm(forward) > 1e-6 else 0.0
 
+    def _note(self, detail: str) -> None:
+        self.events.append(HumanEvent(float(self.data.time), self._action, detail))
+
     # ----- motions -----
 
     def _move(self, target, *, yaw: float | None = None, speed: float | None = None,
               stop_on_contact: bool = False) -> Iterator[None]:
         """A minimum-jerk move of the grip point to ``target`` (and the hand to ``yaw``) at peak ``speed``.
 
-        Touched by the robot, the human reacts (:data:`REACTION_S`): the hand stops where it is and waits
-        until the contact is gone, then goes on — or, with ``stop_on_contact``, the move ends there."""
-        p0, yaw0 = self._position.copy(), self._yaw
+        Touched by the robot, the human reacts (:data:`REACTION_S`): he stops pushing and waits until the
+        contact is gone (:meth:`_blocked`), then goes on from where the hand is — or, with
+        ``stop_on_contact``, the move ends there."""
         target = np.asarray(target, dtype=float)
         yaw1 = self._facing_yaw(target) if yaw is None else yaw
-        dyaw = (yaw1 - yaw0 + math.pi) % (2 * math.pi) - math.pi
         speed = self.human.speed_m_per_s if speed is None else speed
-        duration = max(1.875 * float(np.linalg.norm(target - p0)) / speed, 1.875 * abs(dyaw) / YAW_RATE_MAX,
-                       MIN_MOVE_S)
         dt = self.model.opt.timestep
-        steps = max(int(math.ceil(duration / dt)), 1)
         self._at_rest = False
-        k = 0
-        while k < steps:
-            if self._stopped_by_contact():
-                if stop_on_contact:
-                    return
+        streak: tuple[float, NDArray[np.float64]] | None = None  # (since, where) of blocks that got nowhere
+        while True:
+            p0, yaw0 = self._position.copy(), self._yaw
+            dyaw = (yaw1 - yaw0 + math.pi) % (2 * math.pi) - math.pi
+            duration = max(QUINTIC_PEAK_VELOCITY * float(np.linalg.norm(target - p0)) / speed,
+                           QUINTIC_PEAK_VELOCITY * abs(dyaw) / YAW_RATE_MAX, MIN_MOVE_S)
+            steps = max(int(math.ceil(duration / dt)), 1)
+            for k in range(1, steps + 1):
+                if self._stopped_by_contact():
+                    break
+                s = quintic_time_scaling(k / steps)[0]
+                self._position = p0 + s * (target - p0)
+                self._yaw = yaw0 + s * dyaw
                 yield
-                continue
-            k += 1
-            s = min_jerk(k / steps)
-            self._position = p0 + s * (target - p0)
-            self._yaw = yaw0 + s * dyaw
+            else:
+                return
+            if stop_on_contact:
+                self._freeze()
+                return
+            here = self.body.hand.position
+            if streak is None or float(np.linalg.norm(here - streak[1])) > BLOCK_PROGRESS_M:
+                streak = (float(self.data.time), here)
+            withdrew = yield from self._blocked(streak[0])
+            if withdrew:
+                streak = None
+
+    def _freeze(self) -> None:
+        """Stop pushing: mean the hand to be where it is."""
+        self._position = self.body.hand.position
+
+    def _blocked(self, since_s: float | None = None) -> Iterator[None]:
+        """Touched: hold the hand where it is until the contact has gone; blocked for ``withdraw_after_s``
+        since ``since_s`` (default now: the first of blocks that got the hand nowhere), withdraw
+        (:meth:`_withdraw`); after ``max_withdrawals`` in this action, give it up (raises
+        :class:`_GiveUp`). Returns whether he withdrew."""
+        self._freeze()
+        since = float(self.data.time) if since_s is None else since_s
+        while self._touched_s is not None or float(self.data.time) - since >= self.human.withdraw_after_s:
+            if float(self.data.time) - since >= self.human.withdraw_after_s:
+                if self._may_give_up and self._action_withdrawals >= self.human.max_withdrawals:
+                    raise _GiveUp(f"gave up: blocked by the robot {self._action_withdrawals + 1} times")
+                yield from self._withdraw()
+                return True
+            yield
+        return False
+
+    def _withdraw(self) -> Iterator[None]:
+        """Take the hand :data:`WITHDRAW_M` away from the robot — the way the robot presses his skin in,
+        and back towards the shoulder — and pause."""
+        self._action_withdrawals += 1
+        self.withdrawals += 1
+        self._note(f"withdrew: blocked by the robot for {self.human.withdraw_after_s:.1f} s")
+        back = np.asarray(self.human.shoulder_xyz_m) - self._position
+        back[2] = 0.0
+        back /= max(float(np.linalg.norm(back)), 1e-9)
+        pressed = self.body.pressed_direction()
+        away = back if pressed is None else 2.0 * pressed + back
+        away = away / max(float(np.linalg.norm(away)), 1e-9) * WITHDRAW_M
+        start = self._position.copy()
+        goal = start + away
+        dt = self.model.opt.timestep
+        steps = int(math.ceil(max(QUINTIC_PEAK_VELOCITY * WITHDRAW_M / 0.5, MIN_MOVE_S) / dt))
+        for k in range(1, steps + 1):
+            self._position = start + quintic_time_scaling(k / steps)[0] * (goal - start)
+            yield
+        self._touched_s = None
+        for _ in range(int(round(WITHDRAW_PAUSE_S / dt))):
             yield
 
     def _wait(self, duration_s: float) -> Iterator[None]:
+        """Hold still for ``duration_s``; touched meanwhile, react as in a move (:meth:`_blocked`)."""
         for _ in range(int(round(duration_s / self.model.opt.timestep))):
+            if self._stopped_by_contact():
+                yield from self._blocked()
             yield
 
     def _wait_for_robot_clear(self, xy) -> Iterator[None]:
         """While the robot's hand works over the box, hold still until it is at least
         :data:`ROBOT_CLEARANCE_M` (in xy) from where the human is about to reach, as a person waits for a
-        co-worker's arm to move off."""
-        while self._robot_working_near(xy):
+        co-worker's arm to move off — at most ``human.wait_for_robot_s``, then go anyway."""
+        waited = 0.0
+        dt = self.model.opt.timestep
+        while self._current is not None and self._current.wait_for_robot and self._robot_working_near(xy):
+            if waited >= self.human.wait_for_robot_s:
+                self._note(f"went ahead after waiting {waited:.0f} s for the robot")
+                return
+            waited += dt
             yield
 
     def _robot_working_near(self, xy) -> bool:
@@ -279,13 +375,9 @@ class HumanAgent:
         box = self.config.scene.box
         origin, rotation = self._box_frame()
         center = origin + rotation @ np.array([box.inner_length_m / 2, box.inner_width_m / 2, 0.0])
-        direction = np.asarray(self.human.shoulder_xyz_m[:2]) - center[:2]
-        direction /= max(float(np.linalg.norm(direction)), 1e-9)
-        local = rotation[:2, :2].T @ direction
         half = np.array([box.inner_length_m / 2 + box.wall_thickness_m, box.inner_width_m / 2 + box.wall_thickness_m])
-        with np.errstate(divide="ignore"):
-            to_edge = float(np.min(np.where(np.abs(local) > 1e-9, half / np.abs(local), np.inf)))
-        return center[:2] + direction * (to_edge + EDGE_OFFSET_M)
+        return queries.edge_point(center[:2], rotation[:2, :2], half, np.asarray(self.human.shoulder_xyz_m),
+                                  EDGE_OFFSET_M)
 
     def _go_rest(self) -> Iterator[None]:
         if self._position[2] < TRANSIT_Z_M - 1e-6:
@@ -295,14 +387,15 @@ class HumanAgent:
         self._at_rest = True
 
     def _grab(self, name: str) -> None:
-        """Take hold of a body: weld it to the hand where it is now."""
+        """Take hold of a body: weld it to the hand where both are now."""
         eq = self._weld[name]
         body = self.model.body(name).id
-        hand_quat = _yaw_quat(self._yaw)
+        hand = self.body.hand
+        hand_quat = hand.quat
         neg = np.zeros(4)
         mujoco.mju_negQuat(neg, hand_quat)
         relative = np.zeros(3)
-        mujoco.mju_rotVecQuat(relative, self.data.xpos[body] - self._position, neg)
+        mujoco.mju_rotVecQuat(relative, self.data.xpos[body] - hand.position, neg)
         relative_quat = np.zeros(4)
         mujoco.mju_mulQuat(relative_quat, neg, self.data.xquat[body])
         self.model.eq_data[eq][:3] = 0.0
@@ -310,18 +403,20 @@ class HumanAgent:
         self.model.eq_data[eq][6:10] = relative_quat
         self.data.eq_active[eq] = 1
         self._carrying = name
+        self.body.carry(body)
 
     def _let_go(self) -> None:
         if self._carrying is not None:
             self.data.eq_active[self._weld[self._carrying]] = 0
             self._carrying = None
+            self.body.carry(None)
 
     # ----- the scene as the human sees it (ground truth) -----
 
     def _box_frame(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return (self.data.site_xpos[self._box_site].copy(), self.data.site_xmat[self._box_site].reshape(3, 3).copy())
 
-    def _to_box(self, point: NDArray[np.float64]) -> NDArray[np.float64]:
+    def _to_box(self, point) -> NDArray[np.float64]:
         origin, rotation = self._box_frame()
         return rotation.T @ (np.asarray(point) - origin)
 
@@ -342,73 +437,56 @@ class HumanAgent:
                 inside[name] = local
         return inside
 
+    @property
+    def _inner(self) -> tuple[float, float]:
+        return self.config.scene.box.inner_length_m, self.config.scene.box.inner_width_m
+
     def _cells(self) -> tuple[int, int]:
-        """(rows, cols) of item-sized cells in the box (the robot's D-grid count)."""
-        box = self.config.scene.box
-        return item_cells(box.inner_length_m, box.inner_width_m, self.config.scene.items.diameter_m,
-                          self.config.perception.grid_resolution_m)
+        return queries.cells(*self._inner, self.config.scene.items.diameter_m, self.config.perception.grid_resolution_m)
 
     def _cell_center(self, cell: tuple[int, int]) -> NDArray[np.float64]:
-        """The centre of item-sized cell (row, col) in B: the box's slack spread evenly between the cells
-        (as a person spaces items by eye), not all left at the far walls."""
-        rows, cols = self._cells()
-        row, col = cell
-        if not (0 <= row < rows and 0 <= col < cols):
-            raise SimError(f"human: cell {cell} is not inside the box ({rows} x {cols} cells)")
-        box = self.config.scene.box
-        return np.array([(col + 0.5) * box.inner_length_m / cols, (row + 0.5) * box.inner_width_m / rows])
+        try:
+            return queries.cell_center(cell, self._inner, self._cells())
+        except ValueError as error:
+            raise SimError(f"human: {error}") from None
 
-    def _clear_spot(self, spot: NDArray[np.float64], others: list[NDArray[np.float64]]) -> NDArray[np.float64] | None:
-        """``spot`` nudged off the items around it (half a millimetre of clearance) and kept in the box;
-        None if that fails."""
-        d = self.config.scene.items.diameter_m
-        need = d + 0.0002
-        box = self.config.scene.box
-        lo, hi = np.full(2, d / 2 + 0.0005), np.array([box.inner_length_m, box.inner_width_m]) - d / 2 - 0.0005
-        spot = np.clip(np.asarray(spot, dtype=float), lo, hi)
-        for _ in range(20):
-            moved = False
-            for other in others:
-                delta = spot - other[:2]
-                distance = float(np.linalg.norm(delta))
-                if distance < need:
-                    direction = delta / distance if distance > 1e-9 else np.array([1.0, 0.0])
-                    spot = np.clip(spot + direction * (need - distance + 1e-4), lo, hi)
-                    moved = True
-            if not moved:
-                return spot
-        return None
+    def _clear_spot(self, spot) -> NDArray[np.float64] | None:
+        return queries.clear_spot(spot, list(self._items_in_box().values()),
+                                  diameter_m=self.config.scene.items.diameter_m, inner_size_m=self._inner)
 
     def _free_spot(self) -> NDArray[np.float64] | None:
-        """The first free item-sized spot from the box's far corner, column by column (the far column
-        first, from the far wall), packed against the far walls and the items there with half a
-        millimetre between neighbours — the box's slack stays on the robot's side, where it slides."""
-        rows, cols = self._cells()
-        box = self.config.scene.box
-        d = self.config.scene.items.diameter_m
-        pitch = d + 0.0005
-        others = list(self._items_in_box().values())
-        for col in reversed(range(cols)):
-            for row in reversed(range(rows)):
-                center = np.array([box.inner_length_m - 0.0005 - d / 2 - (cols - 1 - col) * pitch,
-                                   box.inner_width_m - 0.0005 - d / 2 - (rows - 1 - row) * pitch])
-                if all(np.linalg.norm(center - o[:2]) > 0.75 * pitch for o in others):
-                    spot = self._clear_spot(center, others)
-                    if spot is not None:
-                        return spot
-        return None
+        return queries.free_spot(list(self._items_in_box().values()), diameter_m=self.config.scene.items.diameter_m,
+                                 inner_size_m=self._inner, shape=self._cells())
 
     # ----- actions -----
 
-    def _run(self, action: HumanActionConfig, start_s: float) -> Iterator[None]:
+    def _run(self, action: HumanActionConfig) -> Iterator[None]:
+        self._action = action.action
+        self._current = action
+        self._action_withdrawals = 0
+        self._may_give_up = True
         yield from self._wait(action.delay_s)
-        self.events.append(HumanEvent(float(self.data.time), action.action, "start"))
-        speed = action.speed_m_per_s
+        if action.during != "any":
+            since = float(self.data.time)
+            while self.robot_activity != action.during:
+                if float(self.data.time) - since >= action.during_timeout_s:
+                    self._note(f"the robot was never {action.during!r} within {action.during_timeout_s:.0f} s: "
+                               "started anyway")
+                    break
+                yield
+        self._note("start")
         handler = getattr(self, f"_do_{action.action}")
-        detail = yield from handler(action, speed)
+        try:
+            detail = yield from handler(action, action.speed_m_per_s)
+        except _GiveUp as gave_up:
+            detail = str(gave_up)
+            if self._carrying is not None and self._carrying != scene_mod.BOX_BODY:
+                self._may_give_up = False  # he puts it down, however long that takes
+                yield from self._put_down_outside(action.speed_m_per_s)
         self._let_go()
+        self._may_give_up = False  # going back to rest is never given up
         yield from self._go_rest()
-        self.events.append(HumanEvent(float(self.data.time), action.action, detail or "done"))
+        self._note(detail or "done")
 
     def _carry(self, name: str, speed: float | None) -> Iterator[None]:
         """Take the item ``name`` from where it stands (grip point on its top)."""
@@ -433,9 +511,10 @@ class HumanAgent:
     def _do_add_item(self, action: HumanActionConfig, speed):
         if not self._supply:
             return "no item left in the supply"
+
         def choose():
             if action.cell is not None:
-                return self._clear_spot(self._cell_center(action.cell), list(self._items_in_box().values()))
+                return self._clear_spot(self._cell_center(action.cell))
             return self._free_spot()
 
         if choose() is None:
@@ -445,29 +524,33 @@ class HumanAgent:
         # Wait with the item until the robot's hand is clear of the spot, then look again: the robot
         # may have filled it meanwhile.
         spot = choose()
-        while spot is not None and self._robot_working_near(self._from_box(spot)):
+        waited = 0.0
+        while spot is not None and action.wait_for_robot and self._robot_working_near(self._from_box(spot)) \
+                and waited < self.human.wait_for_robot_s:
+            waited += self.model.opt.timestep
             yield
             spot = choose()
         if spot is None:
             yield from self._put_down_outside(speed)
             return "no free spot"
-        noisy = self._clear_spot(spot + self.rng.normal(0.0, self.human.placement_noise_m, 2),
-                                 list(self._items_in_box().values()))
+        noisy = self._clear_spot(spot + self.rng.normal(0.0, self.human.placement_noise_m, 2))
         spot = spot if noisy is None else noisy
         yield from self._put_down(spot, speed)
         self.items_added += 1
         return f"{name} at ({spot[0]:.3f}, {spot[1]:.3f}) in B"
 
-    def _nearest_item(self, xy_b) -> str | None:
-        items = self._items_in_box()
-        if not items:
-            return None
-        return min(items, key=lambda n: float(np.linalg.norm(items[n][:2] - np.asarray(xy_b))))
-
     def _do_remove_item(self, action: HumanActionConfig, speed):
         box = self.config.scene.box
-        where = self._cell_center(action.cell) if action.cell is not None else (box.inner_length_m, box.inner_width_m)
-        name = self._nearest_item(where)
+        items = self._items_in_box()
+        if action.near_robot:
+            # The one the robot slides towards: nearest its hand, but not the one in its hand.
+            where = self._to_box(self.data.site_xpos[self._tcp_site])[:2]
+            items = {n: c for n, c in items.items() if float(np.linalg.norm(c[:2] - where)) > 0.03}
+        elif action.cell is not None:
+            where = self._cell_center(action.cell)
+        else:
+            where = (box.inner_length_m, box.inner_width_m)
+        name = queries.nearest_item(items, where)
         if name is None:
             return "no item in the box"
         yield from self._carry(name, speed)
@@ -486,12 +569,12 @@ class HumanAgent:
         yield from self._wait(0.2)
 
     def _do_move_item(self, action: HumanActionConfig, speed):
-        name = self._nearest_item(action.from_xy_m)
+        name = queries.nearest_item(self._items_in_box(), action.from_xy_m)
         if name is None:
             return "no item in the box"
         was = self._to_box(self.data.xpos[self._item_body[name]])[:2]
         yield from self._carry(name, speed)
-        spot = self._clear_spot(np.asarray(action.to_xy_m), list(self._items_in_box().values()))
+        spot = self._clear_spot(np.asarray(action.to_xy_m))
         if spot is None:  # nowhere to put it: back where it was
             yield from self._put_down(was, speed)
             return "no free spot"
@@ -505,10 +588,10 @@ class HumanAgent:
         center = self.data.xpos[box_body].copy()
         yaw_now = math.atan2(rotation[1, 0], rotation[0, 0])
         yaw_new = yaw_now if action.to_yaw_rad is None else action.to_yaw_rad
-        # Grip the middle of the wall on the human's side (+y of B) at its top.
+        # Grip the middle of the wall on the human's side (+y of B) at its top, the hand's y along B's y.
         grip_b = np.array([box.inner_length_m / 2, box.inner_width_m + box.wall_thickness_m / 2, box.wall_height_m])
         grip = origin + rotation @ grip_b
-        hand_yaw = yaw_now  # fingers along -y of B... the hand's y along B's y, reaching over the wall
+        hand_yaw = yaw_now
         yield from self._transit_to(grip[:2], speed=speed, yaw=hand_yaw)
         yield from self._move(grip, yaw=hand_yaw, speed=speed)
         self._grab(scene_mod.BOX_BODY)
@@ -539,13 +622,14 @@ class HumanAgent:
         return f"stayed {action.stay_s:.1f} s"
 
     def _do_reach_to_robot(self, action: HumanActionConfig, speed):
-        """Come level with the link from the human's side, 0.35 m short of it, then push: the palm goes for
-        where the link is now, every tick (the arm may be moving), at the push speed (0.25 m/s unless the
-        action says), until ``push_m`` past first touch (or the human reacts to the contact), at most 5 s."""
+        """Come level with the link from the human's side, 0.35 m short of it, then push: the hand is meant
+        for where the link is now, every tick (the arm may be moving), at the push speed (0.25 m/s unless
+        the action says), until ``push_m`` past first touch (or the human reacts to the contact), at most
+        5 s. The push is the hand's servo pulling towards that point: bounded by ``human.push_force_n``."""
         body = self.model.body(action.robot_body).id
         shoulder = np.asarray(self.human.shoulder_xyz_m)
-        drop = np.array([0.0, 0.0, scene_mod.HAND_GRIP_GAP_M + scene_mod.HAND_RADIUS_M])
-        reach = scene_mod.HAND_RADIUS_M + scene_mod.HAND_HALF_LENGTH_M
+        drop = np.array([0.0, 0.0, HAND_GRIP_GAP_M + HAND.radius_m])
+        reach = HAND.radius_m + HAND.half_length_m
 
         def aim() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
             point = self.data.xpos[body].copy()
@@ -559,6 +643,7 @@ class HumanAgent:
         push_speed = 0.25 if action.speed_m_per_s is None else action.speed_m_per_s
         dt = self.model.opt.timestep
         pushed = 0.0
+        touched = False
         for _ in range(int(5.0 / dt)):
             if self._stopped_by_contact() or pushed >= action.push_m:
                 break
@@ -571,13 +656,17 @@ class HumanAgent:
             step = min(push_speed * dt, distance)
             self._position = self._position + delta / distance * step
             self._yaw = self._facing_yaw(self._position)
-            if self.first_contact_s is not None:
+            touched = touched or self.meter.total_n > 0.0
+            if touched:
                 pushed += step
             yield
-        yield from self._wait(0.5)
+        self._freeze()
+        for _ in range(int(0.5 / dt)):
+            yield
         self._touched_s = None
+        self._may_give_up = False  # pulling the hand back is never given up
         yield from self._move(self._position - approach * 0.2, yaw=self._yaw, speed=speed)
         return f"pushed {action.robot_body}"
 
 
-__all__ = ["HumanAgent", "HumanEvent", "min_jerk"]
+__all__ = ["HumanAgent", "HumanEvent"]

@@ -1,0 +1,225 @@
+"""The report's ground-truth view of safety with the human (``docs/human.md``): the contact episodes the
+simulator measured on his hand and forearm against ISO/TS 15066's limits, how soon the reflex answered
+each, how long each stop of the robot lasted after he had left the monitored volume, and items lost. It
+reads the simulator's truth for the report only; nothing here feeds back into the robot.
+
+The *monitored volume* is what the presence monitor watches — the box's inner floor grown by
+``safety.monitor_margin_m``, higher than the items by 6 cm — together with everything within
+``safety.ssm_stop_m`` of the arm's surface (speed and separation monitoring's stop band). The human is in it
+when a capsule of his reaches into it (from his capsules' axes and radii; the arm from the controller's
+kinematics).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydantic import Field
+
+from cobot_fill.perception.presence import in_zone, skeleton_distance
+from cobot_fill.sim.human import REGIONS
+from cobot_fill.task.report_models import ReportModel, TorqueDemandReport, torque_demand_of
+from cobot_fill.task.safety import ABOVE_ITEMS_M
+
+#: The acceptance bounds the report checks: a reflex within this of the force crossing its threshold [s];
+#: no contact longer than this [s]; a stopped motion going on within this of the human leaving [s].
+REFLEX_LATENCY_S = 0.010
+LONGEST_CONTACT_S = 5.0
+RESUME_AFTER_LEFT_S = 1.5
+#: The judge looks every this many ticks.
+EVERY_TICKS = 10
+
+
+class ContactReport(ReportModel):
+    """One robot-human contact (a contact episode of ``sim/human/body.py``)."""
+
+    region: str = Field(description="hand or forearm")
+    start_s: float
+    duration_s: float
+    peak_transient_n: float = Field(description="largest force in the first 0.5 s [N]")
+    peak_quasi_static_n: float = Field(description="largest force after the first 0.5 s [N] (0: shorter)")
+    crossed_s: float | None = Field(description="when the true force first passed safety.reflex_force_n [s]")
+    reflex_latency_s: float | None = Field(
+        description="reflex start - crossed_s [s] (0: the arm was yielding already; None: no crossing, or no "
+                    "reflex answered it)")
+    answered: bool = Field(description="no crossing, or a reflex within 10 ms of it")
+    robot_bodies: list[str]
+    robot_activity: str = Field(description="what the arm was doing as the contact began")
+    action: str = Field(description="the human's action then")
+
+
+class StopReport(ReportModel):
+    """A motion stopped by the monitor (presence or separation)."""
+
+    start_s: float
+    end_s: float
+    outcome: str = Field(description="resumed, timed out, or ended (the motion ended otherwise)")
+    after_human_left_s: float | None = Field(
+        description="end - when the human last left the monitored volume during the stop [s] (the stop's "
+                    "length when he was never in it; None: he was still in it)")
+
+
+class SafetyReport(ReportModel):
+    """Safety with the human, from ground truth (``docs/human.md``)."""
+
+    contacts: list[ContactReport]
+    peak_transient_n: dict[str, float] = Field(description="per region [N]")
+    peak_quasi_static_n: dict[str, float] = Field(description="per region [N]")
+    quasi_static_limit_n: dict[str, float] = Field(description="ISO/TS 15066 Table A.2, per region [N]")
+    longest_contact_s: float
+    max_reflex_latency_s: float | None = Field(description="over contacts that crossed the threshold [s]")
+    unanswered_contacts: int = Field(description="contacts that crossed the threshold with no reflex in 10 ms")
+    stops: list[StopReport]
+    max_stop_after_human_left_s: float | None = Field(description="over stops that resumed [s]")
+    stopped_s: float = Field(description="sim time motions spent stopped (monitor) [s]")
+    slowed_s: float = Field(description="sim time motions spent slowed by separation monitoring [s]")
+    min_separation_m: float | None = Field(description="the smallest separation the monitor measured [m]")
+    reflex_torque_demand: TorqueDemandReport = Field(
+        description="the law's torque during reflexes (the target jumps to the measured pose), kept apart")
+    human_withdrawals: int
+    human_gave_up: int = Field(description="actions the human gave up (blocked by the robot)")
+    items_lost: int = Field(description="items neither in the box, nor still to be picked, nor on the human's side")
+    within_limits: bool = Field(
+        description="every contact under its region's limits (transient: twice the quasi-static), none over 5 s, "
+                    "every crossing answered by a reflex in 10 ms, every stop resumed within 1.5 s of the human "
+                    "leaving, no item lost")
+
+
+class SafetyJudge:
+    """A tick hook that records when the human was in the monitored volume (see the module docstring)."""
+
+    def __init__(self, world, config, controller) -> None:
+        self.world = world
+        self.config = config
+        self.controller = controller
+        safety = config.safety
+        box = config.scene.box
+        self._inner = (box.inner_length_m, box.inner_width_m)
+        self._min_height = config.scene.items.height_m + ABOVE_ITEMS_M
+        self._radii = np.repeat([region.radius_m for region in REGIONS], 3)
+        self._stop_band = safety.ssm_stop_m + safety.ssm_robot_radius_m if safety.ssm else -math.inf
+        self._margin = safety.monitor_margin_m
+        self._tick = 0
+        self.inside: list[list[float]] = []
+        """Intervals [start, end] of sim time the human was in the monitored volume."""
+        self._in = False
+
+    def __call__(self) -> None:
+        self._tick += 1
+        if self._tick % EVERY_TICKS:
+            return
+        human = self.world.human
+        now = self.world.time_s
+        inside = False
+        if not human.done or human.busy:
+            points = human.capsule_points()
+            origin, rotation = self.world.site_pose("box_frame")
+            box_in_robot = np.eye(4)
+            box_in_robot[:3, :3], box_in_robot[:3, 3] = rotation, origin
+            high = points[:, 2] + self._radii > origin[2] + self._min_height
+            zone = in_zone(points, box_in_robot, self._inner, self._margin + self._radii)
+            near = skeleton_distance(points, self.controller.dynamics.skeleton()) - self._radii < self._stop_band
+            inside = bool((high & zone).any() or near.any())
+        if inside and not self._in:
+            self.inside.append([now, now])
+        if inside:
+            self.inside[-1][1] = now
+        self._in = inside
+
+    def after_left(self, start_s: float, end_s: float) -> float | None:
+        """``end_s`` - when the human last left the volume within [start_s, end_s] (``end_s - start_s``
+        when he was never in it then; None when he was still in it at ``end_s``)."""
+        overlapping = [(a, b) for a, b in self.inside if a <= end_s and b >= start_s]
+        if not overlapping:
+            return end_s - start_s
+        if any(a <= end_s <= b for a, b in overlapping):
+            return None
+        return end_s - overlapping[-1][1]
+
+
+def _latency(episode, reflexes) -> float | None:
+    if episode.crossed_s is None:
+        return None
+    crossed = episode.crossed_s
+    for reflex in reflexes:
+        if reflex.time_s <= crossed <= reflex.time_s + max(reflex.cleared_after_s, 1e-3):
+            return 0.0  # yielding already
+    after = [r.time_s for r in reflexes if r.time_s >= episode.start_s - 0.1]
+    if not after:
+        return None
+    return min(after) - crossed
+
+
+def items_lost(world, config) -> int:
+    """Items neither in the box, nor still in the feeder, on the belt or at the station, nor in the robot's
+    hand, nor on the human's side of the bench (his supply, where he sets items aside)."""
+    origin, rotation = world.site_pose("box_frame")
+    box, h = config.scene.box, config.scene.items.height_m
+    conveyor = world.conveyor
+    human_y = config.human.supply_xy_m[1] - 0.05 if config.human.enabled else math.inf
+    held = world.gripper.state().is_grasped
+    tcp = world.tcp_pose()[0]
+    lost = 0
+    for index, name in enumerate(world.item_names()):
+        position, _ = world.body_pose(name)
+        local = rotation.T @ (position - origin)
+        if -0.005 <= local[0] <= box.inner_length_m + 0.005 and -0.005 <= local[1] <= box.inner_width_m + 0.005 \
+                and local[2] < h:
+            continue
+        if index < config.scene.items.count and (index >= conveyor.next_index or index == conveyor.current):
+            continue  # still in the feeder, on the belt or at the station
+        if held and math.dist(position, tcp) < 0.08:
+            continue  # in the robot's hand (the run ended while it held an item)
+        if position[1] >= human_y and position[2] > -0.01:
+            continue
+        lost += 1
+    return lost
+
+
+def safety_report(task) -> SafetyReport:
+    config, world, runner = task.config, task.world, task.runner
+    human = world.human
+    judge: SafetyJudge | None = task.safety_judge
+    reflexes = runner.reflexes
+    contacts = []
+    if human is not None:
+        for e in human.meter.episodes:
+            latency = _latency(e, reflexes)
+            contacts.append(ContactReport(
+                region=e.region, start_s=e.start_s, duration_s=e.duration_s(world.time_s),
+                peak_transient_n=e.peak_transient_n, peak_quasi_static_n=e.peak_quasi_static_n, crossed_s=e.crossed_s,
+                reflex_latency_s=latency,
+                answered=e.crossed_s is None or (latency is not None and latency <= REFLEX_LATENCY_S),
+                robot_bodies=sorted(e.robot_bodies), robot_activity=e.robot_activity, action=e.action))
+    stops = [StopReport(start_s=a, end_s=b if b is not None else world.time_s, outcome=o or "running",
+                        after_human_left_s=None if judge is None or b is None else judge.after_left(a, b))
+             for a, b, o in runner.stops]
+    resumed = [s.after_human_left_s for s in stops if s.outcome == "resumed" and s.after_human_left_s is not None]
+    latencies = [c.reflex_latency_s for c in contacts if c.reflex_latency_s is not None]
+    peak_t = {r.name: max((c.peak_transient_n for c in contacts if c.region == r.name), default=0.0) for r in REGIONS}
+    peak_q = {r.name: max((c.peak_quasi_static_n for c in contacts if c.region == r.name), default=0.0)
+              for r in REGIONS}
+    limits = {r.name: r.quasi_static_limit_n for r in REGIONS}
+    longest = max((c.duration_s for c in contacts), default=0.0)
+    lost = items_lost(world, config)
+    unanswered = sum(not c.answered for c in contacts)
+    monitor = task.monitor
+    min_separation = (monitor.min_separation_m if monitor is not None and math.isfinite(monitor.min_separation_m)
+                      else None)
+    within = (all(peak_q[n] < limits[n] and peak_t[n] < 2 * limits[n] for n in limits)
+              and longest <= LONGEST_CONTACT_S and unanswered == 0
+              and all(s.outcome != "timed out" for s in stops)
+              and all(v <= RESUME_AFTER_LEFT_S for v in resumed) and lost == 0)
+    return SafetyReport(
+        contacts=contacts, peak_transient_n=peak_t, peak_quasi_static_n=peak_q, quasi_static_limit_n=limits,
+        longest_contact_s=longest, max_reflex_latency_s=max(latencies) if latencies else None,
+        unanswered_contacts=unanswered, stops=stops, max_stop_after_human_left_s=max(resumed) if resumed else None,
+        stopped_s=runner.paused_s, slowed_s=runner.slowed_s, min_separation_m=min_separation,
+        reflex_torque_demand=torque_demand_of(runner.reflex_demand, config.controller.torque_rate_limit_nm_per_s),
+        human_withdrawals=0 if human is None else human.withdrawals,
+        human_gave_up=0 if human is None else sum(e.detail.startswith("gave up") for e in human.events),
+        items_lost=lost, within_limits=within)
+
+
+__all__ = ["ContactReport", "SafetyJudge", "SafetyReport", "StopReport", "items_lost", "safety_report"]

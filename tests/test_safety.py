@@ -1,0 +1,268 @@
+"""Safety with a human who is not polite (``docs/human.md``): his hand and forearm have mass and give way
+(ISO/TS 15066's body model), the reflex watches every state of the arm, nothing deadlocks, and speed and
+separation monitoring slows and stops the arm. Short runs in sim time."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from cobot_fill.config import ConfigError, parse_scenario
+from cobot_fill.planning import MotionOutcome, PointToPointMotion, contact_motion_from_config
+from cobot_fill.sim.human import FOREARM, HAND
+from cobot_fill.sim.human.body import ContactEpisode
+from cobot_fill.task.runner import CellRunner
+from cobot_fill.task.safety import PresenceMonitor, ssm_scale
+from cobot_fill.task.safety_judge import REFLEX_LATENCY_S, SafetyJudge, _latency
+
+
+def push_scene(body="hand", speed=0.5, at_s=0.5, **safety):
+    return parse_scenario({"scene": {"items": {"count": 0}}, "safety": safety,
+                           "human": {"enabled": True, "actions": [
+                               {"action": "reach_to_robot", "robot_body": body, "at_s": at_s, "push_m": 0.05,
+                                "speed_m_per_s": speed}]}})
+
+
+def test_the_body_regions_are_iso_ts_15066s():
+    assert (HAND.mass_kg, HAND.spring_n_per_m, HAND.quasi_static_limit_n) == (0.6, 75_000.0, 140.0)
+    assert (FOREARM.mass_kg, FOREARM.spring_n_per_m, FOREARM.quasi_static_limit_n) == (2.0, 40_000.0, 160.0)
+    runner = CellRunner(push_scene())
+    model = runner.world.model
+    for region in (HAND, FOREARM):
+        body = model.body(f"human_{region.name}")
+        assert model.body_subtreemass[body.id] == pytest.approx(region.mass_kg)
+        skin = [model.joint(f"human_{region.name}_skin_{axis}") for axis in "xyz"]
+        assert all(model.jnt_stiffness[j.id] == region.spring_n_per_m for j in skin)
+
+
+def test_a_push_is_bounded_by_the_persons_strength_not_a_displacement():
+    """With the reflex off the arm stands stiff; the human pushes at 1 m/s, meaning to go 5 cm past first
+    touch: the force is what he can push with (50 N) after the impact, not what a rigid hand would make."""
+    runner = CellRunner(push_scene(speed=1.0, reflex=False))
+    runner.hold(6.0)
+    episodes = runner.world.human.meter.episodes
+    assert episodes, "no contact"
+    assert max(e.peak_transient_n for e in episodes) < HAND.transient_limit_n
+    assert max(e.peak_quasi_static_n for e in episodes) < 50.0 + 10.0
+    assert not runner.reflexes
+
+
+def _push_and_watch(runner, run):
+    """Run ``run()`` while the human pushes; return the reflexes and the TCP's travel during the first."""
+    tcp = []
+    runner.tick_hooks.append(lambda: tcp.append((runner.world.time_s, runner.controller.dynamics.tcp_position.copy())))
+    result = run()
+    human = runner.world.human
+    crossed = [e for e in human.meter.episodes if e.crossed_s is not None]
+    assert runner.reflexes and crossed, "no reflex, or no push crossed the threshold"
+    reflex = runner.reflexes[0]
+    latency = _latency(crossed[0], runner.reflexes)
+    assert latency is not None and latency <= REFLEX_LATENCY_S
+    during = [p for t, p in tcp if reflex.time_s <= t <= reflex.time_s + reflex.cleared_after_s]
+    yielded = float(np.linalg.norm(during[-1] - during[0]))
+    assert yielded > 0.005, f"the arm did not give way ({yielded * 1000:.1f} mm)"
+    assert reflex.outcome == "resumed"
+    return result
+
+
+@pytest.mark.parametrize("state", ["free_motion", "contact", "paused", "hold"])
+def test_a_push_in_each_state_of_the_arm_trips_the_reflex_and_the_arm_gives_way(state):
+    config = push_scene(speed=0.5)
+    runner = CellRunner(config)
+    dynamics = runner.controller.dynamics
+    start = dynamics.tcp_position.copy()
+    goal = start + [0.15, 0.0, 0.0]
+
+    def run():
+        if state == "free_motion":
+            return runner.execute(PointToPointMotion(goal, dynamics.tcp_rotation.copy(), config.planning,
+                                                     max_speed_m_per_s=0.03))
+        if state == "contact":  # a contact-detection motion down, into free air: the push is across u
+            return runner.execute(contact_motion_from_config(np.array([0.0, 0.0, -1.0]), config.planning,
+                                                             threshold_n=3.0, max_travel_m=0.3, name="lower"))
+        if state == "paused":
+            runner.speed_check = lambda: 0.0 if runner.world.time_s < 6.0 else 1.0
+            return runner.execute(PointToPointMotion(goal, dynamics.tcp_rotation.copy(), config.planning))
+        runner.hold(6.0)
+        return None
+
+    event = _push_and_watch(runner, run)
+    if state in ("free_motion", "paused"):
+        assert event.outcome is MotionOutcome.REACHED
+        runner.hold(0.5)
+        assert np.linalg.norm(dynamics.tcp_position - goal) < 0.002
+    if state == "paused":
+        assert runner.stops and runner.stops[0][2] == "resumed"
+    if state == "hold":  # back where it held
+        assert np.linalg.norm(dynamics.tcp_position - start) < 0.003
+    assert runner.world.human.meter.peak_n < HAND.transient_limit_n
+
+
+def test_a_slide_expects_its_own_contact_force_but_not_one_across_it():
+    """The reflex's discrimination during a contact-detection motion: the force along u is expected up to
+    the threshold plus the margin, a force across it is held to reflex_force_n."""
+    runner = CellRunner(push_scene())
+    controller = runner.controller
+    observer = controller.reflex_observer
+    u = np.array([[1.0], [0.0], [0.0]])
+    jacobian = controller.dynamics.tcp_jacobian
+
+    def level_for(force):  # the residual a TCP force would give: tau_ext = -J^T F_ext
+        wrench = np.zeros(6)
+        wrench[:3] = force
+        observer.residual = -jacobian.T @ wrench
+        return controller.reflex_level(u, 10.0 + 30.0)
+
+    assert level_for([15.0, 0.0, 0.0]) < 0.5  # the slide's own contact
+    assert level_for([38.0, 0.0, 0.0]) < 1.0
+    assert level_for([45.0, 0.0, 0.0]) >= 1.0  # over the per-motion bound
+    assert level_for([10.0, 22.0, 0.0]) >= 1.0  # across u
+    level_for([25.0, 0.0, 0.0])
+    assert controller.reflex_level() >= 1.0  # no motion expecting it: 25 N trips the plain test
+
+
+def test_ssm_scales_the_speed_with_the_separation():
+    assert ssm_scale(0.35, 0.2, 0.5) == pytest.approx(0.5)
+    assert ssm_scale(0.15, 0.2, 0.5) == 0.0
+    assert ssm_scale(0.6, 0.2, 0.5) == 1.0
+    with pytest.raises(ConfigError, match="ssm_stop_m"):
+        parse_scenario({"safety": {"ssm_stop_m": 0.5, "ssm_full_speed_m": 0.4}})
+
+
+def _monitor_with_hand_at(separation_m):
+    """A monitor over a still arm with the human's hand held (by his own servo) ``separation_m`` from the
+    arm's surface, beyond the TCP and off the box's floor, in the camera's view: what separation and scale
+    does it see? The presence zone is the box's inner floor alone (margin 0), so separation monitoring acts
+    by itself."""
+    config = parse_scenario({"scene": {"items": {"count": 0}}, "safety": {"monitor_margin_m": 0.0},
+                             "human": {"enabled": True}})
+    runner = CellRunner(config)
+    world, controller = runner.world, runner.controller
+    tcp = controller.dynamics.tcp_position
+    reach = separation_m + config.safety.ssm_robot_radius_m + HAND.radius_m + HAND.half_length_m
+    out = np.array([1.0, -1.0, 0.0]) / math.sqrt(2.0)  # towards +x and -y: off the box's floor, in view
+    centre = tcp + reach * out
+    grip = centre - [0.0, 0.0, HAND.radius_m + 0.005]
+    human = world.human
+    human._yaw = math.pi / 4  # fingers pointing back at the arm
+    human.body.hand.place(grip, [math.cos(math.pi / 8), 0.0, 0.0, math.sin(math.pi / 8)])
+    human._position = grip.copy()
+    runner.hold(0.5)
+    origin, rotation = world.site_pose("box_frame")
+    box = np.eye(4)
+    box[:3, :3], box[:3, 3] = rotation, origin
+    perception = SimpleNamespace(last_box=SimpleNamespace(box_in_robot=box))
+    monitor = PresenceMonitor(config, world, controller, perception)
+    scale = monitor()
+    return monitor, scale, runner
+
+
+@pytest.mark.parametrize(("separation", "scale_range"), [(0.35, (0.35, 0.65)), (0.15, (0.0, 0.0))])
+def test_ssm_slows_the_arm_at_035_m_and_stops_it_at_015_m(separation, scale_range):
+    monitor, scale, runner = _monitor_with_hand_at(separation)
+    assert not monitor.paused  # not in the box area: separation monitoring alone
+    assert monitor.separation_m == pytest.approx(separation, abs=0.04)
+    assert scale_range[0] <= scale <= scale_range[1]
+    # A motion under this monitor: slowed (or stopped) all along.
+    runner.speed_check = monitor
+    dynamics = runner.controller.dynamics
+    goal = dynamics.tcp_position + [0.0, 0.0, 0.05]
+    if scale > 0:
+        event = runner.execute(PointToPointMotion(goal, dynamics.tcp_rotation.copy(), runner.config.planning))
+        assert event.outcome is MotionOutcome.REACHED
+        assert runner.slowed_s > 0.5 * event.duration_s
+    else:
+        runner.config = runner.config.model_copy(update={"safety": runner.config.safety.model_copy(
+            update={"pause_timeout_s": 2.0})})
+        event = runner.execute(PointToPointMotion(goal, dynamics.tcp_rotation.copy(), runner.config.planning))
+        assert event.outcome is MotionOutcome.FAILED and "paused" in event.reason
+        assert np.linalg.norm(dynamics.tcp_position - goal) > 0.045  # it never went
+        assert runner.stops[-1][2] == "timed out"
+
+
+def test_the_reflex_latency_check_fails_a_late_reflex():
+    """The judge's own check, on a broken input: a reflex 30 ms after the crossing is not an answer."""
+    episode = ContactEpisode("hand", 1.0, 1.5, crossed_s=1.010)
+    on_time = [SimpleNamespace(time_s=1.012, cleared_after_s=0.6)]
+    late = [SimpleNamespace(time_s=1.040, cleared_after_s=0.6)]
+    assert _latency(episode, on_time) == pytest.approx(0.002)
+    assert _latency(episode, late) > REFLEX_LATENCY_S
+    assert _latency(episode, []) is None
+    yielding = [SimpleNamespace(time_s=0.9, cleared_after_s=0.5)]
+    assert _latency(episode, yielding) == 0.0
+
+
+def test_the_judge_measures_how_long_a_stop_lasted_after_the_human_left():
+    judge = SafetyJudge.__new__(SafetyJudge)
+    judge.inside = [[10.0, 12.0], [13.0, 14.5]]
+    assert judge.after_left(11.0, 15.7) == pytest.approx(1.2)  # left at 14.5, resumed at 15.7
+    assert judge.after_left(20.0, 21.0) == pytest.approx(1.0)  # never in the volume: the whole stop
+    assert judge.after_left(11.0, 14.0) is None  # still in it when the motion went on
+    assert math.isclose(judge.after_left(9.0, 12.5), 0.5)
+
+
+def test_a_push_on_the_paused_arm_does_not_deadlock():
+    """The case that hung for 800 s: the robot is stopped because it sees the human over the box, he
+    presses its hand and waits for the contact to clear. Now the arm yields to him, he takes his hand
+    back, and the motion goes on within 1.5 s of his leaving; the item is placed."""
+    from cobot_fill.task.box_filling import BoxFillingTask
+    from cobot_fill.task.report import build_report
+
+    config = parse_scenario({"scene": {"items": {"count": 1}}, "task": {"item_wait_s": 1.0},
+                             "human": {"enabled": True, "actions": [
+                                 {"action": "reach_to_robot", "robot_body": "hand", "during": "slide",
+                                  "push_m": 0.10, "speed_m_per_s": 0.5}]}})
+    task = BoxFillingTask(config)
+    task.run(max_sim_s=200.0)
+    report = build_report(task)
+    safety = report.safety
+    assert safety.contacts, "he never touched the robot"
+    assert {c.robot_activity for c in safety.contacts} & {"paused", "reflex"}
+    assert safety.longest_contact_s <= 5.0
+    assert report.reflexes and all(r.outcome == "resumed" for r in report.reflexes)
+    stops = [s for s in safety.stops if s.outcome == "resumed"]
+    assert stops and safety.max_stop_after_human_left_s <= 1.5
+    assert not any(s.outcome == "timed out" for s in safety.stops)
+    assert report.items_placed_robot == 1 and report.placement_success == 1
+    assert safety.items_lost == 0 and safety.within_limits
+    assert task.human.done
+
+
+def _exp_safety():
+    import importlib.util
+
+    from cobot_fill.paths import scenes_dir
+
+    tool = scenes_dir().parents[0] / "tools" / "exp_safety.py"
+    if not tool.exists():
+        pytest.skip("tools/ is in a source checkout only")
+    spec = importlib.util.spec_from_file_location("exp_safety", tool)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_exp_safety_draws_valid_timelines_and_its_checks_fail_a_broken_run():
+    from cobot_fill.config import load_scenario
+
+    tool = _exp_safety()
+    first, again, other = tool.randomized_actions(3), tool.randomized_actions(3), tool.randomized_actions(4)
+    assert first == again and first != other
+    config = load_scenario(tool.SCENARIO, [f"human.actions={tool.actions_override(first)}"])
+    pushes = [a for a in config.human.actions if a.action == "reach_to_robot"]
+    assert pushes and all(a.robot_body in tool.BODIES and a.speed_m_per_s in tool.SPEEDS for a in pushes)
+    safety = {"peak_quasi_static_n": {"hand": 80.0, "forearm": 0.0}, "peak_transient_n": {"hand": 150.0,
+              "forearm": 0.0}, "unanswered_contacts": 0, "longest_contact_s": 3.0,
+              "max_stop_after_human_left_s": 1.2, "timed_out_stops": 0, "items_lost": 0}
+    good = {"ok": True, "summary": {"items_in_box": 20, "capacity": 20, "torque_within_limits": True,
+                                    "safety": safety}}
+    assert all(tool.acceptance([good]).values())
+    broken = {"ok": True, "summary": {**good["summary"], "safety": {**safety, "peak_quasi_static_n": {
+        "hand": 150.0, "forearm": 0.0}, "longest_contact_s": 7.0}}}
+    checks = tool.acceptance([good, broken])
+    assert not checks["quasi-static < 140 N hand, < 160 N forearm"] and not checks["no contact over 5 s"]
+    assert checks["no item lost"]
+    assert not any(tool.acceptance([{"ok": False, "summary": None}]).values())
