@@ -112,7 +112,7 @@ class SafetyJudge:
         human = self.world.human
         now = self.world.time_s
         inside = False
-        if not human.done or human.busy:
+        if not human.done:
             points = human.capsule_points()
             origin, rotation = self.world.site_pose("box_frame")
             box_in_robot = np.eye(4)

@@ -29,6 +29,7 @@ from cobot_fill.sim import scene as scene_mod
 from cobot_fill.sim.exceptions import SimError
 from cobot_fill.sim.human import queries
 from cobot_fill.sim.human.body import FOREARM, HAND, HAND_GRIP_GAP_M, ContactMeter, HumanBody
+from cobot_fill.strategy.footprint import item_cells
 
 #: Height of the hand's grip point above the bench while travelling between places [m]: low enough to
 #: be in the camera's view at the box's far edge (the view narrows with height).
@@ -89,6 +90,7 @@ class HumanAgent:
                                   torque_thresholds_nm=config.safety.reflex_torque_nm, arm_dofs=arm,
                                   filter_per_s=config.safety.reflex_observer_gain_per_s)
         self._box_site = model.site(scene_mod.BOX_FRAME_SITE).id
+        self._capsules = [model.geom(f"human_{region.name}_geom").id for region in (HAND, FOREARM)]
         self._tcp_site = model.site("tcp").id
         counts = scene_mod.item_counts(config.scene, config.human)
         self.item_names = [f"{scene_mod.ITEM_PREFIX}{k}" for k in range(sum(counts))]
@@ -173,8 +175,7 @@ class HumanAgent:
         """Points along the axes of the hand's and the forearm's capsules (ground truth, in R): their ends
         and middles (each capsule is within its radius of them)."""
         points = []
-        for region in (HAND, FOREARM):
-            geom = self.model.geom(f"human_{region.name}_geom").id
+        for region, geom in zip((HAND, FOREARM), self._capsules, strict=True):
             centre = self.data.geom_xpos[geom]
             axis = self.data.geom_xmat[geom].reshape(3, 3)[:, 2] * region.half_length_m
             points += [centre - axis, centre, centre + axis]
@@ -442,7 +443,7 @@ class HumanAgent:
         return self.config.scene.box.inner_length_m, self.config.scene.box.inner_width_m
 
     def _cells(self) -> tuple[int, int]:
-        return queries.cells(*self._inner, self.config.scene.items.diameter_m, self.config.perception.grid_resolution_m)
+        return item_cells(*self._inner, self.config.scene.items.diameter_m, self.config.perception.grid_resolution_m)
 
     def _cell_center(self, cell: tuple[int, int]) -> NDArray[np.float64]:
         try:

@@ -196,13 +196,17 @@ class ContactMeter:
 
     def measure(self) -> None:
         model, data = self.model, self.data
+        touching = np.flatnonzero(np.isin(data.contact.geom, self._geoms).any(axis=1)) if data.ncon else ()
+        if not len(touching) and not any(self._open) and not self._torque.any() and not self._wrench.any():
+            self.force_n[:] = 0.0  # nobody touching and nothing to decay: the common tick, kept cheap
+            return
         force = np.zeros(len(REGIONS))
         hand_force = np.zeros((len(REGIONS), 3))
         torque = np.zeros((len(REGIONS), len(self._dofs)))
         touched: list[set[str]] = [set() for _ in REGIONS]
-        if data.ncon:
+        if len(touching):
             geoms = data.contact.geom
-            for i in np.flatnonzero(np.isin(geoms, self._geoms).any(axis=1)):
+            for i in touching:
                 mujoco.mj_contactForce(model, data, int(i), self._force)
                 pair = geoms[i]
                 human_first = pair[0] in self._geoms
@@ -221,6 +225,8 @@ class ContactMeter:
         # order at its gain): the crossing is when an ideal observer would pass the thresholds.
         self._torque += self._filter * (torque - self._torque)
         self._wrench += self._filter * (hand_force - self._wrench)
+        self._torque[np.abs(self._torque) < 1e-6] = 0.0
+        self._wrench[np.abs(self._wrench) < 1e-6] = 0.0
         level = np.maximum(np.abs(self._torque * self._inverse_torque).max(axis=1),
                            np.linalg.norm(self._wrench, axis=1) / self.force_threshold_n)
         self.force_n = force

@@ -10,15 +10,8 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from cobot_fill.strategy.footprint import item_cells
-
 #: Clearance the human leaves between items he puts down [m].
 SPACING_M = 0.0005
-
-
-def cells(inner_length_m: float, inner_width_m: float, diameter_m: float, resolution_m: float) -> tuple[int, int]:
-    """(rows, cols) of item-sized cells in the box (the robot's D-grid count)."""
-    return item_cells(inner_length_m, inner_width_m, diameter_m, resolution_m)
 
 
 def cell_center(cell: tuple[int, int], inner_size_m: tuple[float, float], shape: tuple[int, int]) -> NDArray[
@@ -93,4 +86,4 @@ def edge_point(center_xy: NDArray[np.float64], box_rotation_2d: NDArray[np.float
     return center_xy[:2] + direction * (to_edge + offset_m)
 
 
-__all__ = ["SPACING_M", "cell_center", "cells", "clear_spot", "edge_point", "free_spot", "nearest_item"]
+__all__ = ["SPACING_M", "cell_center", "clear_spot", "edge_point", "free_spot", "nearest_item"]
