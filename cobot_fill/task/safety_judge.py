@@ -39,7 +39,13 @@ class ContactReport(ReportModel):
     duration_s: float
     peak_transient_n: float = Field(description="largest force in the first 0.5 s [N]")
     peak_quasi_static_n: float = Field(description="largest force after the first 0.5 s [N] (0: shorter)")
-    crossed_s: float | None = Field(description="when the true force first passed safety.reflex_force_n [s]")
+    crossed_s: float | None = Field(
+        description="when what the contact did to the robot first passed the reflex's thresholds: its joint "
+                    "torques J^T f against safety.reflex_torque_nm, or its force on the Franka Hand against "
+                    "safety.reflex_force_n, low-passed as the reflex's observer sees them, and the joints "
+                    "felt it (all the arm's contacts together pass the same test; docs/human.md) [s]")
+    peak_level: float = Field(description="the most the contact did against those thresholds, as far as the "
+                                          "joints felt it (1: at them)")
     reflex_latency_s: float | None = Field(
         description="reflex start - crossed_s [s] (0: the arm was yielding already; None: no crossing, or no "
                     "reflex answered it)")
@@ -54,7 +60,8 @@ class StopReport(ReportModel):
 
     start_s: float
     end_s: float
-    outcome: str = Field(description="resumed, timed out, or ended (the motion ended otherwise)")
+    outcome: str = Field(description="resumed, timed out, ended (the motion ended otherwise), or reflex (a push "
+                                     "on the stopped arm tripped the reflex; what follows is stopped anew)")
     after_human_left_s: float | None = Field(
         description="end - when the human last left the monitored volume during the stop [s] (the stop's "
                     "length when he was never in it; None: he was still in it)")
@@ -76,7 +83,8 @@ class SafetyReport(ReportModel):
     slowed_s: float = Field(description="sim time motions spent slowed by separation monitoring [s]")
     min_separation_m: float | None = Field(description="the smallest separation the monitor measured [m]")
     reflex_torque_demand: TorqueDemandReport = Field(
-        description="the law's torque during reflexes (the target jumps to the measured pose), kept apart")
+        description="the law's torque during reflexes (the target jumps to the measured pose) and in the "
+                    "20 ms before each (the impact), kept apart")
     human_withdrawals: int
     human_gave_up: int = Field(description="actions the human gave up (blocked by the robot)")
     items_lost: int = Field(description="items neither in the box, nor still to be picked, nor on the human's side")
@@ -188,7 +196,8 @@ def safety_report(task) -> SafetyReport:
             latency = _latency(e, reflexes)
             contacts.append(ContactReport(
                 region=e.region, start_s=e.start_s, duration_s=e.duration_s(world.time_s),
-                peak_transient_n=e.peak_transient_n, peak_quasi_static_n=e.peak_quasi_static_n, crossed_s=e.crossed_s,
+                peak_transient_n=e.peak_transient_n, peak_quasi_static_n=e.peak_quasi_static_n,
+                crossed_s=e.crossed_s, peak_level=e.peak_level,
                 reflex_latency_s=latency,
                 answered=e.crossed_s is None or (latency is not None and latency <= REFLEX_LATENCY_S),
                 robot_bodies=sorted(e.robot_bodies), robot_activity=e.robot_activity, action=e.action))

@@ -42,12 +42,12 @@ EDGE_PAUSE_S = 0.6
 YAW_RATE_MAX = 1.5
 #: Shortest move [s].
 MIN_MOVE_S = 0.25
-#: A person touched by the robot stops pushing after this reaction time [s] (simple visual/tactile
-#: reaction times are 0.15-0.25 s); the contact is gone once it has stayed below NOTICE_FORCE_N [N] for
-#: CONTACT_GONE_S [s].
+#: A person touched by the robot (a force of NOTICE_FORCE_N [N] or more) stops pushing after this reaction
+#: time [s] (simple visual/tactile reaction times are 0.15-0.25 s); the contact is gone once it has stayed
+#: below NOTICE_FORCE_N for CONTACT_GONE_S [s].
 REACTION_S = 0.15
 CONTACT_GONE_S = 0.5
-NOTICE_FORCE_N = 5.0
+NOTICE_FORCE_N = 2.0
 #: The human reaches to a place only once the robot's hand is this far from it, in xy [m].
 ROBOT_CLEARANCE_M = 0.25
 #: Blocks of a move that got the hand less than this far [m] count as one (he keeps bumping the robot).
@@ -88,7 +88,8 @@ class HumanAgent:
         arm = [model.jnt_dofadr[model.joint(f"joint{k}").id] for k in range(1, 8)]
         self.meter = ContactMeter(model, data, force_threshold_n=config.safety.reflex_force_n,
                                   torque_thresholds_nm=config.safety.reflex_torque_nm, arm_dofs=arm,
-                                  filter_per_s=config.safety.reflex_observer_gain_per_s)
+                                  filter_per_s=config.safety.reflex_observer_gain_per_s,
+                                  pinv_damping=config.controller.pinv_damping)
         self._box_site = model.site(scene_mod.BOX_FRAME_SITE).id
         self._capsules = [model.geom(f"human_{region.name}_geom").id for region in (HAND, FOREARM)]
         self._tcp_site = model.site("tcp").id
@@ -292,11 +293,14 @@ class HumanAgent:
     def _blocked(self, since_s: float | None = None) -> Iterator[None]:
         """Touched: hold the hand where it is until the contact has gone; blocked for ``withdraw_after_s``
         since ``since_s`` (default now: the first of blocks that got the hand nowhere), withdraw
-        (:meth:`_withdraw`); after ``max_withdrawals`` in this action, give it up (raises
+        (:meth:`_withdraw`) — as he does when a contact has gone on that long, the robot pressing on a
+        hand that holds still; after ``max_withdrawals`` in this action, give it up (raises
         :class:`_GiveUp`). Returns whether he withdrew."""
         self._freeze()
         since = float(self.data.time) if since_s is None else since_s
         while self._touched_s is not None or float(self.data.time) - since >= self.human.withdraw_after_s:
+            if self._touched_s is not None:
+                since = min(since, self._touched_s)
             if float(self.data.time) - since >= self.human.withdraw_after_s:
                 if self._may_give_up and self._action_withdrawals >= self.human.max_withdrawals:
                     raise _GiveUp(f"gave up: blocked by the robot {self._action_withdrawals + 1} times")

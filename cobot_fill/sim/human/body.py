@@ -143,7 +143,8 @@ class ContactEpisode:
     peak_quasi_static_n: float = 0.0
     crossed_s: float | None = None
     peak_level: float = 0.0
-    """The most the contact did to the robot against the reflex thresholds (1: at them)."""
+    """The most the contact did to the robot against the reflex thresholds, as far as its joints felt it
+    (:class:`ContactMeter`; 1: at them)."""
     robot_bodies: set[str] = field(default_factory=set)
     robot_activity: str = ""
     """What the robot was doing when the contact began (``CellRunner.activity``)."""
@@ -161,11 +162,15 @@ class ContactMeter:
     thresholds: the joint torques it exerts (J^T f at the contact point, per joint against
     ``torque_thresholds_nm``), or, on the Franka Hand and its fingers, its force against
     ``force_threshold_n`` (the reflex's TCP force test) — both low-passed at ``filter_per_s`` as the reflex's
-    momentum observer filters them (a one-tick spike of a chattering contact is not a push). A push near
-    the base, where the joints feel little of it, may never cross; its force is measured all the same."""
+    momentum observer filters them (a one-tick spike of a chattering contact is not a push) — *and* the
+    joints feel it: the torques of all the arm's contacts together (the human's, the held item's, the
+    box's) pass the same test as the robot applies it (per joint, and the TCP force of a damped
+    pseudo-inverse). A push near the base, where the joints feel little of it, may never cross; nor one
+    the environment carries (the hand pressing the arm down onto the item it holds on the floor: the
+    floor pushes back and the joints feel nothing). Its force is measured all the same."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, *, force_threshold_n: float,
-                 torque_thresholds_nm, arm_dofs, filter_per_s: float) -> None:
+                 torque_thresholds_nm, arm_dofs, filter_per_s: float, pinv_damping: float = 0.05) -> None:
         self.model = model
         self._filter = 1.0 - math.exp(-filter_per_s * float(model.opt.timestep))
         self.data = data
@@ -175,8 +180,13 @@ class ContactMeter:
         hand = model.body("hand").id
         self._hand_bodies = {b for b in range(model.nbody) if _is_below(model, b, hand)}
         self._geoms = np.array([model.geom(geom_name(r)).id for r in REGIONS])
+        link1 = model.body("link1").id
+        self._arm_geom = np.array([_is_below(model, int(b), link1) for b in model.geom_bodyid])
+        self._tcp_site = model.site("tcp").id
+        self._lambda2_eye = pinv_damping ** 2 * np.eye(6)
         self._force = np.zeros(6)
         self._jacp = np.zeros((3, model.nv))
+        self._jac_tcp = np.zeros((6, model.nv))
         self.reset()
 
     def reset(self) -> None:
@@ -189,23 +199,33 @@ class ContactMeter:
         self._below_since = [0.0] * len(REGIONS)
         self._wrench = np.zeros((len(REGIONS), 3))
         self._torque = np.zeros((len(REGIONS), len(self._dofs)))
+        self._felt = np.zeros(len(self._dofs))
 
     @property
     def total_n(self) -> float:
         return float(self.force_n.sum())
 
+    @property
+    def joint_torque_nm(self) -> NDArray[np.float64]:
+        """The torque the human exerts on the arm's joints (J^T f of his contacts, all regions), low-passed as
+        the reflex's observer sees it [N m]: what an ideal observer's tau_ext would read."""
+        return self._torque.sum(axis=0)
+
     def measure(self) -> None:
         model, data = self.model, self.data
         touching = np.flatnonzero(np.isin(data.contact.geom, self._geoms).any(axis=1)) if data.ncon else ()
-        if not len(touching) and not any(self._open) and not self._torque.any() and not self._wrench.any():
+        if (not len(touching) and not any(self._open) and not self._torque.any() and not self._wrench.any()
+                and not self._felt.any()):
             self.force_n[:] = 0.0  # nobody touching and nothing to decay: the common tick, kept cheap
             return
         force = np.zeros(len(REGIONS))
         hand_force = np.zeros((len(REGIONS), 3))
         torque = np.zeros((len(REGIONS), len(self._dofs)))
+        felt = np.zeros(len(self._dofs))
         touched: list[set[str]] = [set() for _ in REGIONS]
         if len(touching):
             geoms = data.contact.geom
+            felt = self._arm_contact_torque(geoms)
             for i in touching:
                 mujoco.mj_contactForce(model, data, int(i), self._force)
                 pair = geoms[i]
@@ -216,7 +236,11 @@ class ContactMeter:
                 robot_body = int(model.geom_bodyid[pair[1] if human_first else pair[0]])
                 touched[k].add(model.body(robot_body).name)
                 contact = data.contact[int(i)]
+                # The contact frame's normal points from geom1 to geom2 and the force acts on geom2 along
+                # it; MuJoCo orders a pair by geom type, so the robot is geom1 of some pairs, geom2 of others.
                 world_force = contact.frame.reshape(3, 3).T @ self._force[:3]
+                if not human_first:
+                    world_force = -world_force  # the force on the robot
                 mujoco.mj_jac(model, data, self._jacp, None, contact.pos, robot_body)
                 torque[k] += self._jacp[:, self._dofs].T @ world_force
                 if robot_body in self._hand_bodies:
@@ -225,10 +249,13 @@ class ContactMeter:
         # order at its gain): the crossing is when an ideal observer would pass the thresholds.
         self._torque += self._filter * (torque - self._torque)
         self._wrench += self._filter * (hand_force - self._wrench)
+        self._felt += self._filter * (felt - self._felt)
         self._torque[np.abs(self._torque) < 1e-6] = 0.0
         self._wrench[np.abs(self._wrench) < 1e-6] = 0.0
+        self._felt[np.abs(self._felt) < 1e-6] = 0.0
         level = np.maximum(np.abs(self._torque * self._inverse_torque).max(axis=1),
                            np.linalg.norm(self._wrench, axis=1) / self.force_threshold_n)
+        level = np.minimum(level, self._felt_level())
         self.force_n = force
         if force.any():
             self.contact_ticks += 1
@@ -254,6 +281,36 @@ class ContactMeter:
             if force[k] < CONTACT_MIN_N and now - self._below_since[k] >= CONTACT_END_S:
                 episode.end_s = self._below_since[k]
                 self._open[k] = None
+
+
+    def _arm_contact_torque(self, geoms) -> NDArray[np.float64]:
+        """J^T f of every contact between the arm and something else (the human, items, the box), summed."""
+        model, data = self.model, self.data
+        arm = self._arm_geom[geoms]
+        total = np.zeros(len(self._dofs))
+        for i in np.flatnonzero(arm[:, 0] != arm[:, 1]):
+            robot_second = bool(arm[i, 1])
+            mujoco.mj_contactForce(model, data, int(i), self._force)
+            contact = data.contact[int(i)]
+            world_force = contact.frame.reshape(3, 3).T @ self._force[:3]
+            if not robot_second:
+                world_force = -world_force
+            robot_body = int(model.geom_bodyid[geoms[i, 1] if robot_second else geoms[i, 0]])
+            mujoco.mj_jac(model, data, self._jacp, None, contact.pos, robot_body)
+            total += self._jacp[:, self._dofs].T @ world_force
+        return total
+
+    def _felt_level(self) -> float:
+        """The reflex's plain test on the low-passed torques of all the arm's contacts: per joint against the
+        thresholds, and the TCP force a damped pseudo-inverse makes of them against ``force_threshold_n``."""
+        felt = self._felt
+        if not felt.any():
+            return 0.0
+        mujoco.mj_jacSite(self.model, self.data, self._jac_tcp[:3], self._jac_tcp[3:], self._tcp_site)
+        jacobian = self._jac_tcp[:, self._dofs]
+        wrench = np.linalg.solve(jacobian @ jacobian.T + self._lambda2_eye, jacobian @ felt)
+        return max(float(np.abs(felt * self._inverse_torque).max()),
+                   float(np.linalg.norm(wrench[:3])) / self.force_threshold_n)
 
 
 def _is_below(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
