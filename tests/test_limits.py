@@ -77,6 +77,23 @@ def test_torque_demand_counts_only_what_exceeds():
     assert demand.ticks_over_rate_limit == 1 and demand.peak_rate_ratio.max() == pytest.approx(1.5)
 
 
+def test_deferred_ticks_go_to_the_reflex_or_count_as_the_laws():
+    """The last ticks before a reflex trips are the collision's: handed over, they leave the law's account;
+    not handed over, they count once they are old enough, or when read."""
+    law, reflex = TorqueDemand(franka.TAU_MAX, 1.0), TorqueDemand(franka.TAU_MAX, 1.0)
+    law.defer(3)
+    calm = np.zeros(7)
+    for _ in range(5):
+        law.observe(calm, calm)
+    law.observe(calm, np.full(7, 2.0))  # an impact: the damping torque jumps
+    law.hand_over(reflex)
+    assert law.within_limits and law.ticks == 3 and law.peak_rate_ratio.max() == 0.0
+    assert reflex.ticks_over_rate_limit == 1 and reflex.ticks == 3
+    law.observe(calm, np.full(7, 2.0))  # not handed over: the law's, when read
+    law.observe(calm, calm)
+    assert law.ticks_over_rate_limit == 1 and law.ticks == 5 and law.peak_rate_ratio.max() == pytest.approx(2.0)
+
+
 def test_absurd_gains_make_the_torque_demand_exceed_the_limits(tmp_path):
     """The acceptance's 'within the limits' can fail: 200 000 N/m of stiffness asks the joints for torque
     changes far faster than 1000 N m/s (the command stays saturated, the report says so)."""

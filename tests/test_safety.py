@@ -50,6 +50,23 @@ def test_a_push_is_bounded_by_the_persons_strength_not_a_displacement():
     assert not runner.reflexes
 
 
+@pytest.mark.parametrize("body", ["hand", "link4"])
+def test_the_contact_meter_feels_what_the_robots_observer_feels(body):
+    """The meter's J^T f (the ground truth the reflex's latency is judged against) agrees with the robot's
+    own momentum observer during a steady push, signs included, whichever geom MuJoCo puts first (the
+    hand's box comes after the human's capsule, link 4's capsule before it)."""
+    runner = CellRunner(push_scene(body=body, speed=0.25, reflex=False))
+    meter = runner.world.human.meter
+    pairs = []
+    runner.tick_hooks.append(lambda: pairs.append((meter.total_n, meter.joint_torque_nm.copy(),
+                                                   runner.controller.observer.residual.copy())))
+    runner.hold(10.0)
+    steady = [(truth, seen) for force, truth, seen in pairs[-3000:] if force > 3.0]
+    assert len(steady) > 1000, "no steady push"
+    errors = [np.linalg.norm(truth - seen) / np.linalg.norm(seen) for truth, seen in steady]
+    assert float(np.median(errors)) < 0.2
+
+
 def _push_and_watch(runner, run):
     """Run ``run()`` while the human pushes; return the reflexes and the TCP's travel during the first."""
     tcp = []
@@ -95,7 +112,7 @@ def test_a_push_in_each_state_of_the_arm_trips_the_reflex_and_the_arm_gives_way(
         runner.hold(0.5)
         assert np.linalg.norm(dynamics.tcp_position - goal) < 0.002
     if state == "paused":
-        assert runner.stops and runner.stops[0][2] == "resumed"
+        assert [outcome for _, _, outcome in runner.stops] == ["reflex", "resumed"]  # pushed, then went on
     if state == "hold":  # back where it held
         assert np.linalg.norm(dynamics.tcp_position - start) < 0.003
     assert runner.world.human.meter.peak_n < HAND.transient_limit_n

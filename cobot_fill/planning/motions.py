@@ -281,7 +281,9 @@ class ContactDetectionMotion(Motion):
         return self.direction[:, None]
 
     def start(self, feedback: MotionFeedback) -> None:
+        """Start — or start again after a reflex — from rest at the held pose."""
         self._t0 = self._last_time = feedback.time_s
+        self._velocity = [0.0, 0.0, 0.0]
         self.bias_n = feedback.external_wrench[:3].copy()
         self._target_position, self._rotation = feedback.start_pose()
         self.stiffness_direction = self._remaining_direction() if self.adapt_stiffness else None
@@ -347,9 +349,12 @@ class ContactDetectionMotion(Motion):
 def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningConfig, *, threshold_n: float,
                                adapt_stiffness: bool = False, name: str | None = None,
                                max_travel_m: float | None = None,
-                               axes: NDArray[np.float64] | None = None) -> ContactDetectionMotion:
-    """A contact-detection motion with the configured speed, bounds and per-axis behaviour."""
-    return ContactDetectionMotion(direction, threshold_n=threshold_n, speed_m_per_s=config.contact_speed_m_per_s,
+                               axes: NDArray[np.float64] | None = None,
+                               speed_m_per_s: float | None = None) -> ContactDetectionMotion:
+    """A contact-detection motion with the configured speed (or ``speed_m_per_s``), bounds and per-axis
+    behaviour."""
+    speed = config.contact_speed_m_per_s if speed_m_per_s is None else speed_m_per_s
+    return ContactDetectionMotion(direction, threshold_n=threshold_n, speed_m_per_s=speed,
                                   acceleration_m_per_s2=config.contact_acceleration_m_per_s2,
                                   max_travel_m=config.contact_max_travel_m if max_travel_m is None else max_travel_m,
                                   max_duration_s=config.contact_max_duration_s, per_axis=config.per_axis_stop,

@@ -353,11 +353,27 @@ class BoxFillingTask:
         self.runner.tick_hooks.append(remember_release)
         rotation = box.box_in_robot[:3, :3]
         seat = None if plan.seat_b is None else rotation @ np.array([*plan.seat_b, 0.0])
-        result = slide_and_release(self.runner, plan.targets.direction,
+        runner = self.runner
+        stops, reflexes = len(runner.stops), len(runner.reflexes)
+
+        def disturbed() -> bool:
+            """The monitor stopped the arm or a reflex tripped: the human was in the box (he may have moved
+            it, taken an item) or pushed the arm."""
+            return len(runner.stops) > stops or len(runner.reflexes) > reflexes
+
+        may_replan = self._retries["replan"] < self.config.task.max_retries
+        result = slide_and_release(runner, plan.targets.direction,
                                    axes=rotation if additions.slide_axes_in_box_frame else None, seat=seat,
-                                   second_pass=additions.second_slide_pass)
+                                   second_pass=additions.second_slide_pass, disturbed=disturbed if may_replan else None)
         self.runner.tick_hooks.remove(remember_release)
         self._placing = False
+        if result.cause == "disturbed":
+            self._fail("disturbed")
+            self._retries["replan"] += 1
+            self.record.transitions.append((self.now, self.state, "disturbed: re-planning with the item held"))
+            self.replan()
+            return
+        self._retries["replan"] = 0
         if not result.ok:
             self._fail(result.cause)
         jammed, self._jam = self._jam, ""

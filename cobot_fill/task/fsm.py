@@ -34,6 +34,7 @@ TRANSITIONS = (
     ("full", "move_to_start_pose", "box_full"),
     ("space", "box_full", "move_to_start_pose"),
     ("placed", "place", "pick_from_conveyor"),
+    ("replan", "place", "move_to_start_pose"),
     ("item_lost", "move_to_start_pose", "pick_from_conveyor"),
     ("item_lost", "place", "pick_from_conveyor"),
     ("item_lost", "wait_for_static_scene", "pick_from_conveyor"),

@@ -118,13 +118,16 @@ def relax(runner: CellRunner) -> MotionEvent:
                    max_speed_m_per_s=RELAX_SPEED_M_PER_S)
 
 
-def lower_to_surface(runner: CellRunner, *, max_travel_m: float | None = None) -> PrimitiveResult:
-    """Contact-detection down until what the hand holds (or the fingertips) touches a surface."""
+def lower_to_surface(runner: CellRunner, *, max_travel_m: float | None = None,
+                     speed_m_per_s: float | None = None) -> PrimitiveResult:
+    """Contact-detection down until what the hand holds (or the fingertips) touches a surface (at the
+    contact speed, or ``speed_m_per_s``)."""
     result = PrimitiveResult("lower_to_surface")
     cfg = runner.config.planning
     runner.hold(SETTLE_BEFORE_CONTACT_S)
     event = runner.execute(contact_motion_from_config(_down(), cfg, threshold_n=cfg.down_threshold_n,
-                                                      name="lower", max_travel_m=max_travel_m))
+                                                      name="lower", max_travel_m=max_travel_m,
+                                                      speed_m_per_s=speed_m_per_s))
     result.events.append(event)
     if event.outcome is not MotionOutcome.CONTACT:
         return result.fail(f"contact never found: {event.reason}")
@@ -151,7 +154,10 @@ def feel_for_floor(runner: CellRunner, *, box_rotation: NDArray[np.float64], flo
         tried.append((dx, dy))
         target = origin + box_rotation @ np.array([dx, dy, 0.0]) + [0.0, 0.0, 0.008]
         move_to(runner, target, max_speed_m_per_s=0.05)
-        lowered = lower_to_surface(runner, max_travel_m=0.03)
+        # At half the contact speed: the item comes down 8 mm onto a neighbour's rim, item on item, the
+        # stiffest impact of the cell (at full speed the damping torque's jump passes the rate limit).
+        lowered = lower_to_surface(runner, max_travel_m=0.03,
+                                   speed_m_per_s=0.5 * runner.config.planning.contact_speed_m_per_s)
         if lowered.ok and dynamics.tcp_position[2] <= floor_tcp_z + tolerance_m:
             break
     return tried
@@ -191,14 +197,16 @@ def put_down(runner: CellRunner, above: NDArray[np.float64], rotation: NDArray[n
 
 def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None, *, retreat_height_m: float = 0.10,
                       max_travel_m: float | None = None, axes: NDArray[np.float64] | None = None,
-                      seat: NDArray[np.float64] | None = None, second_pass: bool = True) -> PrimitiveResult:
+                      seat: NDArray[np.float64] | None = None, second_pass: bool = True,
+                      disturbed: Callable[[], bool] | None = None) -> PrimitiveResult:
     """Slide along ``direction`` (a unit vector in R's xy-plane; None: just release) until contact,
     stiff along the motion and soft across it, then release and retreat. ``axes``: the frame whose axes
     stop one by one (the box's; R's when None). ``second_pass`` (``additions.second_slide_pass``): after
     a slide that stopped on more than one axis, slide along u once more from rest. ``seat``
     (``additions.seat``): after the slide, a short contact-detection move along this unit vector
     (``planning.seat_threshold_n``, at most ``planning.seat_max_travel_m``; no contact there is not a
-    failure)."""
+    failure). ``disturbed``: asked before the release; True keeps the item, lifts it ``retreat_height_m``
+    and fails with the cause ``disturbed`` (the caller re-plans)."""
     result = PrimitiveResult("slide_and_release")
     cfg = runner.config
     if direction is not None:
@@ -230,6 +238,10 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     # force), and with the item let go the TCP would lunge there and shove the item and its neighbours
     # with the pads.
     relax(runner)
+    if disturbed is not None and disturbed():
+        runner.controller.stiffness.set_motion_direction(None)
+        result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, retreat_height_m]))
+        return result.fail("disturbed")
     gripper = runner.world.gripper
     gripper.release(cfg.gripper.speed_m_per_s, cfg.gripper.release_opening_m)
     # Retreat only once the fingers are open: pads still touching the item would lift it with them.

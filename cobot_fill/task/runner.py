@@ -71,7 +71,8 @@ class CellRunner:
         """Sim time motions spent slowed (scale between 0 and 1), summed [s]."""
         self.stops: list[tuple[float, float | None, str]] = []
         """Each time a motion came to a stop for the monitor: (start, end or None, outcome: ``resumed``,
-        ``timed out``, ``ended`` — the motion ended otherwise while stopped) [s of sim time]."""
+        ``timed out``, ``ended`` — the motion ended otherwise while stopped —, ``reflex`` — a push on the
+        stopped arm tripped the reflex; what follows it is stopped anew) [s of sim time]."""
         self.reflexes: list[ReflexEvent] = []
         self.reflex_hooks: list[Callable[[ReflexEvent], None]] = []
         """Called when a collision reflex triggers and when it ends."""
@@ -79,8 +80,11 @@ class CellRunner:
         """The collision reflex watches every tick of motions, holds and waits (``safety.reflex``)."""
         self.reflex_demand = TorqueDemand(franka.TAU_MAX, self.controller.impedance.max_torque_delta)
         """What the law asked for during reflexes (the target jumps to the measured pose: the rate limiter
-        acts), kept apart from the impedance law's own :attr:`demand <cobot_fill.control.impedance.
-        CartesianImpedanceController.demand>`."""
+        acts) and in the :data:`COLLISION_TICKS` before each (the impact: the arm's velocity jumps, and with
+        it the damping torque), kept apart from the impedance law's own :attr:`demand <cobot_fill.control.
+        impedance.CartesianImpedanceController.demand>`."""
+        if self.reflex_watch:
+            self.controller.impedance.demand.defer(COLLISION_TICKS)
         self._in_reflex = False
         self.scale = 1.0
         """The speed scale of the motion running now (1 between motions)."""
@@ -128,11 +132,19 @@ class CellRunner:
 
     def _reflex_then_return(self, target: CartesianTarget) -> None:
         """A reflex while holding ``target`` (between motions, waiting on the gripper): yield until the
-        contact has cleared, then back to the held pose with a point-to-point (itself watched)."""
+        contact has cleared, then back to the held pose (:meth:`_return_to`)."""
         self._reflex(None, "hold")
+        self._return_to(target, farther_than_m=0.0)
+        self.target = target
+
+    def _return_to(self, target: CartesianTarget, *, farther_than_m: float = 0.003) -> None:
+        """Back to where a reflex found the arm, after it has cleared: a slow point-to-point (itself watched
+        by the monitor and the reflex), when the push moved the arm more than ``farther_than_m``. A
+        contact-detection motion then goes on along its own line, not one shifted by the push."""
+        if np.linalg.norm(self.controller.dynamics.tcp_position - target.position) <= farther_than_m:
+            return
         self.execute(PointToPointMotion(target.position, target.rotation, self.config.planning,
                                         max_speed_m_per_s=RETURN_SPEED_M_PER_S))
-        self.target = target
 
     @property
     def activity(self) -> str:
@@ -238,8 +250,16 @@ class CellRunner:
                 # Only a motion that moves can keep running into something; pushed while stopped, it was
                 # someone else's doing.
                 reflexes += scale > 0.0
+                dynamics = self.controller.dynamics
+                pushed_at = CartesianTarget(dynamics.tcp_position.copy(), dynamics.tcp_rotation.copy())
                 if not self._reflex(motion, motion.name, last=reflexes >= safety.reflex_max_per_motion):
                     break
+                if stopped_for > 0.0:  # the way back (and the motion after it) is stopped anew if need be
+                    self._end_stop("reflex")
+                    stopped_for = 0.0
+                if isinstance(motion, ContactDetectionMotion):
+                    self._return_to(pushed_at)
+                    self.motion = motion
                 clock = self.world.time_s
                 motion.start(self.feedback(clock))
                 continue
@@ -293,6 +313,7 @@ class CellRunner:
         clear_since: float | None = None
         dynamics = self.controller.dynamics
         impedance = self.controller.impedance
+        impedance.demand.hand_over(self.reflex_demand)  # the impact's own ticks, before the reflex tripped
         law_demand, impedance.demand = impedance.demand, self.reflex_demand
         self._in_reflex = True
         try:
@@ -339,5 +360,8 @@ class CellRunner:
         return True
 
 
+#: Ticks before a reflex trips that count as the collision's in the torque demand (20 ms: the impact and
+#: the observer's rise to its thresholds).
+COLLISION_TICKS = 20
 #: Speed of the way back to a held pose after a reflex [m/s].
 RETURN_SPEED_M_PER_S = 0.05
