@@ -67,6 +67,22 @@ def test_the_contact_meter_feels_what_the_robots_observer_feels(body):
     assert float(np.median(errors)) < 0.2
 
 
+@pytest.mark.parametrize("carried", [False, True])
+def test_a_crossing_is_a_push_the_joints_feel(carried, monkeypatch):
+    """A fast push on the hand crosses the reflex thresholds; the same push with the joints feeling
+    nothing of it (as when the environment carries it: every arm contact's torque taken as zero) does not,
+    though its force and its own J^T f are the same."""
+    from cobot_fill.sim.human.body import ContactMeter
+    if carried:
+        monkeypatch.setattr(ContactMeter, "_arm_contact_torque", lambda self, geoms: np.zeros(len(self._dofs)))
+    runner = CellRunner(push_scene(speed=1.0, reflex=False))
+    runner.hold(6.0)
+    episodes = runner.world.human.meter.episodes
+    assert episodes and max(e.peak_transient_n for e in episodes) > 40.0
+    crossed = [e for e in episodes if e.crossed_s is not None]
+    assert (not crossed) if carried else crossed
+
+
 def _push_and_watch(runner, run):
     """Run ``run()`` while the human pushes; return the reflexes and the TCP's travel during the first."""
     tcp = []

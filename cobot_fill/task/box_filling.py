@@ -148,11 +148,13 @@ class BoxFillingTask:
     def _go_home(self) -> None:
         self._go_to(self.home_position)
 
-    def _go_to(self, position: np.ndarray) -> None:
+    def _go_to(self, position: np.ndarray, rotation: np.ndarray | None = None) -> None:
+        """A point-to-point to ``position`` (keeping the hand's rotation, or turning it to ``rotation``)."""
         dynamics = self.runner.controller.dynamics
         if np.linalg.norm(dynamics.tcp_position - position) < 0.005:
             return
-        self.runner.execute(PointToPointMotion(position, dynamics.tcp_rotation.copy(), self.config.planning))
+        rotation = dynamics.tcp_rotation.copy() if rotation is None else rotation
+        self.runner.execute(PointToPointMotion(position, rotation, self.config.planning))
 
     def _observe_position(self) -> np.ndarray:
         box = self.config.scene.box
@@ -371,6 +373,9 @@ class BoxFillingTask:
             self._fail("disturbed")
             self._retries["replan"] += 1
             self.record.transitions.append((self.now, self.state, "disturbed: re-planning with the item held"))
+            # Out of the camera's view as after a pick: the hand turned back to its default yaw (turned
+            # along the box's diagonal, it reaches over a box that stands close to home).
+            self._go_to(self._observe_position(), DOWN)
             self.replan()
             return
         self._retries["replan"] = 0

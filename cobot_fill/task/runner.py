@@ -72,7 +72,7 @@ class CellRunner:
         self.stops: list[tuple[float, float | None, str]] = []
         """Each time a motion came to a stop for the monitor: (start, end or None, outcome: ``resumed``,
         ``timed out``, ``ended`` — the motion ended otherwise while stopped —, ``reflex`` — a push on the
-        stopped arm tripped the reflex; what follows it is stopped anew) [s of sim time]."""
+        stopped arm tripped the reflex; the motion after it is stopped anew) [s of sim time]."""
         self.reflexes: list[ReflexEvent] = []
         self.reflex_hooks: list[Callable[[ReflexEvent], None]] = []
         """Called when a collision reflex triggers and when it ends."""
@@ -134,17 +134,9 @@ class CellRunner:
         """A reflex while holding ``target`` (between motions, waiting on the gripper): yield until the
         contact has cleared, then back to the held pose (:meth:`_return_to`)."""
         self._reflex(None, "hold")
-        self._return_to(target, farther_than_m=0.0)
-        self.target = target
-
-    def _return_to(self, target: CartesianTarget, *, farther_than_m: float = 0.003) -> None:
-        """Back to where a reflex found the arm, after it has cleared: a slow point-to-point (itself watched
-        by the monitor and the reflex), when the push moved the arm more than ``farther_than_m``. A
-        contact-detection motion then goes on along its own line, not one shifted by the push."""
-        if np.linalg.norm(self.controller.dynamics.tcp_position - target.position) <= farther_than_m:
-            return
         self.execute(PointToPointMotion(target.position, target.rotation, self.config.planning,
                                         max_speed_m_per_s=RETURN_SPEED_M_PER_S))
+        self.target = target
 
     @property
     def activity(self) -> str:
@@ -250,16 +242,11 @@ class CellRunner:
                 # Only a motion that moves can keep running into something; pushed while stopped, it was
                 # someone else's doing.
                 reflexes += scale > 0.0
-                dynamics = self.controller.dynamics
-                pushed_at = CartesianTarget(dynamics.tcp_position.copy(), dynamics.tcp_rotation.copy())
                 if not self._reflex(motion, motion.name, last=reflexes >= safety.reflex_max_per_motion):
                     break
-                if stopped_for > 0.0:  # the way back (and the motion after it) is stopped anew if need be
+                if stopped_for > 0.0:  # the stop ended in the reflex; the motion after it is stopped anew
                     self._end_stop("reflex")
                     stopped_for = 0.0
-                if isinstance(motion, ContactDetectionMotion):
-                    self._return_to(pushed_at)
-                    self.motion = motion
                 clock = self.world.time_s
                 motion.start(self.feedback(clock))
                 continue

@@ -61,7 +61,7 @@ class StopReport(ReportModel):
     start_s: float
     end_s: float
     outcome: str = Field(description="resumed, timed out, ended (the motion ended otherwise), or reflex (a push "
-                                     "on the stopped arm tripped the reflex; what follows is stopped anew)")
+                                     "on the stopped arm tripped the reflex; the motion after it is stopped anew)")
     after_human_left_s: float | None = Field(
         description="end - when the human last left the monitored volume during the stop [s] (the stop's "
                     "length when he was never in it; None: he was still in it)")
