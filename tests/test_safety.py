@@ -115,7 +115,8 @@ def test_a_push_in_each_state_of_the_arm_trips_the_reflex_and_the_arm_gives_way(
                                                      max_speed_m_per_s=0.03))
         if state == "contact":  # a contact-detection motion down, into free air: the push is across u
             return runner.execute(contact_motion_from_config(np.array([0.0, 0.0, -1.0]), config.planning,
-                                                             threshold_n=3.0, max_travel_m=0.3, name="lower"))
+                                                             threshold_n=3.0, max_travel_m=0.3, name="lower",
+                                                             keep_line=True))
         if state == "paused":
             runner.speed_check = lambda: 0.0 if runner.world.time_s < 6.0 else 1.0
             return runner.execute(PointToPointMotion(goal, dynamics.tcp_rotation.copy(), config.planning))
@@ -127,6 +128,8 @@ def test_a_push_in_each_state_of_the_arm_trips_the_reflex_and_the_arm_gives_way(
         assert event.outcome is MotionOutcome.REACHED
         runner.hold(0.5)
         assert np.linalg.norm(dynamics.tcp_position - goal) < 0.002
+    if state == "contact":  # pushed aside, the descent went back onto its line
+        assert np.linalg.norm(dynamics.tcp_position[:2] - start[:2]) < 0.003
     if state == "paused":
         assert [outcome for _, _, outcome in runner.stops] == ["reflex", "resumed"]  # pushed, then went on
     if state == "hold":  # back where it held
@@ -260,6 +263,9 @@ def test_a_push_on_the_paused_arm_does_not_deadlock():
     assert stops and safety.max_stop_after_human_left_s <= 1.5
     assert not any(s.outcome == "timed out" for s in safety.stops)
     assert report.items_placed_robot == 1 and report.placement_success == 1
+    # Pushed in its slide, the robot kept the item and re-planned before it let go.
+    assert report.failures.get("disturbed", 0) >= 1
+    assert any(note.startswith("disturbed: re-planning") for _, _, note in task.record.transitions)
     assert safety.items_lost == 0 and safety.within_limits
     assert task.human.done
 

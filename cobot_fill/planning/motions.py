@@ -197,6 +197,11 @@ class ContactDetectionMotion(Motion):
         self.raise_threshold = raise_threshold
         if name is not None:
             self.name = name
+        self.keep_line = False
+        """Started again after a collision reflex, first go back onto the line the motion began on (a
+        descent in free air onto a target below: a push must not make it miss)."""
+        self.line_start: NDArray[np.float64] | None = None
+        """Where the motion first started [m] (its line: through here along :attr:`direction`)."""
         d = self._direction_axes
         active = [i for i in range(3) if abs(d[i]) > 1e-3]
         if per_axis and len(active) > 1:
@@ -286,7 +291,14 @@ class ContactDetectionMotion(Motion):
         self._velocity = [0.0, 0.0, 0.0]
         self.bias_n = feedback.external_wrench[:3].copy()
         self._target_position, self._rotation = feedback.start_pose()
+        if self.line_start is None:
+            self.line_start = self._target_position.copy()
         self.stiffness_direction = self._remaining_direction() if self.adapt_stiffness else None
+
+    def back_on_line(self, position: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(the point of the motion's line nearest ``position``, the rotation it holds)."""
+        start = self.line_start if self.line_start is not None else np.asarray(position, dtype=float)
+        return start + float((position - start) @ self.direction) * self.direction, self._rotation
 
     def _detect(self, force: NDArray[np.float64], time_s: float) -> None:
         if self._axes:
@@ -350,16 +362,19 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
                                adapt_stiffness: bool = False, name: str | None = None,
                                max_travel_m: float | None = None,
                                axes: NDArray[np.float64] | None = None,
-                               speed_m_per_s: float | None = None) -> ContactDetectionMotion:
+                               speed_m_per_s: float | None = None,
+                               keep_line: bool = False) -> ContactDetectionMotion:
     """A contact-detection motion with the configured speed (or ``speed_m_per_s``), bounds and per-axis
-    behaviour."""
+    behaviour (``keep_line``: :attr:`ContactDetectionMotion.keep_line`)."""
     speed = config.contact_speed_m_per_s if speed_m_per_s is None else speed_m_per_s
-    return ContactDetectionMotion(direction, threshold_n=threshold_n, speed_m_per_s=speed,
+    motion = ContactDetectionMotion(direction, threshold_n=threshold_n, speed_m_per_s=speed,
                                   acceleration_m_per_s2=config.contact_acceleration_m_per_s2,
                                   max_travel_m=config.contact_max_travel_m if max_travel_m is None else max_travel_m,
                                   max_duration_s=config.contact_max_duration_s, per_axis=config.per_axis_stop,
                                   raise_threshold=config.raise_threshold_on_axis_stop,
                                   adapt_stiffness=adapt_stiffness, axes=axes, name=name)
+    motion.keep_line = keep_line
+    return motion
 
 
 __all__ = [

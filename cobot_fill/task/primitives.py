@@ -78,7 +78,8 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
         return result.fail("gripper did not open")
     runner.hold(SETTLE_BEFORE_CONTACT_S)
     down = contact_motion_from_config(_down(), cfg.planning, threshold_n=cfg.planning.down_threshold_n,
-                                      name="pick_down", max_travel_m=approach_height_m + item_height_m + 0.08)
+                                      name="pick_down", max_travel_m=approach_height_m + item_height_m + 0.08,
+                                      keep_line=True)
     event = runner.execute(down)
     result.events.append(event)
     if event.outcome is not MotionOutcome.CONTACT:
@@ -127,7 +128,7 @@ def lower_to_surface(runner: CellRunner, *, max_travel_m: float | None = None,
     runner.hold(SETTLE_BEFORE_CONTACT_S)
     event = runner.execute(contact_motion_from_config(_down(), cfg, threshold_n=cfg.down_threshold_n,
                                                       name="lower", max_travel_m=max_travel_m,
-                                                      speed_m_per_s=speed_m_per_s))
+                                                      speed_m_per_s=speed_m_per_s, keep_line=True))
     result.events.append(event)
     if event.outcome is not MotionOutcome.CONTACT:
         return result.fail(f"contact never found: {event.reason}")

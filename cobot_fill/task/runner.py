@@ -138,6 +138,15 @@ class CellRunner:
                                         max_speed_m_per_s=RETURN_SPEED_M_PER_S))
         self.target = target
 
+    def _back_on_line(self, motion: ContactDetectionMotion) -> None:
+        """After a reflex, a descent pushed off its line goes back onto it (a slow point-to-point, itself
+        watched) before it starts again: pushed aside, a pick would close its fingers beside the item."""
+        position, rotation = motion.back_on_line(self.controller.dynamics.tcp_position)
+        if np.linalg.norm(position - self.controller.dynamics.tcp_position) > BACK_ON_LINE_M:
+            self.execute(PointToPointMotion(position, rotation, self.config.planning,
+                                            max_speed_m_per_s=RETURN_SPEED_M_PER_S))
+            self.motion = motion
+
     @property
     def activity(self) -> str:
         """What the arm is doing now: ``reflex``, ``hold`` (between motions), ``paused`` (a motion at scale
@@ -247,6 +256,8 @@ class CellRunner:
                 if stopped_for > 0.0:  # the stop ended in the reflex; the motion after it is stopped anew
                     self._end_stop("reflex")
                     stopped_for = 0.0
+                if isinstance(motion, ContactDetectionMotion) and motion.keep_line:
+                    self._back_on_line(motion)
                 clock = self.world.time_s
                 motion.start(self.feedback(clock))
                 continue
@@ -350,5 +361,7 @@ class CellRunner:
 #: Ticks before a reflex trips that count as the collision's in the torque demand (20 ms: the impact and
 #: the observer's rise to its thresholds).
 COLLISION_TICKS = 20
-#: Speed of the way back to a held pose after a reflex [m/s].
+#: Speed of the way back to a held pose after a reflex [m/s]; a descent farther than BACK_ON_LINE_M [m] off
+#: its line goes back onto it.
 RETURN_SPEED_M_PER_S = 0.05
+BACK_ON_LINE_M = 0.002
