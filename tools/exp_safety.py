@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Safety with a co-worker who is not polite, at scale: randomized variants of ``scenes/busy_human.toml``.
 
-    python tools/exp_safety.py [--seeds 20] [--workers 2] [--out runs/safety] [--json]
+    python tools/exp_safety.py [--seeds 20 | --only SEED ...] [--workers 2] [--out runs/safety] [--json]
 
 Per seed, the timeline of ``busy_human.toml`` with its troubles drawn afresh (``numpy`` generator of the
 seed): each push's robot body (the hand or link 4), speed (0.25, 0.5 or 1.0 m/s) and the arm's state it
@@ -95,13 +95,15 @@ def acceptance(runs: list[dict]) -> dict[str, bool]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--only", type=int, nargs="+", default=None, metavar="SEED",
+                        help="run these seeds instead of 0..seeds-1 (to look again at some)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "safety")
     parser.add_argument("--address", default=None)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     specs = [RunSpec((("human.actions", actions_override(randomized_actions(seed))), ("seed", str(seed))), seed)
-             for seed in range(args.seeds)]
+             for seed in (args.only if args.only else range(args.seeds))]
     args.out.mkdir(parents=True, exist_ok=True)
     check_manifest(args.out, {"scenario": str(SCENARIO), "tool": "exp_safety", "max_sim_s": MAX_SIM_S})
     import_ray()
