@@ -72,10 +72,9 @@ def test_a_crossing_is_a_push_the_joints_feel(carried, monkeypatch):
     """A fast push on the hand crosses the reflex thresholds; the same push with the joints feeling
     nothing of it (as when the environment carries it: every arm contact's torque taken as zero) does not,
     though its force and its own J^T f are the same."""
-    from cobot_fill.sim.human.body import ContactMeter
-    if carried:
-        monkeypatch.setattr(ContactMeter, "_arm_contact_torque", lambda self, geoms: np.zeros(len(self._dofs)))
     runner = CellRunner(push_scene(speed=1.0, reflex=False))
+    if carried:  # no contact counts as the arm's for what the joints feel
+        monkeypatch.setattr(runner.world.human.meter, "_arm_geom", np.zeros_like(runner.world.human.meter._arm_geom))
     runner.hold(6.0)
     episodes = runner.world.human.meter.episodes
     assert episodes and max(e.peak_transient_n for e in episodes) > 40.0

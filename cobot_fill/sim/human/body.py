@@ -213,8 +213,10 @@ class ContactMeter:
 
     def measure(self) -> None:
         model, data = self.model, self.data
-        touching = np.flatnonzero(np.isin(data.contact.geom, self._geoms).any(axis=1)) if data.ncon else ()
-        if (not len(touching) and not any(self._open) and not self._torque.any() and not self._wrench.any()
+        geoms = data.contact.geom
+        human = np.isin(geoms, self._geoms)
+        touching = human.any(axis=1)
+        if (not touching.any() and not any(self._open) and not self._torque.any() and not self._wrench.any()
                 and not self._felt.any()):
             self.force_n[:] = 0.0  # nobody touching and nothing to decay: the common tick, kept cheap
             return
@@ -223,26 +225,32 @@ class ContactMeter:
         torque = np.zeros((len(REGIONS), len(self._dofs)))
         felt = np.zeros(len(self._dofs))
         touched: list[set[str]] = [set() for _ in REGIONS]
-        if len(touching):
-            geoms = data.contact.geom
-            felt = self._arm_contact_torque(geoms)
-            for i in touching:
-                mujoco.mj_contactForce(model, data, int(i), self._force)
+        if touching.any():
+            # Every contact of the arm with something else (the human, items, the box: what the joints feel)
+            # and every contact of the human (his force, even on the base), each read once.
+            arm = self._arm_geom[geoms]
+            against_arm = arm[:, 0] != arm[:, 1]
+            for i in np.flatnonzero(against_arm | touching):
                 pair = geoms[i]
-                human_first = pair[0] in self._geoms
-                k = int(np.flatnonzero(self._geoms == (pair[0] if human_first else pair[1]))[0])
-                magnitude = float(np.linalg.norm(self._force[:3]))
-                force[k] += magnitude
-                robot_body = int(model.geom_bodyid[pair[1] if human_first else pair[0]])
-                touched[k].add(model.body(robot_body).name)
-                contact = data.contact[int(i)]
+                mujoco.mj_contactForce(model, data, int(i), self._force)
                 # The contact frame's normal points from geom1 to geom2 and the force acts on geom2 along
                 # it; MuJoCo orders a pair by geom type, so the robot is geom1 of some pairs, geom2 of others.
+                robot_second = bool(human[i, 0]) if touching[i] else bool(arm[i, 1])
+                contact = data.contact[int(i)]
                 world_force = contact.frame.reshape(3, 3).T @ self._force[:3]
-                if not human_first:
+                if not robot_second:
                     world_force = -world_force  # the force on the robot
+                robot_body = int(model.geom_bodyid[pair[1] if robot_second else pair[0]])
                 mujoco.mj_jac(model, data, self._jacp, None, contact.pos, robot_body)
-                torque[k] += self._jacp[:, self._dofs].T @ world_force
+                joint_torque = self._jacp[:, self._dofs].T @ world_force
+                if against_arm[i]:
+                    felt += joint_torque
+                if not touching[i]:
+                    continue
+                k = int(np.flatnonzero(self._geoms == (pair[0] if human[i, 0] else pair[1]))[0])
+                force[k] += float(np.linalg.norm(self._force[:3]))
+                touched[k].add(model.body(robot_body).name)
+                torque[k] += joint_torque
                 if robot_body in self._hand_bodies:
                     hand_force[k] += world_force
         # What the robot's joints and hand feel, low-passed as the reflex's own observer sees it (first
@@ -282,23 +290,6 @@ class ContactMeter:
                 episode.end_s = self._below_since[k]
                 self._open[k] = None
 
-
-    def _arm_contact_torque(self, geoms) -> NDArray[np.float64]:
-        """J^T f of every contact between the arm and something else (the human, items, the box), summed."""
-        model, data = self.model, self.data
-        arm = self._arm_geom[geoms]
-        total = np.zeros(len(self._dofs))
-        for i in np.flatnonzero(arm[:, 0] != arm[:, 1]):
-            robot_second = bool(arm[i, 1])
-            mujoco.mj_contactForce(model, data, int(i), self._force)
-            contact = data.contact[int(i)]
-            world_force = contact.frame.reshape(3, 3).T @ self._force[:3]
-            if not robot_second:
-                world_force = -world_force
-            robot_body = int(model.geom_bodyid[geoms[i, 1] if robot_second else geoms[i, 0]])
-            mujoco.mj_jac(model, data, self._jacp, None, contact.pos, robot_body)
-            total += self._jacp[:, self._dofs].T @ world_force
-        return total
 
     def _felt_level(self) -> float:
         """The reflex's plain test on the low-passed torques of all the arm's contacts: per joint against the
