@@ -136,6 +136,34 @@ def test_a_push_in_each_state_of_the_arm_trips_the_reflex_and_the_arm_gives_way(
     assert runner.world.human.meter.peak_n < HAND.transient_limit_n
 
 
+@pytest.mark.parametrize("keep_height", [True, False])
+def test_a_slide_lifted_in_a_reflex_goes_back_down_before_it_slides_on(keep_height):
+    """A slide (in free air here, along +x) that a hand lifts trips the reflex (the force is across u) and
+    rises while it yields; started again, it first feels its way back down to the height it began at —
+    else it slides on higher, as a held item would over its neighbour's rim."""
+    config = push_scene(at_s=1e3)  # the human stays away: an upward 40 N on the Franka Hand lifts it
+    runner = CellRunner(config)
+    data, hand = runner.world.data, runner.world.model.body("hand").id
+    runner.hold(0.2)
+    z0 = float(runner.controller.dynamics.tcp_position[2])
+    slide = contact_motion_from_config(np.array([1.0, 0.0, 0.0]), config.planning, threshold_n=10.0,
+                                       max_travel_m=0.06, name="slide", keep_height=keep_height)
+    start = runner.world.time_s
+
+    def lift():  # every tick, the reflex's too
+        data.xfrc_applied[hand, 2] = 30.0 if 0.5 <= runner.world.time_s - start < 0.56 else 0.0
+
+    runner.tick_hooks.append(lift)
+    event = runner.execute(slide)
+    assert runner.reflexes and runner.reflexes[0].motion == "slide"
+    assert event.outcome is MotionOutcome.FAILED  # no contact in free air: it went its whole travel
+    height = float(runner.controller.dynamics.tcp_position[2]) - z0
+    if keep_height:
+        assert abs(height) < 0.004, f"{height * 1000:.1f} mm off the slide's height"
+    else:
+        assert height > 0.006, f"lifted only {height * 1000:.1f} mm: the test shows nothing"
+
+
 def test_a_slide_expects_its_own_contact_force_but_not_one_across_it():
     """The reflex's discrimination during a contact-detection motion: the force along u is expected up to
     the threshold plus the margin, a force across it is held to reflex_force_n."""

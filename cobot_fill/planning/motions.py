@@ -200,6 +200,10 @@ class ContactDetectionMotion(Motion):
         self.keep_line = False
         """Started again after a collision reflex, first go back onto the line the motion began on (a
         descent in free air onto a target below: a push must not make it miss)."""
+        self.keep_height = False
+        """Started again after a collision reflex, first go back down to the height the motion began at (a
+        slide of a held item on the box's floor: pushed up, it would slide on with the item's bottom over
+        its neighbour's rim, tilting it)."""
         self.line_start: NDArray[np.float64] | None = None
         """Where the motion first started [m] (its line: through here along :attr:`direction`)."""
         d = self._direction_axes
@@ -300,6 +304,10 @@ class ContactDetectionMotion(Motion):
         start = self.line_start if self.line_start is not None else np.asarray(position, dtype=float)
         return start + float((position - start) @ self.direction) * self.direction, self._rotation
 
+    def height_above_start(self, position: NDArray[np.float64]) -> float:
+        """How far ``position`` stands above the height the motion began at [m]."""
+        return 0.0 if self.line_start is None else float(position[2] - self.line_start[2])
+
     def _detect(self, force: NDArray[np.float64], time_s: float) -> None:
         if self._axes:
             force = self.axes.T @ force
@@ -363,9 +371,9 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
                                max_travel_m: float | None = None,
                                axes: NDArray[np.float64] | None = None,
                                speed_m_per_s: float | None = None,
-                               keep_line: bool = False) -> ContactDetectionMotion:
+                               keep_line: bool = False, keep_height: bool = False) -> ContactDetectionMotion:
     """A contact-detection motion with the configured speed (or ``speed_m_per_s``), bounds and per-axis
-    behaviour (``keep_line``: :attr:`ContactDetectionMotion.keep_line`)."""
+    behaviour (``keep_line``, ``keep_height``: :attr:`ContactDetectionMotion.keep_line`, ``keep_height``)."""
     speed = config.contact_speed_m_per_s if speed_m_per_s is None else speed_m_per_s
     motion = ContactDetectionMotion(direction, threshold_n=threshold_n, speed_m_per_s=speed,
                                   acceleration_m_per_s2=config.contact_acceleration_m_per_s2,
@@ -373,7 +381,7 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
                                   max_duration_s=config.contact_max_duration_s, per_axis=config.per_axis_stop,
                                   raise_threshold=config.raise_threshold_on_axis_stop,
                                   adapt_stiffness=adapt_stiffness, axes=axes, name=name)
-    motion.keep_line = keep_line
+    motion.keep_line, motion.keep_height = keep_line, keep_height
     return motion
 
 

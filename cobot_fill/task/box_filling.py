@@ -151,7 +151,8 @@ class BoxFillingTask:
     def _go_to(self, position: np.ndarray, rotation: np.ndarray | None = None) -> None:
         """A point-to-point to ``position`` (keeping the hand's rotation, or turning it to ``rotation``)."""
         dynamics = self.runner.controller.dynamics
-        if np.linalg.norm(dynamics.tcp_position - position) < 0.005:
+        turned = rotation is not None and float(np.linalg.norm(dynamics.tcp_rotation - rotation)) > 0.02
+        if np.linalg.norm(dynamics.tcp_position - position) < 0.005 and not turned:
             return
         rotation = dynamics.tcp_rotation.copy() if rotation is None else rotation
         self.runner.execute(PointToPointMotion(position, rotation, self.config.planning))
@@ -324,7 +325,9 @@ class BoxFillingTask:
         detection puts the box under the arm where it looked from (or no longer), look again from the
         other observe position."""
         for _ in range(2):
-            self._go_to(self._observe_position())
+            # The hand at its default yaw: turned (along the box's diagonal for a place, say), the 0.2 m
+            # hand reaches into the camera's view of a box that stands close to home.
+            self._go_to(self._observe_position(), DOWN)
             frame = self._frame()
             box = self._perceive(self.perception.detect_box, frame)
             if box is None:
@@ -373,10 +376,7 @@ class BoxFillingTask:
             self._fail("disturbed")
             self._retries["replan"] += 1
             self.record.transitions.append((self.now, self.state, "disturbed: re-planning with the item held"))
-            # Out of the camera's view as after a pick: the hand turned back to its default yaw (turned
-            # along the box's diagonal, it reaches over a box that stands close to home).
-            self._go_to(self._observe_position(), DOWN)
-            self.replan()
+            self.replan()  # from out of the camera's view (_look_at_box)
             return
         self._retries["replan"] = 0
         if not result.ok:

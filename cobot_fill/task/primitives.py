@@ -201,7 +201,8 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
                       seat: NDArray[np.float64] | None = None, second_pass: bool = True,
                       disturbed: Callable[[], bool] | None = None) -> PrimitiveResult:
     """Slide along ``direction`` (a unit vector in R's xy-plane; None: just release) until contact,
-    stiff along the motion and soft across it, then release and retreat. ``axes``: the frame whose axes
+    stiff along the motion and soft across it, then release and retreat (after a collision reflex each
+    contact motion here first goes back down to its height: ``keep_height``). ``axes``: the frame whose axes
     stop one by one (the box's; R's when None). ``second_pass`` (``additions.second_slide_pass``): after
     a slide that stopped on more than one axis, slide along u once more from rest. ``seat``
     (``additions.seat``): after the slide, a short contact-detection move along this unit vector
@@ -214,7 +215,7 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
         runner.hold(SETTLE_BEFORE_CONTACT_S)
         slide = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
                                            threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
-                                           name="slide", max_travel_m=max_travel_m, axes=axes)
+                                           name="slide", max_travel_m=max_travel_m, axes=axes, keep_height=True)
         event = runner.execute(slide)
         result.events.append(event)
         if event.outcome is not MotionOutcome.CONTACT:
@@ -225,7 +226,8 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
             # rest, lets a freed axis go on to its real contact; axes still pressing stop at once.
             again = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
                                                threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
-                                               name="slide_again", max_travel_m=max_travel_m, axes=axes)
+                                               name="slide_again", max_travel_m=max_travel_m, axes=axes,
+                                               keep_height=True)
             relax(runner)
             runner.hold(SETTLE_BEFORE_CONTACT_S)
             result.events.append(runner.execute(again))
@@ -234,7 +236,8 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
         runner.hold(SETTLE_BEFORE_CONTACT_S)
         result.events.append(runner.execute(contact_motion_from_config(
             np.asarray(seat, dtype=float), cfg.planning, threshold_n=cfg.planning.seat_threshold_n,
-            adapt_stiffness=True, name="seat", max_travel_m=cfg.planning.seat_max_travel_m, axes=axes)))
+            adapt_stiffness=True, name="seat", max_travel_m=cfg.planning.seat_max_travel_m, axes=axes,
+            keep_height=True)))
     # Release where the hand is: the slide's target ends past the contact (pressing with the threshold
     # force), and with the item let go the TCP would lunge there and shove the item and its neighbours
     # with the pads.

@@ -21,6 +21,7 @@ from cobot_fill.planning import (
     MotionFeedback,
     MotionOutcome,
     PointToPointMotion,
+    contact_motion_from_config,
 )
 from cobot_fill.sim import World
 from cobot_fill.task.events import ReflexEvent
@@ -139,12 +140,25 @@ class CellRunner:
         self.target = target
 
     def _back_on_line(self, motion: ContactDetectionMotion) -> None:
-        """After a reflex, a descent pushed off its line goes back onto it (a slow point-to-point, itself
-        watched) before it starts again: pushed aside, a pick would close its fingers beside the item."""
-        position, rotation = motion.back_on_line(self.controller.dynamics.tcp_position)
-        if np.linalg.norm(position - self.controller.dynamics.tcp_position) > BACK_ON_LINE_M:
-            self.execute(PointToPointMotion(position, rotation, self.config.planning,
-                                            max_speed_m_per_s=RETURN_SPEED_M_PER_S))
+        """After a reflex, before a contact motion starts again (each way back itself watched):
+
+        - ``keep_line``: a descent pushed off its line goes back onto it (a slow point-to-point): pushed
+          aside, a pick would close its fingers beside the item;
+        - ``keep_height``: a slide pushed up goes back down to the height it began at — feeling its way,
+          at the contact speed down to ``planning.down_threshold_n``, as the item may now stand over a
+          neighbour's rim."""
+        tcp = self.controller.dynamics.tcp_position
+        if motion.keep_line:
+            position, rotation = motion.back_on_line(tcp)
+            if np.linalg.norm(position - tcp) > BACK_ON_LINE_M:
+                self.execute(PointToPointMotion(position, rotation, self.config.planning,
+                                                max_speed_m_per_s=RETURN_SPEED_M_PER_S))
+                self.motion = motion
+        elif motion.keep_height and (height := motion.height_above_start(tcp)) > BACK_ON_LINE_M:
+            planning = self.config.planning
+            self.execute(contact_motion_from_config(np.array([0.0, 0.0, -1.0]), planning,
+                                                    threshold_n=planning.down_threshold_n, name="back_down",
+                                                    max_travel_m=height + BACK_ON_LINE_M))
             self.motion = motion
 
     @property
@@ -256,7 +270,7 @@ class CellRunner:
                 if stopped_for > 0.0:  # the stop ended in the reflex; the motion after it is stopped anew
                     self._end_stop("reflex")
                     stopped_for = 0.0
-                if isinstance(motion, ContactDetectionMotion) and motion.keep_line:
+                if isinstance(motion, ContactDetectionMotion):
                     self._back_on_line(motion)
                 clock = self.world.time_s
                 motion.start(self.feedback(clock))
