@@ -2,12 +2,14 @@
 
 Every number here is from Franka's documentation ("Robot and interface specifications", "Control
 parameters documentation"); ``models/panda/panda.xml`` carries the same numbers and
-``tests/test_kinematics.py`` checks the two against each other. This module is plain NumPy so that both
-the controller (:mod:`cobot_fill.control`) and the simulated robot (:mod:`cobot_fill.sim`) can use it.
+``tests/test_kinematics.py`` checks the two against each other. This module is NumPy (and one compiled
+kernel, :func:`limit_torque`) so that both the controller (:mod:`cobot_fill.control`) and the simulated
+robot (:mod:`cobot_fill.sim`) can use it.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -95,3 +97,26 @@ def saturate_torque(
     """Rate limit, then clip to :data:`TAU_MAX`. If ``tau_previous`` is within the limits the result
     satisfies both limits."""
     return np.minimum(np.maximum(saturate_torque_rate(tau, tau_previous, max_delta), -TAU_MAX), TAU_MAX)
+
+
+@numba.njit(cache=True, nogil=True)
+def limit_torque(tau_law, tau_previous, has_previous, max_delta, tau_max, ratios, command):
+    """:func:`saturate_torque` compiled for the 1 kHz loop, with the ratios it takes: ``ratios`` (2n) gets
+    |tau_law| / tau_max, then |tau_law - tau_previous| / max_delta (zeros when not ``has_previous``),
+    ``command`` (n) the command — rate-limited, then clipped to +-tau_max; within both limits it is
+    ``tau_law`` itself. Returns the largest ratio."""
+    n = tau_law.shape[0]
+    largest = 0.0
+    for j in range(n):
+        tau = tau_law[j]
+        ratios[j] = abs(tau) / tau_max[j]
+        if has_previous:
+            delta = tau - tau_previous[j]
+            ratios[n + j] = abs(delta) / max_delta
+            if delta > max_delta or delta < -max_delta:
+                tau = tau_previous[j] + min(max(delta, -max_delta), max_delta)
+        else:
+            ratios[n + j] = 0.0
+        command[j] = min(max(tau, -tau_max[j]), tau_max[j])
+        largest = max(largest, ratios[j], ratios[n + j])
+    return largest

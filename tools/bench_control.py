@@ -20,6 +20,7 @@ import time
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 
 from cobot_fill.config import parse_scenario
 from cobot_fill.control.stiffness import StiffnessAdapter
@@ -84,6 +85,21 @@ def slide_real_time_factor() -> tuple[float, float, str]:
     return sim / (time.perf_counter() - wall_start), sim, f"{event.outcome.value} {event.contact_axes}"
 
 
+def compute_all_terms_cost(runner: CellRunner, ticks: int = 20_000) -> tuple[float, float]:
+    """(median, p99) [us] of a bare ``pin.computeAllTerms`` on our model at the arm's current state: the
+    yardstick of the controller tick."""
+    dynamics = runner.controller.dynamics
+    model, data = dynamics.model, dynamics.model.createData()
+    q, v = dynamics._q.copy(), dynamics._v.copy()
+    times = np.empty(ticks)
+    clock = time.perf_counter
+    for k in range(ticks):
+        t0 = clock()
+        pin.computeAllTerms(model, data, q, v)
+        times[k] = clock() - t0
+    return 1e6 * float(np.median(times)), 1e6 * float(np.percentile(times, 99))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", action="store_true", help="print JSON")
@@ -116,12 +132,17 @@ def main() -> None:
         contacts[k] = data.ncon
     wall = clock() - wall_start
     force = controller.external_wrench()
+    terms_median, terms_p99 = compute_all_terms_cost(runner)
     adapt_median, adapt_p99, adapt_change = adaptation_cost()
     slide_rtf, slide_sim, slide_end = slide_real_time_factor()
     result = {
         "ticks": n,
         "controller_tick_median_us": float(np.median(tick_us)),
         "controller_tick_p99_us": float(np.percentile(tick_us, 99)),
+        "compute_all_terms_median_us": terms_median,
+        "compute_all_terms_p99_us": terms_p99,
+        "tick_over_compute_all_terms": float(np.median(tick_us)) / terms_median,
+        "tick_p99_over_median": float(np.percentile(tick_us, 99) / np.median(tick_us)),
         "command_median_us": float(np.median(command_us)),
         "mj_step_median_us": float(np.median(step_us)),
         "mj_step_p99_us": float(np.percentile(step_us, 99)),
@@ -142,16 +163,19 @@ def main() -> None:
     print(f"control loop benchmark: {n} ticks, fingertips pressing on the bench "
           f"(F_z = {result['pressing_force_z_n']:.1f} N, {result['contacts_mean']:.1f} contacts)")
     print(f"  controller tick (read state -> torque)  median {result['controller_tick_median_us']:6.1f} us   "
-          f"p99 {result['controller_tick_p99_us']:6.1f} us   (targets 40 / 100)")
+          f"p99 {result['controller_tick_p99_us']:6.1f} us   (p99 / median {result['tick_p99_over_median']:.1f}, "
+          f"target 3)")
+    print(f"  bare pin.computeAllTerms, our model     median {terms_median:6.1f} us   p99 {terms_p99:6.1f} us   "
+          f"(tick / computeAllTerms {result['tick_over_compute_all_terms']:.1f}, target 6)")
     print(f"  torque command (saturate, write)        median {result['command_median_us']:6.1f} us")
     print(f"  mj_step                                 median {result['mj_step_median_us']:6.1f} us   "
           f"p99 {result['mj_step_p99_us']:6.1f} us")
-    print(f"  closed-loop real-time factor            {result['closed_loop_real_time_factor']:6.1f}        (target 10)")
+    print(f"  closed-loop real-time factor            {result['closed_loop_real_time_factor']:6.1f}        (target 20)")
     print(f"  stiffness adaptation update (eq. 9)     median {adapt_median:6.1f} us   p99 {adapt_p99:6.1f} us"
           f"   (target 10)")
     print(f"  stiffness direction change (eq. 8)      median {adapt_change:6.1f} us   (once per change)")
     print(f"  slide with contact: real-time factor    {slide_rtf:6.1f}        over {slide_sim:.1f} s of sim, "
-          f"{slide_end} (target 10)")
+          f"{slide_end} (target 15)")
 
 
 if __name__ == "__main__":

@@ -45,6 +45,12 @@ class PandaDynamics:
         self._v = np.zeros(self.model.nv)
         self.set_finger_width(finger_width_m)
         self._coriolis_valid = False
+        # The arm's blocks of Pinocchio's data, as views: the algorithms below write into the same memory.
+        data = self.data
+        self._mass_matrix = data.M[:N, :N]
+        self._nle = data.nle[:N]
+        self._gravity = data.g[:N]
+        self._coriolis = data.C[:N, :N]
 
     def set_finger_width(self, width_m: float) -> None:
         """Lock the fingers at an opening of ``width_m`` [m] (each finger at half of it)."""
@@ -65,12 +71,9 @@ class PandaDynamics:
         self._tcp_position = pose.translation
         self._tcp_rotation = pose.rotation
         self._jacobian = pin.getFrameJacobian(model, data, self.tcp_frame_id, pin.LOCAL_WORLD_ALIGNED)[:, :N]
-        self._mass_matrix = data.M[:N, :N]
-        self._nle = data.nle[:N]
-        self._gravity = data.g[:N]
         self._coriolis_valid = coriolis_matrix
         if coriolis_matrix:
-            self._coriolis = pin.computeCoriolisMatrix(model, data, self._q, self._v)[:N, :N]
+            pin.computeCoriolisMatrix(model, data, self._q, self._v)  # into data.C
 
     def skeleton(self, *, below_tcp_m: float = 0.07) -> NDArray[np.float64]:
         """Points along the arm in R (10 x 3) [m]: the base, the joint origins of joints 1-7, the TCP, and a

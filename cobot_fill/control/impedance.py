@@ -15,11 +15,9 @@ keeps what the law asked for before that (:mod:`cobot_fill.control.torque_demand
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from cobot_fill import franka
@@ -27,7 +25,7 @@ from cobot_fill.config.models import ControllerConfig
 from cobot_fill.control.dynamics import PandaDynamics
 from cobot_fill.control.exceptions import ControlError, GainError
 from cobot_fill.control.gains import cartesian_gains_from_config, check_spd
-from cobot_fill.control.linalg import damped_pinv_transpose_solve
+from cobot_fill.control.kernels import impedance_law, orientation_error
 from cobot_fill.control.torque_demand import TorqueDemand
 
 
@@ -69,7 +67,7 @@ class CartesianImpedanceController:
             raise ValueError(f"q_nullspace must have shape (7,), got {self.q_nullspace.shape}")
         self.k_nullspace = config.nullspace_stiffness_nm_per_rad
         self.d_nullspace = config.nullspace_damping_nm_s_per_rad
-        self._lambda2_eye = (config.pinv_damping**2) * np.eye(6)
+        self._lambda2 = config.pinv_damping**2
         self.max_torque_delta = config.torque_rate_limit_nm_per_s * dt_s
         self._tau_previous: NDArray[np.float64] | None = None
         self.last_error = np.zeros(6)
@@ -117,23 +115,17 @@ class CartesianImpedanceController:
     def compute(self, q: NDArray[np.float64], dq: NDArray[np.float64], target: CartesianTarget) -> NDArray[np.float64]:
         """The saturated joint torque command [N m] for this tick."""
         dyn = self.dynamics
-        jac = dyn.tcp_jacobian
         error = self.last_error
-        error[:3] = target.position - dyn.tcp_position
-        error[3:] = pin.log3(target.rotation @ dyn.tcp_rotation.T)
-        wrench = self._stiffness @ error + self._damping @ (target.twist - jac @ dq)
-        tau_null0 = self.k_nullspace * (self.q_nullspace - q) - self.d_nullspace * dq
-        # (I - J^T J^{+T}) tau0 = tau0 - J^T (J J^T + l^2 I)^-1 J tau0
-        z = damped_pinv_transpose_solve(jac, self._lambda2_eye, tau_null0)
-        tau = jac.T @ (wrench - z) + tau_null0 + dyn.nonlinear_effects
-        if not math.isfinite(tau.sum()):  # a NaN or an inf anywhere makes the sum non-finite
+        np.subtract(target.position, dyn.tcp_position, out=error[:3])
+        orientation_error(target.rotation, dyn.tcp_rotation, error[3:])
+        tau, wrench = np.empty(7), np.empty(6)
+        # F_c = K e + D (dX_d - J dq); (I - J^T J^{+T}) tau0 = tau0 - J^T (J J^T + l^2 I)^-1 J tau0 (kernels)
+        if not impedance_law(dyn.tcp_jacobian, dq, q, error, target.twist, self._stiffness, self._damping,
+                             self.k_nullspace, self.d_nullspace, self.q_nullspace, self._lambda2,
+                             dyn.nonlinear_effects, wrench, tau):
             raise ControlError(f"non-finite torque from the impedance law: {tau}")
         self.last_unsaturated_torque = tau
-        self.demand.observe(tau, self._tau_previous)
-        if self._tau_previous is not None:
-            tau = franka.saturate_torque(tau, self._tau_previous, self.max_torque_delta)
-        else:
-            tau = np.minimum(np.maximum(tau, -franka.TAU_MAX), franka.TAU_MAX)
+        tau = self.demand.limit(tau, self._tau_previous)
         self._tau_previous = tau
         self.last_wrench = wrench
         return tau

@@ -20,7 +20,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.control.dynamics import PandaDynamics
-from cobot_fill.control.linalg import damped_pinv_transpose_solve
+from cobot_fill.control.exceptions import ControlError
+from cobot_fill.control.kernels import damped_pinv_transpose_solve, observer_step, observer_terms
 
 
 class MomentumObserver:
@@ -37,7 +38,7 @@ class MomentumObserver:
         self.gain = gain_per_s
         self.dt_s = dt_s
         self.joint_damping = np.asarray(joint_damping, dtype=float)
-        self._lambda2_eye = pinv_damping**2 * np.eye(6)
+        self._lambda2 = pinv_damping**2
         self._p0 = np.zeros(7)
         self._integral = np.zeros(7)
         self.residual = np.zeros(7)
@@ -52,17 +53,23 @@ class MomentumObserver:
     def terms(self, dynamics: PandaDynamics,
               dq: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(p = M dq, beta = g - C^T dq + D_j dq) of this tick: the same for every observer of the arm."""
-        return dynamics.mass_matrix @ dq, dynamics.gravity - dynamics.coriolis_matrix.T @ dq + self.joint_damping * dq
+        momentum, beta = np.empty(7), np.empty(7)
+        observer_terms(dynamics.mass_matrix, dynamics.coriolis_matrix, dynamics.gravity, self.joint_damping, dq,
+                       momentum, beta)
+        return momentum, beta
 
     def update(self, dynamics: PandaDynamics, dq: NDArray[np.float64], tau_measured: NDArray[np.float64], *,
                terms: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> NDArray[np.float64]:
-        """Advance one tick with the measured joint torque [N m]; returns the new residual. ``terms``:
-        :meth:`terms` of this tick when already computed (a second observer shares them)."""
+        """Advance one tick with the measured joint torque [N m]; returns the new residual (the array
+        :attr:`residual`, updated in place). ``terms``: :meth:`terms` of this tick when already computed (a
+        second observer shares them)."""
         momentum, beta = self.terms(dynamics, dq) if terms is None else terms
-        self._integral += (tau_measured - beta + self.residual) * self.dt_s
-        self.residual = self.gain * (momentum - self._p0 - self._integral)
+        observer_step(momentum, beta, tau_measured, self._p0, self._integral, self.residual, self.gain, self.dt_s)
         return self.residual
 
     def external_wrench(self, dynamics: PandaDynamics) -> NDArray[np.float64]:
         """F_ext [N, N m] the robot applies to the environment at the TCP, in R (Franka's convention)."""
-        return -damped_pinv_transpose_solve(dynamics.tcp_jacobian, self._lambda2_eye, self.residual)
+        wrench = np.empty(6)
+        if not damped_pinv_transpose_solve(dynamics.tcp_jacobian, self._lambda2, self.residual, wrench):
+            raise ControlError("J J^T + lambda^2 I is not positive definite")
+        return -wrench

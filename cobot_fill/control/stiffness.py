@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from cobot_fill.config.models import ControllerConfig
 from cobot_fill.control.gains import cartesian_gains_from_config
+from cobot_fill.control.kernels import filter_toward
 
 
 class StiffnessMode(StrEnum):
@@ -147,9 +148,6 @@ class StiffnessAdapter:
         if self._ticks_to_converge == 0:
             self.snap()
             return self._stiffness6, self._damping6
-        f = self.f
-        self.stiffness += f * (self.desired_stiffness - self.stiffness)
-        self.damping += f * (self.desired_damping - self.damping)
-        self._stiffness6[:3, :3] = self.stiffness
-        self._damping6[:3, :3] = self.damping
+        filter_toward(self.stiffness, self.desired_stiffness, self.f, self._stiffness6)
+        filter_toward(self.damping, self.desired_damping, self.f, self._damping6)
         return self._stiffness6, self._damping6

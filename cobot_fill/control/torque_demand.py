@@ -14,8 +14,11 @@ controller works within the robot's limits is the law's own torque tau_law, befo
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
+
+from cobot_fill.franka import limit_torque
 
 #: Ratios within this of 1 count as at the limit, not over it (float round-off of the saturation).
 _OVER = 1.0 + 1e-9
@@ -29,7 +32,8 @@ class TorqueDemand:
 
     With :meth:`defer`, the last ticks stay pending before they count, so that a collision reflex can take
     them (:meth:`hand_over`): the ticks of the impact itself, before the reflex trips, belong to the
-    collision and not to the law's normal work. Reading the figures counts what is pending.
+    collision and not to the law's normal work. Reading the figures counts what is pending. Each tick is
+    one compiled call (:func:`_account`).
     """
 
     def __init__(self, tau_max: NDArray[np.float64], max_delta: float) -> None:
@@ -39,71 +43,50 @@ class TorqueDemand:
         n = tau_max.size
         self.tau_max = tau_max
         self.max_delta = float(max_delta)
-        # One buffer of 2n ratios (magnitude, then rate) keeps the per-tick cost to a few array operations.
-        self._scale = np.concatenate([1.0 / tau_max, np.full(n, 1.0 / self.max_delta)])
-        self._ratios = np.zeros(2 * n)
-        self._peaks = np.zeros(2 * n)
         self._n = n
+        self._scratch = np.zeros((1, 2 * n))  # the tick's ratios when nothing is deferred
+        self._peaks = np.zeros(2 * n)
         self._pending = np.zeros((0, 2 * n))
-        self._head = 0
-        self._count = 0
-        self._ticks = 0
-        self._over = 0
-        self._over_rate = 0
+        self._ring = np.zeros(2, dtype=np.int64)  # head, count of the pending ticks
+        self._tallies = np.zeros(3, dtype=np.int64)  # ticks, over the torque limit, over the rate limit
 
     def defer(self, ticks: int) -> None:
         """Keep the last ``ticks`` ticks pending (0: count every tick at once)."""
         self.flush()
         self._pending = np.zeros((max(int(ticks), 0), 2 * self._n))
-        self._head = self._count = 0
+        self._ring[:] = 0
 
     def observe(self, tau_law: NDArray[np.float64], tau_previous: NDArray[np.float64] | None) -> None:
         """Account one tick: the law's torque and the command of the previous tick (None: no rate test)."""
-        pending = self._pending
-        if len(pending):
-            if self._count == len(pending):
-                self._commit(pending[self._head])
-            else:
-                self._count += 1
-            ratios = pending[self._head]
-            self._head = (self._head + 1) % len(pending)
-        else:
-            ratios = self._ratios
-        n = self._n
-        ratios[:n] = tau_law
-        if tau_previous is None:
-            ratios[n:] = 0.0
-        else:
-            np.subtract(tau_law, tau_previous, out=ratios[n:])
-        np.abs(ratios, out=ratios)
-        np.multiply(ratios, self._scale, out=ratios)
-        if not len(pending):
-            self._commit(ratios)
+        self.limit(tau_law, tau_previous)
 
-    def _commit(self, ratios: NDArray[np.float64]) -> None:
-        self._ticks += 1
-        np.maximum(self._peaks, ratios, out=self._peaks)
-        if ratios.max() > _OVER:  # rare: find out which limit
-            n = self._n
-            self._over += int(ratios[:n].max() > _OVER)
-            self._over_rate += int(ratios[n:].max() > _OVER)
+    def limit(self, tau_law: NDArray[np.float64], tau_previous: NDArray[np.float64] | None) -> NDArray[np.float64]:
+        """Account one tick (as :meth:`observe`) and return the command within both limits: the change
+        from ``tau_previous`` limited to ``max_delta`` (franka_ros' saturateTorqueRate), then clipped to
+        +-``tau_max``. Within the limits the command is the law's torque."""
+        command = np.empty(self._n)
+        has_previous = tau_previous is not None
+        _account(tau_law, tau_previous if has_previous else tau_law, has_previous, self.max_delta, self.tau_max,
+                 self._pending if len(self._pending) else self._scratch, len(self._pending), self._ring,
+                 self._peaks, self._tallies, command)
+        return command
 
-    def _take_pending(self):
+    def _take_pending(self) -> list[NDArray[np.float64]]:
         """The pending ticks, oldest first, and none left pending."""
-        pending, count = self._pending, self._count
-        rows = [pending[(self._head - count + k) % len(pending)] for k in range(count)] if count else []
-        self._count = 0
+        pending, (head, count) = self._pending, self._ring
+        rows = [pending[(head - count + k) % len(pending)].copy() for k in range(count)] if count else []
+        self._ring[1] = 0
         return rows
 
     def flush(self) -> None:
         """Count the pending ticks."""
         for row in self._take_pending():
-            self._commit(row)
+            _commit(row, self._peaks, self._tallies)
 
     def hand_over(self, other: TorqueDemand) -> None:
         """Give the pending ticks to ``other`` (the reflex's account: they were the collision's)."""
         for row in self._take_pending():
-            other._commit(row)
+            _commit(row, other._peaks, other._tallies)
 
     @property
     def peak_ratio(self) -> NDArray[np.float64]:
@@ -120,19 +103,19 @@ class TorqueDemand:
     @property
     def ticks(self) -> int:
         self.flush()
-        return self._ticks
+        return int(self._tallies[0])
 
     @property
     def ticks_over_limit(self) -> int:
         """Ticks where some joint's |tau_law| exceeded its limit."""
         self.flush()
-        return self._over
+        return int(self._tallies[1])
 
     @property
     def ticks_over_rate_limit(self) -> int:
         """Ticks where some joint's change exceeded ``max_delta`` (the rate limiter acted)."""
         self.flush()
-        return self._over_rate
+        return int(self._tallies[2])
 
     @property
     def within_limits(self) -> bool:
@@ -140,9 +123,46 @@ class TorqueDemand:
         return self.ticks_over_limit == 0 and self.ticks_over_rate_limit == 0
 
     def reset(self) -> None:
-        self._count = 0
+        self._ring[1] = 0
         self._peaks[:] = 0.0
-        self._ticks = self._over = self._over_rate = 0
+        self._tallies[:] = 0
+
+
+@numba.njit(cache=True, nogil=True)
+def _commit(ratios, peaks, tallies):
+    """Count one tick's ratios (magnitudes, then rates) into the peaks and the tallies."""
+    n = ratios.shape[0] // 2
+    over_magnitude = over_rate = False
+    for i in range(2 * n):
+        peaks[i] = max(peaks[i], ratios[i])
+        if ratios[i] > _OVER:
+            if i < n:
+                over_magnitude = True
+            else:
+                over_rate = True
+    tallies[0] += 1
+    tallies[1] += over_magnitude
+    tallies[2] += over_rate
+
+
+@numba.njit(cache=True, nogil=True)
+def _account(tau_law, tau_previous, has_previous, max_delta, tau_max, rows, deferred, ring, peaks, tallies,
+             command):
+    """One tick: the command and its ratios (:func:`cobot_fill.franka.limit_torque`), into the ring of
+    ``deferred`` pending rows (the oldest counted when it is full) or counted at once (``rows[0]``)."""
+    if deferred:
+        head = ring[0]
+        if ring[1] == deferred:
+            _commit(rows[head], peaks, tallies)
+        else:
+            ring[1] += 1
+        row = rows[head]
+        ring[0] = (head + 1) % deferred
+    else:
+        row = rows[0]
+    limit_torque(tau_law, tau_previous, has_previous, max_delta, tau_max, row, command)
+    if not deferred:
+        _commit(row, peaks, tallies)
 
 
 __all__ = ["TorqueDemand"]

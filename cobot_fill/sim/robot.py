@@ -59,6 +59,7 @@ class PandaInterface:
             raise ValueError("torque rate limit above Franka's 1000 N m/s")
         self.max_delta = torque_rate_limit_nm_per_s * model.opt.timestep
         self._last_command = np.zeros(7)
+        self._ratios = np.zeros(14)
         self.saturated_ticks = 0
         """Ticks on which the rate or magnitude limit changed the command."""
 
@@ -94,8 +95,9 @@ class PandaInterface:
             raise ValueError(f"tau must have shape (7,), got {tau.shape}")
         if not math.isfinite(tau.sum()):  # NaN or inf anywhere makes the sum non-finite
             raise NonFiniteTorqueError(f"refused a non-finite torque command {tau}; holding the last safe one")
-        applied = franka.saturate_torque(tau, self._last_command, self.max_delta)
-        if (applied != tau).any():
+        applied = np.empty(7)
+        if franka.limit_torque(tau, self._last_command, True, self.max_delta, franka.TAU_MAX, self._ratios,
+                               applied) > 1.0 + 1e-9:  # not a round-off at the limit
             self.saturated_ticks += 1
         self._last_command = applied
         self.data.ctrl[self._act_slice] = applied

@@ -1,0 +1,177 @@
+"""The 1 kHz loop's arithmetic, compiled (numba): the impedance law, the momentum observer's step and the
+damped pseudo-inverse solve (the torque limits: :func:`cobot_fill.franka.limit_torque`).
+
+Each kernel is the maths of its module written as loops over 6- and 7-vectors (``docs/control.md``);
+with NumPy the same maths costs ten times more, nearly all of it the overhead of thirty small array
+operations (``docs/performance.md``). The kernels write into arrays the caller owns and allocate nothing
+but a few 6x6 scratch arrays. ``tests/test_kernels.py`` checks each against the NumPy formula it replaces.
+
+Compiled on first use and cached next to this file (``cache=True``): the first run after an install
+spends about 2 s compiling.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_jit = numba.njit(cache=True, nogil=True)
+
+
+@_jit
+def _cholesky_solve_jjt(jacobian, lambda2, rhs, out):
+    """out = (J J^T + lambda2 I)^-1 rhs for the 6x7 ``jacobian`` (Cholesky; lambda2 > 0 keeps it SPD)."""
+    lower = np.zeros((6, 6))
+    for i in range(6):
+        for j in range(i + 1):
+            s = lambda2 if i == j else 0.0
+            for k in range(7):
+                s += jacobian[i, k] * jacobian[j, k]
+            for k in range(j):
+                s -= lower[i, k] * lower[j, k]
+            if i == j:
+                if not s > 0.0:
+                    return False
+                lower[i, i] = math.sqrt(s)
+            else:
+                lower[i, j] = s / lower[j, j]
+    y = np.empty(6)
+    for i in range(6):
+        s = rhs[i]
+        for k in range(i):
+            s -= lower[i, k] * y[k]
+        y[i] = s / lower[i, i]
+    for i in range(5, -1, -1):
+        s = y[i]
+        for k in range(i + 1, 6):
+            s -= lower[k, i] * out[k]
+        out[i] = s / lower[i, i]
+    return True
+
+
+@_jit
+def damped_pinv_transpose_solve(jacobian, lambda2, vector, out):
+    """out = (J J^T + lambda2 I)^-1 J v (6), for the 6x7 J and a joint vector v (7); False if not SPD."""
+    rhs = np.empty(6)
+    for i in range(6):
+        s = 0.0
+        for k in range(7):
+            s += jacobian[i, k] * vector[k]
+        rhs[i] = s
+    return _cholesky_solve_jjt(jacobian, lambda2, rhs, out)
+
+
+@_jit
+def impedance_law(jacobian, dq, q, error, twist, stiffness, damping, k_nullspace, d_nullspace, q_nullspace,
+                  lambda2, nonlinear, wrench, tau):
+    """The impedance law's torque (paper eqs. 4-7) into ``tau`` (7) and F_c into ``wrench`` (6):
+
+    F_c = K e + D (twist - J dq); tau0 = k_ns (q_ns - q) - d_ns dq;
+    tau = J^T (F_c - (J J^T + lambda2 I)^-1 J tau0) + tau0 + C dq + g.
+
+    True when every torque is finite."""
+    velocity_error = np.empty(6)
+    for i in range(6):
+        s = twist[i]
+        for j in range(7):
+            s -= jacobian[i, j] * dq[j]
+        velocity_error[i] = s
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += stiffness[i, j] * error[j] + damping[i, j] * velocity_error[j]
+        wrench[i] = s
+    tau0 = np.empty(7)
+    for j in range(7):
+        tau0[j] = k_nullspace * (q_nullspace[j] - q[j]) - d_nullspace * dq[j]
+    z = np.empty(6)
+    if not damped_pinv_transpose_solve(jacobian, lambda2, tau0, z):
+        return False
+    finite = True
+    for j in range(7):
+        s = tau0[j] + nonlinear[j]
+        for i in range(6):
+            s += jacobian[i, j] * (wrench[i] - z[i])
+        tau[j] = s
+        finite = finite and math.isfinite(s)
+    return finite
+
+
+@_jit
+def orientation_error(rotation_desired, rotation_measured, out):
+    """out = log(R_d R_m^T) (3), the rotation vector from R_m to R_d in R, |out| in [0, pi]
+    (:func:`cobot_fill.control.rotations.orientation_error`, Pinocchio's log3)."""
+    r = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                s += rotation_desired[i, k] * rotation_measured[j, k]
+            r[i, j] = s
+    cos_angle = min(max(0.5 * (r[0, 0] + r[1, 1] + r[2, 2] - 1.0), -1.0), 1.0)
+    wx, wy, wz = r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]  # 2 sin(theta) n
+    sin_angle = 0.5 * math.sqrt(wx * wx + wy * wy + wz * wz)
+    angle = math.atan2(sin_angle, cos_angle)  # not acos: exact near 0 and pi too
+    if sin_angle > 1e-6 or cos_angle > 0.0:
+        # theta / (2 sin theta) (R - R^T)^v, its series near 0
+        scale = 0.5 * angle / sin_angle if angle > 1e-4 else 0.5 + angle * angle / 12.0
+        out[0], out[1], out[2] = scale * wx, scale * wy, scale * wz
+        return
+    # theta near pi: the axis from the symmetric part, (R + R^T) / 2 = cos(theta) I + (1 - cos(theta)) n n^T
+    k = 0
+    if r[1, 1] > r[k, k]:
+        k = 1
+    if r[2, 2] > r[k, k]:
+        k = 2
+    versine = 1.0 - cos_angle
+    n = np.empty(3)
+    n[k] = math.sqrt(max((r[k, k] - cos_angle) / versine, 0.0))
+    for i in range(3):
+        if i != k:
+            n[i] = 0.5 * (r[i, k] + r[k, i]) / (versine * n[k])
+    # the sign that agrees with the (tiny) skew part, 2 sin(theta) n
+    sign = -1.0 if n[0] * wx + n[1] * wy + n[2] * wz < 0.0 else 1.0
+    norm = math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+    for i in range(3):
+        out[i] = sign * angle * n[i] / norm
+
+
+@_jit
+def filter_toward(current, desired, factor, block_of):
+    """current += factor (desired - current) (3x3, in place; eq. 9's step), and the result into the top-left
+    3x3 block of ``block_of`` (6x6)."""
+    for i in range(3):
+        for j in range(3):
+            value = current[i, j] + factor * (desired[i, j] - current[i, j])
+            current[i, j] = value
+            block_of[i, j] = value
+
+
+@_jit
+def observer_terms(mass_matrix, coriolis, gravity, joint_damping, dq, momentum, beta):
+    """The momentum observer's terms of a tick: p = M dq into ``momentum``, g - C^T dq + D_j dq into
+    ``beta`` (7 each)."""
+    for i in range(7):
+        p = 0.0
+        c = 0.0
+        for j in range(7):
+            p += mass_matrix[i, j] * dq[j]
+            c += coriolis[j, i] * dq[j]
+        momentum[i] = p
+        beta[i] = gravity[i] - c + joint_damping[i] * dq[i]
+
+
+@_jit
+def observer_step(momentum, beta, tau_measured, p0, integral, residual, gain, dt):
+    """One step of r = K_o (p - p0 - integral(tau - beta + r)), in place on ``integral`` and
+    ``residual``."""
+    for i in range(7):
+        integral[i] += (tau_measured[i] - beta[i] + residual[i]) * dt
+    for i in range(7):
+        residual[i] = gain * (momentum[i] - p0[i] - integral[i])
+
+
+__all__ = ["damped_pinv_transpose_solve", "filter_toward", "impedance_law", "observer_step", "observer_terms",
+           "orientation_error"]

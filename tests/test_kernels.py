@@ -1,0 +1,124 @@
+"""The compiled kernels of the 1 kHz loop (``cobot_fill/control/kernels.py``, ``franka.limit_torque``)
+against the NumPy formulas they replace, on random states, and on broken inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from cobot_fill import franka
+from cobot_fill.control import kernels
+
+RNG = np.random.default_rng(7)
+
+
+def _state():
+    jacobian = RNG.normal(size=(6, 7))
+    a = RNG.normal(size=(6, 6))
+    stiffness, damping = a @ a.T + 6 * np.eye(6), np.diag(RNG.uniform(5, 50, 6))
+    return dict(jacobian=jacobian, dq=RNG.normal(size=7), q=RNG.normal(size=7), error=RNG.normal(size=6) * 0.01,
+                twist=RNG.normal(size=6) * 0.1, stiffness=stiffness, damping=damping, k_nullspace=10.0,
+                d_nullspace=2.0, q_nullspace=RNG.normal(size=7), lambda2=0.05**2, nonlinear=RNG.normal(size=7))
+
+
+def _numpy_law(s):
+    j = s["jacobian"]
+    wrench = s["stiffness"] @ s["error"] + s["damping"] @ (s["twist"] - j @ s["dq"])
+    tau0 = s["k_nullspace"] * (s["q_nullspace"] - s["q"]) - s["d_nullspace"] * s["dq"]
+    z = np.linalg.solve(j @ j.T + s["lambda2"] * np.eye(6), j @ tau0)
+    return j.T @ (wrench - z) + tau0 + s["nonlinear"], wrench
+
+
+@pytest.mark.parametrize("trial", range(5))
+def test_the_impedance_law_is_the_numpy_formula(trial):
+    s = _state()
+    tau, wrench = np.empty(7), np.empty(6)
+    assert kernels.impedance_law(*s.values(), wrench, tau)
+    expected_tau, expected_wrench = _numpy_law(s)
+    np.testing.assert_allclose(wrench, expected_wrench, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(tau, expected_tau, rtol=1e-10, atol=1e-10)
+    s["stiffness"] = s["stiffness"] * 1.01  # the comparison sees a 1 % change of K
+    assert not np.allclose(_numpy_law(s)[0], tau, rtol=1e-6, atol=1e-8)
+
+
+def test_the_impedance_law_reports_a_non_finite_torque():
+    s = _state()
+    s["q"][3] = np.nan
+    assert not kernels.impedance_law(*s.values(), np.empty(6), np.empty(7))
+    s = _state()
+    s["jacobian"][2, 2] = np.inf
+    assert not kernels.impedance_law(*s.values(), np.empty(6), np.empty(7))
+
+
+def test_the_damped_solve_is_a_linear_solve():
+    j, v, out = RNG.normal(size=(6, 7)), RNG.normal(size=7), np.empty(6)
+    assert kernels.damped_pinv_transpose_solve(j, 0.01, v, out)
+    np.testing.assert_allclose(out, np.linalg.solve(j @ j.T + 0.01 * np.eye(6), j @ v), rtol=1e-10, atol=1e-12)
+    j[0, 0] = np.nan
+    assert not kernels.damped_pinv_transpose_solve(j, 0.01, v, out)
+
+
+@pytest.mark.parametrize("scale", [0.5, 1.5])
+def test_limit_torque_is_frankas_saturation_and_its_ratios(scale):
+    previous = franka.TAU_MAX * RNG.uniform(-0.9, 0.9, 7)
+    law = previous + RNG.uniform(-1.0, 1.0, 7) * scale * 1.0  # max_delta 1 N m: some over at scale 1.5
+    law[0] = franka.TAU_MAX[0] * 1.2 * scale
+    ratios, command = np.empty(14), np.empty(7)
+    largest = franka.limit_torque(law, previous, True, 1.0, franka.TAU_MAX, ratios, command)
+    np.testing.assert_allclose(command, franka.saturate_torque(law, previous, 1.0), rtol=0, atol=1e-12)
+    expected = np.concatenate([np.abs(law) / franka.TAU_MAX, np.abs(law - previous) / 1.0])
+    np.testing.assert_allclose(ratios, expected, rtol=1e-12)
+    assert largest == pytest.approx(expected.max())
+    # Without a previous command: clipped to the limits only, no rate ratios.
+    franka.limit_torque(law, law, False, 1.0, franka.TAU_MAX, ratios, command)
+    np.testing.assert_allclose(command, np.clip(law, -franka.TAU_MAX, franka.TAU_MAX))
+    assert not ratios[7:].any()
+
+
+def test_the_observer_kernels_are_the_momentum_observers_formula():
+    a = RNG.normal(size=(7, 7))
+    mass, coriolis, gravity = a @ a.T + np.eye(7), RNG.normal(size=(7, 7)), RNG.normal(size=7)
+    damping, dq, tau = RNG.uniform(0, 1, 7), RNG.normal(size=7), RNG.normal(size=7)
+    momentum, beta = np.empty(7), np.empty(7)
+    kernels.observer_terms(mass, coriolis, gravity, damping, dq, momentum, beta)
+    np.testing.assert_allclose(momentum, mass @ dq, rtol=1e-12)
+    np.testing.assert_allclose(beta, gravity - coriolis.T @ dq + damping * dq, rtol=1e-12)
+    assert not np.allclose(beta, gravity - coriolis @ dq + damping * dq)  # C^T, not C: the test can tell
+    p0, integral, residual = RNG.normal(size=7), RNG.normal(size=7), RNG.normal(size=7)
+    expected_integral = integral + (tau - beta + residual) * 0.001
+    expected_residual = 25.0 * (momentum - p0 - expected_integral)
+    kernels.observer_step(momentum, beta, tau, p0, integral, residual, 25.0, 0.001)
+    np.testing.assert_allclose(integral, expected_integral, rtol=1e-12)
+    np.testing.assert_allclose(residual, expected_residual, rtol=1e-12)
+
+
+def _random_rotation():
+    return pin.exp3(RNG.normal(size=3))
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-7, 1e-3, 0.5, 2.0, np.pi - 1e-3, np.pi - 1e-7, np.pi])
+def test_the_orientation_error_is_pinocchios_log3(angle):
+    out = np.empty(3)
+    for _ in range(20):
+        measured = _random_rotation()
+        axis = RNG.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        desired = pin.exp3(angle * axis) @ measured
+        kernels.orientation_error(desired, measured, out)
+        np.testing.assert_allclose(pin.exp3(out) @ measured, desired, atol=1e-9)  # it turns R_m into R_d
+        assert np.linalg.norm(out) == pytest.approx(angle, abs=1e-7)
+        if angle < np.pi - 1e-6:  # off pi the vector is unique: Pinocchio's
+            np.testing.assert_allclose(out, pin.log3(desired @ measured.T), atol=1e-9)
+    kernels.orientation_error(measured, desired, out)  # the other way round: the error changes sign
+    if 1e-3 <= angle < np.pi - 1e-6:
+        assert not np.allclose(out, pin.log3(desired @ measured.T), atol=1e-6)
+
+
+def test_filter_toward_is_eq_9s_step():
+    current, desired, block = RNG.normal(size=(3, 3)), RNG.normal(size=(3, 3)), np.eye(6)
+    expected = current + 0.01 * (desired - current)
+    kernels.filter_toward(current, desired, 0.01, block)
+    np.testing.assert_allclose(current, expected, rtol=1e-12)
+    np.testing.assert_allclose(block[:3, :3], expected, rtol=1e-12)
+    assert block[4, 4] == 1.0 and block[0, 4] == 0.0  # the rest of the 6x6 untouched
