@@ -106,6 +106,8 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
 #: Speed at which the target is brought back to the measured pose after pressing on a contact [m/s]: the
 #: force of the pressing spring fades out over a tenth of a second instead of vanishing in one tick.
 RELAX_SPEED_M_PER_S = 0.1
+#: How far a disturbed place backs the held item off its contacts (against u) before it lifts it [m].
+BACK_OFF_M = 0.003
 
 #: Hold this long before a contact-detection motion, so the force bias is sampled at rest [s].
 SETTLE_BEFORE_CONTACT_S = 0.25
@@ -207,8 +209,9 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     a slide that stopped on more than one axis, slide along u once more from rest. ``seat``
     (``additions.seat``): after the slide, a short contact-detection move along this unit vector
     (``planning.seat_threshold_n``, at most ``planning.seat_max_travel_m``; no contact there is not a
-    failure). ``disturbed``: asked before the release; True keeps the item, lifts it ``retreat_height_m``
-    and fails with the cause ``disturbed`` (the caller re-plans)."""
+    failure). ``disturbed``: asked before the release; True keeps the item, backs it :data:`BACK_OFF_M` off
+    its contacts, lifts it ``retreat_height_m`` and fails with the cause ``disturbed`` (the caller
+    re-plans)."""
     result = PrimitiveResult("slide_and_release")
     cfg = runner.config
     if direction is not None:
@@ -244,6 +247,9 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     relax(runner)
     if disturbed is not None and disturbed():
         runner.controller.stiffness.set_motion_direction(None)
+        if direction is not None:  # off the neighbours first: lifted along their sides, it would drag them
+            move_to(runner, runner.controller.dynamics.tcp_position - BACK_OFF_M * np.asarray(direction, dtype=float),
+                    max_speed_m_per_s=RELAX_SPEED_M_PER_S)
         result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, retreat_height_m]))
         return result.fail("disturbed")
     gripper = runner.world.gripper
