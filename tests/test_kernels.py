@@ -122,3 +122,28 @@ def test_filter_toward_is_eq_9s_step():
     np.testing.assert_allclose(current, expected, rtol=1e-12)
     np.testing.assert_allclose(block[:3, :3], expected, rtol=1e-12)
     assert block[4, 4] == 1.0 and block[0, 4] == 0.0  # the rest of the 6x6 untouched
+
+
+def _numpy_reflex_level(jacobian, lambda2, residual, inverse_torque, inverse_force, directions, bound):
+    force = -np.linalg.solve(jacobian @ jacobian.T + lambda2 * np.eye(6), jacobian @ residual)[:3]
+    along_level = 0.0
+    if directions.shape[1]:
+        along = directions.T @ force
+        along_level = float(along.max()) / bound
+        expected = directions @ np.clip(along, 0.0, bound)
+        force = force - expected
+        residual = residual + jacobian[:3].T @ expected
+    torque = float(np.abs(residual * inverse_torque).max())
+    return max(torque, float(np.linalg.norm(force)) * inverse_force, along_level)
+
+
+@pytest.mark.parametrize("k", [0, 1, 2])
+def test_the_reflex_level_is_the_numpy_formula(k):
+    for _ in range(10):
+        jacobian, residual = RNG.normal(size=(6, 7)), RNG.normal(size=7) * 5.0
+        directions = np.linalg.qr(RNG.normal(size=(3, 3)))[0][:, :k]
+        inverse_torque = 1.0 / RNG.uniform(5.0, 20.0, 7)
+        args = (jacobian, 0.05**2, residual, inverse_torque, 1.0 / 20.0, directions, 40.0)
+        assert kernels.reflex_level(*args) == pytest.approx(_numpy_reflex_level(*args), rel=1e-10)
+    assert kernels.reflex_level(jacobian, 0.05**2, residual * 2.0, *args[3:]) != pytest.approx(
+        _numpy_reflex_level(*args), rel=1e-6)  # the comparison sees a doubled residual

@@ -2,8 +2,10 @@
 """Benchmark of the 1 kHz control loop (a script, not a test).
 
 Prints, over >= 10^4 ticks of closed-loop control with the fingertips pressing on the bench (contacts
-active): the controller tick (read state -> torque) median and p99 [us], the command (saturation and
-write) median [us], ``mj_step`` median and p99 [us], and the closed-loop real-time factor of 10 s of sim.
+active): the controller tick (read state -> torque) median and p99 [us] beside a bare
+``pin.computeAllTerms`` on our model in the same run (the issue's yardstick: tick <= 6x, p99 <= 3x the
+median), what each part of a tick costs (best of 5 x 2e4 calls), the command (saturation and write)
+median [us], ``mj_step`` median and p99 [us], and the closed-loop real-time factor of 10 s of sim.
 Then the stiffness adaptation's cost per tick while it filters (eq. 9) and per direction change (eq. 8),
 and the closed-loop real-time factor of a slide with contact: an item picked from the bench, put down
 in the box and slid against its wall with the adaptive stiffness (10 N threshold).
@@ -17,6 +19,7 @@ import argparse
 import json
 import platform
 import time
+import timeit
 
 import mujoco
 import numpy as np
@@ -100,6 +103,39 @@ def compute_all_terms_cost(runner: CellRunner, ticks: int = 20_000) -> tuple[flo
     return 1e6 * float(np.median(times)), 1e6 * float(np.percentile(times, 99))
 
 
+def tick_breakdown(runner: CellRunner, number: int = 20_000) -> dict[str, float]:
+    """What one controller tick spends where [us]: the best of 5 x ``number`` calls of each part at the
+    arm's current state, with the stiffness filtering (eq. 9) as during a motion's first seconds."""
+    loop, robot, target = runner.controller, runner.world.robot, runner.target
+    dynamics, observer = loop.dynamics, loop.observer
+    state = robot.read_state()
+    q, dq, tau = state.q, state.dq, state.tau_measured
+    loop.stiffness.set_motion_direction(np.array([1.0, 0.0, 0.0]))
+    terms = observer.terms(dynamics, dq)
+    u = np.array([[1.0], [0.0], [0.0]])
+    parts = {
+        "read_state": lambda: robot.read_state(),
+        "dynamics_update": lambda: dynamics.update(q, dq, coriolis_matrix=True),
+        "pinocchio_computeAllTerms_and_coriolis": lambda: (pin.computeAllTerms(dynamics.model, dynamics.data,
+                                                                                dynamics._q, dynamics._v),
+                                                            pin.computeCoriolisMatrix(dynamics.model, dynamics.data,
+                                                                                      dynamics._q, dynamics._v)),
+        "observers_two": lambda: (observer.update(dynamics, dq, tau, terms=observer.terms(dynamics, dq)),
+                                  loop.reflex_observer.update(dynamics, dq, tau, terms=terms)),
+        "stiffness_update": lambda: loop.impedance.use_gains(*loop.stiffness.update()),
+        "impedance_law_and_limits": lambda: loop.impedance.compute(q, dq, target),
+        "controller_tick": lambda: loop.tick(q, dq, tau, target),
+        "reflex_level_with_u": lambda: loop.reflex_level(u, 40.0),
+        "external_wrench": lambda: loop.external_wrench(),
+    }
+    out = {}
+    for name, call in parts.items():
+        loop.stiffness.set_motion_direction(np.array([1.0, 0.0, 0.0]))
+        out[name] = 1e6 * min(timeit.repeat(call, number=number, repeat=5)) / number
+    dynamics.update(q, dq, coriolis_matrix=True)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", action="store_true", help="print JSON")
@@ -133,6 +169,7 @@ def main() -> None:
     wall = clock() - wall_start
     force = controller.external_wrench()
     terms_median, terms_p99 = compute_all_terms_cost(runner)
+    breakdown = tick_breakdown(runner)
     adapt_median, adapt_p99, adapt_change = adaptation_cost()
     slide_rtf, slide_sim, slide_end = slide_real_time_factor()
     result = {
@@ -155,6 +192,7 @@ def main() -> None:
         "slide_real_time_factor": slide_rtf,
         "slide_sim_s": slide_sim,
         "slide_outcome": slide_end,
+        "tick_breakdown_us": breakdown,
         "machine": f"{platform.machine()}, {platform.python_implementation()} {platform.python_version()}",
     }
     if args.json:
@@ -167,6 +205,7 @@ def main() -> None:
           f"target 3)")
     print(f"  bare pin.computeAllTerms, our model     median {terms_median:6.1f} us   p99 {terms_p99:6.1f} us   "
           f"(tick / computeAllTerms {result['tick_over_compute_all_terms']:.1f}, target 6)")
+    print("  per part (best of 5 x 2e4 calls) [us]: " + ", ".join(f"{k} {v:.1f}" for k, v in breakdown.items()))
     print(f"  torque command (saturate, write)        median {result['command_median_us']:6.1f} us")
     print(f"  mj_step                                 median {result['mj_step_median_us']:6.1f} us   "
           f"p99 {result['mj_step_p99_us']:6.1f} us")

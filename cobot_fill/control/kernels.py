@@ -150,6 +150,35 @@ def filter_toward(current, desired, factor, block_of):
 
 
 @_jit
+def reflex_level(jacobian, lambda2, residual, inverse_torque, inverse_force, directions, bound):
+    """:meth:`cobot_fill.control.loop.ControlLoop.reflex_level` for the observer's ``residual`` (7): the
+    largest of |tau_i| / threshold_i (``inverse_torque``: 1 / thresholds) and |f| / threshold
+    (``inverse_force``), with F_ext = -(J J^T + lambda2 I)^-1 J r; the part of f along ``directions``
+    (3 x k unit columns; k = 0: none) up to ``bound`` taken out of f and, as -J_v^T f, out of the
+    residual, and the largest force along them over ``bound`` a level too."""
+    wrench = np.empty(6)
+    if not damped_pinv_transpose_solve(jacobian, lambda2, residual, wrench):
+        return math.inf
+    f0, f1, f2 = -wrench[0], -wrench[1], -wrench[2]
+    level = 0.0
+    e0 = e1 = e2 = 0.0
+    k = directions.shape[1]
+    for j in range(k):
+        along = directions[0, j] * f0 + directions[1, j] * f1 + directions[2, j] * f2
+        level = max(level, along / bound) if j > 0 else along / bound
+        kept = min(max(along, 0.0), bound)
+        e0 += directions[0, j] * kept
+        e1 += directions[1, j] * kept
+        e2 += directions[2, j] * kept
+    f0, f1, f2 = f0 - e0, f1 - e1, f2 - e2
+    torque = 0.0
+    for i in range(7):
+        tau = residual[i] + jacobian[0, i] * e0 + jacobian[1, i] * e1 + jacobian[2, i] * e2
+        torque = max(torque, abs(tau) * inverse_torque[i])
+    return max(max(torque, math.sqrt(f0 * f0 + f1 * f1 + f2 * f2) * inverse_force), level)
+
+
+@_jit
 def observer_terms(mass_matrix, coriolis, gravity, joint_damping, dq, momentum, beta):
     """The momentum observer's terms of a tick: p = M dq into ``momentum``, g - C^T dq + D_j dq into
     ``beta`` (7 each)."""
@@ -174,4 +203,4 @@ def observer_step(momentum, beta, tau_measured, p0, integral, residual, gain, dt
 
 
 __all__ = ["damped_pinv_transpose_solve", "filter_toward", "impedance_law", "observer_step", "observer_terms",
-           "orientation_error"]
+           "orientation_error", "reflex_level"]

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.config.models import ScenarioConfig
+from cobot_fill.control import kernels
 from cobot_fill.control.dynamics import PandaDynamics
 from cobot_fill.control.impedance import CartesianImpedanceController, CartesianTarget
 from cobot_fill.control.observer import MomentumObserver
@@ -81,15 +80,11 @@ class ControlLoop:
         observer = self.reflex_observer
         if observer is None:
             return 0.0
-        residual = observer.residual
-        force = observer.external_wrench(self.dynamics)[:3]
-        along_level = 0.0
-        if expected_directions is not None:
-            along = expected_directions.T @ force
-            along_level = float(along.max()) / expected_bound_n
-            expected = expected_directions @ np.clip(along, 0.0, expected_bound_n)
-            force = force - expected
-            # residual = tau_ext = -J^T F_ext: the expected force explains -J_v^T f of it.
-            residual = residual + self.dynamics.tcp_jacobian[:3].T @ expected
-        torque = float(np.abs(residual * self._inverse_reflex_torque).max())
-        return max(torque, math.sqrt(float(force @ force)) / self._reflex_force, along_level)
+        directions = _NO_DIRECTIONS if expected_directions is None else expected_directions
+        return kernels.reflex_level(self.dynamics.tcp_jacobian, observer.pinv_damping**2, observer.residual,
+                                    self._inverse_reflex_torque, 1.0 / self._reflex_force, directions,
+                                    expected_bound_n)
+
+
+#: No expected force direction (3 x 0).
+_NO_DIRECTIONS = np.zeros((3, 0))

@@ -38,6 +38,7 @@ class MomentumObserver:
         self.gain = gain_per_s
         self.dt_s = dt_s
         self.joint_damping = np.asarray(joint_damping, dtype=float)
+        self.pinv_damping = pinv_damping
         self._lambda2 = pinv_damping**2
         self._p0 = np.zeros(7)
         self._integral = np.zeros(7)
