@@ -238,3 +238,39 @@ def test_clear_sweep_with_no_clear_start_goes_down_at_the_goal():
     assert paper.goal_cell == (0, 6) and paper.start_cell == (6, 0)
     ours = plan_placement(grid, RES, ITEM, clear_sweep=True)
     assert ours.goal_cell == (0, 6) and ours.start_cell == (0, 6) and ours.direction is None
+
+
+def _first_row_with_a_displaced_item(rows_up: int, room_behind: bool = True):
+    """A 25 x 31 grid: the first row of 6-cell items along y = 0 and three of the second, the item at
+    columns 18-23 of the first row pushed ``rows_up`` rows off the wall (``room_behind``: the cells it
+    left are free)."""
+    grid = np.zeros((25, 31))
+    for c in (0, 6, 12, 24):
+        grid[0:6, c:c + 6] = 1.0
+    grid[rows_up:rows_up + 6, 18:24] = 1.0
+    if not room_behind:
+        grid[0:rows_up, 18:24] = 1.0
+    for c in (0, 6, 12):
+        grid[6:12, c:c + 6] = 1.0
+    return grid
+
+
+def test_push_back_takes_the_goal_a_displaced_neighbour_overlaps_and_slides_into_it():
+    grid = _first_row_with_a_displaced_item(2)
+    paper = plan_placement(grid, 0.01, 0.06, clear_sweep=True)
+    assert paper.goal_cell == (6, 24)  # the slot next to the displaced item is lost
+    pushed = plan_placement(grid, 0.01, 0.06, clear_sweep=True, push_back_cells=2)
+    assert pushed.goal_cell == (6, 18) and pushed.start_cell == (12, 18) and pushed.direction == (0.0, -1.0)
+    # Along x: in the first row, the fourth item pushed 2 cells along +x off its neighbour.
+    row = np.zeros((25, 37))
+    for c in (0, 6, 12, 20):
+        row[0:6, c:c + 6] = 1.0
+    assert plan_placement(row, 0.01, 0.06, clear_sweep=True).goal_cell == (0, 26)
+    along_x = plan_placement(row, 0.01, 0.06, clear_sweep=True, push_back_cells=2)
+    assert along_x.goal_cell == (0, 24) and along_x.start_cell == (0, 30) and along_x.direction == (-1.0, 0.0)
+
+
+@pytest.mark.parametrize("rows_up, room_behind", [(3, True), (2, False)])
+def test_push_back_needs_room_behind_and_at_most_its_cells(rows_up, room_behind):
+    grid = _first_row_with_a_displaced_item(rows_up, room_behind)
+    assert plan_placement(grid, 0.01, 0.06, clear_sweep=True, push_back_cells=2).goal_cell == (6, 24)

@@ -187,6 +187,8 @@ class StrategyConfig(StrictModel):
     """``scan``: the paper's first empty subgrid; ``contact``: the most enclosed empty subgrid."""
     start_offset_m: Positive | None = None
     """Start further than one subgrid from the goal, up to this distance, when space allows [m]."""
+    push_back_cells: Annotated[int, Field(ge=1, le=3)] = 2
+    """With ``additions.push_back``: how far a displaced neighbour may overlap a goal [cells]."""
     method: Literal["place_and_slide", "peg_in_hole"] = "place_and_slide"
     """``place_and_slide``: the paper's method, put down at a free start and slide along u to the goal;
     ``peg_in_hole``: the baseline it argues against, lowered straight down at the goal (start = goal,
@@ -409,6 +411,11 @@ class AdditionsConfig(StrictModel):
     clear_sweep: bool = True
     """Alg. 1: prefer starts whose slide to the goal crosses no occupied cell (the paper's ring weights can
     choose a diagonal start past a neighbour, which the slide then shoves)."""
+    push_back: bool = True
+    """Alg. 1 (scan order): a goal that a displaced neighbour overlaps by at most
+    ``strategy.push_back_cells`` on its -y or -x side counts as free when there is room behind the
+    neighbour; the straight slide from the opposite side pushes it back (a box moved with the robot's item
+    in it shoves the item's neighbour 2 cm off its wall, and the slot beside it was lost)."""
     start_clearance: bool = True
     """Put the item down ``task.start_clearance_m`` off the occupied cells and walls around the start (the
     start subgrid touches its neighbours exactly; millimetres of error land the item on a rim)."""

@@ -29,6 +29,10 @@ Beyond the paper (each selectable and off by default here; the task turns ``clea
   the centres, when the start subgrid and every subgrid on the way to the adjacent position are empty; this is
   the paper's human-inspired safety margin (0.05 m with eyes open, 0.16 m blindfolded) made a function
   of perception uncertainty. The largest feasible offset is used in each direction.
+- ``push_back_cells`` (scan order only): a goal subgrid that a displaced neighbour overlaps by at most
+  this many rows (columns) on its -y (-x) side counts as free when the rows (columns) behind that
+  neighbour, one subgrid further on, are free and the subgrid on the opposite side is an empty start; the
+  straight slide from there pushes the neighbour back (:func:`_push_back_goals`).
 """
 
 from __future__ import annotations
@@ -168,9 +172,45 @@ def _ring_weight(padded: NDArray[np.float64], r: int, c: int, size: int) -> floa
     return math.fsum(np.concatenate([block[0], block[-1], block[1:-1, 0], block[1:-1, -1]]).tolist())
 
 
+def _push_back_goals(blocked: NDArray[np.bool_], empty: NDArray[np.bool_], size: int,
+                     push_cells: int) -> dict[tuple[int, int], tuple[int, int]]:
+    """Goals whose subgrid a displaced neighbour overlaps by at most ``push_cells`` rows (columns) on its
+    -y (-x) side, with room behind that neighbour to be pushed back (the ``push_cells`` rows (columns)
+    one subgrid further on free and inside the grid) and an empty start on the opposite side: goal ->
+    start. The straight slide from there pushes the neighbour home (``additions.push_back``)."""
+    found: dict[tuple[int, int], tuple[int, int]] = {}
+    n_r, n_c = empty.shape
+    for transpose in (False, True):  # -y: rows, then -x: columns
+        mask = blocked.T if transpose else blocked
+        free_start = empty.T if transpose else empty
+        rows, cols = mask.shape
+        for k in range(1, push_cells + 1):
+            rest = _window_rect_sums(mask, size - k, size) == 0  # rows r+k.. r+size-1 free
+            band = _window_rect_sums(mask, k, size) > 0  # rows r.. r+k-1 hold something
+            for r in range(size, rows - 2 * size + 1):  # room behind: rows r-size.. r-size+k-1
+                for c in range(cols - size + 1):
+                    if not (band[r, c] and rest[r + k, c] and free_start[r + size, c]):
+                        continue
+                    if mask[r - size:r - size + k, c:c + size].any():
+                        continue
+                    goal, start = ((c, r), (c, r + size)) if transpose else ((r, c), (r + size, c))
+                    if goal not in found and 0 <= goal[0] < n_r and 0 <= goal[1] < n_c:
+                        found[goal] = start
+    return found
+
+
+def _window_rect_sums(mask: NDArray[np.bool_], height: int, width: int) -> NDArray[np.int64]:
+    """Number of True cells in every height x width window, indexed by its top-left cell."""
+    sat = np.zeros((mask.shape[0] + 1, mask.shape[1] + 1), dtype=np.int64)
+    np.cumsum(mask, axis=0, out=sat[1:, 1:])
+    np.cumsum(sat[1:, 1:], axis=1, out=sat[1:, 1:])
+    return sat[height:, width:] - sat[:-height, width:] - sat[height:, :-width] + sat[:-height, :-width]
+
+
 def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_size: float, *,
                    free_below: float = 0.2, goal_policy: GoalPolicy | str = GoalPolicy.SCAN,
-                   start_offset_m: float | None = None, clear_sweep: bool = False) -> Placement | None:
+                   start_offset_m: float | None = None, clear_sweep: bool = False,
+                   push_back_cells: int = 0) -> Placement | None:
     """Alg. 1 (the module docstring): the goal and start subgrids for an item of size ``item_size`` [m].
 
     ``probabilities``: occupancy probabilities (rows along the box's y, columns along its x);
@@ -179,17 +219,21 @@ def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_s
     ``start_offset_m`` select the behaviours beyond the paper (see the module docstring);
     ``clear_sweep`` keeps only start candidates from which the item's square, moved cell by cell to the
     goal, crosses no occupied cell (a diagonal start past a neighbour would push it); with none clear the
-    item goes down at the goal (start = goal).
+    item goes down at the goal (start = goal). ``push_back_cells``: see the module docstring (0: off).
     """
     grid, size = validate_grid(probabilities, resolution, item_size, free_below)
     policy = GoalPolicy(goal_policy)
     rows, cols = grid.shape
     blocked = ~(grid < free_below)
     empty = _window_sums(blocked, size) == 0  # empty[r, c]: the subgrid at (r, c) is free
-    if not empty.any():
+    pushed = _push_back_goals(blocked, empty, size, push_back_cells) if push_back_cells else {}
+    if not empty.any() and not (pushed and policy is GoalPolicy.SCAN):
         return None
     if policy is GoalPolicy.SCAN:
-        flat = int(np.argmax(empty))
+        flat = int(np.argmax(empty)) if empty.any() else empty.size
+        first_pushed = min(pushed, default=None)
+        if first_pushed is not None and (not empty.any() or first_pushed < divmod(flat, cols - size + 1)):
+            return _make_placement(first_pushed, pushed[first_pushed], size, resolution)
     else:
         ring_blocked = _window_sums(np.pad(blocked, 1, constant_values=True), size + 2)
         flat = int(np.argmax(np.where(empty, ring_blocked, -1)))

@@ -55,7 +55,8 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, *, box_in_robo
     items, additions = config.scene.items, config.additions
     grid = grid_without_goals(grid, excluded_goals, subgrid_size(items.diameter_m, res))
     placement = plan_placement(grid, res, items.diameter_m, goal_policy=config.strategy.goal_policy,
-                               start_offset_m=config.strategy.start_offset_m, clear_sweep=additions.clear_sweep)
+                               start_offset_m=config.strategy.start_offset_m, clear_sweep=additions.clear_sweep,
+                               push_back_cells=config.strategy.push_back_cells if additions.push_back else 0)
     if placement is None:
         return grid, None
     peg = config.strategy.method == "peg_in_hole"
