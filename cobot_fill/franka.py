@@ -95,7 +95,7 @@ def saturate_torque(
     tau: NDArray[np.float64], tau_previous: NDArray[np.float64], max_delta: float
 ) -> NDArray[np.float64]:
     """Rate limit, then clip to :data:`TAU_MAX`. If ``tau_previous`` is within the limits the result
-    satisfies both limits."""
+    satisfies both limits. The NumPy statement of :func:`limit_torque` (its test oracle)."""
     return np.minimum(np.maximum(saturate_torque_rate(tau, tau_previous, max_delta), -TAU_MAX), TAU_MAX)
 
 

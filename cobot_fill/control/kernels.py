@@ -160,12 +160,12 @@ def reflex_level(jacobian, lambda2, residual, inverse_torque, inverse_force, dir
     if not damped_pinv_transpose_solve(jacobian, lambda2, residual, wrench):
         return math.inf
     f0, f1, f2 = -wrench[0], -wrench[1], -wrench[2]
-    level = 0.0
-    e0 = e1 = e2 = 0.0
     k = directions.shape[1]
+    level = -math.inf if k else 0.0
+    e0 = e1 = e2 = 0.0
     for j in range(k):
         along = directions[0, j] * f0 + directions[1, j] * f1 + directions[2, j] * f2
-        level = max(level, along / bound) if j > 0 else along / bound
+        level = max(level, along / bound)
         kept = min(max(along, 0.0), bound)
         e0 += directions[0, j] * kept
         e1 += directions[1, j] * kept

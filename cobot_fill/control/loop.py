@@ -36,7 +36,7 @@ class ControlLoop:
             pinv_damping=config.controller.pinv_damping) if safety.reflex else None
         """A second, faster observer for the collision reflex (None when ``safety.reflex`` is off)."""
         self._inverse_reflex_torque = 1.0 / np.array(safety.reflex_torque_nm)
-        self._reflex_force = safety.reflex_force_n
+        self._inverse_reflex_force = 1.0 / safety.reflex_force_n
 
     def reset(self, q: NDArray[np.float64], dq: NDArray[np.float64], tau_measured: NDArray[np.float64]) -> None:
         """Initialise the observer and the torque-rate limiter from the measured state."""
@@ -81,8 +81,8 @@ class ControlLoop:
         if observer is None:
             return 0.0
         directions = _NO_DIRECTIONS if expected_directions is None else expected_directions
-        return kernels.reflex_level(self.dynamics.tcp_jacobian, observer.pinv_damping**2, observer.residual,
-                                    self._inverse_reflex_torque, 1.0 / self._reflex_force, directions,
+        return kernels.reflex_level(self.dynamics.tcp_jacobian, observer.lambda2, observer.residual,
+                                    self._inverse_reflex_torque, self._inverse_reflex_force, directions,
                                     expected_bound_n)
 
 

@@ -38,8 +38,8 @@ class MomentumObserver:
         self.gain = gain_per_s
         self.dt_s = dt_s
         self.joint_damping = np.asarray(joint_damping, dtype=float)
-        self.pinv_damping = pinv_damping
-        self._lambda2 = pinv_damping**2
+        self.lambda2 = pinv_damping**2
+        """lambda^2 of the damped pseudo-inverse that turns the residual into F_ext."""
         self._p0 = np.zeros(7)
         self._integral = np.zeros(7)
         self.residual = np.zeros(7)
@@ -71,6 +71,6 @@ class MomentumObserver:
     def external_wrench(self, dynamics: PandaDynamics) -> NDArray[np.float64]:
         """F_ext [N, N m] the robot applies to the environment at the TCP, in R (Franka's convention)."""
         wrench = np.empty(6)
-        if not damped_pinv_transpose_solve(dynamics.tcp_jacobian, self._lambda2, self.residual, wrench):
+        if not damped_pinv_transpose_solve(dynamics.tcp_jacobian, self.lambda2, self.residual, wrench):
             raise ControlError("J J^T + lambda^2 I is not positive definite")
         return -wrench

@@ -159,10 +159,7 @@ def plan_placement_reference(probabilities: NDArray[np.float64], resolution: flo
 
 def _window_sums(mask: NDArray[np.bool_], size: int) -> NDArray[np.int64]:
     """Number of True cells in every size x size window, indexed by the window's top-left cell."""
-    sat = np.zeros((mask.shape[0] + 1, mask.shape[1] + 1), dtype=np.int64)
-    np.cumsum(mask, axis=0, out=sat[1:, 1:])
-    np.cumsum(sat[1:, 1:], axis=1, out=sat[1:, 1:])
-    return sat[size:, size:] - sat[:-size, size:] - sat[size:, :-size] + sat[:-size, :-size]
+    return _window_rect_sums(mask, size, size)
 
 
 def _ring_weight(padded: NDArray[np.float64], r: int, c: int, size: int) -> float:
@@ -179,7 +176,6 @@ def _push_back_goals(blocked: NDArray[np.bool_], empty: NDArray[np.bool_], size:
     one subgrid further on free and inside the grid) and an empty start on the opposite side: goal ->
     start. The straight slide from there pushes the neighbour home (``additions.push_back``)."""
     found: dict[tuple[int, int], tuple[int, int]] = {}
-    n_r, n_c = empty.shape
     for transpose in (False, True):  # -y: rows, then -x: columns
         mask = blocked.T if transpose else blocked
         free_start = empty.T if transpose else empty
@@ -194,8 +190,7 @@ def _push_back_goals(blocked: NDArray[np.bool_], empty: NDArray[np.bool_], size:
                     if mask[r - size:r - size + k, c:c + size].any():
                         continue
                     goal, start = ((c, r), (c, r + size)) if transpose else ((r, c), (r + size, c))
-                    if goal not in found and 0 <= goal[0] < n_r and 0 <= goal[1] < n_c:
-                        found[goal] = start
+                    found.setdefault(goal, start)
     return found
 
 
