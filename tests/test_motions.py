@@ -204,3 +204,27 @@ def test_the_remaining_axis_of_a_diagonal_slide_goes_on_at_the_full_threshold(ra
     # The config switch reaches the motion.
     config = parse_scenario({"planning": {"raise_threshold_on_axis_stop": raise_threshold}})
     assert contact_motion_from_config(u, config.planning, threshold_n=10.0).raise_threshold is raise_threshold
+
+
+@pytest.mark.parametrize("deceleration", [1.5, 3.0])
+def test_an_axis_that_met_contact_comes_to_rest_at_the_configured_deceleration(deceleration):
+    """The target's speed on the stopped axis falls by ``contact_stop_deceleration_m_per_s2`` x dt a tick
+    (the damping's feed-forward ramps, it does not jump), to rest in 0.03 / deceleration seconds."""
+    from cobot_fill.planning import MotionFeedback
+
+    config = empty_cell(contact_stop_deceleration_m_per_s2=deceleration).planning
+    motion = contact_motion_from_config(np.array([0.0, -1.0, 0.0]), config, threshold_n=10.0)
+    position, rotation, t = np.zeros(3), np.eye(3), 0.0
+    motion.start(MotionFeedback(t, position, rotation, np.zeros(6)))
+    for _ in range(200):  # up to the contact speed (0.5 m/s^2: 60 ms)
+        t += 0.001
+        target = motion.update(MotionFeedback(t, position, rotation, np.zeros(6)))
+    assert target.twist[1] == pytest.approx(-0.03)
+    pushing = np.array([0.0, -10.5, 0.0, 0.0, 0.0, 0.0])
+    speeds = []
+    while motion.event is None and t < 1.0:
+        t += 0.001
+        speeds.append(motion.update(MotionFeedback(t, position, rotation, pushing)).twist[1])
+    steps = np.diff([-0.03, *speeds])
+    assert steps.max() == pytest.approx(deceleration * 0.001)
+    assert len(speeds) == pytest.approx(0.03 / deceleration / 0.001, abs=1)

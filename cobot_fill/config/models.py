@@ -100,6 +100,11 @@ class PlanningConfig(StrictModel):
     contact_speed_m_per_s: Positive = 0.03
     """Speed of contact-detection motions [m/s]."""
     contact_acceleration_m_per_s2: Positive = 0.5
+    contact_stop_deceleration_m_per_s2: Positive = 1.5
+    """How fast a contact-detection motion's target comes to rest on an axis that met contact [m/s^2]:
+    0.03 m/s stops in 20 ms and 0.3 mm. The damping's feed-forward ramps down with it (D dv per tick,
+    about 0.3 N at k_high); faster, that ramp and the velocity step of the impact itself may together
+    ask for more than the 1 N m per tick the torque-rate limit allows."""
     down_threshold_n: Positive = 3.0
     """Contact threshold of downward contact-detection motions (conveyor, box floor) [N], over the bias."""
     slide_threshold_n: Positive = 10.0

@@ -154,18 +154,18 @@ class ContactDetectionMotion(Motion):
 
     The target accelerates to ``speed_m_per_s`` at ``acceleration_m_per_s2`` and, on an axis that met
     contact (or on every axis when the motion fails), decelerates to rest at ``stop_deceleration_m_per_s2``
-    (0.03 m/s stops in 10 ms and 0.15 mm at the default 3 m/s^2), so the damping's feed-forward never
-    jumps. The event is emitted when the target is at rest. ``adapt_stiffness``: ask for the stiffness
-    ellipsoid along the (remaining) motion direction. ``raise_threshold``: when an axis stops, project
-    ``threshold_n`` on the remaining direction again (the paper's iteration 6; False keeps each axis at its
-    first projection, about 7 N on a diagonal).
+    (``planning.contact_stop_deceleration_m_per_s2``: 0.03 m/s stops in 20 ms and 0.3 mm at 1.5 m/s^2),
+    so the damping's feed-forward never jumps. The event is emitted when the target is at rest.
+    ``adapt_stiffness``: ask for the stiffness ellipsoid along the (remaining) motion direction.
+    ``raise_threshold``: when an axis stops, project ``threshold_n`` on the remaining direction again (the
+    paper's iteration 6; False keeps each axis at its first projection, about 7 N on a diagonal).
     """
 
     name = "contact_detection"
 
     def __init__(self, direction: NDArray[np.float64], *, threshold_n: float, speed_m_per_s: float,
                  max_travel_m: float, max_duration_s: float, acceleration_m_per_s2: float = 0.5,
-                 stop_deceleration_m_per_s2: float = 3.0, per_axis: bool = True, adapt_stiffness: bool = False,
+                 stop_deceleration_m_per_s2: float = 1.5, per_axis: bool = True, adapt_stiffness: bool = False,
                  raise_threshold: bool = True, axes: NDArray[np.float64] | None = None,
                  name: str | None = None) -> None:
         super().__init__()
@@ -377,6 +377,7 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
     speed = config.contact_speed_m_per_s if speed_m_per_s is None else speed_m_per_s
     motion = ContactDetectionMotion(direction, threshold_n=threshold_n, speed_m_per_s=speed,
                                   acceleration_m_per_s2=config.contact_acceleration_m_per_s2,
+                                  stop_deceleration_m_per_s2=config.contact_stop_deceleration_m_per_s2,
                                   max_travel_m=config.contact_max_travel_m if max_travel_m is None else max_travel_m,
                                   max_duration_s=config.contact_max_duration_s, per_axis=config.per_axis_stop,
                                   raise_threshold=config.raise_threshold_on_axis_stop,
