@@ -111,8 +111,9 @@ def test_a_malformed_input_gives_one_line_and_an_exit_code(argv, code, names, tm
 
 
 def test_a_run_that_fails_mid_way_exits_3_with_its_partial_report(tmp_path, capsys, monkeypatch):
-    """The camera dies at the first look at the box (after the first pick): exit 3, one line saying when
-    and where, and the report of what was done is written."""
+    """The camera dies at the first look at the box (while the gripper closes on the first item,
+    ``additions.plan_during_pick``): exit 3, one line saying when and where, and the report of what was
+    done is written."""
     from cobot_fill.perception import Perception
 
     def broken(*_args, **_kwargs):
@@ -124,11 +125,11 @@ def test_a_run_that_fails_mid_way_exits_3_with_its_partial_report(tmp_path, caps
     assert code == 3
     lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert len(lines) == 1
-    assert "failed at t =" in lines[0] and "move_to_start_pose" in lines[0] and "depth stream stopped" in lines[0]
+    assert "failed at t =" in lines[0] and "pick_from_conveyor" in lines[0] and "depth stream stopped" in lines[0]
     assert "partial report" in lines[0]
     report = json.loads(out.read_text())
     assert report["items_placed_robot"] == 0 and report["sim_time_s"] > 5.0
-    assert report["fsm_time_s"]["pick_from_conveyor"] > 5.0
+    assert f"t = {report['sim_time_s']:.2f} s" in lines[0]  # the report is of the moment it failed
 
 
 def test_the_installed_command_shows_no_traceback(tmp_path):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -32,11 +33,43 @@ def small_scene(**overrides):
     return parse_scenario(data)
 
 
+class CycleWatch:
+    """Where the arm was when the box was looked at, and whether it came home while holding an item."""
+
+    def __init__(self, task: BoxFillingTask) -> None:
+        self.task = task
+        self.looks: list[tuple[str, tuple[float, float]]] = []  # (FSM state, TCP xy)
+        self.home_while_holding = False
+        task.observers.append(self.observe)
+        task.runner.tick_hooks.append(self.tick)
+
+    def observe(self, task, event) -> None:
+        from cobot_fill.task.events import PerceptionEvent
+
+        if isinstance(event, PerceptionEvent):
+            self.looks.append((task.state, tuple(task.runner.controller.dynamics.tcp_position[:2])))
+
+    def tick(self) -> None:
+        dynamics, task = self.task.runner.controller.dynamics, self.task
+        if task.world.gripper.state().is_grasped and sum((dynamics.tcp_position - task.home_position) ** 2) < 4e-4:
+            self.home_while_holding = True
+
+
+def watched_run(config, max_sim_s: float) -> tuple[BoxFillingTask, CycleWatch]:
+    task = BoxFillingTask(config)
+    watch = CycleWatch(task)
+    task.run(max_sim_s=max_sim_s)
+    return task, watch
+
+
 @pytest.fixture(scope="module")
-def two_item_run():
-    task = BoxFillingTask(small_scene())
-    task.run(max_sim_s=200.0)
-    return task
+def two_item_watched():
+    return watched_run(small_scene(), 200.0)
+
+
+@pytest.fixture(scope="module")
+def two_item_run(two_item_watched):
+    return two_item_watched[0]
 
 
 def test_two_items_are_picked_from_the_conveyor_and_placed_in_the_box(two_item_run):
@@ -65,6 +98,25 @@ def test_two_items_are_picked_from_the_conveyor_and_placed_in_the_box(two_item_r
         assert placement.success and placement.slide_ok and placement.in_goal_footprint and placement.on_floor
         assert placement.position_error_m < 0.003 and placement.tilt_deg < 1.0
         assert placement.item is not None and placement.final_xy_m is not None
+
+
+def test_the_box_is_looked_at_from_the_pick_and_the_arm_never_carries_an_item_home(two_item_watched):
+    """``additions.plan_during_pick`` and ``guarded_approach`` (the defaults): the box is looked at while the
+    gripper closes on the conveyor, the item goes straight to its start, the descents are guarded; with
+    both off (the paper's cycle) the arm carries the item home to look, and an item takes 9 s longer."""
+    task, watch = two_item_watched
+    pick_xy = (task.config.scene.conveyor.pick_x_m, task.config.scene.conveyor.pick_y_m)
+    assert len(watch.looks) == 2 and not watch.home_while_holding
+    assert all(state == "pick_from_conveyor" and math.dist(xy, pick_xy) < 0.03 for state, xy in watch.looks)
+    fast = build_report(task).cycle_time_s.per_item
+    paper_cycle = small_scene(scene={"items": {"count": 1}},
+                              additions={"plan_during_pick": False, "guarded_approach": False})
+    slow_task, slow = watched_run(paper_cycle, 100.0)
+    assert slow_task.record.placed == 1 and slow.home_while_holding
+    assert [state for state, _ in slow.looks] == ["move_to_start_pose"]
+    assert math.dist(slow.looks[0][1], task.home_position[:2]) < 0.01
+    slow_cycle = build_report(slow_task).cycle_time_s.per_item[0]
+    assert slow_cycle > fast[0] + 9.0
 
 
 def test_same_seed_same_report():
@@ -131,7 +183,10 @@ def test_an_item_pulled_out_of_the_gripper_is_recorded_as_lost_and_the_next_one_
     pulled = {"at": None}
 
     def yank() -> None:
-        if task.state == "move_to_start_pose" and pulled["at"] is None and world.gripper.state().is_grasped:
+        # On the way, clear of the conveyor (the item must not fall back onto the belt's pick station).
+        on_the_way = world.tcp_pose()[0][1] > -0.15
+        if task.state == "move_to_start_pose" and pulled["at"] is None and world.gripper.state().is_grasped \
+                and on_the_way:
             pulled["at"] = world.time_s
         if pulled["at"] is not None and world.time_s - pulled["at"] < 0.2:
             world.data.xfrc_applied[item, :3] = [0.0, 0.0, -200.0]

@@ -218,8 +218,8 @@ def test_the_fsm_records_a_reflex_and_carries_on():
 
     config = parse_scenario({"scene": {"items": {"count": 1}}, "task": {"item_wait_s": 1.0},
                              "human": {"enabled": True, "actions": [
-                                 {"action": "reach_to_robot", "robot_body": "hand", "at_s": 13.0,
-                                  "push_m": 0.05}]}})
+                                 {"action": "reach_to_robot", "robot_body": "hand", "at_s": 8.3,
+                                  "during": "free_motion", "push_m": 0.05}]}})
     task = BoxFillingTask(config)
     human = task.human
     over = []
@@ -229,7 +229,7 @@ def test_the_fsm_records_a_reflex_and_carries_on():
     assert task.record.reflexes, "no reflex"
     first = task.record.reflexes[0]
     assert over and 0.0 <= first.time_s - over[0] <= 0.010
-    assert first.outcome == "resumed"
+    assert first.outcome == "resumed" and first.motion == "point_to_point"
     assert task.record.failures["collision reflex"] >= 1
     assert any("collision reflex" in note for _, _, note in task.record.transitions)
     assert task.record.placed == 1 and task.record.end_reason == "no more items"

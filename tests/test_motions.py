@@ -83,21 +83,39 @@ def contact_force_along(world, direction) -> float:
     return float(total @ direction)
 
 
-def test_contact_detection_onto_the_bench_stops_within_5_mm_of_the_threshold():
+def _press_on_the_bench(approach_m: float = 0.0):
+    """From the TCP 8 cm over the bench (the fingertips 7 cm), contact-detection down; (config, event,
+    log of (contact force on the bench [N], TCP height [m], TCP vertical speed [m/s]) per tick), all
+    ground truth."""
     config = empty_cell()
     runner = CellRunner(config)
     start = runner.target
     runner.execute(PointToPointMotion(np.array([*PRESS_XY, 0.08]), start.rotation, config.planning))
     down = np.array([0.0, 0.0, -1.0])
-    motion = contact_motion_from_config(down, config.planning, threshold_n=config.planning.down_threshold_n)
+    motion = contact_motion_from_config(down, config.planning, threshold_n=config.planning.down_threshold_n,
+                                        approach_m=approach_m)
     log = []
-    event = runner.execute(motion, on_tick=lambda: log.append(
-        (contact_force_along(runner.world, down), runner.world.tcp_pose()[0][2])))
+
+    def sample():
+        log.append((contact_force_along(runner.world, down), runner.world.tcp_pose()[0][2]))
+
+    event = runner.execute(motion, on_tick=sample)
     runner.hold(0.3)
-    log.append((contact_force_along(runner.world, down), runner.world.tcp_pose()[0][2]))
+    sample()
+    forces, heights = np.array(log).T
+    speeds = np.gradient(heights, runner.world.timestep_s)
+    return config, event, np.column_stack([forces, heights, speeds])
+
+
+@pytest.mark.parametrize("approach_m", [0.0, 0.05])
+def test_contact_detection_onto_the_bench_stops_within_5_mm_of_the_threshold(approach_m):
+    """At the contact speed all the way, or after a guarded approach that braked to it 2 cm above the
+    bench: the same contact, at the contact speed, in less time."""
+    config, event, log = _press_on_the_bench(approach_m)
     assert event.outcome is MotionOutcome.CONTACT and event.contact_axes == ("z",)
-    forces = np.array([f for f, _ in log])
-    heights = np.array([z for _, z in log])
+    forces, heights, speeds = log.T
+    crossing = int(np.argmax(forces > 0.0))  # the fingertips touch
+    assert -speeds[crossing] <= config.planning.contact_speed_m_per_s * 1.1
     crossing = int(np.argmax(forces >= config.planning.down_threshold_n))
     assert forces[crossing] >= config.planning.down_threshold_n
     travel_after = heights[crossing] - heights.min()
@@ -105,6 +123,26 @@ def test_contact_detection_onto_the_bench_stops_within_5_mm_of_the_threshold():
     # It stopped where the fingertips meet the bench (1 cm below the TCP), pressing lightly.
     assert heights[-1] == pytest.approx(0.01, abs=0.003)
     assert 0.0 < forces[-1] < 15.0
+    if approach_m:  # 5 cm at up to 0.25 m/s, 2 cm at 3 cm/s: under 1.3 s, against 2.5 s
+        assert -speeds.min() > 0.15
+        assert event.duration_s < 1.3
+    else:
+        assert -speeds.min() < 0.04
+        assert event.duration_s > 2.3
+    assert forces.max() < 30.0  # met at the contact speed: the stopping spring, no impact
+
+
+def test_a_surface_met_during_the_guarded_approach_is_a_contact():
+    """Perception put the bench 3 cm too low: the fingertips meet it at approach speed. The contact test is
+    on all the way: the motion ends in contact, pressing lightly once at rest. The impact of fingertips
+    on the rigid bench at 0.2 m/s peaks near 130 N for a tick or two: that is what the guard height is for."""
+    config, event, log = _press_on_the_bench(approach_m=0.07 + 0.03 - 0.02)
+    assert event.outcome is MotionOutcome.CONTACT
+    forces, heights, speeds = log.T
+    touch = int(np.argmax(forces > 0.0))
+    assert -speeds[touch] > 0.1  # it was still fast when it touched
+    assert heights[-1] == pytest.approx(0.01, abs=0.005)
+    assert 60.0 < forces.max() < 200.0 and 0.0 < forces[-1] < 15.0
 
 
 def test_contact_detection_with_nothing_to_hit_fails_at_its_bound():

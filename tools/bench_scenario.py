@@ -7,10 +7,13 @@ of the default box at random poses.
 Per scenario: wall time, sim time, real-time factor, the share of wall time in physics (mj_step), control
 (state -> torque at 1 kHz), rendering (frames, their noise, the presence monitor's depth frames),
 perception, strategy and the rest (motions, FSM, gripper, human, bookkeeping); then the same run recorded
-to an .rrd file (``cobot-fill run --rrd``) and what the recording cost in wall time (target: at most
-20 %). The runs are deterministic, so both do the same work. Target: real-time factor >= 5 for the
-autonomous scenario. Then ``--seeds`` runs of the autonomous scenario with the box at a random pose (the
-tests' ranges) and whether each meets the acceptance.
+to an .rrd file (``cobot-fill run --rrd``) and what the recording cost in wall time. The runs are
+deterministic, so both do the same work. Then ``--seeds`` runs of the autonomous scenario with the box at
+a random pose (the tests' ranges), whether each meets the acceptance, and the mean cycle time over them.
+
+Targets (printed with their verdicts): real-time factor >= 12 autonomous, >= 8 collaborative and
+reorganize; the recording costs at most 10 %; fill >= 95 % and 20/20 placements on the default box; a
+mean cycle time <= 20 s per item with fill >= 95 % at every random pose.
 """
 
 from __future__ import annotations
@@ -110,14 +113,43 @@ def main() -> None:
             s = result["random_poses"][-1]
             print(f"  autonomous, random box pose, seed {seed}: {s['items_placed']}/{s['capacity']} fill "
                   f"{s['fill_ratio']:.2f} placements {s['placement_success']}/{s['items_placed']} "
-                  f"failures {s['failures']} -> "
+                  f"failures {s['failures']}, cycle {s['cycle_time_mean_s']:.1f} s -> "
                   f"{'ok' if s['acceptable'] else 'NOT ACCEPTABLE'} (RTF {s['real_time_factor']:.1f})", flush=True)
     poses = result["random_poses"]
     result["random_poses_acceptable"] = sum(p["acceptable"] for p in poses)
+    cycles = [p["cycle_time_mean_s"] for p in poses if p["cycle_time_mean_s"] is not None]
+    result["random_poses_cycle_time_mean_s"] = sum(cycles) / len(cycles) if cycles else None
+    result["targets"] = targets(result)
     if args.json:
         print(json.dumps(result, indent=2))
-    elif poses:
-        print(f"random box poses: {result['random_poses_acceptable']}/{len(poses)} acceptable")
+        return
+    if poses:
+        print(f"random box poses: {result['random_poses_acceptable']}/{len(poses)} acceptable, mean cycle time "
+              f"{result['random_poses_cycle_time_mean_s']:.2f} s per item")
+    for name, verdict in result["targets"].items():
+        print(f"  {'PASS' if verdict else 'FAIL'}  {name}")
+
+
+#: Real-time factor targets per scenario.
+RTF_TARGETS = {"autonomous": 12.0, "collaborative": 8.0, "reorganize": 8.0}
+
+
+def targets(result: dict) -> dict[str, bool]:
+    """The speed issue's checks over what this run measured (a check whose runs were not made is left out)."""
+    checks = {}
+    for c in result["scenarios"]:
+        name = c["scenario"]
+        if name in RTF_TARGETS:
+            checks[f"{name}: real-time factor >= {RTF_TARGETS[name]:g}"] = c["real_time_factor"] >= RTF_TARGETS[name]
+        checks[f"{name}: recording costs <= 10 %"] = c["recorded"]["logging_cost"] <= 0.10
+        if name == "autonomous":
+            checks["autonomous: fill >= 95 %, 20/20 placements"] = (
+                c["fill_ratio"] >= 0.95 and c["placement_success"] == c["placements"] == 20)
+    poses = result["random_poses"]
+    if poses:
+        checks[f"random poses: fill >= 95 % in all {len(poses)}"] = all(p["fill_ratio"] >= 0.95 for p in poses)
+        checks["random poses: mean cycle time <= 20 s"] = result["random_poses_cycle_time_mean_s"] <= 20.0
+    return checks
 
 
 if __name__ == "__main__":

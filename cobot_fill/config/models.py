@@ -92,7 +92,8 @@ class PlanningConfig(StrictModel):
     """Peak TCP speed of point-to-point motions [m/s] (at most Franka's 1.7 m/s)."""
     max_angular_speed_rad_per_s: Positive = 1.0
     max_acceleration_m_per_s2: Positive = 1.0
-    """Ruckig only: TCP acceleration limit [m/s^2] (angular: the same number in rad/s^2)."""
+    """Ruckig: TCP acceleration limit [m/s^2] (angular: the same number in rad/s^2); and the guarded
+    approach's (``additions.guarded_approach``)."""
     max_jerk_m_per_s3: Positive = 10.0
     """Ruckig only: TCP jerk limit [m/s^3] (angular: the same number in rad/s^3)."""
     settle_s: NonNegative = 0.1
@@ -100,6 +101,17 @@ class PlanningConfig(StrictModel):
     contact_speed_m_per_s: Positive = 0.03
     """Speed of contact-detection motions [m/s]."""
     contact_acceleration_m_per_s2: Positive = 0.5
+    approach_speed_m_per_s: Annotated[float, Field(gt=0, le=franka.CARTESIAN_SPEED_MAX, allow_inf_nan=False)] = 0.25
+    """The guarded approach's speed (``additions.guarded_approach``) [m/s]: a contact-detection motion
+    towards a surface perception expects goes this fast until ``approach_guard_m`` above it."""
+    box_approach_speed_m_per_s: Annotated[float, Field(gt=0, le=franka.CARTESIAN_SPEED_MAX,
+                                                       allow_inf_nan=False)] = 0.1
+    """The guarded approach's speed into the box [m/s] (the put-down, a pick from the box): beside the
+    neighbours, where a few millimetres of error land the held item on a rim; met at 0.25 m/s, a rim
+    tripped the collision reflex (at 0.1 m/s it does not)."""
+    approach_guard_m: Positive = 0.02
+    """Where the guarded approach has slowed to the contact speed: this far above the expected surface [m]
+    (the perceived belt or box floor; the error it must cover is a few millimetres)."""
     contact_stop_deceleration_m_per_s2: Positive = 1.5
     """How fast a contact-detection motion's target comes to rest on an axis that met contact [m/s^2]:
     0.03 m/s stops in 20 ms and 0.3 mm. The damping's feed-forward ramps down with it (D dv per tick,
@@ -439,6 +451,17 @@ class AdditionsConfig(StrictModel):
     seat: bool = True
     """After the slide, a short contact move across u towards the goal's blocked side (the start clearance
     and the grasp offset would otherwise stay in the box; a row drifts out of its subgrids)."""
+    guarded_approach: bool = True
+    """Contact-detection towards a surface perception expects (the conveyor's belt for the pick, the box's
+    floor for the put-down) goes at ``planning.approach_speed_m_per_s`` until ``planning.approach_guard_m``
+    above it, and only then at the contact speed (the paper's 3 cm/s all the way costs 5 s a pick), the
+    contact test on all the way."""
+    plan_during_pick: bool = True
+    """Look at the box while the gripper closes on the conveyor's item (the arm is out of the camera's view
+    of the box there) and plan the place then; carry the item straight to its start, and go from the place
+    straight to the next pick, not by home (the paper's cycle returns home twice an iteration). It looks
+    from the observe position as before when the arm at the pick would hide the box, or when the monitor
+    stopped the arm or the human acted since the look."""
     reorganize_others_as_obstacles: bool = True
     """Alg. 2: keep the items not yet reorganized in OG* (the paper removes every detected item, so a goal
     or start can lie on an item that is still there)."""

@@ -10,7 +10,9 @@ with one :class:`MotionEvent`, the acknowledgement the FSM consumes.
   and the threshold projected on it again (the paper's iteration 6: once one axis is left, its threshold
   rises to the full 10 N). The axes are R's by default; ``axes`` gives another frame (the box's, so
   that each axis stops at its own wall in a box at any yaw). Travel and duration are bounded: no
-  contact within them is a failure.
+  contact within them is a failure. A guarded approach (``approach_m``): the first part of the travel
+  at a higher speed, braking to the contact speed where it ends — a few cm above the surface perception
+  expects — the contact test on all the way.
 
 Sign: the wrench is Franka's ``O_F_ext_hat_K``, the force the robot applies to the environment, so a
 contact while moving along u reads (F - F_bias) . u > 0 (per axis: (F_i - F_bias,i) sign(u_i)).
@@ -167,7 +169,8 @@ class ContactDetectionMotion(Motion):
                  max_travel_m: float, max_duration_s: float, acceleration_m_per_s2: float = 0.5,
                  stop_deceleration_m_per_s2: float = 1.5, per_axis: bool = True, adapt_stiffness: bool = False,
                  raise_threshold: bool = True, axes: NDArray[np.float64] | None = None,
-                 name: str | None = None) -> None:
+                 name: str | None = None, approach_m: float = 0.0, approach_speed_m_per_s: float | None = None,
+                 approach_acceleration_m_per_s2: float | None = None) -> None:
         super().__init__()
         u = np.asarray(direction, dtype=float)
         norm = float(np.linalg.norm(u))
@@ -183,6 +186,15 @@ class ContactDetectionMotion(Motion):
                              ("stop_deceleration_m_per_s2", stop_deceleration_m_per_s2)):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{label} must be > 0, got {value}")
+        approach_speed = speed_m_per_s if approach_speed_m_per_s is None else approach_speed_m_per_s
+        approach_acceleration = (acceleration_m_per_s2 if approach_acceleration_m_per_s2 is None
+                                 else approach_acceleration_m_per_s2)
+        if not (math.isfinite(approach_m) and approach_m >= 0):
+            raise ValueError(f"approach_m must be >= 0, got {approach_m}")
+        if not (math.isfinite(approach_speed) and approach_speed >= speed_m_per_s):
+            raise ValueError(f"approach_speed_m_per_s must be >= speed_m_per_s, got {approach_speed}")
+        if not (math.isfinite(approach_acceleration) and approach_acceleration > 0):
+            raise ValueError(f"approach_acceleration_m_per_s2 must be > 0, got {approach_acceleration}")
         self.direction = u / norm
         self.axes = axes
         """Columns: the per-axis test directions in R."""
@@ -193,6 +205,13 @@ class ContactDetectionMotion(Motion):
         self.stop_deceleration = stop_deceleration_m_per_s2
         self.max_travel_m = max_travel_m
         self.max_duration_s = max_duration_s
+        self.approach_m = approach_m
+        """The guarded approach: this much of the travel at ``approach_speed`` [m] (0: none)."""
+        self.approach_speed = approach_speed
+        self.approach_acceleration = approach_acceleration
+        # Brake at stop_deceleration where the rest of the approach is just the way down to the contact speed.
+        self._brake_at_m = approach_m - (approach_speed**2 - speed_m_per_s**2) / (2.0 * stop_deceleration_m_per_s2)
+        self._approaching = approach_m > 0.0 and approach_speed > speed_m_per_s
         self.adapt_stiffness = adapt_stiffness
         self.raise_threshold = raise_threshold
         if name is not None:
@@ -343,15 +362,20 @@ class ContactDetectionMotion(Motion):
         if self.adapt_stiffness and remaining is not None:
             self.stiffness_direction = remaining
         velocity = self._velocity
+        if self._approaching and (self._travel >= self._brake_at_m or self.contact_axes):
+            self._approaching = False
+            self._desired_key = False  # the speed changed: new per-axis speeds
         if remaining is not self._desired_key:  # the remaining direction changed: new per-axis speeds
             self._desired_key = remaining
-            axes_speed = np.zeros(3) if remaining is None else self.speed * (self.axes.T @ remaining)
+            speed = self.approach_speed if self._approaching else self.speed
+            axes_speed = np.zeros(3) if remaining is None else speed * (self.axes.T @ remaining)
             self._desired = tuple(float(v) if abs(v) > 1e-12 else 0.0 for v in axes_speed)
         if velocity != list(self._desired):
             # Per-axis rate limit: accelerate gently, stop quickly.
+            acceleration = self.approach_acceleration if self._approaching else self.acceleration
             for i, desired in enumerate(self._desired):
                 current = velocity[i]
-                rate = (self.stop_deceleration if abs(desired) < abs(current) else self.acceleration) * dt
+                rate = (self.stop_deceleration if abs(desired) < abs(current) else acceleration) * dt
                 velocity[i] = current + min(max(desired - current, -rate), rate)
         velocity_r = self.axes @ velocity
         step = velocity_r * dt
@@ -371,9 +395,14 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
                                max_travel_m: float | None = None,
                                axes: NDArray[np.float64] | None = None,
                                speed_m_per_s: float | None = None,
-                               keep_line: bool = False, keep_height: bool = False) -> ContactDetectionMotion:
+                               keep_line: bool = False, keep_height: bool = False,
+                               approach_m: float = 0.0,
+                               approach_speed_m_per_s: float | None = None) -> ContactDetectionMotion:
     """A contact-detection motion with the configured speed (or ``speed_m_per_s``), bounds and per-axis
-    behaviour (``keep_line``, ``keep_height``: :attr:`ContactDetectionMotion.keep_line`, ``keep_height``)."""
+    behaviour (``keep_line``, ``keep_height``: :attr:`ContactDetectionMotion.keep_line`, ``keep_height``);
+    ``approach_m`` > 0: a guarded approach over that much of the travel at ``approach_speed_m_per_s``
+    (the configured one when None), accelerating at ``max_acceleration_m_per_s2``."""
+    approach_speed = config.approach_speed_m_per_s if approach_speed_m_per_s is None else approach_speed_m_per_s
     speed = config.contact_speed_m_per_s if speed_m_per_s is None else speed_m_per_s
     motion = ContactDetectionMotion(direction, threshold_n=threshold_n, speed_m_per_s=speed,
                                   acceleration_m_per_s2=config.contact_acceleration_m_per_s2,
@@ -381,7 +410,10 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
                                   max_travel_m=config.contact_max_travel_m if max_travel_m is None else max_travel_m,
                                   max_duration_s=config.contact_max_duration_s, per_axis=config.per_axis_stop,
                                   raise_threshold=config.raise_threshold_on_axis_stop,
-                                  adapt_stiffness=adapt_stiffness, axes=axes, name=name)
+                                  adapt_stiffness=adapt_stiffness, axes=axes, name=name,
+                                  approach_m=approach_m,
+                                  approach_speed_m_per_s=max(approach_speed, speed),
+                                  approach_acceleration_m_per_s2=config.max_acceleration_m_per_s2)
     motion.keep_line, motion.keep_height = keep_line, keep_height
     return motion
 

@@ -3,9 +3,11 @@ and the gripper in one deterministic loop in sim time (control at 1 kHz, camera 
 
 Per iteration: *Pick from conveyor* (the ArUco pick pose, the pick), *Move to start pose* (box pose, fused
 occupancy grid, Alg. 1, eq. 10, put the item down at the start), *Place* (slide along u with the adaptive
-stiffness, seat, release, retreat). Our additions to the method are switches (``config.additions``,
-``docs/additions.md``). Observers get ``observer(task, event)`` with the events of
-:mod:`cobot_fill.task.events`; the report's ground-truth judge is one of them.
+stiffness, seat, release, retreat). With ``additions.plan_during_pick`` the box is looked at while the
+gripper closes on the conveyor, and the arm goes from pick to start and from place to pick directly. Our
+additions to the method are switches (``config.additions``, ``docs/additions.md``). Observers get
+``observer(task, event)`` with the events of :mod:`cobot_fill.task.events`; the report's ground-truth judge
+is one of them.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from cobot_fill.task.events import PerceptionEvent, PlacedEvent, PlanEvent, Refl
 from cobot_fill.task.feasibility import check_scenario
 from cobot_fill.task.fsm import STATES, TRANSITIONS
 from cobot_fill.task.place_plan import PlacePlan, pick_in_box, plan_place
-from cobot_fill.task.poses import DOWN, observe_position
+from cobot_fill.task.poses import DOWN, box_under_arm, observe_position
 from cobot_fill.task.primitives import pick, put_down, slide_and_release, tcp_height_above_item_bottom
 from cobot_fill.task.record import Iteration, TaskRecord
 from cobot_fill.task.report import PlacementJudge
@@ -59,6 +61,7 @@ class BoxFillingTask:
         self._placing = False
         self._jam = ""  # peg-in-hole: why the item stood above the floor when it was let go ('' if it did not)
         self._last_box = None  # the last box seen from the observe position: it chooses where the arm waits
+        self._early_look = None  # (what _observe_box returns, the disturbance count then): plan_during_pick
         self.runner.tick_hooks.append(self._watch)
         self.monitor: PresenceMonitor | None = None
         """Pauses motions while someone is in the box area (``safety.monitor``)."""
@@ -148,6 +151,41 @@ class BoxFillingTask:
     def _go_home(self) -> None:
         self._go_to(self.home_position)
 
+    def _guard_m(self) -> float | None:
+        """The guarded approach's height above an expected surface (None: at the contact speed all the way)."""
+        return self.config.planning.approach_guard_m if self.config.additions.guarded_approach else None
+
+    def _disturbances(self) -> tuple[int, ...]:
+        """Counts that grow whenever the human may have changed the box: the runner's stops and reflexes,
+        the monitor's pauses, the human's actions."""
+        monitor, human = self.monitor, self.human
+        return (len(self.runner.stops), len(self.runner.reflexes), 0 if monitor is None else len(monitor.pauses),
+                0 if human is None else len(human.events))
+
+    def _look_while_grasping(self) -> None:
+        """``additions.plan_during_pick``: look at the box from the pick (unless the arm there is over the box
+        as the camera sees it), kept for the next *Move to start pose*."""
+        box = self.perception.last_box
+        inner = (self.config.scene.box.inner_length_m, self.config.scene.box.inner_width_m)
+        tcp_xy = self.runner.controller.dynamics.tcp_position[:2]
+        if box is None or box_under_arm(box.box_in_robot, inner, tcp_xy):
+            return
+        frame = self._frame()
+        box = self._perceive(self.perception.detect_box, frame)
+        if box is None:
+            return  # looked for again from the observe position
+        frames = self._frames(self.perception.frames_per_request)
+        update = self._perceive(self.perception.update_grid, frames, box)
+        self._notify(PerceptionEvent(self.now, frames[-1], box, update.static))
+        self._early_look = ((frame, box, frames, update), self._disturbances())
+
+    def _take_early_look(self):
+        """The look from the pick if nothing may have changed the box since (else None)."""
+        look, self._early_look = self._early_look, None
+        if look is None or look[1] != self._disturbances() or (self.monitor is not None and self.monitor.paused):
+            return None
+        return look[0]
+
     def _go_to(self, position: np.ndarray, rotation: np.ndarray | None = None) -> None:
         """A point-to-point to ``position`` (keeping the hand's rotation, or turning it to ``rotation``)."""
         dynamics = self.runner.controller.dynamics
@@ -198,9 +236,12 @@ class BoxFillingTask:
         cfg = self.config
         if cfg.task.max_items is not None and self.record.placed >= cfg.task.max_items:
             self.record.end_reason = "placed the requested number of items"
+            self._go_home()
             self.no_more_items()
             return
         conveyor = self.world.conveyor
+        if not conveyor.item_waiting():
+            self._go_home()  # wait there, not over the box
         if not self.runner.wait_until(conveyor.item_waiting, cfg.task.item_wait_s):
             self.record.end_reason = "no more items"
             self.no_more_items()
@@ -208,6 +249,10 @@ class BoxFillingTask:
         self.record.iterations.append(Iteration(self.now))
         self.perception.begin_iteration()
         detection = self._perceive(self.perception.locate_conveyor, self._frame())
+        if detection is None and np.linalg.norm(self.runner.controller.dynamics.tcp_position
+                                                - self.home_position) > 0.005:
+            self._go_home()  # straight from the last place: the arm may hide the marker
+            detection = self._perceive(self.perception.locate_conveyor, self._frame())
         if detection is None:
             self.record.iterations.pop()
             self._retry_or_give_up("marker", "marker not found", "retry_pick")
@@ -217,12 +262,17 @@ class BoxFillingTask:
             self._perceive(self.perception.detect_box, self._frame())
         items = cfg.scene.items
         item_position = detection.pick_in_robot[:3, 3] + [0.0, 0.0, items.height_m / 2]
-        result = pick(self.runner, item_position, DOWN, item_width_m=items.diameter_m, item_height_m=items.height_m)
+        early = cfg.additions.plan_during_pick
+        self._early_look = None
+        result = pick(self.runner, item_position, DOWN, item_width_m=items.diameter_m, item_height_m=items.height_m,
+                      guard_m=self._guard_m(), while_grasping=self._look_while_grasping if early else None)
         if not result.ok:
+            self._early_look = None
             self._pick_failed(result.cause)
             return
         self._retries["pick"] = 0
-        self._go_home()
+        if not early:
+            self._go_home()
         self.picked()
 
     def _pick_failed(self, cause: str) -> None:
@@ -237,7 +287,7 @@ class BoxFillingTask:
         if not self._holding():
             self._item_lost()
             return
-        observed = self._observe_box("retry_start")
+        observed = self._take_early_look() or self._observe_box("retry_start")
         if observed is None:
             return
         frame, box, frames, update = observed
@@ -271,7 +321,8 @@ class BoxFillingTask:
         result = put_down(self.runner, above, plan.rotation, floor_tcp_z=box.box_in_robot[2, 3] + tcp_above_bottom,
                           max_travel_m=items.height_m + cfg.task.clearance_m + 0.05, holding=self._holding,
                           box_rotation=box.box_in_robot[:3, :3], step_m=cfg.task.start_search_step_m,
-                          tries=cfg.task.start_search_tries if cfg.additions.feel_for_floor and not peg else 0)
+                          tries=cfg.task.start_search_tries if cfg.additions.feel_for_floor and not peg else 0,
+                          guard_m=self._guard_m())
         self.record.transitions += [(time_s, self.state, note) for time_s, note in result.notes]
         if result.cause == "item lost":
             self._item_lost()
@@ -387,7 +438,8 @@ class BoxFillingTask:
         if release_tcp is not None:
             local = np.linalg.inv(box.box_in_robot) @ np.append(release_tcp, 1.0)
             iteration.release_xy = (float(local[0]), float(local[1]))
-        self._go_home()
+        if not self.config.additions.plan_during_pick:
+            self._go_home()
         iteration.end_s = self.now
         iteration.ok = result.ok and not jammed
         self.record.placed += 1
@@ -461,7 +513,8 @@ class BoxFillingTask:
         self.record.iterations.append(Iteration(self.now))
         item_position, rotation = pick_in_box(step.item_xy, [c for k, c in enumerate(centers) if k != step.item_index],
                                               box_in_robot=box.box_in_robot, config=cfg)
-        result = pick(self.runner, item_position, rotation, item_width_m=items.diameter_m, item_height_m=items.height_m)
+        result = pick(self.runner, item_position, rotation, item_width_m=items.diameter_m, item_height_m=items.height_m,
+                      guard_m=self._guard_m(), in_box=True)
         if not result.ok:
             self._pick_failed(result.cause)
             return

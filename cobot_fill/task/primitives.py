@@ -63,11 +63,20 @@ def move_to(runner: CellRunner, position: NDArray[np.float64], rotation: NDArray
                                              max_speed_m_per_s=max_speed_m_per_s))
 
 
+def _approach_m(height_above_surface_m: float, guard_m: float | None) -> float:
+    """How much of a descent to the surface a guarded approach covers fast (0 without one)."""
+    return 0.0 if guard_m is None else max(0.0, height_above_surface_m - guard_m)
+
+
 def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArray[np.float64], *,
          item_width_m: float, item_height_m: float, approach_height_m: float = 0.10,
-         lift_height_m: float = 0.15) -> PrimitiveResult:
-    """Pick the item standing at ``item_position`` (x, y of its axis in R; z unused but for the approach)
-    with the hand at ``rotation`` (pointing down)."""
+         lift_height_m: float = 0.15, guard_m: float | None = None, in_box: bool = False,
+         while_grasping: Callable[[], None] | None = None) -> PrimitiveResult:
+    """Pick the item standing at ``item_position`` (its centre in R: x, y of its axis, z half its height
+    above the surface it stands on) with the hand at ``rotation`` (pointing down). ``guard_m``: the
+    descent is a guarded approach to that far above the surface (at the box's approach speed when
+    ``in_box``: the fingers pass between neighbours). ``while_grasping``: called once the
+    gripper has been told to close, while it closes (the arm held still)."""
     result = PrimitiveResult("pick")
     gripper = runner.world.gripper
     cfg = runner.config
@@ -77,9 +86,13 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
     if not runner.wait_until(lambda: gripper.width_m > item_width_m + 0.01, cfg.gripper.timeout_s):
         return result.fail("gripper did not open")
     runner.hold(SETTLE_BEFORE_CONTACT_S)
+    surface_z = float(item_position[2]) - item_height_m / 2
+    fingertips_above = float(runner.controller.dynamics.tcp_position[2]) - FINGERTIP_BELOW_TCP_M - surface_z
     down = contact_motion_from_config(_down(), cfg.planning, threshold_n=cfg.planning.down_threshold_n,
                                       name="pick_down", max_travel_m=approach_height_m + item_height_m + 0.08,
-                                      keep_line=True)
+                                      keep_line=True, approach_m=_approach_m(fingertips_above, guard_m),
+                                      approach_speed_m_per_s=cfg.planning.box_approach_speed_m_per_s if in_box
+                                      else None)
     event = runner.execute(down)
     result.events.append(event)
     if event.outcome is not MotionOutcome.CONTACT:
@@ -89,9 +102,11 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
     if rise < 0:
         return result.fail("grasp_depth_m exceeds the item height")
     result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, rise],
-                                 max_speed_m_per_s=0.05))
+                                 max_speed_m_per_s=RISE_SPEED_M_PER_S))
     gripper.grasp(item_width_m, cfg.gripper.grasp_force_n, speed_m_per_s=cfg.gripper.speed_m_per_s,
                   epsilon_inner_m=cfg.gripper.epsilon_m, epsilon_outer_m=cfg.gripper.epsilon_m)
+    if while_grasping is not None:
+        while_grasping()
     if not runner.wait_until(lambda: gripper.state().is_grasped and abs(gripper.state().speed_m_per_s) < 1e-3,
                              cfg.gripper.timeout_s):
         gripper.open(cfg.gripper.speed_m_per_s)
@@ -102,6 +117,10 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
         return result.fail("item lost")
     return result
 
+
+#: Peak speed of the pick's rise from the surface to the grasp height [m/s] (the open fingers beside the
+#: item, touching nothing).
+RISE_SPEED_M_PER_S = 0.1
 
 #: Speed at which the target is brought back to the measured pose after pressing on a contact [m/s]: the
 #: force of the pressing spring fades out over a tenth of a second instead of vanishing in one tick.
@@ -122,15 +141,18 @@ def relax(runner: CellRunner) -> MotionEvent:
 
 
 def lower_to_surface(runner: CellRunner, *, max_travel_m: float | None = None,
-                     speed_m_per_s: float | None = None) -> PrimitiveResult:
+                     speed_m_per_s: float | None = None, approach_m: float = 0.0) -> PrimitiveResult:
     """Contact-detection down until what the hand holds (or the fingertips) touches a surface (at the
-    contact speed, or ``speed_m_per_s``)."""
+    contact speed, or ``speed_m_per_s``; the first ``approach_m`` of it a guarded approach at the box's
+    approach speed)."""
     result = PrimitiveResult("lower_to_surface")
     cfg = runner.config.planning
     runner.hold(SETTLE_BEFORE_CONTACT_S)
     event = runner.execute(contact_motion_from_config(_down(), cfg, threshold_n=cfg.down_threshold_n,
                                                       name="lower", max_travel_m=max_travel_m,
-                                                      speed_m_per_s=speed_m_per_s, keep_line=True))
+                                                      speed_m_per_s=speed_m_per_s, keep_line=True,
+                                                      approach_m=approach_m,
+                                                      approach_speed_m_per_s=cfg.box_approach_speed_m_per_s))
     result.events.append(event)
     if event.outcome is not MotionOutcome.CONTACT:
         return result.fail(f"contact never found: {event.reason}")
@@ -168,16 +190,19 @@ def feel_for_floor(runner: CellRunner, *, box_rotation: NDArray[np.float64], flo
 
 def put_down(runner: CellRunner, above: NDArray[np.float64], rotation: NDArray[np.float64], *, floor_tcp_z: float,
              max_travel_m: float, holding: Callable[[], bool], box_rotation: NDArray[np.float64] | None = None,
-             step_m: float = 0.0, tries: int = 0, tolerance_m: float = 0.012) -> PrimitiveResult:
+             step_m: float = 0.0, tries: int = 0, tolerance_m: float = 0.012,
+             guard_m: float | None = None) -> PrimitiveResult:
     """Carry the held item to ``above`` (TCP position, hand at ``rotation``), then lower it until it touches
-    a surface. It must stand on the floor (the TCP within ``tolerance_m`` of ``floor_tcp_z``); if it stopped
-    higher and ``tries`` > 0, :func:`feel_for_floor` around there (``box_rotation``: B in R, ``step_m``).
+    a surface (``guard_m``: a guarded approach to that far above the floor). It must stand on the floor
+    (the TCP within ``tolerance_m`` of ``floor_tcp_z``); if it stopped higher and ``tries`` > 0,
+    :func:`feel_for_floor` around there (``box_rotation``: B in R, ``step_m``).
     Failures: ``item lost``, ``contact never found``, ``start pose blocked`` (the note says how high)."""
     result = PrimitiveResult("put_down")
     result.events.append(move_to(runner, above, rotation))
     if not holding():
         return result.fail("item lost")
-    lowered = lower_to_surface(runner, max_travel_m=max_travel_m)
+    height = float(runner.controller.dynamics.tcp_position[2]) - floor_tcp_z
+    lowered = lower_to_surface(runner, max_travel_m=max_travel_m, approach_m=_approach_m(height, guard_m))
     result.events += lowered.events
     if not lowered.ok:
         return result.fail("contact never found")
