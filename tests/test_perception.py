@@ -37,6 +37,22 @@ def test_intrinsics_from_fovy():
     assert tuple(camera.intrinsics[:2, 2]) == (319.5, 239.5)
 
 
+def test_a_depth_only_frame_is_the_full_frames_depth_without_its_rgb():
+    """``capture(rgb=False)``: the same depth (same scene, same noise draws) with a black RGB; within one
+    frame period a full frame serves a depth request, a depth frame does not serve a full one."""
+    config = ev.perception_config(items=1)
+    worlds = World(config), World(config)
+    for world in worlds:
+        world.set_free_body_pose("item_0", [0.45, -0.18, 0.03])
+        world.step(200)
+    depth_only, full = worlds[0].camera.capture(rgb=False), worlds[1].camera.capture()
+    np.testing.assert_array_equal(depth_only.depth, full.depth)
+    assert not depth_only.rgb.any() and full.rgb.shape == depth_only.rgb.shape and full.rgb.any()
+    assert worlds[1].camera.capture(rgb=False) is full and worlds[1].camera.renders == 1
+    again = worlds[0].camera.capture()
+    assert again is not depth_only and again.rgb.any() and worlds[0].camera.renders == 2
+
+
 def test_frames_render_on_request_at_the_frame_rate_with_latency():
     config = ev.perception_config(items=1)
     world = World(config)

@@ -126,7 +126,7 @@ def tick_breakdown(runner: CellRunner, number: int = 20_000) -> dict[str, float]
         "impedance_law_and_limits": lambda: loop.impedance.compute(q, dq, target),
         "controller_tick": lambda: loop.tick(q, dq, tau, target),
         "reflex_level_with_u": lambda: loop.reflex_level(u, 40.0),
-        "external_wrench": lambda: loop.external_wrench(),
+        "external_wrench": lambda: observer.external_wrench(dynamics),  # the solve (the loop caches it a tick)
     }
     out = {}
     for name, call in parts.items():

@@ -33,7 +33,7 @@ def _zero_twist() -> NDArray[np.float64]:
     return np.zeros(6)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)  # made every tick: not frozen (a frozen __init__ costs 4x); do not mutate
 class CartesianTarget:
     """Desired TCP pose and twist, all in R.
 

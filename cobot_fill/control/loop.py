@@ -37,10 +37,12 @@ class ControlLoop:
         """A second, faster observer for the collision reflex (None when ``safety.reflex`` is off)."""
         self._inverse_reflex_torque = 1.0 / np.array(safety.reflex_torque_nm)
         self._inverse_reflex_force = 1.0 / safety.reflex_force_n
+        self._wrench: NDArray[np.float64] | None = None  # F_ext of this tick, once asked for
 
     def reset(self, q: NDArray[np.float64], dq: NDArray[np.float64], tau_measured: NDArray[np.float64]) -> None:
         """Initialise the observer and the torque-rate limiter from the measured state."""
         self.dynamics.update(q, dq, coriolis_matrix=True)
+        self._wrench = None
         self.observer.reset(self.dynamics, dq)
         if self.reflex_observer is not None:
             self.reflex_observer.reset(self.dynamics, dq)
@@ -54,6 +56,7 @@ class ControlLoop:
              target: CartesianTarget) -> NDArray[np.float64]:
         """Torque command [N m] for the measured state (q [rad], dq [rad/s], tau_J [N m])."""
         self.dynamics.update(q, dq, coriolis_matrix=True)
+        self._wrench = None
         if self.reflex_observer is not None:
             terms = self.observer.terms(self.dynamics, dq)
             self.observer.update(self.dynamics, dq, tau_measured, terms=terms)
@@ -64,8 +67,12 @@ class ControlLoop:
         return self.impedance.compute(q, dq, target)
 
     def external_wrench(self) -> NDArray[np.float64]:
-        """Observer's F_ext at the TCP [N, N m], Franka sign (robot on environment), in R."""
-        return self.observer.external_wrench(self.dynamics)
+        """Observer's F_ext at the TCP [N, N m], Franka sign (robot on environment), in R: solved once a
+        tick (the motion, the task's hooks and the recording all ask), read-only."""
+        if self._wrench is None:
+            self._wrench = self.observer.external_wrench(self.dynamics)
+            self._wrench.flags.writeable = False
+        return self._wrench
 
     def reflex_level(self, expected_directions: NDArray[np.float64] | None = None,
                      expected_bound_n: float = 0.0) -> float:

@@ -63,7 +63,7 @@ class MotionEvent:
     """F_ext - bias at the end [N] (contact-detection motions)."""
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # made every tick: not frozen (a frozen __init__ costs 4x); do not mutate
 class MotionFeedback:
     """What a motion sees each tick (controller-side, no ground truth)."""
 
@@ -232,6 +232,8 @@ class ContactDetectionMotion(Motion):
         else:
             self._axes = []  # one test along u
         self._active_indices = active
+        self._expected = (np.column_stack([axes[:, axis.index] * axis.sign for axis in self._axes]) if self._axes
+                          else self.direction[:, None])
         self._moving_axes: tuple[int, ...] | None = None
         self._remaining: NDArray[np.float64] | None = self.direction
         self.contact_axes: list[str] = []
@@ -303,10 +305,8 @@ class ContactDetectionMotion(Motion):
     def expected_force_directions(self) -> NDArray[np.float64]:
         """The directions (3 x k, unit columns in R) this motion may push along: each active axis with its
         sign (those that met contact keep pressing), or u itself when the test is along u alone — the
-        collision reflex expects a force there (``ControlLoop.reflex_level``)."""
-        if self._axes:
-            return np.column_stack([self.axes[:, axis.index] * axis.sign for axis in self._axes])
-        return self.direction[:, None]
+        collision reflex expects a force there (``ControlLoop.reflex_level``); the same array every call."""
+        return self._expected
 
     def start(self, feedback: MotionFeedback) -> None:
         """Start — or start again after a reflex — from rest at the held pose."""

@@ -69,5 +69,7 @@ class PointToPoint:
         rate = ds / self.duration_s if t_s < self.duration_s else 0.0
         position = self.start_position + s * self._delta_p
         rotation = pin.exp3(s * self._delta_r) @ self.start_rotation
-        twist = np.concatenate([rate * self._delta_p, rate * self._delta_r])
+        twist = np.empty(6)
+        np.multiply(rate, self._delta_p, out=twist[:3])
+        np.multiply(rate, self._delta_r, out=twist[3:])
         return CartesianTarget(position, rotation, twist)

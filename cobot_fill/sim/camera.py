@@ -40,7 +40,7 @@ class SimCamera:
         self._renderer: mujoco.Renderer | None = None
         self._snapshots: deque[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = deque(
             maxlen=config.noise.latency_frames + 2)
-        self._cache: tuple[int, RGBDFrame] | None = None
+        self._cache: tuple[int, RGBDFrame, bool] | None = None  # (slot, frame, with RGB)
         self.renders = 0
         """Frames rendered so far (a render is the expensive part)."""
         self.render_time_s = 0.0
@@ -94,21 +94,28 @@ class SimCamera:
         self._next_slot_time = (slot + 1) * self.period_s - 1e-9
         self._snapshots.append((slot, self.data.qpos.copy(), self.data.mocap_pos.copy(), self.data.mocap_quat.copy()))
 
-    def capture(self) -> RGBDFrame:
+    def capture(self, *, rgb: bool = True) -> RGBDFrame:
         """The frame delivered now: the scene of ``latency_frames`` slots ago, rendered and noised.
 
-        Asking again within the same frame period returns the same frame without rendering.
+        ``rgb`` False: the depth image alone (its RGB black), for a consumer that reads only depth (the
+        occupancy grid, the box's detection); the RGB pass and its noise are two thirds of a frame's cost.
+        Asking again within the same frame period returns the same frame without rendering (a frame with
+        RGB serves a request for depth).
         """
         slot = self._slot(self.data.time) - self.config.noise.latency_frames
-        if self._cache is not None and self._cache[0] == slot:
+        if self._cache is not None and self._cache[0] == slot and (self._cache[2] or not rgb):
             return self._cache[1]
         rd = self._restore(slot)
         start = time.perf_counter()
-        rgb, depth = self._render(rd)
-        rgb, depth = self._add_noise(rgb, depth)
+        if rgb:
+            color, depth = self._render(rd)
+            color, depth = self._add_noise(color, depth)
+        else:
+            depth = self._depth_noise(self._render_depth(rd))
+            color = np.zeros((self.config.height_px, self.config.width_px, 3), dtype=np.uint8)
         self.render_time_s += time.perf_counter() - start
-        frame = RGBDFrame(rgb, depth, float(rd.time), self.camera_model)
-        self._cache = (slot, frame)
+        frame = RGBDFrame(color, depth, float(rd.time), self.camera_model)
+        self._cache = (slot, frame, rgb)
         self.renders += 1
         return frame
 
@@ -158,15 +165,25 @@ class SimCamera:
                 f"cannot create an OpenGL context for rendering ({error}); without a display, set "
                 "MUJOCO_GL=egl before mujoco is imported (importing cobot_fill first does it)") from error
 
-    def _render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+    def _full_renderer(self) -> mujoco.Renderer:
         if self._renderer is None:
             self._renderer = self._new_renderer(self.config.height_px, self.config.width_px)
-        renderer = self._renderer
-        renderer.disable_depth_rendering()
-        renderer.update_scene(data, self.camera_id)
-        rgb = renderer.render().copy()
+        return self._renderer
+
+    def _render_depth(self, data: mujoco.MjData) -> np.ndarray:
+        renderer = self._full_renderer()
         renderer.enable_depth_rendering()
         renderer.update_scene(data, self.camera_id)
+        depth = renderer.render().astype(np.float32)
+        renderer.disable_depth_rendering()
+        return depth
+
+    def _render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        renderer = self._full_renderer()
+        renderer.disable_depth_rendering()
+        renderer.update_scene(data, self.camera_id)  # one scene for both passes (depth mode is a render flag)
+        rgb = renderer.render().copy()
+        renderer.enable_depth_rendering()
         depth = renderer.render().astype(np.float32)
         renderer.disable_depth_rendering()
         return rgb, depth
@@ -190,7 +207,9 @@ class SimCamera:
             return rgb, depth
         depth = self._depth_noise(depth)
         if noise.rgb_std > 0:
-            rgb = np.clip(rgb + self.rng.normal(0.0, noise.rgb_std, rgb.shape), 0, 255).astype(np.uint8)
+            noisy = self.rng.normal(0.0, noise.rgb_std, rgb.shape)
+            noisy += rgb  # in place: the same sums as rgb + noise, without two more frame-sized arrays
+            rgb = np.clip(noisy, 0, 255, out=noisy).astype(np.uint8)
         return rgb, depth
 
     def close(self) -> None:

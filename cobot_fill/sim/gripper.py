@@ -70,23 +70,34 @@ class Gripper:
 
     @property
     def width_m(self) -> float:
-        return float(self.data.qpos[self._qpos].sum())
+        (q0, _, _), (q1, _, _) = self._finger_indices  # two scalar reads: a gather and a sum cost 2 us a tick
+        qpos = self.data.qpos
+        return float(qpos[q0] + qpos[q1])
 
     @property
     def settled(self) -> bool:
         """The width reference has reached its target and the fingers have stopped (at the target, or
         blocked on the way)."""
-        return abs(self._reference - self._target) < 1e-9 and abs(float(self.data.qvel[self._qvel].sum())) < 1e-3
+        return abs(self._reference - self._target) < 1e-9 and abs(self._speed_m_per_s()) < 1e-3
+
+    def _speed_m_per_s(self) -> float:
+        (_, v0, _), (_, v1, _) = self._finger_indices
+        qvel = self.data.qvel
+        return float(qvel[v0] + qvel[v1])
+
+    @property
+    def grasped(self) -> bool:
+        """``state().is_grasped``, without building the state (asked every tick by the task's hooks)."""
+        return self._grasped(self.width_m)
+
+    def _grasped(self, width: float) -> bool:
+        return (self._mode is GripperMode.GRASP and self._reference <= 0.0
+                and self._grasp_width - self._eps_inner <= width <= self._grasp_width + self._eps_outer)
 
     def state(self) -> GripperState:
         width = self.width_m
-        speed = float(self.data.qvel[self._qvel].sum())
-        grasped = (
-            self._mode is GripperMode.GRASP
-            and self._reference <= 0.0
-            and self._grasp_width - self._eps_inner <= width <= self._grasp_width + self._eps_outer
-        )
-        return GripperState(width, speed, self._mode, grasped)
+        speed = self._speed_m_per_s()
+        return GripperState(width, speed, self._mode, self._grasped(width))
 
     def _command(self, mode: GripperMode, *, width_m: float, target_m: float, speed_m_per_s: float,
                  force_n: float) -> None:

@@ -19,7 +19,7 @@ from cobot_fill import franka
 from cobot_fill.sim.exceptions import NonFiniteTorqueError, SimError
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)  # made every tick: not frozen (a frozen __init__ costs 4x); do not mutate
 class RobotState:
     """One FCI-like reading: joint positions q [rad], velocities dq [rad/s], measured joint torques
     tau_J [N m] (the torques applied during the last tick) and the sim time [s]."""
@@ -93,7 +93,7 @@ class PandaInterface:
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (7,):
             raise ValueError(f"tau must have shape (7,), got {tau.shape}")
-        if not math.isfinite(tau.sum()):  # NaN or inf anywhere makes the sum non-finite
+        if not math.isfinite(sum(tau.tolist())):  # NaN or inf anywhere makes the sum non-finite
             raise NonFiniteTorqueError(f"refused a non-finite torque command {tau}; holding the last safe one")
         applied = np.empty(7)
         if franka.limit_torque(tau, self._last_command, True, self.max_delta, franka.TAU_MAX, self._ratios,

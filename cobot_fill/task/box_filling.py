@@ -134,18 +134,20 @@ class BoxFillingTask:
         getattr(self, retry_trigger)()
 
     def _holding(self) -> bool:
-        return self.world.gripper.state().is_grasped
+        return self.world.gripper.grasped
 
-    def _frame(self):
-        return self.world.camera.capture()
+    def _frame(self, *, rgb: bool = True):
+        """The camera's frame now (``rgb`` False: its depth image alone, for the box and the grid)."""
+        return self.world.camera.capture(rgb=rgb)
 
     def _frames(self, count: int):
-        """``count`` consecutive frames, holding the robot between them (frames at the camera's rate)."""
+        """``count`` consecutive frames, holding the robot between them (frames at the camera's rate); the
+        grid reads their depth, and only the last has its RGB too (the items' detection, the recording)."""
         frames = []
         period = self.world.camera.period_s
-        for _ in range(count):
+        for k in range(count):
             self.runner.hold(period)
-            frames.append(self._frame())
+            frames.append(self._frame(rgb=k == count - 1))
         return frames
 
     def _go_home(self) -> None:
@@ -170,7 +172,7 @@ class BoxFillingTask:
         tcp_xy = self.runner.controller.dynamics.tcp_position[:2]
         if box is None or box_under_arm(box.box_in_robot, inner, tcp_xy):
             return
-        frame = self._frame()
+        frame = self._frame(rgb=False)
         box = self._perceive(self.perception.detect_box, frame)
         if box is None:
             return  # looked for again from the observe position
@@ -259,7 +261,7 @@ class BoxFillingTask:
             return
         self._retries["marker"] = 0
         if self.perception.last_box is None:  # the presence monitor needs to know where the box is
-            self._perceive(self.perception.detect_box, self._frame())
+            self._perceive(self.perception.detect_box, self._frame(rgb=False))
         items = cfg.scene.items
         item_position = detection.pick_in_robot[:3, 3] + [0.0, 0.0, items.height_m / 2]
         early = cfg.additions.plan_during_pick
@@ -379,7 +381,7 @@ class BoxFillingTask:
             # The hand at its default yaw: turned (along the box's diagonal for a place, say), the 0.2 m
             # hand reaches into the camera's view of a box that stands close to home.
             self._go_to(self._observe_position(), DOWN)
-            frame = self._frame()
+            frame = self._frame(rgb=False)
             box = self._perceive(self.perception.detect_box, frame)
             if box is None:
                 return None
@@ -403,7 +405,7 @@ class BoxFillingTask:
         release: list[np.ndarray] = []
 
         def remember_release() -> None:
-            if not release and not self.world.gripper.state().is_grasped:
+            if not release and not self.world.gripper.grasped:
                 release.append(self.runner.controller.dynamics.tcp_position.copy())
 
         self.runner.tick_hooks.append(remember_release)

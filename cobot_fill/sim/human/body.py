@@ -180,6 +180,8 @@ class ContactMeter:
         hand = model.body("hand").id
         self._hand_bodies = {b for b in range(model.nbody) if _is_below(model, b, hand)}
         self._geoms = np.array([model.geom(geom_name(r)).id for r in REGIONS])
+        self._is_human = np.zeros(model.ngeom, dtype=bool)  # a lookup per geom: np.isin sorts every tick
+        self._is_human[self._geoms] = True
         link1 = model.body("link1").id
         self._arm_geom = np.array([_is_below(model, int(b), link1) for b in model.geom_bodyid])
         self._tcp_site = model.site("tcp").id
@@ -200,10 +202,13 @@ class ContactMeter:
         self._wrench = np.zeros((len(REGIONS), 3))
         self._torque = np.zeros((len(REGIONS), len(self._dofs)))
         self._felt = np.zeros(len(self._dofs))
+        self._quiet = True  # no episode open and every low-passed value decayed to 0
+        self._total_n = 0.0
 
     @property
     def total_n(self) -> float:
-        return float(self.force_n.sum())
+        """The contact force on all regions in the last step [N]."""
+        return self._total_n
 
     @property
     def joint_torque_nm(self) -> NDArray[np.float64]:
@@ -214,10 +219,9 @@ class ContactMeter:
     def measure(self) -> None:
         model, data = self.model, self.data
         geoms = data.contact.geom
-        human = np.isin(geoms, self._geoms)
+        human = self._is_human[geoms]
         touching = human.any(axis=1)
-        if (not touching.any() and not any(self._open) and not self._torque.any() and not self._wrench.any()
-                and not self._felt.any()):
+        if self._quiet and not touching.any():
             self.force_n[:] = 0.0  # nobody touching and nothing to decay: the common tick, kept cheap
             return
         force = np.zeros(len(REGIONS))
@@ -265,6 +269,7 @@ class ContactMeter:
                            np.linalg.norm(self._wrench, axis=1) / self.force_threshold_n)
         level = np.minimum(level, self._felt_level())
         self.force_n = force
+        self._total_n = float(force.sum())
         if force.any():
             self.contact_ticks += 1
             self.peak_n = max(self.peak_n, float(force.sum()))
@@ -289,6 +294,8 @@ class ContactMeter:
             if force[k] < CONTACT_MIN_N and now - self._below_since[k] >= CONTACT_END_S:
                 episode.end_s = self._below_since[k]
                 self._open[k] = None
+        self._quiet = (not any(self._open) and not self._torque.any() and not self._wrench.any()
+                       and not self._felt.any())
 
 
     def _felt_level(self) -> float:
