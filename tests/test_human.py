@@ -234,3 +234,41 @@ def test_the_fsm_records_a_reflex_and_carries_on():
     assert any("collision reflex" in note for _, _, note in task.record.transitions)
     assert task.record.placed == 1 and task.record.end_reason == "no more items"
     assert human.peak_contact_force_n < config.safety.human_contact_limit_n
+
+
+def test_the_compiled_servo_is_the_spring_damper_with_mujocos_quaternion_algebra():
+    """The human's servo wrench (compiled) against the same law written with NumPy and mju_* calls, at
+    random poses, speeds and references (the pull and the torque bounded, a load carried)."""
+    import mujoco
+
+    from cobot_fill.sim.human import body as human_body
+
+    omega, zeta = human_body.SERVO_OMEGA, human_body.SERVO_DAMPING_RATIO
+
+    def reference_law(qpos, qvel, q, v, reference, previous, reference_quat, mass, inertia, push, load, dt):
+        pull = (mass * omega**2 * (reference - qpos[q:q + 3])
+                + 2 * zeta * omega * mass * ((reference - previous) / dt - qvel[v:v + 3]))
+        if np.linalg.norm(pull) > push:
+            pull *= push / np.linalg.norm(pull)
+        pull[2] += load * human_body.GRAVITY
+        inverse, error, rotvec, rotation = np.zeros(4), np.zeros(4), np.zeros(3), np.zeros(9)
+        mujoco.mju_negQuat(inverse, qpos[q + 3:q + 7])
+        mujoco.mju_mulQuat(error, reference_quat, inverse)
+        mujoco.mju_quat2Vel(rotvec, error, 1.0)
+        mujoco.mju_quat2Mat(rotation, qpos[q + 3:q + 7])
+        torque = inertia * (omega**2 * rotvec - 2 * zeta * omega * rotation.reshape(3, 3) @ qvel[v + 3:v + 6])
+        if np.linalg.norm(torque) > human_body.SERVO_TORQUE_NM:
+            torque *= human_body.SERVO_TORQUE_NM / np.linalg.norm(torque)
+        return np.concatenate([pull, torque])
+
+    rng = np.random.default_rng(7)
+    for k in range(300):
+        qpos, qvel = rng.normal(size=12), rng.normal(size=10) * (0.01 if k % 2 else 1.0)
+        qpos[5:9] = [1.0, 0.0, 0.0, 0.0] if k % 7 == 0 else qpos[5:9] / np.linalg.norm(qpos[5:9])
+        reference = qpos[2:5] + rng.normal(size=3) * (0.001 if k % 3 else 0.2)
+        quat = qpos[5:9].copy() if k % 5 == 0 else rng.normal(size=4)
+        args = (qpos, qvel, 2, 3, reference, reference + 1e-4 * rng.normal(size=3), quat / np.linalg.norm(quat),
+                0.6, 0.002, 50.0, 0.2 * (k % 2), 0.001)
+        out = np.zeros(6)
+        human_body._servo_wrench(*args, out)
+        np.testing.assert_allclose(out, reference_law(*args), rtol=1e-12, atol=1e-12)

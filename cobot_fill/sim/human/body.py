@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass, field
 
 import mujoco
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -319,6 +320,66 @@ def _is_below(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
     return False
 
 
+@numba.njit(cache=True, nogil=True)
+def _servo_wrench(qpos, qvel, q, v, reference, previous, reference_quat, mass, inertia, push_force_n, load_kg, dt,
+                  out):
+    """The servo's wrench on a free body (position at ``qpos[q:q+3]``, quaternion after it; velocity at
+    ``qvel[v:v+6]``, angular in the body's frame) into ``out`` (6: force, torque in the world frame): a
+    spring-damper towards the reference pose, the pull bounded by ``push_force_n`` and the torque by
+    SERVO_TORQUE_NM, the load's weight carried. Compiled: as NumPy and mju_* calls it cost 8 us a region
+    and tick. The quaternion algebra is MuJoCo's (mju_negQuat, mju_mulQuat, mju_quat2Vel, mju_quat2Mat)."""
+    stiffness = mass * SERVO_OMEGA * SERVO_OMEGA
+    damping = 2.0 * SERVO_DAMPING_RATIO * SERVO_OMEGA * mass
+    pull = np.empty(3)
+    for i in range(3):
+        pull[i] = (stiffness * (reference[i] - qpos[q + i])
+                   + damping * ((reference[i] - previous[i]) / dt - qvel[v + i]))
+    norm = math.sqrt(pull[0] * pull[0] + pull[1] * pull[1] + pull[2] * pull[2])
+    if norm > push_force_n:
+        scale = push_force_n / norm
+        for i in range(3):
+            pull[i] *= scale
+    pull[2] += load_kg * GRAVITY
+    # Orientation: the error quaternion reference * conj(quat) as a rotation vector.
+    w, x, y, z = qpos[q + 3], qpos[q + 4], qpos[q + 5], qpos[q + 6]
+    a0, a1, a2, a3 = reference_quat[0], reference_quat[1], reference_quat[2], reference_quat[3]
+    b0, b1, b2, b3 = w, -x, -y, -z
+    e0 = a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3
+    e1 = a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2
+    e2 = a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1
+    e3 = a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0
+    sin_half = math.sqrt(e1 * e1 + e2 * e2 + e3 * e3)
+    if sin_half < 1e-15:
+        e1, e2, e3 = 1.0, 0.0, 0.0
+    else:
+        e1, e2, e3 = e1 / sin_half, e2 / sin_half, e3 / sin_half
+    angle = 2.0 * math.atan2(sin_half, e0)
+    if angle > math.pi:
+        angle -= 2.0 * math.pi
+    rotvec = (e1 * angle, e2 * angle, e3 * angle)
+    # Angular velocity in the world frame: R(quat) omega_body.
+    if w == 1.0 and x == 0.0 and y == 0.0 and z == 0.0:
+        r = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    else:
+        q00, q01, q02, q03 = w * w, w * x, w * y, w * z
+        q11, q12, q13, q22, q23, q33 = x * x, x * y, x * z, y * y, y * z, z * z
+        r = (q00 + q11 - q22 - q33, 2 * (q12 - q03), 2 * (q13 + q02),
+             2 * (q12 + q03), q00 - q11 + q22 - q33, 2 * (q23 - q01),
+             2 * (q13 - q02), 2 * (q23 + q01), q00 - q11 - q22 + q33)
+    torque = np.empty(3)
+    for i in range(3):
+        omega = r[3 * i] * qvel[v + 3] + r[3 * i + 1] * qvel[v + 4] + r[3 * i + 2] * qvel[v + 5]
+        torque[i] = inertia * (SERVO_OMEGA * SERVO_OMEGA * rotvec[i] - 2.0 * SERVO_DAMPING_RATIO * SERVO_OMEGA * omega)
+    tnorm = math.sqrt(torque[0] * torque[0] + torque[1] * torque[1] + torque[2] * torque[2])
+    if tnorm > SERVO_TORQUE_NM:
+        scale = SERVO_TORQUE_NM / tnorm
+        for i in range(3):
+            torque[i] *= scale
+    for i in range(3):
+        out[i] = pull[i]
+        out[3 + i] = torque[i]
+
+
 class _Servo:
     """The person's pull on one region towards its reference pose (see the module docstring)."""
 
@@ -337,9 +398,6 @@ class _Servo:
         self.reference = np.zeros(3)
         self.reference_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._previous = None
-        self._error_quat = np.zeros(4)
-        self._inverse = np.zeros(4)
-        self._rotvec = np.zeros(3)
 
     @property
     def position(self) -> NDArray[np.float64]:
@@ -359,35 +417,11 @@ class _Servo:
         self._previous = None
 
     def apply(self, dt: float) -> None:
-        data = self.data
-        mass = self.mass + self.load_kg
         previous = self.reference if self._previous is None else self._previous
-        reference_velocity = (self.reference - previous) / dt
+        _servo_wrench(self.data.qpos, self.data.qvel, self.qpos, self.qvel, self.reference, previous,
+                      self.reference_quat, self.mass + self.load_kg, self.inertia + self.load_inertia,
+                      self.push_force_n, self.load_kg, dt, self.data.xfrc_applied[self.body])
         self._previous = self.reference.copy()
-        position = data.qpos[self.qpos:self.qpos + 3]
-        velocity = data.qvel[self.qvel:self.qvel + 3]
-        stiffness = mass * SERVO_OMEGA ** 2
-        damping = 2.0 * SERVO_DAMPING_RATIO * SERVO_OMEGA * mass
-        pull = stiffness * (self.reference - position) + damping * (reference_velocity - velocity)
-        norm = float(np.linalg.norm(pull))
-        if norm > self.push_force_n:
-            pull *= self.push_force_n / norm
-        pull[2] += self.load_kg * GRAVITY
-        # Orientation: towards the reference quaternion, bounded torque.
-        quat = data.qpos[self.qpos + 3:self.qpos + 7]
-        mujoco.mju_negQuat(self._inverse, quat)
-        mujoco.mju_mulQuat(self._error_quat, self.reference_quat, self._inverse)
-        mujoco.mju_quat2Vel(self._rotvec, self._error_quat, 1.0)
-        rotation = np.zeros(9)
-        mujoco.mju_quat2Mat(rotation, quat)
-        omega = rotation.reshape(3, 3) @ data.qvel[self.qvel + 3:self.qvel + 6]
-        inertia = self.inertia + self.load_inertia
-        torque = inertia * (SERVO_OMEGA ** 2 * self._rotvec - 2.0 * SERVO_DAMPING_RATIO * SERVO_OMEGA * omega)
-        tnorm = float(np.linalg.norm(torque))
-        if tnorm > SERVO_TORQUE_NM:
-            torque *= SERVO_TORQUE_NM / tnorm
-        data.xfrc_applied[self.body, :3] = pull
-        data.xfrc_applied[self.body, 3:] = torque
 
 
 class HumanBody:
