@@ -219,6 +219,9 @@ class ContactMeter:
 
     def measure(self) -> None:
         model, data = self.model, self.data
+        if self._quiet and data.ncon == 0:
+            self.force_n[:] = 0.0
+            return
         geoms = data.contact.geom
         human = self._is_human[geoms]
         touching = human.any(axis=1)
