@@ -89,7 +89,9 @@ class Conveyor:
                     data.qvel[dof:dof + 3] = speed * direction
                     data.qvel[dof + 3:dof + 6] = 0.0
                 return
-            if math.dist(position[:2], station[:2]) < self.clearance:
+            # Scalar reads: this is asked every tick while the item waits.
+            if math.hypot(float(position[0]) - float(station[0]), float(position[1]) - float(station[1])) \
+                    < self.clearance:
                 return  # still waiting at the station
             self.current = None
         # The next item still in the feeder (an item moved elsewhere by hand is skipped).
