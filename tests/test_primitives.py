@@ -131,3 +131,38 @@ def test_picking_where_there_is_no_item_fails_with_a_cause():
                   item_height_m=0.06)
     assert not result.ok
     assert result.cause == "grasp failed"
+
+
+def test_an_item_slid_in_the_hand_is_told_from_a_start_that_is_blocked():
+    """The FSM believes the held item hangs 14 mm higher in the hand than it does (as after a push turned
+    it in the fingers): lowered onto the bench it stops 14 mm "above the floor" wherever it is felt for.
+    Without ``max_slip_m`` that is a blocked start; with it, the item has slid and stands on the floor.
+    An item standing under the start is still a blocked start: the held one stops on its top, 6 cm up."""
+    from cobot_fill.task.primitives import put_down
+
+    config = parse_scenario({"scene": {"items": {"count": 2}}})
+    runner = CellRunner(config)
+    world, items = runner.world, config.scene.items
+    assert pick_from_conveyor(runner).ok
+    floor_tcp_z = tcp_height_above_item_bottom(items.height_m, config.gripper.grasp_depth_m)  # the bench: z = 0
+    believed = floor_tcp_z - 0.014
+
+    def put_down_at(xy, **kwargs):
+        return put_down(runner, np.array([*xy, floor_tcp_z + 0.1]), runner.target.rotation, floor_tcp_z=believed,
+                        max_travel_m=0.2, holding=lambda: world.gripper.state().is_grasped, box_rotation=np.eye(3),
+                        step_m=0.0015, tries=16, **kwargs)
+
+    blocked = put_down_at((0.45, -0.18))
+    assert not blocked.ok and blocked.cause == "start pose blocked" and blocked.slip_m == 0.0
+    move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, 0.05])
+    slid = put_down_at((0.45, -0.18), max_slip_m=items.height_m / 2)
+    # 14 mm more than the grasp's own few millimetres off its nominal depth: where the TCP stands, the item
+    # on the bench.
+    assert slid.ok and slid.slip_m >= 0.014
+    assert slid.slip_m == pytest.approx(runner.controller.dynamics.tcp_position[2] - believed, abs=0.002)
+    assert "slid in the hand" in slid.notes[-1][1]
+    assert world.body_pose("item_0")[0][2] == pytest.approx(items.height_m / 2, abs=0.002)  # on the bench
+    move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, 0.1])
+    world.set_free_body_pose("item_1", [0.45, -0.05, items.height_m / 2])
+    on_top = put_down_at((0.45, -0.05), max_slip_m=items.height_m / 2)
+    assert not on_top.ok and on_top.cause == "start pose blocked" and on_top.slip_m == 0.0

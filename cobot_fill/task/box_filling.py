@@ -324,8 +324,11 @@ class BoxFillingTask:
                           max_travel_m=items.height_m + cfg.task.clearance_m + 0.05, holding=self._holding,
                           box_rotation=box.box_in_robot[:3, :3], step_m=cfg.task.start_search_step_m,
                           tries=cfg.task.start_search_tries if cfg.additions.feel_for_floor and not peg else 0,
-                          guard_m=self._guard_m())
+                          guard_m=self._guard_m(),
+                          max_slip_m=items.height_m / 2 if cfg.additions.feel_for_floor and not peg else None)
         self.record.transitions += [(time_s, self.state, note) for time_s, note in result.notes]
+        if result.slip_m > 0.0:
+            self._fail("item slid in the hand")  # recovered: it stands on the floor, placed as planned
         if result.cause == "item lost":
             self._item_lost()
             return

@@ -16,7 +16,7 @@ motion events it consumed and, on failure, the cause.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -44,6 +44,8 @@ class PrimitiveResult:
     cause: str = ""
     notes: list[tuple[float, str]] = field(default_factory=list)
     """What it tried along the way: (sim time [s], words), for the FSM's transition log."""
+    slip_m: float = 0.0
+    """:func:`put_down`: how far the held item had slid down in the hand [m] (0: as grasped)."""
 
     def fail(self, cause: str) -> PrimitiveResult:
         self.ok = False
@@ -160,13 +162,15 @@ def lower_to_surface(runner: CellRunner, *, max_travel_m: float | None = None,
 
 
 def feel_for_floor(runner: CellRunner, *, box_rotation: NDArray[np.float64], floor_tcp_z: float, step_m: float,
-                   tries: int, holding: Callable[[], bool], tolerance_m: float = 0.012) -> list[tuple[float, float]]:
+                   tries: int, holding: Callable[[], bool], tolerance_m: float = 0.012
+                   ) -> list[tuple[float, float, float | None]]:
     """The held item stopped above the floor — on a neighbour's rim, in a lane barely wider than the
     item: lift it a few millimetres, shift it by ``step_m`` to one side and lower again, trying y then x of
     the box (``box_rotation``: B in R), both ways, then the diagonals, then twice as far (at most
     ``tries``), until the TCP is within ``tolerance_m`` of ``floor_tcp_z`` (the item on the floor) or
-    ``holding()`` says the item is gone. Returns the offsets tried (in B [m]), the last one the one that
-    found the floor if any."""
+    ``holding()`` says the item is gone. Returns each offset tried (in B [m]) with how far above
+    ``floor_tcp_z`` the TCP stopped there [m] (None: no contact), the last one the one that found the
+    floor if any."""
     dynamics = runner.controller.dynamics
     origin = dynamics.tcp_position.copy()
     # Rings of 8 directions at one and two steps: the lane's or pocket's free band is a millimetre or two.
@@ -176,26 +180,49 @@ def feel_for_floor(runner: CellRunner, *, box_rotation: NDArray[np.float64], flo
     for dx, dy in offsets:
         if not holding():
             break
-        tried.append((dx, dy))
         target = origin + box_rotation @ np.array([dx, dy, 0.0]) + [0.0, 0.0, 0.008]
         move_to(runner, target, max_speed_m_per_s=0.05)
         # At half the contact speed: the item comes down 8 mm onto a neighbour's rim, item on item, the
         # stiffest impact of the cell (at full speed the damping torque's jump passes the rate limit).
         lowered = lower_to_surface(runner, max_travel_m=0.03,
                                    speed_m_per_s=0.5 * runner.config.planning.contact_speed_m_per_s)
+        tried.append((dx, dy, float(dynamics.tcp_position[2] - floor_tcp_z) if lowered.ok else None))
         if lowered.ok and dynamics.tcp_position[2] <= floor_tcp_z + tolerance_m:
             break
     return tried
 
 
+#: The item has slid in the hand (not landed on something) when it stops at heights this close together
+#: everywhere feel_for_floor tried [m]: a rim or an item under the start gives way to a few millimetres'
+#: shift, or stands at an item's height.
+SLIP_SPREAD_M = 0.003
+
+
+def slid_in_hand(heights_m: Sequence[float | None], *, tolerance_m: float, max_slip_m: float,
+                 min_tries: int = 8) -> float | None:
+    """How far the held item has slid down in the hand [m], or None: every lowering (at least
+    ``min_tries`` + 1) stopped above the floor's tolerance, at most ``max_slip_m`` above it, all within
+    :data:`SLIP_SPREAD_M` — the same "floor" wherever it was tried, so the floor it is, with the item lower
+    in the fingers than grasped."""
+    if len(heights_m) < min_tries + 1 or any(h is None for h in heights_m):
+        return None
+    low, high = min(heights_m), max(heights_m)
+    if low <= tolerance_m or high > max_slip_m or high - low > SLIP_SPREAD_M:
+        return None
+    return float(np.median(heights_m))
+
+
 def put_down(runner: CellRunner, above: NDArray[np.float64], rotation: NDArray[np.float64], *, floor_tcp_z: float,
              max_travel_m: float, holding: Callable[[], bool], box_rotation: NDArray[np.float64] | None = None,
              step_m: float = 0.0, tries: int = 0, tolerance_m: float = 0.012,
-             guard_m: float | None = None) -> PrimitiveResult:
+             guard_m: float | None = None, max_slip_m: float | None = None) -> PrimitiveResult:
     """Carry the held item to ``above`` (TCP position, hand at ``rotation``), then lower it until it touches
     a surface (``guard_m``: a guarded approach to that far above the floor). It must stand on the floor
     (the TCP within ``tolerance_m`` of ``floor_tcp_z``); if it stopped higher and ``tries`` > 0,
-    :func:`feel_for_floor` around there (``box_rotation``: B in R, ``step_m``).
+    :func:`feel_for_floor` around there (``box_rotation``: B in R, ``step_m``). ``max_slip_m``: when the
+    floor was not found but every try stopped at the same height, at most this far up
+    (:func:`slid_in_hand`), the item has slid in the fingers (a push while it was held turned it there) and
+    stands on the floor: the put-down succeeds and ``slip_m`` says by how much.
     Failures: ``item lost``, ``contact never found``, ``start pose blocked`` (the note says how high)."""
     result = PrimitiveResult("put_down")
     result.events.append(move_to(runner, above, rotation))
@@ -211,12 +238,20 @@ def put_down(runner: CellRunner, above: NDArray[np.float64], rotation: NDArray[n
     if above_floor > tolerance_m and tries > 0:
         result.notes.append((runner.world.time_s, f"the item stopped {above_floor * 1000:.0f} mm above the floor: "
                                                   "feeling for it around there"))
+        first = above_floor
         tried = feel_for_floor(runner, box_rotation=box_rotation, floor_tcp_z=floor_tcp_z, step_m=step_m,
                                tries=tries, holding=holding, tolerance_m=tolerance_m)
         above_floor = float(dynamics.tcp_position[2] - floor_tcp_z)
         found = above_floor <= tolerance_m
         where = f"found it {tried[-1][0] * 1e3:+.1f}, {tried[-1][1] * 1e3:+.1f} mm off (in B)" if found else "not found"
         result.notes.append((runner.world.time_s, f"felt for the floor at {len(tried)} offsets: {where}"))
+        slip = None if found or max_slip_m is None else slid_in_hand(
+            [first, *(h for _, _, h in tried)], tolerance_m=tolerance_m, max_slip_m=max_slip_m)
+        if slip is not None and holding():
+            result.slip_m = slip
+            result.notes.append((runner.world.time_s, f"it stopped {slip * 1000:.0f} mm up at every offset: the item "
+                                                      "has slid in the hand and stands on the floor"))
+            return result
     if above_floor > tolerance_m:
         result.notes.append((runner.world.time_s, f"the item stopped {above_floor * 1000:.0f} mm above the floor"))
         return result.fail("start pose blocked")
