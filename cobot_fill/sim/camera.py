@@ -170,23 +170,24 @@ class SimCamera:
             self._renderer = self._new_renderer(self.config.height_px, self.config.width_px)
         return self._renderer
 
-    def _render_depth(self, data: mujoco.MjData) -> np.ndarray:
-        renderer = self._full_renderer()
+    @staticmethod
+    def _depth_pass(renderer: mujoco.Renderer) -> np.ndarray:
+        """Metric depth of the scene the renderer holds (depth mode is a render flag, not a scene's)."""
         renderer.enable_depth_rendering()
-        renderer.update_scene(data, self.camera_id)
         depth = renderer.render().astype(np.float32)
         renderer.disable_depth_rendering()
         return depth
 
+    def _render_depth(self, data: mujoco.MjData) -> np.ndarray:
+        renderer = self._full_renderer()
+        renderer.update_scene(data, self.camera_id)
+        return self._depth_pass(renderer)
+
     def _render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         renderer = self._full_renderer()
-        renderer.disable_depth_rendering()
-        renderer.update_scene(data, self.camera_id)  # one scene for both passes (depth mode is a render flag)
+        renderer.update_scene(data, self.camera_id)  # one scene for both passes
         rgb = renderer.render().copy()
-        renderer.enable_depth_rendering()
-        depth = renderer.render().astype(np.float32)
-        renderer.disable_depth_rendering()
-        return rgb, depth
+        return rgb, self._depth_pass(renderer)
 
     def _depth_noise(self, depth: np.ndarray) -> np.ndarray:
         """Depth noise growing with z^2 and missing pixels (when the noise model is on)."""

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from enum import Enum
 
 import mujoco
-import numpy as np
 
 from cobot_fill import franka
 from cobot_fill.sim.exceptions import SimError
@@ -49,11 +48,9 @@ class Gripper:
         acts = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ("finger1", "finger2")]
         if min(ids) < 0 or min(acts) < 0:
             raise SimError("model lacks finger_joint1/2 or the finger1/2 motors")
-        self._qpos = np.array([model.jnt_qposadr[i] for i in ids])
-        self._qvel = np.array([model.jnt_dofadr[i] for i in ids])
-        self._act = np.array(acts)
-        self._finger_indices = [(int(q), int(v), int(a)) for q, v, a in zip(self._qpos, self._qvel, self._act,
-                                                                               strict=True)]
+        self._finger_indices = [(int(model.jnt_qposadr[i]), int(model.jnt_dofadr[i]), int(a))
+                                for i, a in zip(ids, acts, strict=True)]
+        self._qpos = [q for q, _, _ in self._finger_indices]  # the World sets the fingers' width at reset
         self._force_max = float(model.actuator_ctrlrange[acts[0], 1])
         self._dt = model.opt.timestep
         self.reset(franka.HAND_MAX_WIDTH)

@@ -269,7 +269,6 @@ class BoxFillingTask:
         result = pick(self.runner, item_position, DOWN, item_width_m=items.diameter_m, item_height_m=items.height_m,
                       guard_m=self._guard_m(), while_grasping=self._look_while_grasping if early else None)
         if not result.ok:
-            self._early_look = None
             self._pick_failed(result.cause)
             return
         self._retries["pick"] = 0
@@ -320,12 +319,12 @@ class BoxFillingTask:
         above = plan.targets.start_position + [0.0, 0.0, items.height_m + cfg.task.clearance_m + tcp_above_bottom]
         # The item must stand on the floor: contact higher up means something is under the start.
         peg = cfg.strategy.method == "peg_in_hole"
+        feel = cfg.additions.feel_for_floor and not peg
         result = put_down(self.runner, above, plan.rotation, floor_tcp_z=box.box_in_robot[2, 3] + tcp_above_bottom,
                           max_travel_m=items.height_m + cfg.task.clearance_m + 0.05, holding=self._holding,
                           box_rotation=box.box_in_robot[:3, :3], step_m=cfg.task.start_search_step_m,
-                          tries=cfg.task.start_search_tries if cfg.additions.feel_for_floor and not peg else 0,
-                          guard_m=self._guard_m(),
-                          max_slip_m=items.height_m / 2 if cfg.additions.feel_for_floor and not peg else None)
+                          tries=cfg.task.start_search_tries if feel else 0, guard_m=self._guard_m(),
+                          max_slip_m=items.height_m / 2 if feel else None)
         self.record.transitions += [(time_s, self.state, note) for time_s, note in result.notes]
         if result.slip_m > 0.0:
             self._fail("item slid in the hand")  # recovered: it stands on the floor, placed as planned

@@ -109,7 +109,7 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
                   epsilon_inner_m=cfg.gripper.epsilon_m, epsilon_outer_m=cfg.gripper.epsilon_m)
     if while_grasping is not None:
         while_grasping()
-    if not runner.wait_until(lambda: gripper.state().is_grasped and abs(gripper.state().speed_m_per_s) < 1e-3,
+    if not runner.wait_until(lambda: (state := gripper.state()).is_grasped and abs(state.speed_m_per_s) < 1e-3,
                              cfg.gripper.timeout_s):
         gripper.open(cfg.gripper.speed_m_per_s)
         return result.fail("grasp failed")
