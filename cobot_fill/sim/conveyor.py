@@ -35,6 +35,9 @@ class Conveyor:
         self._qpos = [int(model.jnt_qposadr[j]) for j in self._joints]
         self._dof = [int(model.jnt_dofadr[j]) for j in self._joints]
         self.site_id = model.site(PICK_SITE).id
+        self._cos_yaw, self._sin_yaw = math.cos(self.config.yaw_rad), math.sin(self.config.yaw_rad)
+        # MjData's arrays keep their memory for the data's life: views made once serve every tick.
+        self._data_qpos, self._data_qvel, self._data_site_xpos = data.qpos, data.qvel, data.site_xpos
         self.reset()
 
     def reset(self) -> None:
@@ -59,8 +62,7 @@ class Conveyor:
         return math.dist(self.data.qpos[q:q + 2], self.data.site_xpos[self.site_id][:2]) < 0.02
 
     def _direction(self) -> np.ndarray:
-        c, s = math.cos(self.config.yaw_rad), math.sin(self.config.yaw_rad)
-        return np.array([c, s, 0.0])
+        return np.array([self._cos_yaw, self._sin_yaw, 0.0])
 
     def station(self) -> np.ndarray:
         return self.data.site_xpos[self.site_id].copy()
@@ -70,28 +72,28 @@ class Conveyor:
         return float(self.data.qpos[q]) < FEEDER_MAX_X
 
     def step(self, dt: float) -> None:
+        """One physics tick of the feeding logic (scalar reads and writes: it runs every tick)."""
         if not self.enabled:
             return
-        data = self.data
-        station = self.data.site_xpos[self.site_id]
+        qpos, qvel = self._data_qpos, self._data_qvel
+        station = self._data_site_xpos[self.site_id]
         if self.current is not None:
             q = self._qpos[self.current]
-            position = data.qpos[q:q + 3]
+            dx, dy = float(station[0]) - float(qpos[q]), float(station[1]) - float(qpos[q + 1])
             if self.moving:
-                direction = self._direction()
-                remaining = float((station - position) @ direction)
+                c, s = self._cos_yaw, self._sin_yaw
+                remaining = dx * c + dy * s  # along the belt (its direction is level)
                 dof = self._dof[self.current]
                 if remaining <= 0.0005:
                     self.moving = False
-                    data.qvel[dof:dof + 6] = 0.0
+                    qvel[dof:dof + 6] = 0.0
                 else:
                     speed = min(self.config.speed_m_per_s, remaining / dt)
-                    data.qvel[dof:dof + 3] = speed * direction
-                    data.qvel[dof + 3:dof + 6] = 0.0
+                    qvel[dof] = speed * c
+                    qvel[dof + 1] = speed * s
+                    qvel[dof + 2:dof + 6] = 0.0
                 return
-            # Scalar reads: this is asked every tick while the item waits.
-            if math.hypot(float(position[0]) - float(station[0]), float(position[1]) - float(station[1])) \
-                    < self.clearance:
+            if math.hypot(dx, dy) < self.clearance:
                 return  # still waiting at the station
             self.current = None
         # The next item still in the feeder (an item moved elsewhere by hand is skipped).
@@ -106,7 +108,7 @@ class Conveyor:
         start = station - (self.config.length_m - 0.1) * self._direction()
         start[2] = station[2] + self.items.height_m / 2 + 1e-4
         q, dof = self._qpos[index], self._dof[index]
-        data.qpos[q:q + 7] = [*start, 1.0, 0.0, 0.0, 0.0]
-        data.qvel[dof:dof + 6] = 0.0
+        qpos[q:q + 7] = [*start, 1.0, 0.0, 0.0, 0.0]
+        qvel[dof:dof + 6] = 0.0
         self.current = index
         self.moving = True

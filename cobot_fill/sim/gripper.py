@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 import mujoco
+import numba
 
 from cobot_fill import franka
 from cobot_fill.sim.exceptions import SimError
@@ -51,6 +52,9 @@ class Gripper:
         self._finger_indices = [(int(model.jnt_qposadr[i]), int(model.jnt_dofadr[i]), int(a))
                                 for i, a in zip(ids, acts, strict=True)]
         self._qpos = [q for q, _, _ in self._finger_indices]  # the World sets the fingers' width at reset
+        (self._q0, self._v0, self._a0), (self._q1, self._v1, self._a1) = self._finger_indices
+        # MjData's arrays keep their memory for the data's life: views made once serve every tick.
+        self._data_qpos, self._data_qvel, self._data_ctrl = data.qpos, data.qvel, data.ctrl
         self._force_max = float(model.actuator_ctrlrange[acts[0], 1])
         self._dt = model.opt.timestep
         self.reset(franka.HAND_MAX_WIDTH)
@@ -67,9 +71,8 @@ class Gripper:
 
     @property
     def width_m(self) -> float:
-        (q0, _, _), (q1, _, _) = self._finger_indices  # two scalar reads: a gather and a sum cost 2 us a tick
-        qpos = self.data.qpos
-        return float(qpos[q0] + qpos[q1])
+        qpos = self._data_qpos  # two scalar reads: a gather and a sum cost 2 us a tick
+        return float(qpos[self._q0] + qpos[self._q1])
 
     @property
     def settled(self) -> bool:
@@ -78,9 +81,8 @@ class Gripper:
         return abs(self._reference - self._target) < 1e-9 and abs(self._speed_m_per_s()) < 1e-3
 
     def _speed_m_per_s(self) -> float:
-        (_, v0, _), (_, v1, _) = self._finger_indices
-        qvel = self.data.qvel
-        return float(qvel[v0] + qvel[v1])
+        qvel = self._data_qvel
+        return float(qvel[self._v0] + qvel[self._v1])
 
     @property
     def grasped(self) -> bool:
@@ -136,11 +138,16 @@ class Gripper:
         """One tick of the hand's servo: write the finger forces into ``data.ctrl``."""
         step = self._speed * self._dt
         self._reference += min(max(self._target - self._reference, -step), step)
-        data = self.data
-        half_reference = 0.5 * self._reference
-        limit = self._force
-        qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
-        for q_index, v_index, a_index in self._finger_indices:
-            force = (self.SERVO_STIFFNESS_N_PER_M * (half_reference - qpos[q_index])
-                     - self.SERVO_DAMPING_N_S_PER_M * qvel[v_index])
-            ctrl[a_index] = min(max(force, -limit), limit)
+        _finger_servo(self._data_qpos, self._data_qvel, self._data_ctrl, self._q0, self._v0, self._a0, self._q1,
+                      self._v1, self._a1, 0.5 * self._reference, self._force, self.SERVO_STIFFNESS_N_PER_M,
+                      self.SERVO_DAMPING_N_S_PER_M)
+
+
+@numba.njit(cache=True, nogil=True)
+def _finger_servo(qpos, qvel, ctrl, q0, v0, a0, q1, v1, a1, half_reference, limit, stiffness, damping):
+    """Each finger's servo force [N], stiffness (half the width reference - q) - damping dq, within the
+    force limit, into ``ctrl`` (run every physics tick, so compiled: the Python loop cost 2-3 us)."""
+    force = stiffness * (half_reference - qpos[q0]) - damping * qvel[v0]
+    ctrl[a0] = min(max(force, -limit), limit)
+    force = stiffness * (half_reference - qpos[q1]) - damping * qvel[v1]
+    ctrl[a1] = min(max(force, -limit), limit)

@@ -52,6 +52,11 @@ class PandaInterface:
                 raise SimError("the arm joints must be consecutive in qpos/qvel")
         self._qpos_slice = slice(int(self._qpos_idx[0]), int(self._qpos_idx[0]) + 7)
         self._dof_slice = slice(int(self._dof_idx[0]), int(self._dof_idx[0]) + 7)
+        # Views made once (MjData's arrays keep their memory for the data's life): read and written every tick.
+        self._q_view = data.qpos[self._qpos_slice]
+        self._dq_view = data.qvel[self._dof_slice]
+        self._tau_view = data.actuator_force[self._act_slice]
+        self._ctrl_view = data.ctrl[self._act_slice]
         limits = model.actuator_ctrlrange[self._act_slice]
         if not np.allclose(limits[:, 1], franka.TAU_MAX) or not np.allclose(limits[:, 0], -franka.TAU_MAX):
             raise SimError(f"arm motor ctrlrange {limits.tolist()} differs from Franka's torque limits")
@@ -74,13 +79,7 @@ class PandaInterface:
 
     def read_state(self) -> RobotState:
         """The current joint state; copies, so the caller may keep it."""
-        data = self.data
-        return RobotState(
-            q=data.qpos[self._qpos_slice].copy(),
-            dq=data.qvel[self._dof_slice].copy(),
-            tau_measured=data.actuator_force[self._act_slice].copy(),
-            time_s=float(data.time),
-        )
+        return RobotState(self._q_view.copy(), self._dq_view.copy(), self._tau_view.copy(), float(self.data.time))
 
     @property
     def last_command(self) -> NDArray[np.float64]:
@@ -90,7 +89,8 @@ class PandaInterface:
     def command_torque(self, tau: NDArray[np.float64]) -> NDArray[np.float64]:
         """Apply joint torques [N m] for the next tick; returns what was applied after saturation (a new
         array the caller may keep)."""
-        tau = np.asarray(tau, dtype=float)
+        if type(tau) is not np.ndarray or tau.dtype != np.float64:
+            tau = np.asarray(tau, dtype=float)
         if tau.shape != (7,):
             raise ValueError(f"tau must have shape (7,), got {tau.shape}")
         if not math.isfinite(sum(tau.tolist())):  # NaN or inf anywhere makes the sum non-finite
@@ -100,5 +100,5 @@ class PandaInterface:
                                applied) > 1.0 + 1e-9:  # not a round-off at the limit
             self.saturated_ticks += 1
         self._last_command = applied
-        self.data.ctrl[self._act_slice] = applied
+        self._ctrl_view[:] = applied
         return applied

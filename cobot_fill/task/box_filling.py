@@ -110,7 +110,8 @@ class BoxFillingTask:
         if self.human is not None:
             self.human.robot_activity = self.runner.activity
         if self._placing:
-            force = float(np.linalg.norm(self.runner.controller.external_wrench()[:3]))
+            x, y, z = self.runner.controller.external_wrench()[:3].tolist()  # every tick: scalars
+            force = math.sqrt(x * x + y * y + z * z)
             self.record.peak_place_force_n = max(self.record.peak_place_force_n, force)
 
     def _perceive(self, method, *args):
