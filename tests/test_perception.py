@@ -53,6 +53,28 @@ def test_a_depth_only_frame_is_the_full_frames_depth_without_its_rgb():
     assert again is not depth_only and again.rgb.any() and worlds[0].camera.renders == 2
 
 
+def test_depth_rendered_with_one_sample_a_pixel_is_the_multisampled_depth():
+    """Depth frames come from a renderer with one sample a pixel, at half the cost of the multisampled one
+    the RGB needs (its anti-aliased edges): the depth is the same, at every edge of the items and the box,
+    at the full and at the presence monitor's resolution."""
+    config = ev.perception_config(items=3, noise=False)
+    world = World(config)
+    for k, xy in enumerate([(0.45, -0.18), (0.52, -0.12), (0.40, -0.05)]):
+        world.set_free_body_pose(f"item_{k}", [*xy, 0.03])
+    world.step(50)
+    camera = world.camera
+    for width, height in ((config.scene.camera.width_px, config.scene.camera.height_px), (160, 120)):
+        multisampled = camera._new_renderer(height, width)
+        multisampled.enable_depth_rendering()
+        multisampled.update_scene(world.data, camera.camera_id)
+        single = camera._depth_renderer(width, height)
+        single.update_scene(world.data, camera.camera_id)
+        depth, reference = single.render(), multisampled.render()
+        multisampled.close()
+        assert np.ptp(reference) > 0.1  # the bench, the box and the items at their depths
+        np.testing.assert_array_equal(depth, reference)
+
+
 def test_frames_render_on_request_at_the_frame_rate_with_latency():
     config = ev.perception_config(items=1)
     world = World(config)

@@ -37,7 +37,8 @@ class SimCamera:
         self.name = name
         self.period_s = 1.0 / config.rate_hz
         self._render_data = mujoco.MjData(model)
-        self._renderer: mujoco.Renderer | None = None
+        self._renderer: mujoco.Renderer | None = None  # RGB, multisampled
+        self._depth_renderers: dict[tuple[int, int], mujoco.Renderer] = {}  # (width, height): depth, one sample
         self._snapshots: deque[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = deque(
             maxlen=config.noise.latency_frames + 2)
         self._cache: tuple[int, RGBDFrame, bool] | None = None  # (slot, frame, with RGB)
@@ -45,7 +46,7 @@ class SimCamera:
         """Frames rendered so far (a render is the expensive part)."""
         self.render_time_s = 0.0
         """Wall time spent rendering and noising frames, summed [s] (for the benchmarks)."""
-        self._depth_renderer: tuple[tuple[int, int], mujoco.Renderer, CameraModel] | None = None
+        self._depth_models: dict[tuple[int, int], CameraModel] = {}  # low-resolution depth frames' intrinsics
         self._depth_cache: tuple[tuple[int, int, int], RGBDFrame] | None = None
         self.depth_renders = 0
         """Low-resolution depth frames rendered (:meth:`capture_depth`)."""
@@ -138,15 +139,12 @@ class SimCamera:
         key = (slot, width_px, height_px)
         if self._depth_cache is not None and self._depth_cache[0] == key:
             return self._depth_cache[1]
-        if self._depth_renderer is None or self._depth_renderer[0] != (width_px, height_px):
+        if (width_px, height_px) not in self._depth_models:
             if width_px > self.model.vis.global_.offwidth or height_px > self.model.vis.global_.offheight:
                 raise SimError(f"depth frames of {width_px} x {height_px} exceed the offscreen buffer")
-            renderer = self._new_renderer(height_px, width_px)
-            renderer.enable_depth_rendering()
-            model = CameraModel.from_fovy(float(self.model.cam_fovy[self.camera_id]), width_px, height_px,
-                                          self.camera_model.camera_in_robot)
-            self._depth_renderer = ((width_px, height_px), renderer, model)
-        _, renderer, model = self._depth_renderer
+            self._depth_models[width_px, height_px] = CameraModel.from_fovy(
+                float(self.model.cam_fovy[self.camera_id]), width_px, height_px, self.camera_model.camera_in_robot)
+        renderer, model = self._depth_renderer(width_px, height_px), self._depth_models[width_px, height_px]
         rd = self._restore(slot)
         start = time.perf_counter()
         renderer.update_scene(rd, self.camera_id)
@@ -157,37 +155,48 @@ class SimCamera:
         self._depth_cache = (key, frame)
         return frame
 
-    def _new_renderer(self, height_px: int, width_px: int) -> mujoco.Renderer:
+    def _new_renderer(self, height_px: int, width_px: int, *, multisample: bool = True) -> mujoco.Renderer:
+        """A renderer of the model; ``multisample`` False: one sample a pixel (the context's sample count is
+        read from the model when it is made)."""
+        quality = self.model.vis.quality
+        samples = quality.offsamples
+        if not multisample:
+            quality.offsamples = 0
         try:
             return mujoco.Renderer(self.model, height_px, width_px)
         except mujoco.FatalError as error:
             raise SimError(
                 f"cannot create an OpenGL context for rendering ({error}); without a display, set "
                 "MUJOCO_GL=egl before mujoco is imported (importing cobot_fill first does it)") from error
+        finally:
+            quality.offsamples = samples
 
     def _full_renderer(self) -> mujoco.Renderer:
+        """The RGB renderer: multisampled, as a sensor integrates over each pixel (anti-aliased edges)."""
         if self._renderer is None:
             self._renderer = self._new_renderer(self.config.height_px, self.config.width_px)
         return self._renderer
 
-    @staticmethod
-    def _depth_pass(renderer: mujoco.Renderer) -> np.ndarray:
-        """Metric depth of the scene the renderer holds (depth mode is a render flag, not a scene's)."""
-        renderer.enable_depth_rendering()
-        depth = renderer.render().astype(np.float32)
-        renderer.disable_depth_rendering()
-        return depth
+    def _depth_renderer(self, width_px: int, height_px: int) -> mujoco.Renderer:
+        """A depth renderer, one sample a pixel: the depth read back from a multisampled buffer is the same
+        (``tests/test_camera.py``), at twice the cost."""
+        renderer = self._depth_renderers.get((width_px, height_px))
+        if renderer is None:
+            renderer = self._new_renderer(height_px, width_px, multisample=False)
+            renderer.enable_depth_rendering()
+            self._depth_renderers[width_px, height_px] = renderer
+        return renderer
 
     def _render_depth(self, data: mujoco.MjData) -> np.ndarray:
-        renderer = self._full_renderer()
+        """Metric depth at the camera's resolution [m]."""
+        renderer = self._depth_renderer(self.config.width_px, self.config.height_px)
         renderer.update_scene(data, self.camera_id)
-        return self._depth_pass(renderer)
+        return renderer.render().astype(np.float32)
 
     def _render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         renderer = self._full_renderer()
-        renderer.update_scene(data, self.camera_id)  # one scene for both passes
-        rgb = renderer.render().copy()
-        return rgb, self._depth_pass(renderer)
+        renderer.update_scene(data, self.camera_id)
+        return renderer.render().copy(), self._render_depth(data)
 
     def _depth_noise(self, depth: np.ndarray) -> np.ndarray:
         """Depth noise growing with z^2 and missing pixels (when the noise model is on)."""
@@ -217,6 +226,6 @@ class SimCamera:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-        if self._depth_renderer is not None:
-            self._depth_renderer[1].close()
-            self._depth_renderer = None
+        for renderer in self._depth_renderers.values():
+            renderer.close()
+        self._depth_renderers.clear()
