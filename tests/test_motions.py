@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from cobot_fill import franka
@@ -12,10 +13,12 @@ from cobot_fill.planning import (
     CartesianLimits,
     ContactDetectionMotion,
     MotionOutcome,
+    PointToPoint,
     PointToPointMotion,
     RuckigPointToPoint,
     contact_motion_from_config,
 )
+from cobot_fill.planning.point_to_point import quintic_time_scaling
 from cobot_fill.task import CellRunner
 
 PRESS_XY = (0.45, -0.18)
@@ -47,6 +50,28 @@ def test_point_to_point_reaches_a_target_30_cm_away_within_limits(profile):
     assert max(speeds) <= 1.05 * config.planning.max_speed_m_per_s  # tracking adds a little
     assert max(speeds) <= franka.CARTESIAN_SPEED_MAX
     assert joint_ratio < 1.0
+
+
+def test_the_compiled_quintic_sample_is_the_formula():
+    """The quintic's sample (compiled) against p0 + s dp, exp3(s dr) R0 (Pinocchio's) and ds/dt (dp, dr): any
+    turn, a turn of a micro-radian (the exponential's series), none, and past the end."""
+    rng = np.random.default_rng(3)
+    for k in range(300):
+        r0 = pin.exp3(rng.normal(size=3))
+        r1 = r0 if k % 3 == 0 else pin.exp3(rng.normal(size=3) * (1e-6 if k % 3 == 1 else 1.0)) @ r0
+        motion = PointToPoint.between(rng.normal(size=3), r0, rng.normal(size=3), r1)
+        for t in (0.0, rng.uniform(0.0, motion.duration_s), motion.duration_s, 2.0 * motion.duration_s):
+            s, ds, _ = quintic_time_scaling(t / motion.duration_s)
+            rate = ds / motion.duration_s if t < motion.duration_s else 0.0
+            target = motion.sample(t)
+            np.testing.assert_allclose(target.position, motion.start_position + s * motion._delta_p, rtol=0,
+                                       atol=1e-14)
+            np.testing.assert_allclose(target.rotation, pin.exp3(s * motion._delta_r) @ r0, rtol=0, atol=1e-14)
+            np.testing.assert_allclose(target.twist, np.concatenate([motion._delta_p, motion._delta_r]) * rate,
+                                       rtol=0, atol=1e-14)
+    end = motion.sample(motion.duration_s)
+    np.testing.assert_allclose(end.position, motion.goal_position, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(end.rotation, motion.goal_rotation, rtol=0, atol=1e-12)
 
 
 def test_ruckig_profile_has_bounded_jerk_and_speed():

@@ -198,6 +198,7 @@ class ContactDetectionMotion(Motion):
         self.direction = u / norm
         self.axes = axes
         """Columns: the per-axis test directions in R."""
+        self._axes_rows = tuple(tuple(row) for row in axes.tolist())
         self._direction_axes = axes.T @ self.direction
         self.threshold_n = threshold_n
         self.speed = speed_m_per_s
@@ -242,6 +243,7 @@ class ContactDetectionMotion(Motion):
         """The target's velocity in the axes frame (floats: cheaper than an array for the per-axis ramp)."""
         self._desired_key: object = False
         self._desired: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._desired_list = [0.0, 0.0, 0.0]
         self._target_position = np.zeros(3)
         self._rotation = np.eye(3)
         self._travel = 0.0
@@ -370,24 +372,27 @@ class ContactDetectionMotion(Motion):
             speed = self.approach_speed if self._approaching else self.speed
             axes_speed = np.zeros(3) if remaining is None else speed * (self.axes.T @ remaining)
             self._desired = tuple(float(v) if abs(v) > 1e-12 else 0.0 for v in axes_speed)
-        if velocity != list(self._desired):
+            self._desired_list = list(self._desired)
+        if velocity != self._desired_list:
             # Per-axis rate limit: accelerate gently, stop quickly.
             acceleration = self.approach_acceleration if self._approaching else self.acceleration
             for i, desired in enumerate(self._desired):
                 current = velocity[i]
                 rate = (self.stop_deceleration if abs(desired) < abs(current) else acceleration) * dt
                 velocity[i] = current + min(max(desired - current, -rate), rate)
-        velocity_r = self.axes @ velocity
-        step = velocity_r * dt
-        self._target_position = self._target_position + step
-        self._travel += math.sqrt(float(step @ step))
+        # The target's velocity in R and its step, in scalars (this runs every tick).
+        (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = self._axes_rows
+        v0, v1, v2 = velocity
+        vx, vy, vz = a00 * v0 + a01 * v1 + a02 * v2, a10 * v0 + a11 * v1 + a12 * v2, a20 * v0 + a21 * v1 + a22 * v2
+        dx, dy, dz = vx * dt, vy * dt, vz * dt
+        x, y, z = self._target_position.tolist()
+        self._target_position = np.array((x + dx, y + dy, z + dz))
+        self._travel += math.sqrt(dx * dx + dy * dy + dz * dz)
         if self._outcome is not None and not any(velocity):
             self.event = MotionEvent(self.name, self._outcome, feedback.time_s, elapsed, self._travel,
                                      tuple(self.contact_axes), self._reason,
                                      tuple(float(v) for v in self.force_over_bias))
-        twist = np.zeros(6)
-        twist[:3] = velocity_r
-        return CartesianTarget(self._target_position.copy(), self._rotation, twist)
+        return CartesianTarget(self._target_position.copy(), self._rotation, np.array((vx, vy, vz, 0.0, 0.0, 0.0)))
 
 
 def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningConfig, *, threshold_n: float,

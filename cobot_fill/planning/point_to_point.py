@@ -8,8 +8,10 @@ speed limits.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
@@ -65,11 +67,36 @@ class PointToPoint:
 
     def sample(self, t_s: float) -> CartesianTarget:
         """Target pose and twist at time ``t_s`` since the start (held at the goal after the end)."""
-        s, ds, _ = quintic_time_scaling(t_s / self.duration_s)
-        rate = ds / self.duration_s if t_s < self.duration_s else 0.0
-        position = self.start_position + s * self._delta_p
-        rotation = pin.exp3(s * self._delta_r) @ self.start_rotation
-        twist = np.empty(6)
-        np.multiply(rate, self._delta_p, out=twist[:3])
-        np.multiply(rate, self._delta_r, out=twist[3:])
+        position, rotation, twist = np.empty(3), np.empty((3, 3)), np.empty(6)
+        _sample(t_s, self.duration_s, self.start_position, self.start_rotation, self._delta_p, self._delta_r,
+                position, rotation, twist)
         return CartesianTarget(position, rotation, twist)
+
+
+@numba.njit(cache=True, nogil=True)
+def _sample(t_s, duration_s, start_position, start_rotation, delta_p, delta_r, position, rotation, twist):
+    """:meth:`PointToPoint.sample` compiled (it runs every tick of a motion): p0 + s dp, exp(s dr) R0 (the
+    exponential by Rodrigues' formula, its series below 1e-4 rad) and the twist ds/dt (dp, dr)."""
+    tau = min(max(t_s / duration_s, 0.0), 1.0)
+    t2 = tau * tau
+    s = t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2)
+    rate = 30.0 * t2 * (1.0 - 2.0 * tau + t2) / duration_s if t_s < duration_s else 0.0
+    for i in range(3):
+        position[i] = start_position[i] + s * delta_p[i]
+        twist[i] = rate * delta_p[i]
+        twist[3 + i] = rate * delta_r[i]
+    x, y, z = s * delta_r[0], s * delta_r[1], s * delta_r[2]
+    theta2 = x * x + y * y + z * z
+    if theta2 < 1e-8:
+        a, b, c = 1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0, 1.0 - theta2 / 2.0
+    else:
+        theta = math.sqrt(theta2)
+        a, b, c = math.sin(theta) / theta, (1.0 - math.cos(theta)) / theta2, math.cos(theta)
+    e = np.empty((3, 3))
+    e[0, 0], e[0, 1], e[0, 2] = c + b * x * x, b * x * y - a * z, b * x * z + a * y
+    e[1, 0], e[1, 1], e[1, 2] = b * x * y + a * z, c + b * y * y, b * y * z - a * x
+    e[2, 0], e[2, 1], e[2, 2] = b * x * z - a * y, b * y * z + a * x, c + b * z * z
+    for i in range(3):
+        for j in range(3):
+            rotation[i, j] = e[i, 0] * start_rotation[0, j] + e[i, 1] * start_rotation[1, j] \
+                + e[i, 2] * start_rotation[2, j]
