@@ -272,3 +272,30 @@ def test_the_compiled_servo_is_the_spring_damper_with_mujocos_quaternion_algebra
         out = np.zeros(6)
         human_body._servo_wrench(*args, out)
         np.testing.assert_allclose(out, reference_law(*args), rtol=1e-12, atol=1e-12)
+
+
+def test_the_compiled_forearm_pose_is_the_wrist_to_shoulder_line_with_mujocos_quaternion():
+    """The forearm's reference pose (compiled) against the formula with NumPy and mju_quatZ2Vec, at random
+    hand poses; the quaternion alone equals MuJoCo's bit for bit, along z, against it and at zero too."""
+    import mujoco
+
+    from cobot_fill.sim.human import agent
+    from cobot_fill.sim.human.body import FOREARM, HAND, HAND_GRIP_GAP_M
+
+    rng = np.random.default_rng(11)
+    for _ in range(500):
+        hand, yaw, shoulder = rng.normal(size=3) * 0.5, rng.uniform(-4.0, 4.0), rng.normal(size=3)
+        wrist = hand + [0.0, 0.0, HAND_GRIP_GAP_M + HAND.radius_m]
+        wrist -= np.array([-math.sin(yaw), math.cos(yaw), 0.0]) * HAND.half_length_m
+        axis = (shoulder - wrist) / np.linalg.norm(shoulder - wrist)
+        expected_quat = np.zeros(4)
+        mujoco.mju_quatZ2Vec(expected_quat, axis)
+        position, quat = np.empty(3), np.empty(4)
+        agent._forearm_pose(hand, yaw, shoulder, position, quat)
+        np.testing.assert_allclose(position, wrist + axis * FOREARM.half_length_m, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(quat, expected_quat, rtol=0, atol=1e-15)
+    for vector in [*rng.normal(size=(200, 3)), (0.0, 0.0, 2.0), (0.0, 0.0, -0.5), (0.0, 0.0, 0.0), (1e-9, 0, 1)]:
+        expected, quat = np.zeros(4), np.empty(4)
+        mujoco.mju_quatZ2Vec(expected, np.asarray(vector, dtype=float))
+        agent._quat_z_to(*(float(v) for v in vector), quat)
+        assert np.array_equal(quat, expected), vector

@@ -334,16 +334,17 @@ def test_exp_safety_draws_valid_timelines_and_its_checks_fail_a_broken_run():
     assert not any(tool.acceptance([{"ok": False, "summary": None}]).values())
 
 
-def test_the_skeleton_distance_is_the_same_for_few_points_and_many():
-    """Up to 256 points every segment is taken at once, beyond one at a time: the same distances (a
-    degenerate segment included), and the known ones for points off a straight arm."""
+def test_the_compiled_skeleton_distance_is_the_nearest_segments_distance():
+    """The distance to the skeleton (compiled) against the least of NumPy's distances to each segment, at
+    random points (a degenerate segment included), and the known ones for points off a straight arm."""
     from cobot_fill.perception import presence
 
     skeleton = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.3], [0.0, 0.0, 0.3], [0.4, 0.0, 0.3]])
     points = np.array([[0.1, 0.0, 0.0], [0.2, 0.0, 0.5], [0.6, 0.0, 0.3], [0.0, 0.0, 0.15]])
     np.testing.assert_allclose(presence.skeleton_distance(points, skeleton), [0.1, 0.2, 0.2, 0.0], atol=1e-12)
     rng = np.random.default_rng(1)
-    many = rng.uniform(-0.5, 0.8, (presence._FEW_POINTS + 1, 3))
-    loop = presence.skeleton_distance(many, skeleton)  # one segment at a time
-    np.testing.assert_allclose(presence.skeleton_distance(many[:100], skeleton), loop[:100], atol=1e-12)
-    np.testing.assert_allclose(presence._skeleton_distance_few(many, skeleton), loop, atol=1e-12)
+    many = rng.uniform(-0.5, 0.8, (1000, 3))
+    segments = [presence.segment_distance(many, a, b) for a, b in zip(skeleton[:-1], skeleton[1:], strict=True)]
+    np.testing.assert_allclose(presence.skeleton_distance(many, skeleton), np.min(segments, axis=0), rtol=0,
+                               atol=1e-12)
+    assert presence.skeleton_distance(np.zeros((0, 3)), skeleton).shape == (0,)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -47,30 +48,29 @@ def non_robot_points(frame: RGBDFrame, floor_z_m: float, *, min_height_m: float,
 
 
 def skeleton_distance(points: NDArray[np.float64], skeleton: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Distance of each point (N x 3) to the nearest segment of the skeleton (K x 3 points) [m]."""
-    if len(points) <= _FEW_POINTS:
-        return _skeleton_distance_few(points, skeleton)
-    distance = np.full(len(points), np.inf)
-    for a, b in zip(skeleton[:-1], skeleton[1:], strict=True):
-        np.minimum(distance, segment_distance(points, a, b), out=distance)
+    """Distance of each point (N x 3) to the nearest segment of the skeleton (K x 3 points) [m]: the
+    minimum of :func:`segment_distance` over the segments, compiled (a monitor's frame holds thousands of
+    points, the arm's own among them)."""
+    distance = np.empty(len(points))
+    _skeleton_distance(np.ascontiguousarray(points, dtype=np.float64),
+                       np.ascontiguousarray(skeleton, dtype=np.float64), distance)
     return distance
 
 
-#: Up to this many points, :func:`skeleton_distance` takes every segment at once (N x K x 3 arrays: 4 times
-#: faster for the human's few capsule points); beyond, a segment at a time keeps the arrays small.
-_FEW_POINTS = 256
-
-
-def _skeleton_distance_few(points: NDArray[np.float64], skeleton: NDArray[np.float64]) -> NDArray[np.float64]:
-    start = skeleton[:-1]
-    along = skeleton[1:] - start
-    length2 = np.einsum("ij,ij->i", along, along)
-    relative = points[:, None, :] - start
-    degenerate = length2 < 1e-12
-    t = np.clip(np.einsum("nkj,kj->nk", relative, along) / np.where(degenerate, 1.0, length2), 0.0, 1.0)
-    t[:, degenerate] = 0.0
-    offset = relative - t[..., None] * along
-    return np.sqrt(np.einsum("nkj,nkj->nk", offset, offset)).min(axis=1)
+@numba.njit(cache=True, nogil=True)
+def _skeleton_distance(points, skeleton, out):
+    for n in range(points.shape[0]):
+        px, py, pz = points[n, 0], points[n, 1], points[n, 2]
+        best = math.inf
+        for k in range(skeleton.shape[0] - 1):
+            ax, ay, az = skeleton[k, 0], skeleton[k, 1], skeleton[k, 2]
+            bx, by, bz = skeleton[k + 1, 0] - ax, skeleton[k + 1, 1] - ay, skeleton[k + 1, 2] - az
+            rx, ry, rz = px - ax, py - ay, pz - az
+            length2 = bx * bx + by * by + bz * bz
+            t = 0.0 if length2 < 1e-12 else min(max((rx * bx + ry * by + rz * bz) / length2, 0.0), 1.0)
+            dx, dy, dz = rx - t * bx, ry - t * by, rz - t * bz
+            best = min(best, dx * dx + dy * dy + dz * dz)
+        out[n] = math.sqrt(best)
 
 
 def in_zone(points: NDArray[np.float64], box_in_robot: NDArray[np.float64], inner_size_m: tuple[float, float],

@@ -20,6 +20,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import mujoco
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -74,6 +75,55 @@ def _yaw_quat(yaw: float) -> NDArray[np.float64]:
     return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
 
 
+#: mjMINVAL: below it MuJoCo's mju_normalize3 and mju_quatZ2Vec treat a vector as zero.
+_MINVAL = 1e-15
+# The capsules' sizes as plain floats, for the compiled pose.
+_HAND_HALF_LENGTH_M, _WRIST_ABOVE_GRIP_M = HAND.half_length_m, HAND_GRIP_GAP_M + HAND.radius_m
+_FOREARM_HALF_LENGTH_M = FOREARM.half_length_m
+
+
+@numba.njit(cache=True, nogil=True)
+def _forearm_pose(hand, yaw, shoulder, position, quat):
+    """The forearm capsule's centre (``position``) and orientation (``quat``, its z axis from the wrist to
+    the shoulder) for the hand's grip point at ``hand`` with the hand at ``yaw``: the wrist is above the
+    grip point and half a hand behind it. Compiled (every tick); the quaternion is MuJoCo's mju_quatZ2Vec
+    (``tests/test_human.py`` holds it to MuJoCo's)."""
+    wx, wy = hand[0] - (-math.sin(yaw)) * _HAND_HALF_LENGTH_M, hand[1] - math.cos(yaw) * _HAND_HALF_LENGTH_M
+    wz = hand[2] + _WRIST_ABOVE_GRIP_M
+    dx, dy, dz = shoulder[0] - wx, shoulder[1] - wy, shoulder[2] - wz
+    norm = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if norm > 1e-6:
+        dx, dy, dz = dx / norm, dy / norm, dz / norm
+    else:
+        dx, dy, dz = 0.0, 0.0, 1.0
+    position[0] = wx + dx * _FOREARM_HALF_LENGTH_M
+    position[1] = wy + dy * _FOREARM_HALF_LENGTH_M
+    position[2] = wz + dz * _FOREARM_HALF_LENGTH_M
+    _quat_z_to(dx, dy, dz, quat)
+
+
+@numba.njit(cache=True, nogil=True)
+def _quat_z_to(vx, vy, vz, quat):
+    """mju_quatZ2Vec: the quaternion turning the z axis onto (vx, vy, vz) (none for a zero vector)."""
+    quat[0], quat[1], quat[2], quat[3] = 1.0, 0.0, 0.0, 0.0
+    norm = math.sqrt(vx * vx + vy * vy + vz * vz)
+    if norm < _MINVAL:
+        return
+    inverse = 1.0 / norm  # as mju_normalize3 does
+    vx, vy, vz = vx * inverse, vy * inverse, vz * inverse
+    ax, ay = -vy, vx  # z x v
+    a = math.sqrt(ax * ax + ay * ay)
+    if a < _MINVAL:
+        if vz < 0.0:  # opposite: half a turn about x
+            quat[0], quat[1] = 0.0, 1.0
+        return
+    inverse = 1.0 / a
+    ax, ay = ax * inverse, ay * inverse
+    angle = math.atan2(a, vz)
+    s = math.sin(0.5 * angle)
+    quat[0], quat[1], quat[2], quat[3] = math.cos(0.5 * angle), ax * s, ay * s, 0.0
+
+
 class HumanAgent:
     """Runs every physics tick (:meth:`step` before ``mj_step``, :meth:`measure_contacts` after)."""
 
@@ -124,6 +174,8 @@ class HumanAgent:
         self._set_aside = 0
         self._position = np.array(self.human.rest_xyz_m, dtype=float)
         self._yaw = self._facing_yaw(self._position)
+        self._quat_yaw, self._quat = self._yaw, _yaw_quat(self._yaw)  # the hand's reference quaternion, kept
+        self._shoulder = np.array(self.human.shoulder_xyz_m, dtype=float)
         self._at_rest = True
         self.data.eq_active[list(self._weld.values())] = 0
         self.body.carry(None)
@@ -219,23 +271,19 @@ class HumanAgent:
         return self._touched_s is not None and float(self.data.time) - self._touched_s >= REACTION_S
 
     def _apply(self) -> None:
-        self.body.hand.reference = self._position
-        self.body.hand.reference_quat = _yaw_quat(self._yaw)
-        forearm = self._forearm_pose(self.body.hand.position)
-        self.body.forearm.reference, self.body.forearm.reference_quat = forearm
+        hand, forearm = self.body.hand, self.body.forearm
+        hand.reference = self._position
+        if self._yaw != self._quat_yaw:
+            self._quat_yaw, self._quat = self._yaw, _yaw_quat(self._yaw)
+        hand.reference_quat = self._quat
+        forearm.reference, forearm.reference_quat = self._forearm_pose(hand.position)
 
     def _forearm_pose(self, hand: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The forearm's pose for the hand's grip point at ``hand``: from the wrist (behind the hand) towards
-        the shoulder."""
-        wrist = hand + [0.0, 0.0, HAND_GRIP_GAP_M + HAND.radius_m]
-        forward = np.array([-math.sin(self._yaw), math.cos(self._yaw), 0.0])  # the hand's y axis
-        wrist = wrist - forward * HAND.half_length_m
-        to_shoulder = np.asarray(self.human.shoulder_xyz_m) - wrist
-        norm = float(np.linalg.norm(to_shoulder))
-        axis = to_shoulder / norm if norm > 1e-6 else np.array([0.0, 0.0, 1.0])
-        quat = np.zeros(4)
-        mujoco.mju_quatZ2Vec(quat, axis)
-        return wrist + axis * FOREARM.half_length_m, quat
+        the shoulder (:func:`_forearm_pose`)."""
+        position, quat = np.empty(3), np.empty(4)
+        _forearm_pose(hand, self._yaw, self._shoulder, position, quat)
+        return position, quat
 
     def _facing_yaw(self, position: NDArray[np.float64]) -> float:
         """Yaw of a hand at ``position`` reaching away from the shoulder (its y axis forwards)."""

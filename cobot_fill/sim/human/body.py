@@ -219,15 +219,12 @@ class ContactMeter:
 
     def measure(self) -> None:
         model, data = self.model, self.data
-        if self._quiet and data.ncon == 0:
-            self.force_n[:] = 0.0
+        if self._quiet and (data.ncon == 0 or not _any_listed(data.contact.geom, self._is_human)):
+            self.force_n[:] = 0.0  # nobody touching and nothing to decay: the common tick, kept cheap
             return
         geoms = data.contact.geom
         human = self._is_human[geoms]
         touching = human.any(axis=1)
-        if self._quiet and not touching.any():
-            self.force_n[:] = 0.0  # nobody touching and nothing to decay: the common tick, kept cheap
-            return
         force = np.zeros(len(REGIONS))
         hand_force = np.zeros((len(REGIONS), 3))
         torque = np.zeros((len(REGIONS), len(self._dofs)))
@@ -313,6 +310,15 @@ class ContactMeter:
         wrench = np.linalg.solve(jacobian @ jacobian.T + self._lambda2_eye, jacobian @ felt)
         return max(float(np.abs(felt * self._inverse_torque).max()),
                    float(np.linalg.norm(wrench[:3])) / self.force_threshold_n)
+
+
+@numba.njit(cache=True, nogil=True)
+def _any_listed(pairs, listed):
+    """Whether any geom of the contact pairs (ncon x 2) is ``listed`` (a lookup per geom)."""
+    for i in range(pairs.shape[0]):
+        if listed[pairs[i, 0]] or listed[pairs[i, 1]]:
+            return True
+    return False
 
 
 def _is_below(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
@@ -401,10 +407,14 @@ class _Servo:
         self.reference = np.zeros(3)
         self.reference_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._previous = None
+        # Views made once (MjData's arrays keep their memory for the data's life): used every tick.
+        self._data_qpos, self._data_qvel = data.qpos, data.qvel
+        self._position_view = data.qpos[self.qpos:self.qpos + 3]
+        self._wrench_view = data.xfrc_applied[self.body]
 
     @property
     def position(self) -> NDArray[np.float64]:
-        return self.data.qpos[self.qpos:self.qpos + 3].copy()
+        return self._position_view.copy()
 
     @property
     def quat(self) -> NDArray[np.float64]:
@@ -421,9 +431,9 @@ class _Servo:
 
     def apply(self, dt: float) -> None:
         previous = self.reference if self._previous is None else self._previous
-        _servo_wrench(self.data.qpos, self.data.qvel, self.qpos, self.qvel, self.reference, previous,
+        _servo_wrench(self._data_qpos, self._data_qvel, self.qpos, self.qvel, self.reference, previous,
                       self.reference_quat, self.mass + self.load_kg, self.inertia + self.load_inertia,
-                      self.push_force_n, self.load_kg, dt, self.data.xfrc_applied[self.body])
+                      self.push_force_n, self.load_kg, dt, self._wrench_view)
         self._previous = self.reference.copy()
 
 
