@@ -26,11 +26,13 @@ class SimCamera:
     """Renders frames of the camera ``name`` of a World's model."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, config: CameraConfig, rng: np.random.Generator,
-                 *, name: str = CAMERA_NAME) -> None:
+                 *, rgb_rng: np.random.Generator | None = None, name: str = CAMERA_NAME) -> None:
+        """``rng``: the depth noise's draws; ``rgb_rng``: the RGB noise's (default: ``rng``)."""
         self.model = model
         self.data = data
         self.config = config
         self.rng = rng
+        self.rgb_rng = rng if rgb_rng is None else rgb_rng
         self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
         if self.camera_id < 0:
             raise SimError(f"no camera named {name!r}")
@@ -217,7 +219,7 @@ class SimCamera:
             return rgb, depth
         depth = self._depth_noise(depth)
         if noise.rgb_std > 0:
-            noisy = self.rng.normal(0.0, noise.rgb_std, rgb.shape)
+            noisy = self.rgb_rng.normal(0.0, noise.rgb_std, rgb.shape)
             noisy += rgb  # in place: the same sums as rgb + noise, without two more frame-sized arrays
             rgb = np.clip(noisy, 0, 255, out=noisy).astype(np.uint8)
         return rgb, depth

@@ -48,6 +48,9 @@ class BoxFillingTask:
         self.perception = Perception(config, seed=seed)
         self.record = TaskRecord()
         self.reorganizing = config.task.mode == "reorganize"
+        self.rgb_frames = False
+        """Render the RGB of each look's last frame though the task does not read it (a recording shows it;
+        the RGB noise has a stream of its own, so this changes nothing else)."""
         initial = "pick_from_box" if self.reorganizing else "pick_from_conveyor"
         self.machine = Machine(model=self, states=list(STATES), initial=initial, auto_transitions=False,
                                transitions=[{"trigger": t, "source": s, "dest": d} for t, s, d in TRANSITIONS],
@@ -143,12 +146,14 @@ class BoxFillingTask:
 
     def _frames(self, count: int):
         """``count`` consecutive frames, holding the robot between them (frames at the camera's rate); the
-        grid reads their depth, and only the last has its RGB too (the items' detection, the recording)."""
+        grid reads their depth, and only the last has its RGB too, when read (Alg. 2's items' detection,
+        :attr:`rgb_frames`)."""
         frames = []
         period = self.world.camera.period_s
+        rgb = self.reorganizing or self.rgb_frames
         for k in range(count):
             self.runner.hold(period)
-            frames.append(self._frame(rgb=k == count - 1))
+            frames.append(self._frame(rgb=rgb and k == count - 1))
         return frames
 
     def _go_home(self) -> None:

@@ -42,6 +42,7 @@ class TaskRecording:
         self._wall = box.wall_height_m
         task.runner.tick_hooks.append(self._on_tick)
         task.observers.append(self._on_event)
+        task.rgb_frames = True  # the looks' frames are shown with their RGB
         recorder.log_state(task.now, task.state)
 
     def _log_transitions(self) -> None:
