@@ -39,8 +39,8 @@ def test_intrinsics_from_fovy():
 
 def test_a_depth_only_frame_is_the_full_frames_depth_without_its_rgb():
     """``capture(rgb=False)``: the same depth (same scene, same noise draws) with a black RGB; within one
-    frame period a full frame serves a depth request, a depth frame does not serve a full one; the RGB's
-    noise takes no draw from the depth's."""
+    frame period a full frame serves a depth request, and a request for RGB after a depth frame adds the
+    RGB to the same depth; the RGB's noise takes no draw from the depth's."""
     config = ev.perception_config(items=1)
     worlds = World(config), World(config)
     for world in worlds:
@@ -52,10 +52,14 @@ def test_a_depth_only_frame_is_the_full_frames_depth_without_its_rgb():
     assert worlds[1].camera.capture(rgb=False) is full and worlds[1].camera.renders == 1
     again = worlds[0].camera.capture()
     assert again is not depth_only and again.rgb.any() and worlds[0].camera.renders == 2
-    # The RGB noise has its own stream: one world renders an RGB the other does not, and the next frames'
+    np.testing.assert_array_equal(again.depth, depth_only.depth)  # the slot's depth is noised once
+    # The RGB noise has its own stream: one world renders RGB the other does not, and the next frames'
     # depth noise is still drawn alike.
     worlds = World(config), World(config)
     worlds[0].camera.capture(), worlds[1].camera.capture(rgb=False)
+    for world in worlds:
+        world.step(100)
+    worlds[0].camera.capture(rgb=False), worlds[1].camera.capture(rgb=False), worlds[1].camera.capture()
     for world in worlds:
         world.step(100)
     np.testing.assert_array_equal(worlds[0].camera.capture(rgb=False).depth, worlds[1].camera.capture(rgb=False).depth)

@@ -136,3 +136,31 @@ def test_the_judge_sees_through_the_box_symmetry(judge_world):
     straight, flipped = judged(*judge_world, offset_b=(0.003, 0.0)), judged(*judge_world, offset_b=(0.003, 0.0),
                                                                           flip=True)
     assert flipped.success and flipped.position_error_m == pytest.approx(straight.position_error_m, abs=1e-9)
+
+
+def test_a_recording_changes_nothing_of_the_run(tmp_path):
+    """Recorded, a run renders each look's RGB too (nobody else reads it) and logs it: the report is the
+    same as without the recording, but for the wall time."""
+    from cobot_fill.config import load_scenario
+    from cobot_fill.paths import scenes_dir
+    from cobot_fill.task.box_filling import BoxFillingTask
+    from cobot_fill.task.recording import record_task
+    from cobot_fill.task.report import build_report
+
+    config = load_scenario(scenes_dir() / "autonomous.toml")
+    config = config.model_copy(update={"scene": config.scene.model_copy(
+        update={"items": config.scene.items.model_copy(update={"count": 2})})})
+    reports = []
+    for path in (None, tmp_path / "run.rrd"):
+        task = BoxFillingTask(config)
+        recording = record_task(task, path=path) if path is not None else None
+        task.run(max_sim_s=120.0)
+        if recording is not None:
+            recording.close()
+            assert task.world.camera.renders > 0 and path.stat().st_size > 0
+        report = build_report(task).model_dump(mode="json")
+        for key in ("wall_time_s", "real_time_factor", "wall_time_split_s", "camera_renders"):
+            report.pop(key)
+        reports.append(report)
+    assert reports[0]["items_in_box"] == 2
+    assert reports[0] == reports[1]

@@ -104,7 +104,7 @@ def main() -> None:
                       f"{c['real_time_factor']:.2f}; {c['camera_renders']} renders")
                 print("  wall time share: " + ", ".join(f"{k} {v:.1%}" for k, v in c["wall_time_share"].items()))
                 print(f"  recorded: {rec['wall_time_s']:.1f} s wall (RTF {rec['real_time_factor']:.2f}), logging cost "
-                      f"{rec['logging_cost']:+.1%} (target <= 20 %), {rec['rrd_mb']:.1f} MB, same outcome "
+                      f"{rec['logging_cost']:+.1%} (target <= 10 %), {rec['rrd_mb']:.1f} MB, same outcome "
                       f"{rec['same_outcome']}", flush=True)
     config = load_scenario(scenes_dir() / "autonomous.toml")
     for seed in range(args.seeds):

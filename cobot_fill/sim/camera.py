@@ -26,13 +26,15 @@ class SimCamera:
     """Renders frames of the camera ``name`` of a World's model."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, config: CameraConfig, rng: np.random.Generator,
-                 *, rgb_rng: np.random.Generator | None = None, name: str = CAMERA_NAME) -> None:
-        """``rng``: the depth noise's draws; ``rgb_rng``: the RGB noise's (default: ``rng``)."""
+                 *, rgb_seed: int = 0, name: str = CAMERA_NAME) -> None:
+        """``rng``: the depth noise's draws; ``rgb_seed``: the RGB noise's (each frame's from the seed and its
+        slot: the same whoever asks for the RGB and when, so that rendering it — only when read: the
+        conveyor's marker, Alg. 2's items, a recording — or not changes no draw of the run)."""
         self.model = model
         self.data = data
         self.config = config
         self.rng = rng
-        self.rgb_rng = rng if rgb_rng is None else rgb_rng
+        self.rgb_seed = rgb_seed
         self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
         if self.camera_id < 0:
             raise SimError(f"no camera named {name!r}")
@@ -106,15 +108,17 @@ class SimCamera:
         RGB serves a request for depth).
         """
         slot = self._slot(self.data.time) - self.config.noise.latency_frames
-        if self._cache is not None and self._cache[0] == slot and (self._cache[2] or not rgb):
-            return self._cache[1]
+        cached = self._cache if self._cache is not None and self._cache[0] == slot else None
+        if cached is not None and (cached[2] or not rgb):
+            return cached[1]
         rd = self._restore(slot)
         start = time.perf_counter()
+        # A slot's depth is rendered and noised once: asked for its RGB after its depth, the frame gets
+        # the same depth, so the depth noise's draws never depend on who asked for RGB.
+        depth = cached[1].depth if cached is not None else self._depth_noise(self._render_depth(rd))
         if rgb:
-            color, depth = self._render(rd)
-            color, depth = self._add_noise(color, depth)
+            color = self._rgb_noise(self._render_rgb(rd), slot)
         else:
-            depth = self._depth_noise(self._render_depth(rd))
             color = np.zeros((self.config.height_px, self.config.width_px, 3), dtype=np.uint8)
         self.render_time_s += time.perf_counter() - start
         frame = RGBDFrame(color, depth, float(rd.time), self.camera_model)
@@ -195,10 +199,10 @@ class SimCamera:
         renderer.update_scene(data, self.camera_id)
         return renderer.render().astype(np.float32)
 
-    def _render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+    def _render_rgb(self, data: mujoco.MjData) -> np.ndarray:
         renderer = self._full_renderer()
         renderer.update_scene(data, self.camera_id)
-        return renderer.render().copy(), self._render_depth(data)
+        return renderer.render().copy()
 
     def _depth_noise(self, depth: np.ndarray) -> np.ndarray:
         """Depth noise growing with z^2 and missing pixels (when the noise model is on)."""
@@ -213,16 +217,16 @@ class SimCamera:
             depth = np.where(rng.random(depth.shape) < noise.missing_fraction, np.float32(0.0), depth)
         return depth.astype(np.float32)
 
-    def _add_noise(self, rgb: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _rgb_noise(self, rgb: np.ndarray, slot: int) -> np.ndarray:
+        """Gaussian noise on every channel (when the noise model is on), drawn for the frame ``slot`` from
+        the RGB seed (SeedSequence spawn key (1, slot))."""
         noise = self.config.noise
-        if not noise.enabled:
-            return rgb, depth
-        depth = self._depth_noise(depth)
-        if noise.rgb_std > 0:
-            noisy = self.rgb_rng.normal(0.0, noise.rgb_std, rgb.shape)
-            noisy += rgb  # in place: the same sums as rgb + noise, without two more frame-sized arrays
-            rgb = np.clip(noisy, 0, 255, out=noisy).astype(np.uint8)
-        return rgb, depth
+        if not noise.enabled or noise.rgb_std <= 0:
+            return rgb
+        rng = np.random.default_rng(np.random.SeedSequence(self.rgb_seed, spawn_key=(1, max(slot, 0))))
+        noisy = rng.normal(0.0, noise.rgb_std, rgb.shape)
+        noisy += rgb  # in place: the same sums as rgb + noise, without two more frame-sized arrays
+        return np.clip(noisy, 0, 255, out=noisy).astype(np.uint8)
 
     def close(self) -> None:
         if self._renderer is not None:

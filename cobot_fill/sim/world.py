@@ -39,13 +39,6 @@ def forward_all(model: mujoco.MjModel, data: mujoco.MjData) -> None:
 
 
 
-def rgb_noise_rng(seed: int) -> np.random.Generator:
-    """The camera's RGB noise: a stream of its own, derived from the seed (SeedSequence's spawn key 1), so
-    that whether a frame's RGB is rendered — only when read: the conveyor's marker, Alg. 2's items, a
-    recording — changes no other draw of the run."""
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,)))
-
-
 class World:
     """MuJoCo model and data of the work cell, with the robot and gripper interfaces.
 
@@ -79,7 +72,7 @@ class World:
         if config.human.enabled:
             self.human = HumanAgent(self.model, self.data, config, self.rng)
             forward_all(self.model, self.data)
-        self.camera = SimCamera(self.model, self.data, config.scene.camera, self.rng, rgb_rng=rgb_noise_rng(self._seed))
+        self.camera = SimCamera(self.model, self.data, config.scene.camera, self.rng, rgb_seed=self._seed)
 
     @property
     def time_s(self) -> float:
@@ -91,13 +84,14 @@ class World:
 
     def reset(self, seed: int | None = None) -> None:
         """Back to the configured initial state; ``seed`` (default: the config's) seeds ``self.rng``, the
-        one source of randomness of the simulation, and the camera's RGB noise stream (:func:`rgb_noise_rng`)."""
+        one source of randomness of the simulation, and the camera's RGB noise (drawn per frame from the seed:
+        :class:`~cobot_fill.sim.camera.SimCamera`)."""
         seed = self.config.seed if seed is None else seed
         self.rng = np.random.default_rng(seed)
         self._seed = seed
         if self.camera is not None:
             self.camera.rng = self.rng
-            self.camera.rgb_rng = rgb_noise_rng(seed)
+            self.camera.rgb_seed = seed
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self._arm_qpos] = self.config.robot.initial_q_rad
         width = self.config.robot.initial_finger_width_m
