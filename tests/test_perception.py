@@ -75,7 +75,8 @@ def test_depth_rendered_with_one_sample_a_pixel_is_the_multisampled_depth():
         world.set_free_body_pose(f"item_{k}", [*xy, 0.03])
     world.step(50)
     camera = world.camera
-    for width, height in ((config.scene.camera.width_px, config.scene.camera.height_px), (160, 120)):
+
+    def both(width, height):  # on the render thread, where the camera's GL contexts live
         multisampled = camera._new_renderer(height, width)
         multisampled.enable_depth_rendering()
         multisampled.update_scene(world.data, camera.camera_id)
@@ -83,8 +84,39 @@ def test_depth_rendered_with_one_sample_a_pixel_is_the_multisampled_depth():
         single.update_scene(world.data, camera.camera_id)
         depth, reference = single.render(), multisampled.render()
         multisampled.close()
+        return depth, reference
+
+    for width, height in ((config.scene.camera.width_px, config.scene.camera.height_px), (160, 120)):
+        depth, reference = camera.in_render_thread(both, width, height)
         assert np.ptp(reference) > 0.1  # the bench, the box and the items at their depths
         np.testing.assert_array_equal(depth, reference)
+
+
+def test_a_depth_frame_rendered_ahead_is_the_frame_rendered_in_line():
+    """The presence monitor has its next frame rendered ahead on the render thread
+    (``prefetch_depth``): delivered, it is the frame rendered when asked (same scene, same noise draws),
+    and a guess that does not come true (asked earlier, or later) changes no frame either."""
+    config = ev.perception_config(items=1)
+    worlds = World(config), World(config)
+    for world in worlds:
+        world.set_free_body_pose("item_0", [0.45, -0.18, 0.03])
+        world.step(100)
+    ahead, in_line = worlds[0].camera, worlds[1].camera
+    frames = []
+    for at_s, ask_s in ((0.3, 0.3), (0.5, 0.5), (0.7, 0.6), (0.8, 0.9)):  # the last two guesses miss
+        ahead.prefetch_depth(160, 120, at_s)
+        for world in worlds:
+            world.step(int(round((ask_s - world.time_s) / world.timestep_s)))
+        frames.append((ahead._ahead.copy(), ahead.capture_depth(160, 120), in_line.capture_depth(160, 120)))
+    for k, (pending, frame, reference) in enumerate(frames):
+        assert frame.time_s == reference.time_s
+        np.testing.assert_array_equal(frame.depth, reference.depth)
+        slot = round(frame.time_s / ahead.period_s)
+        assert ((slot, 160, 120) in pending) == (k < 2)  # the first two were rendered ahead, the others not
+    assert not ahead._ahead  # what was rendered ahead for the misses is dropped once its slot is past
+    for world in worlds:
+        world.close()
+    assert ahead.capture_depth(160, 120).depth.shape == (120, 160)  # closed, it renders anew
 
 
 def test_frames_render_on_request_at_the_frame_rate_with_latency():

@@ -5,13 +5,22 @@ each frame slot the camera stores the scene's state (positions only: a copy of q
 microseconds). Rendering happens only when a consumer calls :meth:`SimCamera.capture`, from the stored
 state of the slot ``latency_frames`` before the current one, in a separate MjData; the noise model
 (depth noise growing with z^2, missing pixels, RGB noise) then draws from the World's seeded generator.
+
+The renderers live on a thread of their own (an OpenGL context is current in one thread), with their own
+copy of the model: a frame renders there while the simulation goes on, and the consumer waits only for
+what is not done yet. A consumer that knows when it will ask (the presence monitor, at its rate) has its
+frame rendered ahead (:meth:`SimCamera.prefetch_depth`). Noise is drawn in the simulation's thread, in the
+order frames are delivered, so the run is the same as with rendering in line.
 """
 
 from __future__ import annotations
 
+import copy
 import math
+import threading
 import time
 from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import mujoco
 import numpy as np
@@ -20,6 +29,9 @@ from cobot_fill.config.models import CameraConfig
 from cobot_fill.perception.camera import CameraModel, RGBDFrame
 from cobot_fill.sim.exceptions import SimError
 from cobot_fill.sim.scene import CAMERA_NAME
+
+#: A stored scene: (slot, qpos, mocap_pos, mocap_quat).
+Snapshot = tuple[int, np.ndarray, np.ndarray, np.ndarray]
 
 
 class SimCamera:
@@ -40,18 +52,24 @@ class SimCamera:
             raise SimError(f"no camera named {name!r}")
         self.name = name
         self.period_s = 1.0 / config.rate_hz
-        self._render_data = mujoco.MjData(model)
-        self._renderer: mujoco.Renderer | None = None  # RGB, multisampled
+        # The render thread's own model and data: its kinematics switch island sleeping off, which must
+        # never reach the physics' model. Static bodies the World moves are copied into it per frame.
+        self._render_model = copy.copy(model)
+        self._render_data = mujoco.MjData(self._render_model)
+        self._pool: ThreadPoolExecutor | None = None
+        self._render_thread: int | None = None
+        self._renderer: mujoco.Renderer | None = None  # RGB, multisampled (render thread only)
         self._depth_renderers: dict[tuple[int, int], mujoco.Renderer] = {}  # (width, height): depth, one sample
-        self._snapshots: deque[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = deque(
-            maxlen=config.noise.latency_frames + 2)
+        self._snapshots: deque[Snapshot] = deque(maxlen=config.noise.latency_frames + 2)
         self._cache: tuple[int, RGBDFrame, bool] | None = None  # (slot, frame, with RGB)
         self.renders = 0
         """Frames rendered so far (a render is the expensive part)."""
         self.render_time_s = 0.0
-        """Wall time spent rendering and noising frames, summed [s] (for the benchmarks)."""
+        """Wall time the simulation spent on frames (waiting for renders, noising), summed [s]."""
         self._depth_models: dict[tuple[int, int], CameraModel] = {}  # low-resolution depth frames' intrinsics
         self._depth_cache: tuple[tuple[int, int, int], RGBDFrame] | None = None
+        self._ahead: dict[tuple[int, int, int], Future] = {}  # (slot, width, height) -> its depth, rendering
+        self._wanted: list[tuple[int, int, int]] = []  # to render ahead once the slot's scene is stored
         self.depth_renders = 0
         """Low-resolution depth frames rendered (:meth:`capture_depth`)."""
         self.depth_render_time_s = 0.0
@@ -71,14 +89,10 @@ class SimCamera:
 
     def _kinematics(self, data: mujoco.MjData) -> None:
         """Poses of everything to render, static bodies included (island sleeping would skip them)."""
-        model = self.model
-        flags = model.opt.enableflags
-        model.opt.enableflags = flags & ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
-        try:
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_camlight(model, data)
-        finally:
-            model.opt.enableflags = flags
+        model = self._render_model
+        model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_camlight(model, data)
 
     def _slot(self, time_s: float) -> int:
         return int(math.floor(time_s / self.period_s + 1e-9))
@@ -88,6 +102,8 @@ class SimCamera:
         self._snapshots.clear()
         self._cache = None
         self._depth_cache = None
+        self._ahead.clear()
+        self._wanted.clear()
         self._next_slot_time = -1.0
         self.on_step()
 
@@ -98,6 +114,15 @@ class SimCamera:
         slot = self._slot(self.data.time)
         self._next_slot_time = (slot + 1) * self.period_s - 1e-9
         self._snapshots.append((slot, self.data.qpos.copy(), self.data.mocap_pos.copy(), self.data.mocap_quat.copy()))
+        if self._wanted:
+            wanted, self._wanted = self._wanted, []
+            for key in wanted:
+                if key[0] <= slot:
+                    self._render_ahead(key)
+                else:
+                    self._wanted.append(key)
+
+    # ----- frames -----
 
     def capture(self, *, rgb: bool = True) -> RGBDFrame:
         """The frame delivered now: the scene of ``latency_frames`` slots ago, rendered and noised.
@@ -111,32 +136,22 @@ class SimCamera:
         cached = self._cache if self._cache is not None and self._cache[0] == slot else None
         if cached is not None and (cached[2] or not rgb):
             return cached[1]
-        rd = self._restore(slot)
         start = time.perf_counter()
-        # A slot's depth is rendered and noised once: asked for its RGB after its depth, the frame gets
-        # the same depth, so the depth noise's draws never depend on who asked for RGB.
-        depth = cached[1].depth if cached is not None else self._depth_noise(self._render_depth(rd))
-        if rgb:
-            color = self._rgb_noise(self._render_rgb(rd), slot)
-        else:
-            color = np.zeros((self.config.height_px, self.config.width_px, 3), dtype=np.uint8)
+        snapshot, statics = self._snapshot(slot), self._statics()
+        size = (self.config.width_px, self.config.height_px)
+        # Both passes go to the render thread at once, the depth first; the RGB (its noise drawn there: it
+        # depends on the slot alone) renders while the depth is noised here. A slot's depth is rendered and noised once:
+        # asked for its RGB after its depth, the frame keeps that depth, so the depth noise's draws never
+        # depend on who asked for RGB.
+        depth_job = self._submit(self._draw_depth, snapshot, statics, size) if cached is None else None
+        color_job = self._submit(self._draw_rgb, snapshot, statics) if rgb else None
+        depth = cached[1].depth if depth_job is None else self._depth_noise(depth_job.result()[0])
+        color = color_job.result() if color_job is not None else np.zeros((size[1], size[0], 3), dtype=np.uint8)
         self.render_time_s += time.perf_counter() - start
-        frame = RGBDFrame(color, depth, float(rd.time), self.camera_model)
+        frame = RGBDFrame(color, depth, snapshot[0] * self.period_s, self.camera_model)
         self._cache = (slot, frame, rgb)
         self.renders += 1
         return frame
-
-    def _restore(self, slot: int) -> mujoco.MjData:
-        """The render data set to the stored state of ``slot`` (or the newest before it)."""
-        snapshot = next((s for s in reversed(self._snapshots) if s[0] <= slot), self._snapshots[0])
-        _, qpos, mocap_pos, mocap_quat = snapshot
-        rd = self._render_data
-        rd.qpos[:] = qpos
-        rd.mocap_pos[:] = mocap_pos
-        rd.mocap_quat[:] = mocap_quat
-        rd.time = snapshot[0] * self.period_s
-        self._kinematics(rd)
-        return rd
 
     def capture_depth(self, width_px: int, height_px: int) -> RGBDFrame:
         """A depth-only frame of the same stream at a lower resolution (the presence monitor's), with the
@@ -145,31 +160,103 @@ class SimCamera:
         key = (slot, width_px, height_px)
         if self._depth_cache is not None and self._depth_cache[0] == key:
             return self._depth_cache[1]
-        if (width_px, height_px) not in self._depth_models:
-            if width_px > self.model.vis.global_.offwidth or height_px > self.model.vis.global_.offheight:
-                raise SimError(f"depth frames of {width_px} x {height_px} exceed the offscreen buffer")
-            self._depth_models[width_px, height_px] = CameraModel.from_fovy(
-                float(self.model.cam_fovy[self.camera_id]), width_px, height_px, self.camera_model.camera_in_robot)
-        renderer, model = self._depth_renderer(width_px, height_px), self._depth_models[width_px, height_px]
-        rd = self._restore(slot)
+        model = self._depth_model(width_px, height_px)
         start = time.perf_counter()
-        renderer.update_scene(rd, self.camera_id)
-        depth = self._depth_noise(renderer.render().astype(np.float32))
+        job = self._ahead.pop(key, None)
+        for stale in [k for k in self._ahead if k[0] < slot]:
+            del self._ahead[stale]  # rendered ahead for a look that came later (or never)
+        if job is None:
+            job = self._submit(self._draw_depth, self._snapshot(slot), self._statics(), (width_px, height_px))
+        raw, time_s = job.result()
+        depth = self._depth_noise(raw)
         self.depth_render_time_s += time.perf_counter() - start
         self.depth_renders += 1
-        frame = RGBDFrame(np.zeros((height_px, width_px, 3), dtype=np.uint8), depth, float(rd.time), model)
+        frame = RGBDFrame(np.zeros((height_px, width_px, 3), dtype=np.uint8), depth, time_s, model)
         self._depth_cache = (key, frame)
         return frame
 
+    def prefetch_depth(self, width_px: int, height_px: int, at_s: float) -> None:
+        """Have the frame :meth:`capture_depth` will deliver at sim time ``at_s`` rendered ahead, on the
+        render thread, as soon as its scene is stored (a guess that turns out wrong only costs a render)."""
+        self._depth_model(width_px, height_px)
+        key = (self._slot(at_s) - self.config.noise.latency_frames, width_px, height_px)
+        if key in self._ahead or key in self._wanted:
+            return
+        if self._snapshots and key[0] <= self._snapshots[-1][0]:
+            self._render_ahead(key)
+        else:
+            self._wanted.append(key)
+
+    def _render_ahead(self, key: tuple[int, int, int]) -> None:
+        slot, width_px, height_px = key
+        self._ahead[key] = self._submit(self._draw_depth, self._snapshot(slot), self._statics(),
+                                        (width_px, height_px))
+
+    def _depth_model(self, width_px: int, height_px: int) -> CameraModel:
+        model = self._depth_models.get((width_px, height_px))
+        if model is None:
+            if width_px > self.model.vis.global_.offwidth or height_px > self.model.vis.global_.offheight:
+                raise SimError(f"depth frames of {width_px} x {height_px} exceed the offscreen buffer")
+            model = self._depth_models[width_px, height_px] = CameraModel.from_fovy(
+                float(self.model.cam_fovy[self.camera_id]), width_px, height_px, self.camera_model.camera_in_robot)
+        return model
+
+    def _snapshot(self, slot: int) -> Snapshot:
+        """The stored state of ``slot`` (or the newest before it)."""
+        return next((s for s in reversed(self._snapshots) if s[0] <= slot), self._snapshots[0])
+
+    def _statics(self) -> tuple[np.ndarray, np.ndarray]:
+        """The poses of the bodies fixed to the world now (the World may move one: the conveyor)."""
+        return self.model.body_pos.copy(), self.model.body_quat.copy()
+
+    # ----- the render thread -----
+
+    def _submit(self, function, *args) -> Future:
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"{self.name}_render")
+            self._render_thread = self._pool.submit(threading.get_ident).result()
+        return self._pool.submit(function, *args)
+
+    def in_render_thread(self, function, *args):
+        """``function(*args)`` run on the render thread (where the renderers' GL contexts are current), and
+        its result."""
+        return self._submit(function, *args).result()
+
+    def _restore(self, snapshot: Snapshot, statics: tuple[np.ndarray, np.ndarray]) -> mujoco.MjData:
+        """The render data set to a stored state (render thread)."""
+        _, qpos, mocap_pos, mocap_quat = snapshot
+        model, rd = self._render_model, self._render_data
+        model.body_pos[:], model.body_quat[:] = statics
+        rd.qpos[:] = qpos
+        rd.mocap_pos[:] = mocap_pos
+        rd.mocap_quat[:] = mocap_quat
+        rd.time = snapshot[0] * self.period_s
+        self._kinematics(rd)
+        return rd
+
+    def _draw_depth(self, snapshot: Snapshot, statics, size: tuple[int, int]) -> tuple[np.ndarray, float]:
+        """(metric depth [m], the frame's time) of a stored state at ``size`` (width, height) (render thread)."""
+        rd = self._restore(snapshot, statics)
+        renderer = self._depth_renderer(*size)
+        renderer.update_scene(rd, self.camera_id)
+        return renderer.render().astype(np.float32), float(rd.time)
+
+    def _draw_rgb(self, snapshot: Snapshot, statics) -> np.ndarray:
+        """The noised RGB of a stored state (render thread)."""
+        rd = self._restore(snapshot, statics)
+        renderer = self._full_renderer()
+        renderer.update_scene(rd, self.camera_id)
+        return self._rgb_noise(renderer.render(), snapshot[0])
+
     def _new_renderer(self, height_px: int, width_px: int, *, multisample: bool = True) -> mujoco.Renderer:
-        """A renderer of the model; ``multisample`` False: one sample a pixel (the context's sample count is
-        read from the model when it is made)."""
-        quality = self.model.vis.quality
+        """A renderer of the render model (render thread); ``multisample`` False: one sample a pixel (the
+        context's sample count is read from the model when it is made)."""
+        quality = self._render_model.vis.quality
         samples = quality.offsamples
         if not multisample:
             quality.offsamples = 0
         try:
-            return mujoco.Renderer(self.model, height_px, width_px)
+            return mujoco.Renderer(self._render_model, height_px, width_px)
         except mujoco.FatalError as error:
             raise SimError(
                 f"cannot create an OpenGL context for rendering ({error}); without a display, set "
@@ -185,7 +272,7 @@ class SimCamera:
 
     def _depth_renderer(self, width_px: int, height_px: int) -> mujoco.Renderer:
         """A depth renderer, one sample a pixel: the depth read back from a multisampled buffer is the same
-        (``tests/test_camera.py``), at twice the cost."""
+        (``tests/test_perception.py``), at twice the cost."""
         renderer = self._depth_renderers.get((width_px, height_px))
         if renderer is None:
             renderer = self._new_renderer(height_px, width_px, multisample=False)
@@ -193,16 +280,7 @@ class SimCamera:
             self._depth_renderers[width_px, height_px] = renderer
         return renderer
 
-    def _render_depth(self, data: mujoco.MjData) -> np.ndarray:
-        """Metric depth at the camera's resolution [m]."""
-        renderer = self._depth_renderer(self.config.width_px, self.config.height_px)
-        renderer.update_scene(data, self.camera_id)
-        return renderer.render().astype(np.float32)
-
-    def _render_rgb(self, data: mujoco.MjData) -> np.ndarray:
-        renderer = self._full_renderer()
-        renderer.update_scene(data, self.camera_id)
-        return renderer.render().copy()
+    # ----- noise -----
 
     def _depth_noise(self, depth: np.ndarray) -> np.ndarray:
         """Depth noise growing with z^2 and missing pixels (when the noise model is on)."""
@@ -229,6 +307,28 @@ class SimCamera:
         return np.clip(noisy, 0, 255, out=noisy).astype(np.uint8)
 
     def close(self) -> None:
+        """Free the renderers (on the render thread, where their contexts are current) and the thread; the
+        next frame starts both anew."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        self._ahead.clear()
+        self._wanted.clear()
+        if threading.get_ident() == self._render_thread:  # collected on the render thread itself
+            self._close_renderers()
+            pool.shutdown(wait=False)
+            return
+        pool.submit(self._close_renderers).result()
+        pool.shutdown()
+
+    def __del__(self) -> None:
+        # A World dropped without close(): its GL contexts are freed where they are current.
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 -- the interpreter is shutting down: the process frees them
+            pass
+
+    def _close_renderers(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

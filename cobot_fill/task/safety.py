@@ -72,7 +72,9 @@ class PresenceMonitor:
             return self.scale  # no box known yet: nothing to watch
         safety = self.safety
         width, height = safety.monitor_resolution_px
-        frame = self.world.camera.capture_depth(width, height)
+        camera = self.world.camera
+        frame = camera.capture_depth(width, height)
+        camera.prefetch_depth(width, height, now + self.period_s)  # the next look's frame, rendered meanwhile
         self.frames += 1
         skeleton = self.controller.dynamics.skeleton()
         points = non_robot_points(frame, float(box.box_in_robot[2, 3]), min_height_m=self._min_height,
