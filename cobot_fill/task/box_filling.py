@@ -50,7 +50,7 @@ class BoxFillingTask:
         self.reorganizing = config.task.mode == "reorganize"
         self.rgb_frames = False
         """Render the RGB of each look's last frame though the task does not read it (a recording shows it;
-        the RGB noise has a stream of its own, so this changes nothing else)."""
+        a frame's RGB noise is drawn from the seed and its slot, so this changes nothing else)."""
         initial = "pick_from_box" if self.reorganizing else "pick_from_conveyor"
         self.machine = Machine(model=self, states=list(STATES), initial=initial, auto_transitions=False,
                                transitions=[{"trigger": t, "source": s, "dest": d} for t, s, d in TRANSITIONS],
