@@ -242,8 +242,7 @@ class ContactDetectionMotion(Motion):
         self._velocity = [0.0, 0.0, 0.0]
         """The target's velocity in the axes frame (floats: cheaper than an array for the per-axis ramp)."""
         self._desired_key: object = False
-        self._desired: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        self._desired_list = [0.0, 0.0, 0.0]
+        self._desired = [0.0, 0.0, 0.0]
         self._target_position = np.zeros(3)
         self._rotation = np.eye(3)
         self._travel = 0.0
@@ -371,9 +370,8 @@ class ContactDetectionMotion(Motion):
             self._desired_key = remaining
             speed = self.approach_speed if self._approaching else self.speed
             axes_speed = np.zeros(3) if remaining is None else speed * (self.axes.T @ remaining)
-            self._desired = tuple(float(v) if abs(v) > 1e-12 else 0.0 for v in axes_speed)
-            self._desired_list = list(self._desired)
-        if velocity != self._desired_list:
+            self._desired = [float(v) if abs(v) > 1e-12 else 0.0 for v in axes_speed]
+        if velocity != self._desired:
             # Per-axis rate limit: accelerate gently, stop quickly.
             acceleration = self.approach_acceleration if self._approaching else self.acceleration
             for i, desired in enumerate(self._desired):

@@ -23,6 +23,7 @@ QUINTIC_PEAK_VELOCITY = 1.875
 QUINTIC_PEAK_ACCELERATION = 5.773502691896258  # 10 / sqrt(3)
 
 
+@numba.njit(cache=True, nogil=True)
 def quintic_time_scaling(tau: float) -> tuple[float, float, float]:
     """(s, ds/dtau, d2s/dtau2) of the rest-to-rest quintic at normalized time tau (clamped to [0, 1])."""
     tau = min(max(tau, 0.0), 1.0)
@@ -77,10 +78,8 @@ class PointToPoint:
 def _sample(t_s, duration_s, start_position, start_rotation, delta_p, delta_r, position, rotation, twist):
     """:meth:`PointToPoint.sample` compiled (it runs every tick of a motion): p0 + s dp, exp(s dr) R0 (the
     exponential by Rodrigues' formula, its series below 1e-4 rad) and the twist ds/dt (dp, dr)."""
-    tau = min(max(t_s / duration_s, 0.0), 1.0)
-    t2 = tau * tau
-    s = t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2)
-    rate = 30.0 * t2 * (1.0 - 2.0 * tau + t2) / duration_s if t_s < duration_s else 0.0
+    s, ds, _ = quintic_time_scaling(t_s / duration_s)
+    rate = ds / duration_s if t_s < duration_s else 0.0
     for i in range(3):
         position[i] = start_position[i] + s * delta_p[i]
         twist[i] = rate * delta_p[i]

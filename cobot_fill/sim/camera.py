@@ -55,6 +55,7 @@ class SimCamera:
         # The render thread's own model and data: its kinematics switch island sleeping off, which must
         # never reach the physics' model. Static bodies the World moves are copied into it per frame.
         self._render_model = copy.copy(model)
+        self._render_model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)  # static bodies posed too
         self._render_data = mujoco.MjData(self._render_model)
         self._pool: ThreadPoolExecutor | None = None
         self._render_thread: int | None = None
@@ -88,11 +89,9 @@ class SimCamera:
         return CameraModel.from_fovy(float(self.model.cam_fovy[self.camera_id]), c.width_px, c.height_px, cam_to_robot)
 
     def _kinematics(self, data: mujoco.MjData) -> None:
-        """Poses of everything to render, static bodies included (island sleeping would skip them)."""
-        model = self._render_model
-        model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_camlight(model, data)
+        """Poses of everything to render, static bodies included (the render model sleeps no island)."""
+        mujoco.mj_kinematics(self._render_model, data)
+        mujoco.mj_camlight(self._render_model, data)
 
     def _slot(self, time_s: float) -> int:
         return int(math.floor(time_s / self.period_s + 1e-9))
