@@ -53,16 +53,19 @@ def test_a_depth_only_frame_is_the_full_frames_depth_without_its_rgb():
     again = worlds[0].camera.capture()
     assert again is not depth_only and again.rgb.any() and worlds[0].camera.renders == 2
     np.testing.assert_array_equal(again.depth, depth_only.depth)  # the slot's depth is noised once
-    # The RGB noise has its own stream: one world renders RGB the other does not, and the next frames'
-    # depth noise is still drawn alike.
+    # Each frame's noise is its own: one world renders RGB the other does not, one world skips frames the
+    # other takes, and the frame both take later is noised alike; two frames of the still scene are not.
     worlds = World(config), World(config)
     worlds[0].camera.capture(), worlds[1].camera.capture(rgb=False)
     for world in worlds:
         world.step(100)
-    worlds[0].camera.capture(rgb=False), worlds[1].camera.capture(rgb=False), worlds[1].camera.capture()
+    skipped = worlds[1].camera.capture(rgb=False)
+    worlds[1].camera.capture(), worlds[1].camera.capture_depth(160, 120)
     for world in worlds:
         world.step(100)
-    np.testing.assert_array_equal(worlds[0].camera.capture(rgb=False).depth, worlds[1].camera.capture(rgb=False).depth)
+    later = [world.camera.capture(rgb=False).depth for world in worlds]
+    np.testing.assert_array_equal(later[0], later[1])
+    assert np.mean(skipped.depth != later[0]) > 0.5
 
 
 def test_depth_rendered_with_one_sample_a_pixel_is_the_multisampled_depth():

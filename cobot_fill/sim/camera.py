@@ -4,13 +4,15 @@ The camera runs at ``rate_hz`` in sim time: the World calls :meth:`SimCamera.on_
 each frame slot the camera stores the scene's state (positions only: a copy of qpos/mocap, a few
 microseconds). Rendering happens only when a consumer calls :meth:`SimCamera.capture`, from the stored
 state of the slot ``latency_frames`` before the current one, in a separate MjData; the noise model
-(depth noise growing with z^2, missing pixels, RGB noise) then draws from the World's seeded generator.
+(depth noise growing with z^2, missing pixels, RGB noise) then draws from a generator of the frame's own,
+seeded from the World's seed and the frame's slot (and size): a frame is the same whoever asks for it,
+when, and in which order.
 
 The renderers live on a thread of their own (an OpenGL context is current in one thread), with their own
-copy of the model: a frame renders there while the simulation goes on, and the consumer waits only for
-what is not done yet. A consumer that knows when it will ask (the presence monitor, at its rate) has its
-frame rendered ahead (:meth:`SimCamera.prefetch_depth`). Noise is drawn in the simulation's thread, in the
-order frames are delivered, so the run is the same as with rendering in line.
+copy of the model: a frame renders and is noised there while the simulation goes on, and the consumer
+waits only for what is not done yet. A consumer that knows when it will ask (the presence monitor, at its
+rate) has its frame rendered ahead (:meth:`SimCamera.prefetch_depth`). As each frame's noise depends on
+its slot alone, the run is the same as with rendering in line.
 """
 
 from __future__ import annotations
@@ -37,16 +39,15 @@ Snapshot = tuple[int, np.ndarray, np.ndarray, np.ndarray]
 class SimCamera:
     """Renders frames of the camera ``name`` of a World's model."""
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, config: CameraConfig, rng: np.random.Generator,
-                 *, rgb_seed: int = 0, name: str = CAMERA_NAME) -> None:
-        """``rng``: the depth noise's draws; ``rgb_seed``: the RGB noise's (each frame's from the seed and its
-        slot: the same whoever asks for the RGB and when, so that rendering it — only when read: the
-        conveyor's marker, Alg. 2's items, a recording — or not changes no draw of the run)."""
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, config: CameraConfig, *, noise_seed: int = 0,
+                 name: str = CAMERA_NAME) -> None:
+        """``noise_seed``: the seed of every frame's noise (a frame's draws come from it and the frame's slot:
+        rendering a frame's RGB — only when read: the conveyor's marker, Alg. 2's items, a recording — or
+        not, ahead or in line, changes no draw of the run)."""
         self.model = model
         self.data = data
         self.config = config
-        self.rng = rng
-        self.rgb_seed = rgb_seed
+        self.noise_seed = noise_seed
         self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
         if self.camera_id < 0:
             raise SimError(f"no camera named {name!r}")
@@ -138,13 +139,11 @@ class SimCamera:
         start = time.perf_counter()
         snapshot, statics = self._snapshot(slot), self._statics()
         size = (self.config.width_px, self.config.height_px)
-        # Both passes go to the render thread at once, the depth first; the RGB (its noise drawn there: it
-        # depends on the slot alone) renders while the depth is noised here. A slot's depth is rendered and noised once:
-        # asked for its RGB after its depth, the frame keeps that depth, so the depth noise's draws never
-        # depend on who asked for RGB.
-        depth_job = self._submit(self._draw_depth, snapshot, statics, size) if cached is None else None
+        # Both passes go to the render thread at once, the depth first (each noised there); asked for its RGB
+        # after its depth, the frame keeps that depth.
+        depth_job = self._submit(self._draw_depth, snapshot, statics, size, slot) if cached is None else None
         color_job = self._submit(self._draw_rgb, snapshot, statics) if rgb else None
-        depth = cached[1].depth if depth_job is None else self._depth_noise(depth_job.result()[0])
+        depth = cached[1].depth if depth_job is None else depth_job.result()[0]
         color = color_job.result() if color_job is not None else np.zeros((size[1], size[0], 3), dtype=np.uint8)
         self.render_time_s += time.perf_counter() - start
         frame = RGBDFrame(color, depth, snapshot[0] * self.period_s, self.camera_model)
@@ -165,9 +164,8 @@ class SimCamera:
         for stale in [k for k in self._ahead if k[0] < slot]:
             del self._ahead[stale]  # rendered ahead for a look that came later (or never)
         if job is None:
-            job = self._submit(self._draw_depth, self._snapshot(slot), self._statics(), (width_px, height_px))
-        raw, time_s = job.result()
-        depth = self._depth_noise(raw)
+            job = self._submit(self._draw_depth, self._snapshot(slot), self._statics(), (width_px, height_px), slot)
+        depth, time_s = job.result()
         self.depth_render_time_s += time.perf_counter() - start
         self.depth_renders += 1
         frame = RGBDFrame(np.zeros((height_px, width_px, 3), dtype=np.uint8), depth, time_s, model)
@@ -189,7 +187,7 @@ class SimCamera:
     def _render_ahead(self, key: tuple[int, int, int]) -> None:
         slot, width_px, height_px = key
         self._ahead[key] = self._submit(self._draw_depth, self._snapshot(slot), self._statics(),
-                                        (width_px, height_px))
+                                        (width_px, height_px), slot)
 
     def _depth_model(self, width_px: int, height_px: int) -> CameraModel:
         model = self._depth_models.get((width_px, height_px))
@@ -233,12 +231,13 @@ class SimCamera:
         self._kinematics(rd)
         return rd
 
-    def _draw_depth(self, snapshot: Snapshot, statics, size: tuple[int, int]) -> tuple[np.ndarray, float]:
-        """(metric depth [m], the frame's time) of a stored state at ``size`` (width, height) (render thread)."""
+    def _draw_depth(self, snapshot: Snapshot, statics, size: tuple[int, int], slot: int) -> tuple[np.ndarray, float]:
+        """(noised metric depth [m], the frame's time) of a stored state at ``size`` (width, height), the
+        frame of ``slot`` (render thread)."""
         rd = self._restore(snapshot, statics)
         renderer = self._depth_renderer(*size)
         renderer.update_scene(rd, self.camera_id)
-        return renderer.render().astype(np.float32), float(rd.time)
+        return self._depth_noise(renderer.render().astype(np.float32), slot), float(rd.time)
 
     def _draw_rgb(self, snapshot: Snapshot, statics) -> np.ndarray:
         """The noised RGB of a stored state (render thread)."""
@@ -281,26 +280,32 @@ class SimCamera:
 
     # ----- noise -----
 
-    def _depth_noise(self, depth: np.ndarray) -> np.ndarray:
-        """Depth noise growing with z^2 and missing pixels (when the noise model is on)."""
+    def _depth_noise(self, depth: np.ndarray, slot: int) -> np.ndarray:
+        """Depth noise growing with z^2 and missing pixels (when the noise model is on), drawn for the frame
+        ``slot`` at this size from the noise seed (SeedSequence spawn key (2, slot, width, height)), in
+        single precision like the depth."""
         noise = self.config.noise
         if not noise.enabled:
             return depth
-        rng = self.rng
+        height, width = depth.shape
+        rng = np.random.default_rng(np.random.SeedSequence(self.noise_seed, spawn_key=(2, max(slot, 0), width, height)))
         if noise.depth_std_at_1m_m > 0:
-            depth = depth + (noise.depth_std_at_1m_m * depth * depth * rng.standard_normal(depth.shape)).astype(
-                np.float32)
+            scale = rng.standard_normal(depth.shape, dtype=np.float32)
+            scale *= np.float32(noise.depth_std_at_1m_m)
+            scale *= depth
+            scale *= depth
+            depth = depth + scale
         if noise.missing_fraction > 0:
-            depth = np.where(rng.random(depth.shape) < noise.missing_fraction, np.float32(0.0), depth)
-        return depth.astype(np.float32)
+            depth[rng.random(depth.shape, dtype=np.float32) < noise.missing_fraction] = 0.0
+        return depth
 
     def _rgb_noise(self, rgb: np.ndarray, slot: int) -> np.ndarray:
         """Gaussian noise on every channel (when the noise model is on), drawn for the frame ``slot`` from
-        the RGB seed (SeedSequence spawn key (1, slot))."""
+        the noise seed (SeedSequence spawn key (1, slot))."""
         noise = self.config.noise
         if not noise.enabled or noise.rgb_std <= 0:
             return rgb
-        rng = np.random.default_rng(np.random.SeedSequence(self.rgb_seed, spawn_key=(1, max(slot, 0))))
+        rng = np.random.default_rng(np.random.SeedSequence(self.noise_seed, spawn_key=(1, max(slot, 0))))
         noisy = rng.normal(0.0, noise.rgb_std, rgb.shape)
         noisy += rgb  # in place: the same sums as rgb + noise, without two more frame-sized arrays
         return np.clip(noisy, 0, 255, out=noisy).astype(np.uint8)

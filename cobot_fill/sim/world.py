@@ -72,7 +72,7 @@ class World:
         if config.human.enabled:
             self.human = HumanAgent(self.model, self.data, config, self.rng)
             forward_all(self.model, self.data)
-        self.camera = SimCamera(self.model, self.data, config.scene.camera, self.rng, rgb_seed=self._seed)
+        self.camera = SimCamera(self.model, self.data, config.scene.camera, noise_seed=self._seed)
 
     @property
     def time_s(self) -> float:
@@ -83,15 +83,14 @@ class World:
         return float(self.model.opt.timestep)
 
     def reset(self, seed: int | None = None) -> None:
-        """Back to the configured initial state; ``seed`` (default: the config's) seeds ``self.rng``, the
-        one source of randomness of the simulation, and the camera's RGB noise (drawn per frame from the seed:
+        """Back to the configured initial state; ``seed`` (default: the config's) seeds ``self.rng`` (the
+        human's draws) and the camera's noise (drawn per frame from the seed and the frame's slot:
         :class:`~cobot_fill.sim.camera.SimCamera`)."""
         seed = self.config.seed if seed is None else seed
         self.rng = np.random.default_rng(seed)
         self._seed = seed
         if self.camera is not None:
-            self.camera.rng = self.rng
-            self.camera.rgb_seed = seed
+            self.camera.noise_seed = seed
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self._arm_qpos] = self.config.robot.initial_q_rad
         width = self.config.robot.initial_finger_width_m
