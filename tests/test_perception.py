@@ -117,6 +117,15 @@ def test_a_depth_frame_rendered_ahead_is_the_frame_rendered_in_line():
         slot = round(frame.time_s / ahead.period_s)
         assert ((slot, 160, 120) in pending) == (k < 2)  # the first two were rendered ahead, the others not
     assert not ahead._ahead  # what was rendered ahead for the misses is dropped once its slot is past
+    # A look's frames (capture) at the camera's own resolution, ahead while the robot holds.
+    size = (config.scene.camera.width_px, config.scene.camera.height_px)
+    ahead.prefetch_depth(*size, 1.0)
+    for world in worlds:
+        world.step(int(round((1.0 - world.time_s) / world.timestep_s)))
+    pending = ahead._ahead.copy()
+    frame, reference = ahead.capture(rgb=False), in_line.capture(rgb=False)
+    assert (round(frame.time_s / ahead.period_s), *size) in pending and not ahead._ahead
+    np.testing.assert_array_equal(frame.depth, reference.depth)
     for world in worlds:
         world.close()
     assert ahead.capture_depth(160, 120).depth.shape == (120, 160)  # closed, it renders anew

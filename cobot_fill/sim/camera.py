@@ -141,7 +141,12 @@ class SimCamera:
         size = (self.config.width_px, self.config.height_px)
         # Both passes go to the render thread at once, the depth first (each noised there); asked for its RGB
         # after its depth, the frame keeps that depth.
-        depth_job = self._submit(self._draw_depth, snapshot, statics, size, slot) if cached is None else None
+        depth_job = None
+        if cached is None:
+            depth_job = self._ahead.pop((slot, *size), None)
+            self._drop_stale(slot)
+            if depth_job is None:
+                depth_job = self._submit(self._draw_depth, snapshot, statics, size, slot)
         color_job = self._submit(self._draw_rgb, snapshot, statics) if rgb else None
         depth = cached[1].depth if depth_job is None else depth_job.result()[0]
         color = color_job.result() if color_job is not None else np.zeros((size[1], size[0], 3), dtype=np.uint8)
@@ -161,8 +166,7 @@ class SimCamera:
         model = self._depth_model(width_px, height_px)
         start = time.perf_counter()
         job = self._ahead.pop(key, None)
-        for stale in [k for k in self._ahead if k[0] < slot]:
-            del self._ahead[stale]  # rendered ahead for a look that came later (or never)
+        self._drop_stale(slot)
         if job is None:
             job = self._submit(self._draw_depth, self._snapshot(slot), self._statics(), (width_px, height_px), slot)
         depth, time_s = job.result()
@@ -173,8 +177,9 @@ class SimCamera:
         return frame
 
     def prefetch_depth(self, width_px: int, height_px: int, at_s: float) -> None:
-        """Have the frame :meth:`capture_depth` will deliver at sim time ``at_s`` rendered ahead, on the
-        render thread, as soon as its scene is stored (a guess that turns out wrong only costs a render)."""
+        """Have the depth of the frame delivered at sim time ``at_s`` rendered ahead, on the render thread, as
+        soon as its scene is stored: :meth:`capture_depth`'s at a low resolution, :meth:`capture`'s at the
+        camera's own (a guess that turns out wrong only costs a render)."""
         self._depth_model(width_px, height_px)
         key = (self._slot(at_s) - self.config.noise.latency_frames, width_px, height_px)
         if key in self._ahead or key in self._wanted:
@@ -183,6 +188,11 @@ class SimCamera:
             self._render_ahead(key)
         else:
             self._wanted.append(key)
+
+    def _drop_stale(self, slot: int) -> None:
+        """Forget what was rendered ahead for slots before ``slot`` (a look that came later, or never)."""
+        for stale in [k for k in self._ahead if k[0] < slot]:
+            del self._ahead[stale]
 
     def _render_ahead(self, key: tuple[int, int, int]) -> None:
         slot, width_px, height_px = key

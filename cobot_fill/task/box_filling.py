@@ -149,9 +149,13 @@ class BoxFillingTask:
         grid reads their depth, and only the last has its RGB too, when read (Alg. 2's items' detection,
         :attr:`rgb_frames`)."""
         frames = []
-        period = self.world.camera.period_s
+        camera = self.world.camera
+        period = camera.period_s
+        hold_s = round(period / self.world.timestep_s) * self.world.timestep_s
         rgb = self.reorganizing or self.rgb_frames
         for k in range(count):
+            # The frame's depth renders while the robot holds (the render thread).
+            camera.prefetch_depth(camera.config.width_px, camera.config.height_px, self.now + hold_s)
             self.runner.hold(period)
             frames.append(self._frame(rgb=rgb and k == count - 1))
         return frames
