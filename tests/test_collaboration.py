@@ -126,6 +126,10 @@ def test_the_recording_holds_the_fig9_entities(collaborative):
     assert states[0] == "pick_from_conveyor"
     assert states[1:] == [state for _, state, note in task.record.transitions if not note]
     assert rows["world/robot"] > task.now / task.config.viz.scene_3d_period_s * 0.9
+    # The items and the hand are logged again only when they moved: at least once a placement, but not at
+    # every sample.
+    assert task.record.placed <= rows["world/items"] < rows["world/robot"] * 0.9
+    assert 1 < rows["world/human"] < rows["world/robot"] * 0.9
     grid_images = read_images(path, "grid/occupancy")
     assert len(grid_images) == plans and grid_images[0][1].shape == task.perception.probabilities.shape
 

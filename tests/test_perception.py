@@ -11,6 +11,7 @@ from cobot_fill.experiments import perception_eval as ev
 from cobot_fill.perception import CameraModel
 from cobot_fill.perception.occupancy import belief
 from cobot_fill.sim import World
+from cobot_fill.sim.exceptions import SimError
 
 # ----- camera -----
 
@@ -66,6 +67,25 @@ def test_a_depth_only_frame_is_the_full_frames_depth_without_its_rgb():
     later = [world.camera.capture(rgb=False).depth for world in worlds]
     np.testing.assert_array_equal(later[0], later[1])
     assert np.mean(skipped.depth != later[0]) > 0.5
+
+
+def test_a_frames_rgb_rendered_later_is_the_rgb_rendered_with_it():
+    """``rgb_for``: a depth-only frame's RGB, rendered afterwards on the render thread (a recording's), is
+    the RGB the frame would have had, noise included; a frame with its RGB gives its own; a frame whose
+    scene is no longer stored is an error, not another scene."""
+    config = ev.perception_config(items=1)
+    worlds = World(config), World(config)
+    for world in worlds:
+        world.set_free_body_pose("item_0", [0.45, -0.18, 0.03])
+        world.step(100)
+    depth_only, full = worlds[0].camera.capture(rgb=False), worlds[1].camera.capture()
+    later = worlds[0].camera.rgb_for(depth_only)
+    worlds[0].step(30)  # the run goes on meanwhile
+    np.testing.assert_array_equal(later.result(), full.rgb)
+    assert worlds[1].camera.rgb_for(full).result() is full.rgb
+    worlds[0].step(200)
+    with pytest.raises(SimError, match="no longer stored"):
+        worlds[0].camera.rgb_for(depth_only)
 
 
 def test_depth_rendered_with_one_sample_a_pixel_is_the_multisampled_depth():

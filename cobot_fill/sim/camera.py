@@ -156,6 +156,22 @@ class SimCamera:
         self.renders += 1
         return frame
 
+    def rgb_for(self, frame: RGBDFrame) -> Future:
+        """The noised RGB of a frame :meth:`capture` delivered (within the last ``latency_frames`` + 1 frame
+        periods), as a Future: its own RGB if it was rendered with it, else rendered now on the render thread
+        while the simulation goes on (for a viewer: a recording shows every look's RGB, the task reads a
+        few). It is the RGB :meth:`capture` would have rendered, noise included."""
+        slot = int(round(frame.time_s / self.period_s))
+        cached = self._cache
+        if cached is not None and cached[1] is frame and cached[2]:
+            done: Future = Future()
+            done.set_result(frame.rgb)
+            return done
+        snapshot = self._snapshot(slot)
+        if snapshot[0] != slot:
+            raise SimError(f"the scene of the frame at {frame.time_s:.3f} s is no longer stored")
+        return self._submit(self._draw_rgb, snapshot, self._statics())
+
     def capture_depth(self, width_px: int, height_px: int) -> RGBDFrame:
         """A depth-only frame of the same stream at a lower resolution (the presence monitor's), with the
         same latency and depth noise; its RGB is black. Much cheaper than :meth:`capture`."""

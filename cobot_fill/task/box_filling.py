@@ -48,9 +48,6 @@ class BoxFillingTask:
         self.perception = Perception(config, seed=seed)
         self.record = TaskRecord()
         self.reorganizing = config.task.mode == "reorganize"
-        self.rgb_frames = False
-        """Render the RGB of each look's last frame though the task does not read it (a recording shows it;
-        a frame's RGB noise is drawn from the seed and its slot, so this changes nothing else)."""
         initial = "pick_from_box" if self.reorganizing else "pick_from_conveyor"
         self.machine = Machine(model=self, states=list(STATES), initial=initial, auto_transitions=False,
                                transitions=[{"trigger": t, "source": s, "dest": d} for t, s, d in TRANSITIONS],
@@ -146,13 +143,12 @@ class BoxFillingTask:
 
     def _frames(self, count: int):
         """``count`` consecutive frames, holding the robot between them (frames at the camera's rate); the
-        grid reads their depth, and only the last has its RGB too, when read (Alg. 2's items' detection,
-        :attr:`rgb_frames`)."""
+        grid reads their depth, and only the last has its RGB too, when read (Alg. 2's items' detection)."""
         frames = []
         camera = self.world.camera
         period = camera.period_s
         hold_s = round(period / self.world.timestep_s) * self.world.timestep_s
-        rgb = self.reorganizing or self.rgb_frames
+        rgb = self.reorganizing
         for k in range(count):
             # The frame's depth renders while the robot holds (the render thread).
             camera.prefetch_depth(camera.config.width_px, camera.config.height_px, self.now + hold_s)

@@ -2,13 +2,16 @@
 
 Every ``viz.decimation_ticks`` ticks a row of the Fig. 9 traces (the target's and the controller's TCP
 position, the observer's F_ext with the running contact motion's thresholds, the diagonal of the stiffness
-being applied); each FSM transition; at each perception request the frame and the box pose; with each plan
+being applied); each FSM transition; at each perception request the frame (its RGB rendered while the run
+goes on, logged once done) and the box pose; with each plan
 the grid (OG, and OG* when reorganizing) with goal, start and u, the same drawn into the camera image and,
 when reorganizing, the detected items; every ``viz.scene_3d_period_s`` the robot's skeleton (from the
 controller's model), the items and the human's hand (ground truth, for the viewer only).
 """
 
 from __future__ import annotations
+
+from collections import deque
 
 import numpy as np
 
@@ -40,9 +43,12 @@ class TaskRecording:
         box = config.scene.box
         self._inner = (box.inner_length_m, box.inner_width_m)
         self._wall = box.wall_height_m
+        self._frames: deque = deque()
+        """Looks' frames waiting for their RGB: (time, Future of the RGB, depth)."""
+        self._scene_logged: tuple = (None, None)
+        """(items, hand) as last logged: what has not moved is not logged again."""
         task.runner.tick_hooks.append(self._on_tick)
         task.observers.append(self._on_event)
-        task.rgb_frames = True  # the looks' frames are shown with their RGB
         recorder.log_state(task.now, task.state)
 
     def _log_transitions(self) -> None:
@@ -56,6 +62,8 @@ class TaskRecording:
         task = self.task
         if len(task.record.transitions) > self._transitions_seen:
             self._log_transitions()
+        if self._frames and self._frames[0][1].done():
+            self._log_frame(*self._frames.popleft())
         if self._count % self.every:
             return
         runner = task.runner
@@ -70,15 +78,22 @@ class TaskRecording:
             self._next_scene_s = now + self.scene_period_s
             world = task.world
             items = np.array([world.body_pose(name)[0] for name in world.item_names()]).reshape(-1, 3)
-            hand = world.human.hand_position if world.human is not None else None
-            self.recorder.log_scene(now, controller.dynamics.skeleton(), items, self._item_radius, self._item_height,
-                                    hand)
+            hand = world.human.hand_position.copy() if world.human is not None else None
+            # The robot at every sample; the items and the hand when they moved (a log costs 0.1-0.2 ms).
+            items_moved, hand_moved = _moved(items, self._scene_logged[0]), _moved(hand, self._scene_logged[1])
+            self.recorder.log_scene(now, controller.dynamics.skeleton(), items if items_moved else None,
+                                    hand if hand_moved else None, item_radius_m=self._item_radius,
+                                    item_height_m=self._item_height)
+            self._scene_logged = (items if items_moved else self._scene_logged[0],
+                                  hand if hand_moved else self._scene_logged[1])
 
     def _on_event(self, task, event) -> None:
         if isinstance(event, PerceptionEvent):
             self._camera = event.frame.camera
             if self.images:
-                self.recorder.log_frame(event.time_s, event.frame.rgb, event.frame.depth)
+                # The task reads no RGB of a look (but when reorganizing): it renders while the run goes on,
+                # and is logged once there.
+                self._frames.append((event.time_s, self.task.world.camera.rgb_for(event.frame), event.frame.depth))
             self.recorder.log_box(event.time_s, event.box.box_in_robot, self._inner, self._wall)
             if not event.static:
                 self.recorder.log_text(event.time_s, "fsm/state", "scene not static: waiting", level="WARN")
@@ -114,9 +129,22 @@ class TaskRecording:
             edge = self._in_image(pose, np.array(event.detected_xy[:1]) + [self._item_radius, 0.0])
             recorder.log_detected_items(t, pixels, done, float(np.linalg.norm(edge[0] - pixels[0])))
 
+    def _log_frame(self, time_s: float, rgb, depth: np.ndarray) -> None:
+        self.recorder.log_frame(time_s, rgb.result(), depth)
+
     def close(self) -> None:
         self._log_transitions()
+        while self._frames:
+            self._log_frame(*self._frames.popleft())
         self.recorder.close()
+
+
+def _moved(new: np.ndarray | None, old: np.ndarray | None, tolerance_m: float = 5e-4) -> bool:
+    """Whether a part of the scene is worth logging again: it appeared, or a point of it moved by more than
+    ``tolerance_m`` (half a millimetre: nothing a viewer sees)."""
+    if new is None:
+        return False
+    return old is None or new.shape != old.shape or float(np.max(np.abs(new - old), initial=0.0)) > tolerance_m
 
 
 def record_task(task, *, path=None, spawn: bool = False) -> TaskRecording:

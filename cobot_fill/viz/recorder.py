@@ -249,13 +249,15 @@ class RunRecorder:
                                                    half_sizes=[[length / 2, width / 2, wall_height_m / 2]],
                                                    colors=[[180, 140, 90]]))
 
-    def log_scene(self, time_s: float, robot_skeleton: NDArray[np.float64], items: NDArray[np.float64],
-                  item_radius_m: float, item_height_m: float, hand: NDArray[np.float64] | None = None) -> None:
-        """The robot (skeleton as a line strip), the items (cylinders at their centres), the human hand."""
+    def log_scene(self, time_s: float, robot_skeleton: NDArray[np.float64] | None, items: NDArray[np.float64] | None,
+                  hand: NDArray[np.float64] | None = None, *, item_radius_m: float, item_height_m: float) -> None:
+        """The robot (skeleton as a line strip), the items (cylinders at their centres), the human hand; a
+        part given as None is not logged (the viewer keeps showing it as last logged)."""
         rr = self.rr
         self._at(time_s)
-        self.rec.log("world/robot", rr.LineStrips3D([robot_skeleton], radii=[0.03], colors=[[230, 230, 230]]))
-        if len(items):
+        if robot_skeleton is not None:
+            self.rec.log("world/robot", rr.LineStrips3D([robot_skeleton], radii=[0.03], colors=[[230, 230, 230]]))
+        if items is not None and len(items):
             self.rec.log("world/items", rr.Cylinders3D(lengths=np.full(len(items), item_height_m),
                                                        radii=np.full(len(items), item_radius_m), centers=items,
                                                        colors=[[110, 115, 130]]))
