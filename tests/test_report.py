@@ -140,7 +140,9 @@ def test_the_judge_sees_through_the_box_symmetry(judge_world):
 
 def test_a_recording_changes_nothing_of_the_run(tmp_path):
     """Recorded, a run renders each look's RGB too (nobody else reads it) and logs it: the report is the
-    same as without the recording, but for the wall time."""
+    same as without the recording, but for the wall time. The recording holds the looks' RGB and the 3D
+    scene: the arm's skeleton at every sample, the items (as the world has them, to the half millimetre
+    below which they are not logged again) when they moved."""
     from cobot_fill.config import load_scenario
     from cobot_fill.paths import scenes_dir
     from cobot_fill.task.box_filling import BoxFillingTask
@@ -164,3 +166,15 @@ def test_a_recording_changes_nothing_of_the_run(tmp_path):
         reports.append(report)
     assert reports[0]["items_in_box"] == 2
     assert reports[0] == reports[1]
+    from cobot_fill.viz.reader import read_images, read_rows
+
+    looks = read_rows(tmp_path / "run.rrd", "camera/depth", "DepthImage:buffer")
+    assert len(read_images(tmp_path / "run.rrd", "camera/rgb")) == len(looks) >= 2
+    robot = read_rows(tmp_path / "run.rrd", "world/robot", "LineStrips3D:strips")
+    assert len(robot) > 0.9 * task.now / config.viz.scene_3d_period_s and len(robot[-1][1][0]) == 10
+    items = read_rows(tmp_path / "run.rrd", "world/items", "Cylinders3D:centers")
+    radii = read_rows(tmp_path / "run.rrd", "world/items", "Cylinders3D:radii")
+    assert 2 <= len(items) < len(robot) and len(radii) == len(items)
+    assert radii[-1][1] == pytest.approx([config.scene.items.diameter_m / 2] * len(task.world.item_names()))
+    truth = np.array([task.world.body_pose(name)[0] for name in task.world.item_names()])
+    np.testing.assert_allclose(np.array(items[-1][1]), truth, atol=1e-3)

@@ -20,8 +20,10 @@ Entities (timeline ``sim``, sim time):
 - ``world/box`` (transform of B and the inner floor), ``world/robot`` (the arm's skeleton),
   ``world/items`` (item centres), ``world/human`` (the hand), at a decimated rate.
 
-Time series are buffered and sent in columns (one ``send_columns`` call per entity every few thousand
-rows): logging a row at a time would cost more than the 1 kHz loop itself.
+Time series and the 3D scene are buffered and sent in columns (one ``send_columns`` call per entity every
+few thousand rows, or hundred scenes): logging a row at a time would cost more than the 1 kHz loop itself
+(a ``log`` call is 0.1-0.2 ms, and about 1 ms in a running simulation). Their styles (colours, radii,
+the items' size) are logged once, static.
 """
 
 from __future__ import annotations
@@ -58,6 +60,8 @@ ENTITIES = (*SERIES, "fsm/phase", "fsm/state", "camera/rgb", "camera/depth", "ca
             "grid_star/occupancy", "world/box", "world/robot", "world/items")
 TIMELINE = "sim"
 FLUSH_ROWS = 5000
+#: Scenes buffered before they are sent.
+FLUSH_SCENES = 200
 
 
 def _rerun():
@@ -137,7 +141,12 @@ class RunRecorder:
         self.rec.log("fsm/phase", rr.StateConfiguration(values=list(PHASE_COLORS),
                                                         colors=[list(c) for c in PHASE_COLORS.values()]), static=True)
         self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self.rec.log("world/robot", rr.LineStrips3D.from_fields(radii=[0.03], colors=[[230, 230, 230]]), static=True)
+        self.rec.log("world/human", rr.Points3D.from_fields(radii=[0.045], colors=[[220, 170, 130]]), static=True)
+        self.rec.log("world/items", rr.Cylinders3D.from_fields(colors=[[110, 115, 130]]), static=True)
         self.rows_logged = 0
+        self._scenes: dict[str, tuple[list[float], list[NDArray[np.float64]]]] = {
+            "world/robot": ([], []), "world/items": ([], []), "world/human": ([], [])}
 
     # ----- time series -----
 
@@ -157,8 +166,9 @@ class RunRecorder:
             self.flush()
 
     def flush(self) -> None:
-        """Send the buffered rows."""
+        """Send the buffered rows and scenes."""
         rr = self.rr
+        self._flush_scenes()
         if self._times:
             times = rr.TimeColumn(TIMELINE, duration=np.asarray(self._times))
             for name, rows in self._rows.items():
@@ -251,18 +261,36 @@ class RunRecorder:
 
     def log_scene(self, time_s: float, robot_skeleton: NDArray[np.float64] | None, items: NDArray[np.float64] | None,
                   hand: NDArray[np.float64] | None = None, *, item_radius_m: float, item_height_m: float) -> None:
-        """The robot (skeleton as a line strip), the items (cylinders at their centres), the human hand; a
-        part given as None is not logged (the viewer keeps showing it as last logged)."""
-        rr = self.rr
-        self._at(time_s)
-        if robot_skeleton is not None:
-            self.rec.log("world/robot", rr.LineStrips3D([robot_skeleton], radii=[0.03], colors=[[230, 230, 230]]))
+        """The robot (skeleton as a line strip), the items (cylinders at their centres), the human hand
+        (buffered); a part given as None is not logged (the viewer keeps showing it as last logged)."""
         if items is not None and len(items):
-            self.rec.log("world/items", rr.Cylinders3D(lengths=np.full(len(items), item_height_m),
-                                                       radii=np.full(len(items), item_radius_m), centers=items,
-                                                       colors=[[110, 115, 130]]))
-        if hand is not None:
-            self.rec.log("world/human", rr.Points3D([hand], radii=[0.045], colors=[[220, 170, 130]]))
+            # Each item as (centre, height, radius).
+            items = np.column_stack([items, np.full(len(items), item_height_m), np.full(len(items), item_radius_m)])
+        for name, value in (("world/robot", robot_skeleton), ("world/items", items), ("world/human", hand)):
+            if value is not None and len(value):
+                times, rows = self._scenes[name]
+                times.append(time_s)
+                rows.append(np.array(value, dtype=float))
+        if max(len(times) for times, _ in self._scenes.values()) >= FLUSH_SCENES:
+            self._flush_scenes()
+
+    def _flush_scenes(self) -> None:
+        rr = self.rr
+        for name, (times, rows) in self._scenes.items():
+            if not times:
+                continue
+            index = [rr.TimeColumn(TIMELINE, duration=np.asarray(times))]
+            if name == "world/robot":
+                columns = rr.LineStrips3D.columns(strips=np.stack(rows))
+            elif name == "world/items":
+                items = np.concatenate(rows)
+                columns = rr.Cylinders3D.columns(centers=items[:, :3], lengths=items[:, 3],
+                                                 radii=items[:, 4]).partition([len(r) for r in rows])
+            else:
+                columns = rr.Points3D.columns(positions=np.stack(rows))
+            self.rec.send_columns(name, indexes=index, columns=columns)
+            times.clear()
+            rows.clear()
 
     def close(self) -> None:
         self.flush()
