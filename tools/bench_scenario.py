@@ -2,13 +2,16 @@
 """Whole-run cost and outcome of the three scenarios, each with and without the rerun recording, then
 of the default box at random poses.
 
-    python tools/bench_scenario.py [--json] [--seeds 5] [--scenarios autonomous collaborative reorganize]
+    python tools/bench_scenario.py [--json] [--seeds 5] [--repeats 2] [--scenarios autonomous collaborative reorganize]
 
 Per scenario: wall time, sim time, real-time factor, the share of wall time in physics (mj_step), control
 (state -> torque at 1 kHz), rendering (frames, their noise, the presence monitor's depth frames),
 perception, strategy and the rest (motions, FSM, gripper, human, bookkeeping); then the same run recorded
 to an .rrd file (``cobot-fill run --rrd``) and what the recording cost in wall time. The runs are
-deterministic, so both do the same work. Then ``--seeds`` runs of the autonomous scenario with the box at
+deterministic, so both do the same work (their reports are compared). Each is run ``--repeats`` times,
+plain and recorded in turn, and the fastest of each counts: the machine's speed wanders by 10-20 % from one
+run to the next (other work on the host only ever adds time), more than the recording costs; every wall
+time is printed. Then ``--seeds`` runs of the autonomous scenario with the box at
 a random pose (the tests' ranges), whether each meets the acceptance, and the mean cycle time over them.
 
 Targets (printed with their verdicts): real-time factor >= 12 autonomous, >= 8 collaborative and
@@ -44,11 +47,26 @@ def timed_run(config, *, rrd: Path | None) -> tuple[RunReport, float]:
     return build_report(task), wall
 
 
-def scenario_costs(name: str, workdir: Path) -> dict:
+#: Report fields that are measurements of the machine, not of the run.
+WALL_FIELDS = {"wall_time_s", "real_time_factor", "wall_time_split_s"}
+
+
+def outcome(report: RunReport) -> dict:
+    """The report without its wall-time fields: what two runs of the same scenario must share."""
+    return report.model_dump(mode="json", exclude=WALL_FIELDS)
+
+
+def scenario_costs(name: str, workdir: Path, repeats: int = 2) -> dict:
     config = load_scenario(scenes_dir() / f"{name}.toml")
-    plain, wall_plain = timed_run(config, rrd=None)
     rrd = workdir / f"{name}.rrd"
-    recorded, wall_recorded = timed_run(config, rrd=rrd)
+    plains, recordeds = [], []
+    for _ in range(repeats):
+        plains.append(timed_run(config, rrd=None))
+        recordeds.append(timed_run(config, rrd=rrd))
+    plain, wall_plain = min(plains, key=lambda run: run[1])
+    recorded, wall_recorded = min(recordeds, key=lambda run: run[1])
+    reference = outcome(plain)
+    same = all(outcome(report) == reference for report, _ in plains + recordeds)
     split = plain.wall_time_split_s.model_dump()
     return {"scenario": name, "end_reason": plain.end_reason, "items_placed_robot": plain.items_placed_robot,
             "items_placed_human": plain.items_placed_human, "items_in_box": plain.items_in_box,
@@ -59,13 +77,14 @@ def scenario_costs(name: str, workdir: Path) -> dict:
             "peak_human_contact_force_n": plain.peak_human_contact_force_n,
             "human_contact_ticks": plain.human_contact_ticks,
             "sim_time_s": plain.sim_time_s, "wall_time_s": wall_plain,
+            "wall_times_s": [wall for _, wall in plains],
             "real_time_factor": plain.sim_time_s / wall_plain,
             "cycle_time_mean_s": plain.cycle_time_s.mean,
             "wall_time_share": {k: v / plain.wall_time_s for k, v in split.items()},
             "camera_renders": plain.camera_renders,
             "recorded": {"wall_time_s": wall_recorded, "real_time_factor": recorded.sim_time_s / wall_recorded,
-                         "same_outcome": recorded.items_in_box == plain.items_in_box
-                         and recorded.sim_time_s == plain.sim_time_s,
+                         "wall_times_s": [wall for _, wall in recordeds],
+                         "same_outcome": same,
                          "rrd_mb": rrd.stat().st_size / 1e6,
                          "logging_cost": wall_recorded / wall_plain - 1.0}}
 
@@ -85,12 +104,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--seeds", type=int, default=5, help="random box poses of the autonomous scenario")
+    parser.add_argument("--repeats", type=int, default=2, help="runs of each scenario, plain and recorded")
     parser.add_argument("--scenarios", nargs="*", default=["autonomous", "collaborative", "reorganize"])
     args = parser.parse_args()
     result = {"scenarios": [], "random_poses": []}
     with tempfile.TemporaryDirectory() as workdir:
         for name in args.scenarios:
-            costs = scenario_costs(name, Path(workdir))
+            costs = scenario_costs(name, Path(workdir), args.repeats)
             result["scenarios"].append(costs)
             if not args.json:
                 c, rec = costs, costs["recorded"]
@@ -100,12 +120,14 @@ def main() -> None:
                       f"end: {c['end_reason']}; pauses {c['pauses']['count']}, reflexes {c['reflexes']}, "
                       f"peak human contact {c['peak_human_contact_force_n']} ({c['human_contact_ticks']} ticks)")
                 print(f"  cycle time {c['cycle_time_mean_s']:.1f} s per item")
-                print(f"  sim {c['sim_time_s']:.1f} s in {c['wall_time_s']:.1f} s wall: RTF "
+                walls = ", ".join(f"{w:.1f}" for w in c["wall_times_s"])
+                print(f"  sim {c['sim_time_s']:.1f} s in {c['wall_time_s']:.1f} s wall (runs: {walls}): RTF "
                       f"{c['real_time_factor']:.2f}; {c['camera_renders']} renders")
                 print("  wall time share: " + ", ".join(f"{k} {v:.1%}" for k, v in c["wall_time_share"].items()))
-                print(f"  recorded: {rec['wall_time_s']:.1f} s wall (RTF {rec['real_time_factor']:.2f}), logging cost "
-                      f"{rec['logging_cost']:+.1%} (target <= 10 %), {rec['rrd_mb']:.1f} MB, same outcome "
-                      f"{rec['same_outcome']}", flush=True)
+                walls = ", ".join(f"{w:.1f}" for w in rec["wall_times_s"])
+                print(f"  recorded: {rec['wall_time_s']:.1f} s wall (runs: {walls}; RTF "
+                      f"{rec['real_time_factor']:.2f}), logging cost {rec['logging_cost']:+.1%} (target <= 10 %), "
+                      f"{rec['rrd_mb']:.1f} MB, same outcome {rec['same_outcome']}", flush=True)
     config = load_scenario(scenes_dir() / "autonomous.toml")
     for seed in range(args.seeds):
         result["random_poses"].append(summary(run_scenario(with_random_box_pose(config, seed))))
@@ -142,6 +164,7 @@ def targets(result: dict) -> dict[str, bool]:
         if name in RTF_TARGETS:
             checks[f"{name}: real-time factor >= {RTF_TARGETS[name]:g}"] = c["real_time_factor"] >= RTF_TARGETS[name]
         checks[f"{name}: recording costs <= 10 %"] = c["recorded"]["logging_cost"] <= 0.10
+        checks[f"{name}: every run's report the same, recorded or not"] = c["recorded"]["same_outcome"]
         if name == "autonomous":
             checks["autonomous: fill >= 95 %, 20/20 placements"] = (
                 c["fill_ratio"] >= 0.95 and c["placement_success"] == c["placements"] == 20)
