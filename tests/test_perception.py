@@ -38,15 +38,21 @@ def test_intrinsics_from_fovy():
     assert tuple(camera.intrinsics[:2, 2]) == (319.5, 239.5)
 
 
+def two_worlds_with_an_item(config, ticks: int) -> tuple[World, World]:
+    """Two worlds of ``config`` alike: an item on the bench under the camera, ``ticks`` stepped."""
+    worlds = World(config), World(config)
+    for world in worlds:
+        world.set_free_body_pose("item_0", [0.45, -0.18, 0.03])
+        world.step(ticks)
+    return worlds
+
+
 def test_a_depth_only_frame_is_the_full_frames_depth_without_its_rgb():
     """``capture(rgb=False)``: the same depth (same scene, same noise draws) with a black RGB; within one
     frame period a full frame serves a depth request, and a request for RGB after a depth frame adds the
     RGB to the same depth; the RGB's noise takes no draw from the depth's."""
     config = ev.perception_config(items=1)
-    worlds = World(config), World(config)
-    for world in worlds:
-        world.set_free_body_pose("item_0", [0.45, -0.18, 0.03])
-        world.step(200)
+    worlds = two_worlds_with_an_item(config, 200)
     depth_only, full = worlds[0].camera.capture(rgb=False), worlds[1].camera.capture()
     np.testing.assert_array_equal(depth_only.depth, full.depth)
     assert not depth_only.rgb.any() and full.rgb.shape == depth_only.rgb.shape and full.rgb.any()
@@ -74,10 +80,7 @@ def test_a_frames_rgb_rendered_later_is_the_rgb_rendered_with_it():
     the RGB the frame would have had, noise included; a frame with its RGB gives its own; a frame whose
     scene is no longer stored is an error, not another scene."""
     config = ev.perception_config(items=1)
-    worlds = World(config), World(config)
-    for world in worlds:
-        world.set_free_body_pose("item_0", [0.45, -0.18, 0.03])
-        world.step(100)
+    worlds = two_worlds_with_an_item(config, 100)
     depth_only, full = worlds[0].camera.capture(rgb=False), worlds[1].camera.capture()
     later = worlds[0].camera.rgb_for(depth_only)
     worlds[0].step(30)  # the run goes on meanwhile
@@ -120,10 +123,7 @@ def test_a_depth_frame_rendered_ahead_is_the_frame_rendered_in_line():
     (``prefetch_depth``): delivered, it is the frame rendered when asked (same scene, same noise draws),
     and a guess that does not come true (asked earlier, or later) changes no frame either."""
     config = ev.perception_config(items=1)
-    worlds = World(config), World(config)
-    for world in worlds:
-        world.set_free_body_pose("item_0", [0.45, -0.18, 0.03])
-        world.step(100)
+    worlds = two_worlds_with_an_item(config, 100)
     ahead, in_line = worlds[0].camera, worlds[1].camera
     frames = []
     for at_s, ask_s in ((0.3, 0.3), (0.5, 0.5), (0.7, 0.6), (0.8, 0.9)):  # the last two guesses miss

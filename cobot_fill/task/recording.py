@@ -3,10 +3,10 @@
 Every ``viz.decimation_ticks`` ticks a row of the Fig. 9 traces (the target's and the controller's TCP
 position, the observer's F_ext with the running contact motion's thresholds, the diagonal of the stiffness
 being applied); each FSM transition; at each perception request the frame (its RGB rendered while the run
-goes on, logged once done) and the box pose; with each plan
-the grid (OG, and OG* when reorganizing) with goal, start and u, the same drawn into the camera image and,
-when reorganizing, the detected items; every ``viz.scene_3d_period_s`` the robot's skeleton (from the
-controller's model), the items and the human's hand (ground truth, for the viewer only).
+goes on, logged once done) and the box pose; with each plan the grid (OG, and OG* when reorganizing) with
+goal, start and u, the same drawn into the camera image and, when reorganizing, the detected items; every
+``viz.scene_3d_period_s`` the robot's skeleton (from the controller's model), and the items and the
+human's hand when they moved (ground truth, for the viewer only).
 """
 
 from __future__ import annotations
@@ -79,7 +79,7 @@ class TaskRecording:
             world = task.world
             items = np.array([world.body_pose(name)[0] for name in world.item_names()]).reshape(-1, 3)
             hand = world.human.hand_position.copy() if world.human is not None else None
-            # The robot at every sample; the items and the hand when they moved (a log costs 0.1-0.2 ms).
+            # The robot at every sample; the items and the hand when they moved.
             items_moved, hand_moved = _moved(items, self._scene_logged[0]), _moved(hand, self._scene_logged[1])
             self.recorder.log_scene(now, controller.dynamics.skeleton(), items if items_moved else None,
                                     hand if hand_moved else None, item_radius_m=self._item_radius,

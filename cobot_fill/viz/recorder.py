@@ -22,8 +22,8 @@ Entities (timeline ``sim``, sim time):
 
 Time series and the 3D scene are buffered and sent in columns (one ``send_columns`` call per entity every
 few thousand rows, or hundred scenes): logging a row at a time would cost more than the 1 kHz loop itself
-(a ``log`` call is 0.1-0.2 ms, and about 1 ms in a running simulation). Their styles (colours, radii,
-the items' size) are logged once, static.
+(a ``log`` call is 0.1-0.2 ms, and about 1 ms in a running simulation). Their styles (colours, the
+robot's line and the hand's radius) are logged once, static; each item carries its own size.
 """
 
 from __future__ import annotations
