@@ -59,13 +59,14 @@ class TaskRecording:
 
     def _on_tick(self) -> None:
         self._count += 1
+        if self._count % self.every:
+            return
+        # Every ``every`` ticks: what happened since (logged at its own time), then the traces' row.
         task = self.task
         if len(task.record.transitions) > self._transitions_seen:
             self._log_transitions()
         if self._frames and self._frames[0][1].done():
             self._log_frame(*self._frames.popleft())
-        if self._count % self.every:
-            return
         runner = task.runner
         controller = runner.controller
         now = task.now
