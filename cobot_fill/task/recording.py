@@ -45,8 +45,9 @@ class TaskRecording:
         self._wall = box.wall_height_m
         self._frames: deque = deque()
         """Looks' frames waiting for their RGB: (time, Future of the RGB, depth)."""
-        self._scene_logged: tuple = (None, None)
-        """(items, hand) as last logged: what has not moved is not logged again."""
+        self._items_logged: np.ndarray | None = None
+        self._hand_logged: np.ndarray | None = None
+        """The items and the hand as last logged: what has not moved is not logged again."""
         task.runner.tick_hooks.append(self._on_tick)
         task.observers.append(self._on_event)
         recorder.log_state(task.now, task.state)
@@ -81,12 +82,12 @@ class TaskRecording:
             items = np.array([world.body_pose(name)[0] for name in world.item_names()]).reshape(-1, 3)
             hand = world.human.hand_position.copy() if world.human is not None else None
             # The robot at every sample; the items and the hand when they moved.
-            items_moved, hand_moved = _moved(items, self._scene_logged[0]), _moved(hand, self._scene_logged[1])
-            self.recorder.log_scene(now, controller.dynamics.skeleton(), items if items_moved else None,
-                                    hand if hand_moved else None, item_radius_m=self._item_radius,
+            items = items if _moved(items, self._items_logged) else None
+            hand = hand if _moved(hand, self._hand_logged) else None
+            self.recorder.log_scene(now, controller.dynamics.skeleton(), items, hand, item_radius_m=self._item_radius,
                                     item_height_m=self._item_height)
-            self._scene_logged = (items if items_moved else self._scene_logged[0],
-                                  hand if hand_moved else self._scene_logged[1])
+            self._items_logged = self._items_logged if items is None else items
+            self._hand_logged = self._hand_logged if hand is None else hand
 
     def _on_event(self, task, event) -> None:
         if isinstance(event, PerceptionEvent):
@@ -130,8 +131,9 @@ class TaskRecording:
             edge = self._in_image(pose, np.array(event.detected_xy[:1]) + [self._item_radius, 0.0])
             recorder.log_detected_items(t, pixels, done, float(np.linalg.norm(edge[0] - pixels[0])))
 
-    def _log_frame(self, time_s: float, rgb, depth: np.ndarray) -> None:
-        self.recorder.log_frame(time_s, rgb.result(), depth)
+    def _log_frame(self, time_s: float, rgb_job, depth: np.ndarray) -> None:
+        """A look's frame, once its RGB (``rgb_job``, a Future) is rendered."""
+        self.recorder.log_frame(time_s, rgb_job.result(), depth)
 
     def close(self) -> None:
         self._log_transitions()
