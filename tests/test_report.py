@@ -107,7 +107,7 @@ def judged(world, config, *, offset_b=(0.0, 0.0), tilt_deg=0.0, slide_ok=True, f
         perceived[:3, 3] = origin + rotation @ [box.inner_length_m, box.inner_width_m, 0.0]
         mirrored = (box.inner_length_m - placement.goal_xy[0], box.inner_width_m - placement.goal_xy[1])
         goal = type(placement)(placement.goal_cell, placement.start_cell, mirrored, placement.start_xy,
-                               placement.direction, placement.size_cells)
+                               placement.direction, placement.size_rc)
     release = origin + rotation @ center_b + [release_offset, 0.0, 0.05]
     event = PlacedEvent(1.0, 0, goal, perceived, release, slide_ok, "" if slide_ok else "contact never found")
     return PlacementJudge(world, config).judge(event)

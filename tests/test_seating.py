@@ -18,7 +18,7 @@ def placement(goal, start):
         d = np.array([goal[1] - start[1], goal[0] - start[0]], dtype=float)
         direction = tuple(d / np.linalg.norm(d))
     return Placement(goal, start, ((goal[1] + 3) * 0.01, (goal[0] + 3) * 0.01), ((start[1] + 3) * 0.01,
-                     (start[0] + 3) * 0.01), direction, D)
+                     (start[0] + 3) * 0.01), direction, (D, D))
 
 
 def grid_with(*cells, shape=(24, 30)):

@@ -5,12 +5,13 @@ row r (along the box's y) and column c (along its x), cell (0, 0) at B's origin 
 no perception here.
 """
 
-from cobot_fill.strategy.footprint import footprint_cells, item_cells, subgrid_size
+from cobot_fill.strategy.footprint import Footprint, footprint_cells, item_cells, subgrid_shape, subgrid_size
 from cobot_fill.strategy.placement import (
     BORDER_ORDER,
     GoalPolicy,
     Placement,
     border_candidates,
+    plan_item_placement,
     plan_placement,
     plan_placement_reference,
 )
@@ -19,6 +20,7 @@ from cobot_fill.strategy.transforms import PlacementTargets, placement_in_robot_
 
 __all__ = [
     "BORDER_ORDER",
+    "Footprint",
     "GoalPolicy",
     "Placement",
     "border_candidates",
@@ -27,9 +29,11 @@ __all__ = [
     "footprint_cells",
     "item_cells",
     "placement_in_robot_frame",
+    "plan_item_placement",
     "plan_placement",
     "plan_placement_reference",
     "plan_reorganization",
     "reorganization_grid",
+    "subgrid_shape",
     "subgrid_size",
 ]

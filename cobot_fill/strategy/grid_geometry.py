@@ -21,20 +21,19 @@ def start_clearance_shift(probabilities: np.ndarray, placement: Placement, resol
     on its ring, and walls where the grid's edge is the wall (the x = 0 and y = 0 sides always; the far
     sides only when the box is not wider than the grid by more than a millimetre). Zero when the ring is
     free."""
-    size = placement.size_cells
+    size_r, size_c = placement.size_rc
     r, c = placement.start_cell
     rows, cols = probabilities.shape
     padded = np.pad(probabilities >= 0.5, 1, constant_values=False)
     padded[0, :] = padded[:, 0] = True  # the walls at y = 0 and x = 0
     padded[-1, :] = box_size_m[1] - rows * resolution < 1e-3
     padded[:, -1] = box_size_m[0] - cols * resolution < 1e-3
-    block = padded[r:r + size + 2, c:c + size + 2].copy()
+    block = padded[r:r + size_r + 2, c:c + size_c + 2].copy()
     block[1:-1, 1:-1] = False
     ys, xs = np.nonzero(block)
     if xs.size == 0:
         return np.zeros(3)
-    center = (size + 1) / 2
-    away = np.array([center - xs.mean(), center - ys.mean()])
+    away = np.array([(size_c + 1) / 2 - xs.mean(), (size_r + 1) / 2 - ys.mean()])
     norm = float(np.linalg.norm(away))
     if norm < 1e-9:
         return np.zeros(3)
@@ -47,10 +46,10 @@ def blocked_sides(probabilities: np.ndarray, placement: Placement, *, occupied_f
     """Which sides of the goal subgrid are blocked — (-x, +x, -y, +y) in B: the grid's edge (a wall,
     with whatever slack the box has past the grid) or a ring column/row at least ``occupied_fraction``
     occupied (OP >= 0.5)."""
-    size = placement.size_cells
+    size_r, size_c = placement.size_rc
     r, c = placement.goal_cell
     # The ring of the goal subgrid, the grid's edge counting as occupied (a wall).
-    ring = np.pad(probabilities >= 0.5, 1, constant_values=True)[r:r + size + 2, c:c + size + 2]
+    ring = np.pad(probabilities >= 0.5, 1, constant_values=True)[r:r + size_r + 2, c:c + size_c + 2]
     return tuple(bool(side.mean() >= occupied_fraction)
                  for side in (ring[1:-1, 0], ring[1:-1, -1], ring[0, 1:-1], ring[-1, 1:-1]))
 
@@ -81,10 +80,10 @@ def finger_axis_in_box(probabilities: np.ndarray, resolution: float, placement: 
     diagonals, the one across the neighbours' side keeps the pads clear of them while the item slides
     in (in a row-by-row fill the neighbours are to the left and below: the fingers go along (1, -1)).
     """
-    size = placement.size_cells
+    size_r, size_c = placement.size_rc
     r, c = placement.goal_cell
     rows, cols = probabilities.shape
-    r0, r1, c0, c1 = max(r - size, 0), min(r + 2 * size, rows), max(c - size, 0), min(c + 2 * size, cols)
+    r0, r1, c0, c1 = max(r - size_r, 0), min(r + 2 * size_r, rows), max(c - size_c, 0), min(c + 2 * size_c, cols)
     window = probabilities[r0:r1, c0:c1] >= 0.5
     pull = np.zeros(2)
     if window.any():
@@ -94,8 +93,8 @@ def finger_axis_in_box(probabilities: np.ndarray, resolution: float, placement: 
     # Walls pull too: a goal against a wall has its neighbour there.
     width, height = cols * resolution, rows * resolution
     gx, gy = placement.goal_xy
-    pull += np.array([(gx < size * resolution) * -1.0 + (gx > width - size * resolution) * 1.0,
-                      (gy < size * resolution) * -1.0 + (gy > height - size * resolution) * 1.0]) * 0.01
+    pull += np.array([(gx < size_c * resolution) * -1.0 + (gx > width - size_c * resolution) * 1.0,
+                      (gy < size_r * resolution) * -1.0 + (gy > height - size_r * resolution) * 1.0]) * 0.01
     diagonals = (np.array([1.0, -1.0]) / math.sqrt(2), np.array([1.0, 1.0]) / math.sqrt(2))
     if not pull.any():
         return diagonals[0]

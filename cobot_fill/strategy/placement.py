@@ -11,6 +11,12 @@
 - No candidate: start = goal and ``direction`` is None (a peg-in-hole drop).
 - Centres: a subgrid at (r, c) has its centre at x = (c + D/2) res, y = (r + D/2) res.
 
+Rectangular footprints (cartons): the subgrid is Dy x Dx cells (rows x columns), the border grids are
+offset by (dr Dy, dc Dx), and everything above holds with D read per axis. :func:`plan_item_placement`
+tries a footprint's orientations in their stated order (:attr:`Footprint.orientations`: length along B's x,
+then along B's y) and keeps the one whose goal comes first in the paper's scan order, the earlier
+orientation on a tie.
+
 Two implementations with identical results: :func:`plan_placement_reference` mirrors the paper's loops
 and is the test oracle; :func:`plan_placement` (summed-area tables) is used at run time. Ring weights
 are summed with ``math.fsum`` in both, so equal rings give bit-identical weights and ties break alike.
@@ -38,16 +44,20 @@ Beyond the paper (each selectable and off by default here; the task turns ``clea
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
 
-from cobot_fill.strategy.footprint import check_positive, subgrid_size
+from cobot_fill.strategy.footprint import Footprint, check_positive, subgrid_shape, subgrid_size
 
 #: The 8 border directions, as multiples of the offset, in the tie-breaking order of the module docstring.
 BORDER_ORDER: tuple[tuple[int, int], ...] = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+ItemSize = float | tuple[float, float]
+"""A footprint for Alg. 1: a circle's diameter or a square's side [m], or the (x, y) extent in B of an
+axis-aligned rectangle [m]."""
 
 
 class GoalPolicy(StrEnum):
@@ -62,20 +72,30 @@ class GoalPolicy(StrEnum):
 @dataclass(frozen=True)
 class Placement:
     """Where to put an item: goal and start subgrids (top-left cells (r, c)), their centres in the grid
-    frame [m], and the unit 2-vector (x, y) from start to goal (None when start == goal)."""
+    frame [m], the unit 2-vector (x, y) from start to goal (None when start == goal), the subgrids'
+    size and the item's yaw in B (0: its length along B's x; pi/2: along B's y)."""
 
     goal_cell: tuple[int, int]
     start_cell: tuple[int, int]
     goal_xy: tuple[float, float]
     start_xy: tuple[float, float]
     direction: tuple[float, float] | None
-    size_cells: int
-    """D, the side of both subgrids in cells."""
+    size_rc: tuple[int, int]
+    """(Dy, Dx): rows and columns of both subgrids."""
+    yaw_rad: float = 0.0
+
+    @property
+    def size_cells(self) -> int:
+        """D, the side of a square subgrid (ValueError for a rectangular one: use :attr:`size_rc`)."""
+        if self.size_rc[0] != self.size_rc[1]:
+            raise ValueError(f"the subgrid is {self.size_rc[0]} x {self.size_rc[1]} cells, not square: use size_rc")
+        return self.size_rc[0]
 
 
-def validate_grid(probabilities: NDArray[np.float64], resolution: float, item_size: float,
-                  free_below: float) -> tuple[NDArray[np.float64], int]:
-    """Check the inputs; return the grid as a float array and D. Raises ValueError naming the argument."""
+def validate_grid(probabilities: NDArray[np.float64], resolution: float, item_size: ItemSize,
+                  free_below: float) -> tuple[NDArray[np.float64], tuple[int, int]]:
+    """Check the inputs; return the grid as a float array and (Dy, Dx). Raises ValueError naming the
+    argument."""
     if not isinstance(probabilities, np.ndarray) or probabilities.ndim != 2:
         raise ValueError("probabilities must be a 2-D numpy array")
     grid = probabilities.astype(float, copy=False)
@@ -84,22 +104,29 @@ def validate_grid(probabilities: NDArray[np.float64], resolution: float, item_si
     if not np.all(np.isfinite(grid)) or grid.min() < 0.0 or grid.max() > 1.0:
         raise ValueError("probabilities must be finite and within [0, 1]")
     resolution = check_positive(resolution, "resolution")
-    size = subgrid_size(check_positive(item_size, "item_size"), resolution)
+    size = subgrid_shape(item_size, resolution)
     if not (math.isfinite(free_below) and 0.0 < free_below <= 1.0):
         raise ValueError(f"free_below must be in (0, 1], got {free_below}")
     rows, cols = grid.shape
-    if size > rows or size > cols:
-        raise ValueError(f"item_size: the item spans {size} cells, larger than the {rows} x {cols} grid")
+    if size[0] > rows or size[1] > cols:
+        raise ValueError(f"item_size: the item spans {size[0]} x {size[1]} cells, larger than the {rows} x {cols} "
+                         "grid")
     return grid, size
 
 
-def subgrid_center(cell: tuple[int, int], size: int, resolution: float) -> tuple[float, float]:
-    """(x, y) [m] of the centre of the subgrid whose top-left cell is (r, c)."""
+def _as_rc(size: int | tuple[int, int]) -> tuple[int, int]:
+    return (size, size) if isinstance(size, (int, np.integer)) else (int(size[0]), int(size[1]))
+
+
+def subgrid_center(cell: tuple[int, int], size: int | tuple[int, int], resolution: float) -> tuple[float, float]:
+    """(x, y) [m] of the centre of the subgrid whose top-left cell is (r, c); ``size``: D or (Dy, Dx)."""
     r, c = cell
-    return ((c + size / 2) * resolution, (r + size / 2) * resolution)
+    size_r, size_c = _as_rc(size)
+    return ((c + size_c / 2) * resolution, (r + size_r / 2) * resolution)
 
 
-def _make_placement(goal: tuple[int, int], start: tuple[int, int], size: int, resolution: float) -> Placement:
+def _make_placement(goal: tuple[int, int], start: tuple[int, int], size: tuple[int, int],
+                    resolution: float) -> Placement:
     goal_xy = subgrid_center(goal, size, resolution)
     start_xy = subgrid_center(start, size, resolution)
     dx, dy = goal_xy[0] - start_xy[0], goal_xy[1] - start_xy[1]
@@ -110,38 +137,38 @@ def _make_placement(goal: tuple[int, int], start: tuple[int, int], size: int, re
 
 # ----- the reference: the paper's loops, literally -----
 
-def _empty_grid_loops(grid: NDArray[np.float64], r: int, c: int, size: int, free_below: float) -> bool:
-    for i in range(r, r + size):
-        for j in range(c, c + size):
+def _empty_grid_loops(grid: NDArray[np.float64], r: int, c: int, size: tuple[int, int], free_below: float) -> bool:
+    for i in range(r, r + size[0]):
+        for j in range(c, c + size[1]):
             if not grid[i, j] < free_below:
                 return False
     return True
 
 
-def _outer_cells_op_loops(grid: NDArray[np.float64], r: int, c: int, size: int) -> float:
+def _outer_cells_op_loops(grid: NDArray[np.float64], r: int, c: int, size: tuple[int, int]) -> float:
     rows, cols = grid.shape
     values = []
-    for i in range(r - 1, r + size + 1):
-        for j in range(c - 1, c + size + 1):
-            if r <= i < r + size and c <= j < c + size:
+    for i in range(r - 1, r + size[0] + 1):
+        for j in range(c - 1, c + size[1] + 1):
+            if r <= i < r + size[0] and c <= j < c + size[1]:
                 continue  # inside the subgrid, not on its ring
             values.append(float(grid[i, j]) if 0 <= i < rows and 0 <= j < cols else 1.0)
     return math.fsum(values)
 
 
-def plan_placement_reference(probabilities: NDArray[np.float64], resolution: float, item_size: float, *,
+def plan_placement_reference(probabilities: NDArray[np.float64], resolution: float, item_size: ItemSize, *,
                              free_below: float = 0.2) -> Placement | None:
     """Alg. 1 with the paper's loops (the module docstring); the oracle of :func:`plan_placement`."""
     grid, size = validate_grid(probabilities, resolution, item_size, free_below)
     rows, cols = grid.shape
-    for r in range(rows - size + 1):
-        for c in range(cols - size + 1):
+    for r in range(rows - size[0] + 1):
+        for c in range(cols - size[1] + 1):
             if not _empty_grid_loops(grid, r, c, size, free_below):
                 continue
             candidates: list[tuple[float, tuple[int, int]]] = []  # reset for every goal
             for dr, dc in BORDER_ORDER:
-                rs, cs = r + dr * size, c + dc * size
-                inside = 0 <= rs <= rows - size and 0 <= cs <= cols - size
+                rs, cs = r + dr * size[0], c + dc * size[1]
+                inside = 0 <= rs <= rows - size[0] and 0 <= cs <= cols - size[1]
                 if inside and _empty_grid_loops(grid, rs, cs, size, free_below):
                     candidates.append((_outer_cells_op_loops(grid, rs, cs, size), (rs, cs)))
             start = (r, c)
@@ -157,19 +184,14 @@ def plan_placement_reference(probabilities: NDArray[np.float64], resolution: flo
 
 # ----- the fast implementation -----
 
-def _window_sums(mask: NDArray[np.bool_], size: int) -> NDArray[np.int64]:
-    """Number of True cells in every size x size window, indexed by the window's top-left cell."""
-    return _window_rect_sums(mask, size, size)
-
-
-def _ring_weight(padded: NDArray[np.float64], r: int, c: int, size: int) -> float:
+def _ring_weight(padded: NDArray[np.float64], r: int, c: int, size: tuple[int, int]) -> float:
     """Sum of OP on the ring around the subgrid at (r, c); ``padded`` is the grid with a 1-cell border
     of 1.0 (cells outside the grid)."""
-    block = padded[r:r + size + 2, c:c + size + 2]
+    block = padded[r:r + size[0] + 2, c:c + size[1] + 2]
     return math.fsum(np.concatenate([block[0], block[-1], block[1:-1, 0], block[1:-1, -1]]).tolist())
 
 
-def _push_back_goals(blocked: NDArray[np.bool_], empty: NDArray[np.bool_], size: int,
+def _push_back_goals(blocked: NDArray[np.bool_], empty: NDArray[np.bool_], size: tuple[int, int],
                      push_cells: int) -> dict[tuple[int, int], tuple[int, int]]:
     """Goals whose subgrid a displaced neighbour overlaps by at most ``push_cells`` rows (columns) on its
     -y (-x) side, with room behind that neighbour to be pushed back (the ``push_cells`` rows (columns)
@@ -179,17 +201,18 @@ def _push_back_goals(blocked: NDArray[np.bool_], empty: NDArray[np.bool_], size:
     for transpose in (False, True):  # -y: rows, then -x: columns
         mask = blocked.T if transpose else blocked
         free_start = empty.T if transpose else empty
+        along, across = (size[1], size[0]) if transpose else size  # the subgrid in the (maybe) transposed grid
         rows, cols = mask.shape
-        for k in range(1, push_cells + 1):
-            rest = _window_rect_sums(mask, size - k, size) == 0  # rows r+k.. r+size-1 free
-            band = _window_rect_sums(mask, k, size) > 0  # rows r.. r+k-1 hold something
-            for r in range(size, rows - 2 * size + 1):  # room behind: rows r-size.. r-size+k-1
-                for c in range(cols - size + 1):
-                    if not (band[r, c] and rest[r + k, c] and free_start[r + size, c]):
+        for k in range(1, min(push_cells, along - 1) + 1):
+            rest = _window_rect_sums(mask, along - k, across) == 0  # rows r+k.. r+along-1 free
+            band = _window_rect_sums(mask, k, across) > 0  # rows r.. r+k-1 hold something
+            for r in range(along, rows - 2 * along + 1):  # room behind: rows r-along.. r-along+k-1
+                for c in range(cols - across + 1):
+                    if not (band[r, c] and rest[r + k, c] and free_start[r + along, c]):
                         continue
-                    if mask[r - size:r - size + k, c:c + size].any():
+                    if mask[r - along:r - along + k, c:c + across].any():
                         continue
-                    goal, start = ((c, r), (c, r + size)) if transpose else ((r, c), (r + size, c))
+                    goal, start = ((c, r), (c, r + along)) if transpose else ((r, c), (r + along, c))
                     found.setdefault(goal, start)
     return found
 
@@ -202,84 +225,126 @@ def _window_rect_sums(mask: NDArray[np.bool_], height: int, width: int) -> NDArr
     return sat[height:, width:] - sat[:-height, width:] - sat[height:, :-width] + sat[:-height, :-width]
 
 
-def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_size: float, *,
+def _extra_offset_cells(size: tuple[int, int], dr: int, dc: int, start_offset_m: float, resolution: float) -> int:
+    """How many cells further than one subgrid a start may lie in direction (dr, dc): the fewest k with
+    the centres' distance, |(dr (Dy + k), dc (Dx + k))| res, reaching ``start_offset_m`` (rounded up, as
+    D is); 0 when one subgrid is already as far."""
+    if size[0] == size[1]:  # the same as the loop below, in closed form
+        return max(0, subgrid_size(start_offset_m / math.hypot(dr, dc), resolution) - size[0])
+    reach = start_offset_m / resolution * (1.0 - 1e-9)
+    k = 0
+    while math.hypot(dr * (size[0] + k), dc * (size[1] + k)) < reach:
+        k += 1
+    return k
+
+
+def _sweep_cells(r: int, c: int, dr: int, dc: int, size: tuple[int, int]) -> list[tuple[int, int]]:
+    """The subgrids an item passes, cell by cell, from its start one subgrid away in direction (dr, dc)
+    to the goal at (r, c): for a rectangle on a diagonal, the cells either side of the straight line."""
+    steps = max(size[0] if dr else 0, size[1] if dc else 0)
+    cells = []
+    for t in range(1, steps):
+        fr, fc = dr * size[0] * t / steps, dc * size[1] * t / steps
+        for rr in {math.floor(fr), math.ceil(fr)}:
+            for cc in {math.floor(fc), math.ceil(fc)}:
+                cells.append((r + rr, c + cc))
+    return cells
+
+
+def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_size: ItemSize, *,
                    free_below: float = 0.2, goal_policy: GoalPolicy | str = GoalPolicy.SCAN,
                    start_offset_m: float | None = None, clear_sweep: bool = False,
                    push_back_cells: int = 0) -> Placement | None:
-    """Alg. 1 (the module docstring): the goal and start subgrids for an item of size ``item_size`` [m].
+    """Alg. 1 (the module docstring): the goal and start subgrids for an item of size ``item_size``.
 
     ``probabilities``: occupancy probabilities (rows along the box's y, columns along its x);
-    ``resolution`` [m/cell]; ``item_size``: diameter of a circular item or side of a square one [m].
-    Returns None when no D x D subgrid is empty (the box is full). ``goal_policy`` and
-    ``start_offset_m`` select the behaviours beyond the paper (see the module docstring);
-    ``clear_sweep`` keeps only start candidates from which the item's square, moved cell by cell to the
-    goal, crosses no occupied cell (a diagonal start past a neighbour would push it); with none clear the
-    item goes down at the goal (start = goal). ``push_back_cells``: see the module docstring (0: off).
+    ``resolution`` [m/cell]; ``item_size``: the diameter of a circular item or the side of a square one
+    [m], or the (x, y) extent in B of a rectangular one [m]. Returns None when no subgrid is empty (the
+    box is full). ``goal_policy`` and ``start_offset_m`` select the behaviours beyond the paper (see the
+    module docstring); ``clear_sweep`` keeps only start candidates from which the item's footprint, moved
+    cell by cell to the goal, crosses no occupied cell (a diagonal start past a neighbour would push it);
+    with none clear the item goes down at the goal (start = goal). ``push_back_cells``: see the module
+    docstring (0: off).
     """
     grid, size = validate_grid(probabilities, resolution, item_size, free_below)
     policy = GoalPolicy(goal_policy)
     rows, cols = grid.shape
     blocked = ~(grid < free_below)
-    empty = _window_sums(blocked, size) == 0  # empty[r, c]: the subgrid at (r, c) is free
+    empty = _window_rect_sums(blocked, *size) == 0  # empty[r, c]: the subgrid at (r, c) is free
     pushed = _push_back_goals(blocked, empty, size, push_back_cells) if push_back_cells else {}
     if not empty.any() and not (pushed and policy is GoalPolicy.SCAN):
         return None
     if policy is GoalPolicy.SCAN:
         flat = int(np.argmax(empty)) if empty.any() else empty.size
         first_pushed = min(pushed, default=None)
-        if first_pushed is not None and (not empty.any() or first_pushed < divmod(flat, cols - size + 1)):
+        if first_pushed is not None and (not empty.any() or first_pushed < divmod(flat, cols - size[1] + 1)):
             return _make_placement(first_pushed, pushed[first_pushed], size, resolution)
     else:
-        ring_blocked = _window_sums(np.pad(blocked, 1, constant_values=True), size + 2)
+        ring_blocked = _window_rect_sums(np.pad(blocked, 1, constant_values=True), size[0] + 2, size[1] + 2)
         flat = int(np.argmax(np.where(empty, ring_blocked, -1)))
-    r, c = divmod(flat, cols - size + 1)
+    r, c = divmod(flat, cols - size[1] + 1)
 
     if start_offset_m is not None:
         start_offset_m = check_positive(start_offset_m, "start_offset_m")
     padded = np.pad(grid, 1, constant_values=1.0)
     best: tuple[float, tuple[int, int]] | None = None
     best_clear: tuple[float, tuple[int, int]] | None = None
+    n_r, n_c = empty.shape
     for dr, dc in BORDER_ORDER:
-        max_offset = size
-        if start_offset_m is not None:  # Euclidean start-goal distance -> cells along this direction
-            max_offset = max(size, subgrid_size(start_offset_m / math.hypot(dr, dc), resolution))
-        start = _farthest_free_start(empty, r, c, dr, dc, size, max_offset)
+        extra = 0 if start_offset_m is None else _extra_offset_cells(size, dr, dc, start_offset_m, resolution)
+        start = _farthest_free_start(empty, r, c, dr, dc, size, extra)
         if start is None:
             continue
         weight = _ring_weight(padded, start[0], start[1], size)
         if best is None or weight < best[0]:
             best = (weight, start)
-        if clear_sweep and all(empty[r + dr * k, c + dc * k] for k in range(1, size)) and (
-                best_clear is None or weight < best_clear[0]):
+        if clear_sweep and (best_clear is None or weight < best_clear[0]) and all(
+                0 <= rr < n_r and 0 <= cc < n_c and empty[rr, cc] for rr, cc in _sweep_cells(r, c, dr, dc, size)):
             best_clear = (weight, start)
     if clear_sweep:
         best = best_clear
     return _make_placement((r, c), (r, c) if best is None else best[1], size, resolution)
 
 
-def border_candidates(probabilities: NDArray[np.float64], goal_cell: tuple[int, int], size: int, *,
-                      free_below: float = 0.2) -> list[tuple[tuple[int, int], tuple[int, int], float]]:
+def plan_item_placement(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint,
+                        **options) -> Placement | None:
+    """Alg. 1 for an item of ``footprint``, over its orientations (the module docstring): the placement
+    whose goal comes first in scan order, the earlier orientation on a tie, with the item's yaw in B set;
+    None when no orientation fits. ``options`` are :func:`plan_placement`'s."""
+    best: Placement | None = None
+    for yaw in footprint.orientations:
+        placement = plan_placement(probabilities, resolution, footprint.item_size(yaw), **options)
+        if placement is not None and (best is None or placement.goal_cell < best.goal_cell):
+            best = replace(placement, yaw_rad=yaw)
+    return best
+
+
+def border_candidates(probabilities: NDArray[np.float64], goal_cell: tuple[int, int], size: int | tuple[int, int],
+                      *, free_below: float = 0.2) -> list[tuple[tuple[int, int], tuple[int, int], float]]:
     """The paper's candidate start grids around a goal: (offset direction, start cell, ring weight) for
-    each of the 8 border grids that is inside and empty, in :data:`BORDER_ORDER` (for tests and plots)."""
+    each of the 8 border grids that is inside and empty, in :data:`BORDER_ORDER` (for tests and plots);
+    ``size``: D or (Dy, Dx)."""
     grid = np.asarray(probabilities, dtype=float)
     rows, cols = grid.shape
     r, c = goal_cell
+    size = _as_rc(size)
     result = []
     for dr, dc in BORDER_ORDER:
-        rs, cs = r + dr * size, c + dc * size
-        if 0 <= rs <= rows - size and 0 <= cs <= cols - size and np.all(grid[rs:rs + size, cs:cs + size] < free_below):
+        rs, cs = r + dr * size[0], c + dc * size[1]
+        if (0 <= rs <= rows - size[0] and 0 <= cs <= cols - size[1]
+                and np.all(grid[rs:rs + size[0], cs:cs + size[1]] < free_below)):
             result.append(((dr, dc), (rs, cs), _outer_cells_op_loops(grid, rs, cs, size)))
     return result
 
 
-def _farthest_free_start(empty: NDArray[np.bool_], r: int, c: int, dr: int, dc: int, size: int,
-                         max_offset: int) -> tuple[int, int] | None:
-    """The start subgrid in direction (dr, dc) at the largest offset in [size, max_offset] that is inside
-    the grid and empty, with every subgrid between it and offset ``size`` empty too."""
+def _farthest_free_start(empty: NDArray[np.bool_], r: int, c: int, dr: int, dc: int, size: tuple[int, int],
+                         extra: int) -> tuple[int, int] | None:
+    """The start subgrid in direction (dr, dc) at the largest offset (dr (Dy + k), dc (Dx + k)), k in
+    [0, extra], that is inside the grid and empty, with every subgrid between it and k = 0 empty too."""
     n_r, n_c = empty.shape
     feasible = None
-    for offset in range(size, max_offset + 1):
-        rs, cs = r + dr * offset, c + dc * offset
+    for k in range(extra + 1):
+        rs, cs = r + dr * (size[0] + k), c + dc * (size[1] + k)
         if not (0 <= rs < n_r and 0 <= cs < n_c) or not empty[rs, cs]:
             break  # blocked here: nothing further along this direction is reachable
         feasible = (rs, cs)

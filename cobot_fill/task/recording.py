@@ -110,7 +110,7 @@ class TaskRecording:
     def _log_plan(self, event: PlanEvent) -> None:
         recorder, placement, t = self.recorder, event.placement, event.time_s
         overlay = {} if placement is None else {"goal_cell": placement.goal_cell, "start_cell": placement.start_cell,
-                                                "size_cells": placement.size_cells}
+                                                "size_rc": placement.size_rc}
         reorganizing = self.task.reorganizing
         recorder.log_grid(t, event.occupancy, **({} if reorganizing else overlay))
         if reorganizing:
@@ -121,8 +121,8 @@ class TaskRecording:
         if placement is None:
             recorder.log_camera_plan(t, None, None)
         else:
-            side = placement.size_cells * self.task.perception.grid.resolution
-            square = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]) * side
+            side_xy = np.array(placement.size_rc[::-1]) * self.task.perception.grid.resolution
+            square = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]) * side_xy
             recorder.log_camera_plan(t, self._in_image(pose, square + placement.goal_xy),
                                      self._in_image(pose, square + placement.start_xy))
         if reorganizing and event.detected_xy:

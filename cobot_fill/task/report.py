@@ -222,7 +222,7 @@ class PlacementJudge:
                                    cause=event.cause or "no item under the hand at release")
         local, tilt = self._in_box(item)
         error = float(np.hypot(*(local[:2] - goal)))
-        half_subgrid = 0.5 * placement.size_cells * config.perception.grid_resolution_m
+        half_subgrid = 0.5 * np.array(placement.size_rc[::-1]) * config.perception.grid_resolution_m  # (x, y)
         in_footprint = bool(np.all(np.abs(local[:2] - goal) <= half_subgrid))
         on_floor = abs(float(local[2]) - config.scene.items.height_m / 2) <= ON_FLOOR_TOLERANCE_M
         failures = [(kind, words) for kind, words, failed in (

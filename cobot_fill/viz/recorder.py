@@ -205,7 +205,7 @@ class RunRecorder:
             self.rec.log("camera/depth", rr.DepthImage(millimetres, meter=1000.0))
 
     def log_grid(self, time_s: float, probabilities: NDArray[np.float64], *, root: str = "grid", goal_cell=None,
-                 start_cell=None, size_cells: int = 0) -> None:
+                 start_cell=None, size_rc: tuple[int, int] = (0, 0)) -> None:
         """A grid under ``root`` (``grid``: OG, ``grid_star``: OG*) as a grey image (white = occupied), one
         pixel per cell, with the goal (green square), the start (red square) and u (black arrow from the
         start's centre to the goal's)."""
@@ -217,14 +217,13 @@ class RunRecorder:
             for name in ("goal", "start", "u"):
                 self.rec.log(f"{root}/{name}", rr.Clear(recursive=False))
             return
-        (gr, gc), (sr, sc) = goal_cell, start_cell
-        self.rec.log(f"{root}/goal", rr.Boxes2D(mins=[[gc, gr]], sizes=[[size_cells, size_cells]],
+        (gr, gc), (sr, sc), (size_r, size_c) = goal_cell, start_cell, size_rc
+        self.rec.log(f"{root}/goal", rr.Boxes2D(mins=[[gc, gr]], sizes=[[size_c, size_r]],
                                                 colors=[[0, 200, 0]], labels=["goal"]))
-        self.rec.log(f"{root}/start", rr.Boxes2D(mins=[[sc, sr]], sizes=[[size_cells, size_cells]],
+        self.rec.log(f"{root}/start", rr.Boxes2D(mins=[[sc, sr]], sizes=[[size_c, size_r]],
                                                  colors=[[220, 0, 0]], labels=["start"]))
-        half = size_cells / 2
-        self.rec.log(f"{root}/u", rr.Arrows2D(origins=[[sc + half, sr + half]], vectors=[[gc - sc, gr - sr]],
-                                              colors=[[0, 0, 0]]))
+        self.rec.log(f"{root}/u", rr.Arrows2D(origins=[[sc + size_c / 2, sr + size_r / 2]],
+                                              vectors=[[gc - sc, gr - sr]], colors=[[0, 0, 0]]))
 
     def log_camera_plan(self, time_s: float, goal_px: NDArray[np.float64] | None, start_px: NDArray[np.float64] | None
                         ) -> None:

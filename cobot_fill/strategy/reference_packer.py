@@ -1,0 +1,72 @@
+"""The offline reference packer behind ``fill_vs_ideal``: a bottom-left fill of the same item stream with
+perfect knowledge, on the strategy's own footprints.
+
+The box floor is the strategy's grid (``floor(inner / resolution)`` cells per side). Items come in stream
+order; each goes to the subgrid Alg. 1 would choose as its goal on a perfectly known grid (the first empty
+subgrid in scan order, over the footprint's orientations in their stated order:
+:func:`~cobot_fill.strategy.plan_item_placement`), and its whole Dy x Dx subgrid is marked occupied. There
+is no slide and no error: the items stand exactly on their subgrids. The fill stops at the first item that
+fits nowhere, as the robot's run does (the belt brings the items in order; the box is full for that item).
+
+``fill_vs_ideal`` = items the robot placed / :attr:`PackResult.placed`. The area fraction is the
+footprints' area over the inner floor's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cobot_fill.strategy.footprint import Footprint, check_positive
+from cobot_fill.strategy.placement import Placement, plan_item_placement
+
+
+@dataclass(frozen=True)
+class PackResult:
+    """What the reference packer placed: one placement per item in stream order (up to the first misfit),
+    the grid at the end (1: occupied) and the area fraction of the inner floor the items cover."""
+
+    placements: tuple[Placement, ...]
+    grid: NDArray[np.float64]
+    area_fraction: float
+
+    @property
+    def placed(self) -> int:
+        return len(self.placements)
+
+
+def grid_shape(inner_length_m: float, inner_width_m: float, resolution: float) -> tuple[int, int]:
+    """(rows, cols) of the strategy's grid over a box floor (rows along B's y)."""
+    resolution = check_positive(resolution, "resolution")
+    return (int(np.floor(check_positive(inner_width_m, "inner_width_m") / resolution + 1e-9)),
+            int(np.floor(check_positive(inner_length_m, "inner_length_m") / resolution + 1e-9)))
+
+
+def reference_pack(stream: Sequence[Footprint], *, inner_length_m: float, inner_width_m: float,
+                   resolution: float) -> PackResult:
+    """Bottom-left fill of ``stream`` in an empty box (the module docstring)."""
+    grid = np.zeros(grid_shape(inner_length_m, inner_width_m, resolution))
+    placements: list[Placement] = []
+    area = 0.0
+    for footprint in stream:
+        placement = plan_item_placement(grid, resolution, footprint)
+        if placement is None:
+            break
+        (r, c), (size_r, size_c) = placement.goal_cell, placement.size_rc
+        grid[r:r + size_r, c:c + size_c] = 1.0
+        placements.append(placement)
+        area += footprint.area_m2
+    return PackResult(tuple(placements), grid, area / (inner_length_m * inner_width_m))
+
+
+def fill_vs_ideal(placed: int, reference: PackResult) -> float:
+    """Items placed over the items the reference packer places (1.0 when both are 0)."""
+    if placed < 0:
+        raise ValueError(f"placed must be >= 0, got {placed}")
+    return 1.0 if reference.placed == 0 and placed == 0 else placed / max(reference.placed, 1)
+
+
+__all__ = ["PackResult", "fill_vs_ideal", "grid_shape", "reference_pack"]
