@@ -39,6 +39,27 @@ def test_defaults_and_shipped_scenarios_load():
         ({"robot": {"initial_q_rad": [0, 0, 0, 0, 0, 0, 0]}}, "robot", "joint range"),
         ({"scene": {"box": {"center_x_m": 5.0}}}, "scene", "does not fit on the bench"),
         ({"scene": {"conveyor": {"marker_dictionary": "DICT_NOPE"}}}, "scene.conveyor", "not an OpenCV ArUco"),
+        ({"scene": {"items": {"kinds": [{"shape": "carton", "size_m": [0.10, 0.08, 0.05]}]}}},
+         "scene.items.kinds.0", "wider than the Franka Hand grasps"),
+        ({"scene": {"items": {"kinds": [{"shape": "cylinder", "diameter_m": 0.078, "height_m": 0.06}]}}},
+         "scene.items.kinds.0", "wider than the Franka Hand grasps"),
+        ({"scene": {"items": {"kinds": [{"shape": "carton", "size_m": [0.06, 0.10, 0.05]}]}}},
+         "scene.items.kinds.0", "exceeds the length"),
+        ({"scene": {"items": {"kinds": [{"shape": "carton", "diameter_m": 0.06}]}}},
+         "scene.items.kinds.0", "a carton gives size_m"),
+        ({"scene": {"items": {"kinds": [{"shape": "cylinder", "diameter_m": 0.06}]}}},
+         "scene.items.kinds.0", "a cylinder gives diameter_m and height_m"),
+        ({"scene": {"items": {"diameter_m": 0.05, "kinds": [{"shape": "cylinder", "diameter_m": 0.06,
+                                                            "height_m": 0.06}]}}},
+         "scene.items", "diameter_m: with kinds"),
+        ({"scene": {"items": {"kinds": [{"shape": "carton", "size_m": [0.40, 0.06, 0.05]}]}}},
+         "scene", "does not fit the box's inner floor"),
+        ({"scene": {"items": {"kinds": [{"shape": "carton", "size_m": [0.10, 0.06, 0.045]}]}}},
+         "scene.items.kinds[0]", "too low for walls of 0.04 m"),
+        ({"scene": {"items": {"height_m": 0.045}}}, "scene.items", "held with its fingertips"),
+        ({"scene": {"items": {"kinds": [{"shape": "cylinder", "diameter_m": 0.06, "height_m": 0.06,
+                                         "weight": 0}]}}}, "scene.items.kinds.0.weight", "greater than 0"),
+        ({"scene": {"items": {"order": "sorted"}}}, "scene.items.order", "'random' or 'cycle'"),
     ],
 )
 def test_bad_values_name_the_key_and_the_reason(data, key, reason):
@@ -138,3 +159,24 @@ def test_bad_includes_name_the_file_and_the_reason(tmp_path, text, message):
     with pytest.raises(ConfigError) as error:
         load_scenario(tmp_path / "s.toml")
     assert str(error.value).startswith(str(tmp_path / "s.toml")) and message in str(error.value)
+
+
+def test_without_kinds_the_single_kind_keys_are_one_cylinder():
+    items = parse_scenario({"scene": {"items": {"diameter_m": 0.05, "height_m": 0.07, "count": 3}}}).scene.items
+    (kind,) = items.item_kinds
+    assert (kind.shape, kind.diameter_m, kind.height, kind.grasp_width_m) == ("cylinder", 0.05, 0.07, 0.05)
+    assert items.stream(seed=5) == (0, 0, 0)
+
+
+def test_a_mixed_stream_is_seeded_and_follows_the_weights():
+    kinds = [{"shape": "cylinder", "diameter_m": 0.05, "height_m": 0.06, "weight": 3.0},
+             {"shape": "carton", "size_m": [0.10, 0.06, 0.05], "mass_kg": 0.2, "weight": 1.0}]
+    config = parse_scenario({"scene": {"items": {"count": 200, "kinds": kinds}, "box": {"wall_height_m": 0.03}}})
+    items = config.scene.items
+    assert items.item_kinds[1].length_m == 0.10 and items.item_kinds[1].height == 0.05
+    stream = items.stream(seed=1)
+    assert stream == items.stream(seed=1) and stream != items.stream(seed=2)
+    assert 0.65 < stream.count(0) / len(stream) < 0.85  # weights 3 : 1
+    cyclic = parse_scenario({"scene": {"items": {"count": 5, "order": "cycle", "kinds": kinds},
+                                       "box": {"wall_height_m": 0.03}}}).scene.items
+    assert cyclic.stream(seed=1) == (0, 1, 0, 1, 0)

@@ -10,7 +10,8 @@ import pytest
 from cobot_fill.config import parse_scenario
 from cobot_fill.planning import PointToPoint
 from cobot_fill.sim import World
-from cobot_fill.sim.scene import CAMERA_NAME, ITEM_SIDES, MARKER_GEOM
+from cobot_fill.sim.items import ITEM_SIDES
+from cobot_fill.sim.scene import CAMERA_NAME, MARKER_GEOM
 from cobot_fill.task import CellRunner
 
 

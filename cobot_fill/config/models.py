@@ -533,10 +533,87 @@ class BoxConfig(StrictModel):
         return self
 
 
+#: The widest item the Franka Hand grasps across: its 80 mm stroke less 2.5 mm of opening either side [m].
+GRASP_MAX_WIDTH_M = franka.HAND_MAX_WIDTH - 0.005
+#: The fingertips stay this far above the box's wall tops while an item slides against a wall [m].
+FINGERTIP_OVER_WALL_M = 0.002
+#: The shallowest grasp (fingertips below an item's top) that still holds an item [m].
+MIN_GRASP_DEPTH_M = 0.006
+
+
+def grasp_depth_m(item_height_m: float, gripper_depth_m: float, wall_height_m: float) -> float:
+    """How far below an item's top the fingertips close [m]: ``gripper.grasp_depth_m``, or less for an item
+    so low that the fingertips would not clear the walls (:data:`FINGERTIP_OVER_WALL_M` above their top)
+    while it slides against one."""
+    return min(gripper_depth_m, item_height_m - wall_height_m - FINGERTIP_OVER_WALL_M)
+
+
+class ItemKind(StrictModel):
+    """One kind of item the conveyor brings: a cylinder standing on its end (``diameter_m``, ``height_m``)
+    or a carton lying on a face (``size_m`` = length, width, height, the length along the carton's x).
+    The hand grasps a cylinder across its diameter and a carton across its width."""
+
+    shape: Literal["cylinder", "carton"] = "cylinder"
+    diameter_m: Positive | None = None
+    height_m: Positive | None = None
+    size_m: Vec3Positive | None = None
+    mass_kg: Positive = 0.25
+    friction: Positive = 0.4
+    """Sliding friction (MuJoCo takes the larger of two geoms')."""
+    weight: Positive = 1.0
+    """Relative share of the stream (``order = "random"``)."""
+
+    @model_validator(mode="after")
+    def _sizes_match_the_shape(self) -> ItemKind:
+        if self.shape == "cylinder":
+            if self.diameter_m is None or self.height_m is None or self.size_m is not None:
+                raise ValueError("a cylinder gives diameter_m and height_m (not size_m)")
+        else:
+            if self.size_m is None or self.diameter_m is not None or self.height_m is not None:
+                raise ValueError("a carton gives size_m = [length, width, height] (not diameter_m or height_m)")
+            if self.size_m[1] > self.size_m[0]:
+                raise ValueError(f"size_m: the width {self.size_m[1]} exceeds the length {self.size_m[0]} "
+                                 "(give [length, width, height])")
+        if self.grasp_width_m > GRASP_MAX_WIDTH_M + 1e-12:
+            across = "diameter" if self.shape == "cylinder" else "width"
+            raise ValueError(f"the {across} {self.grasp_width_m} m is wider than the Franka Hand grasps "
+                             f"({GRASP_MAX_WIDTH_M} m across the grasp)")
+        return self
+
+    @property
+    def length_m(self) -> float:
+        """Extent along the item's x [m] (a cylinder's diameter)."""
+        return self.diameter_m if self.size_m is None else self.size_m[0]
+
+    @property
+    def width_m(self) -> float:
+        """Extent along the item's y [m], the width the hand grasps across."""
+        return self.diameter_m if self.size_m is None else self.size_m[1]
+
+    @property
+    def height(self) -> float:
+        """Height of the item as it stands [m]."""
+        return self.height_m if self.size_m is None else self.size_m[2]
+
+    @property
+    def grasp_width_m(self) -> float:
+        return self.width_m
+
+    @property
+    def label(self) -> str:
+        if self.shape == "cylinder":
+            return f"cylinder {self.diameter_m * 1000:.0f} x {self.height_m * 1000:.0f} mm"
+        return "carton " + " x ".join(f"{v * 1000:.0f}" for v in self.size_m) + " mm"
+
+
 class ItemsConfig(StrictModel):
-    """Cylindrical items ("motor shells")."""
+    """The items the conveyor brings: ``count`` of them, of one kind (the single-kind keys below: a
+    cylinder, "motor shells") or of several (``kinds``), in a seeded random or a cyclic ``order``."""
 
     count: Annotated[int, Field(ge=0, le=200)] = 12
+    order: Literal["random", "cycle"] = "random"
+    """``random``: each item's kind drawn with the kinds' ``weight`` from the scenario's seed; ``cycle``:
+    the kinds in turn."""
     diameter_m: Annotated[float, Field(gt=0, lt=franka.HAND_MAX_WIDTH, allow_inf_nan=False)] = 0.06
     height_m: Positive = 0.06
     mass_kg: Positive = 0.25
@@ -544,6 +621,47 @@ class ItemsConfig(StrictModel):
     """Sliding friction of the items (against each other; MuJoCo takes the larger of two geoms'):
     machined, slightly oily steel shells. With 0.6 a row of items buckles under the 10 N slide of the
     next one and the default box filled 17 of 20 instead of 19."""
+    kinds: tuple[ItemKind, ...] = ()
+    """The kinds of a mixed stream; empty: one cylinder of the single-kind keys above. Items standing in
+    the box at the start and the human's supply are of the first kind."""
+
+    @model_validator(mode="after")
+    def _one_way_to_give_the_kinds(self) -> ItemsConfig:
+        single = {"diameter_m", "height_m", "mass_kg", "friction"} & self.model_fields_set
+        if self.kinds and single:
+            raise ValueError(f"{', '.join(sorted(single))}: with kinds, each kind gives its own size, mass and "
+                             "friction")
+        return self
+
+    @property
+    def item_kinds(self) -> tuple[ItemKind, ...]:
+        """The kinds of the stream (one cylinder of the single-kind keys when ``kinds`` is empty)."""
+        if self.kinds:
+            return self.kinds
+        return (ItemKind(shape="cylinder", diameter_m=self.diameter_m, height_m=self.height_m,
+                         mass_kg=self.mass_kg, friction=self.friction),)
+
+    def stream(self, seed: int) -> tuple[int, ...]:
+        """The kind (an index into :attr:`item_kinds`) of each of the ``count`` items, in the order the
+        conveyor brings them; ``random`` draws from ``SeedSequence(seed, spawn_key=(4,))``."""
+        kinds = self.item_kinds
+        if len(kinds) == 1:
+            return (0,) * self.count
+        if self.order == "cycle":
+            return tuple(k % len(kinds) for k in range(self.count))
+        import numpy as np  # imported here: only a mixed random stream needs it
+
+        weights = np.array([kind.weight for kind in kinds])
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(4,)))
+        return tuple(int(k) for k in rng.choice(len(kinds), size=self.count, p=weights / weights.sum()))
+
+    @property
+    def max_height_m(self) -> float:
+        return max(kind.height for kind in self.item_kinds)
+
+    @property
+    def min_height_m(self) -> float:
+        return min(kind.height for kind in self.item_kinds)
 
 
 class ConveyorConfig(StrictModel):
@@ -566,6 +684,12 @@ class ConveyorConfig(StrictModel):
     """Marker centre ahead of the pick station along the belt's travel direction [m]."""
     speed_m_per_s: Positive = 0.15
     """Belt speed carrying an item from the belt's upstream end to the pick station [m/s]."""
+    lateral_jitter_m: Annotated[float, Field(ge=0, le=0.02, allow_inf_nan=False)] = 0.0
+    """Items come to rest up to this far across the belt from the pick station, uniformly at random
+    (seeded per item) [m]; 0: exactly at the station."""
+    yaw_jitter_deg: Annotated[float, Field(ge=0, le=45, allow_inf_nan=False)] = 0.0
+    """Items lie up to this far turned from the belt's travel direction, uniformly at random (seeded per
+    item) [deg]; a carton's length runs along the belt."""
 
     @model_validator(mode="after")
     def _known_dictionary(self) -> ConveyorConfig:
@@ -619,7 +743,11 @@ class SceneConfig(StrictModel):
 
     @model_validator(mode="after")
     def _box_items_fit(self) -> SceneConfig:
-        r = self.items.diameter_m / 2
+        first = self.items.item_kinds[0]
+        if self.box_items_xy_m and first.shape != "cylinder":
+            raise ValueError("box_items_xy_m: the items standing in the box are of the first kind of "
+                             "items.kinds, which must be a cylinder")
+        r = first.length_m / 2
         box = self.box
         for k, (x, y) in enumerate(self.box_items_xy_m):
             if not (r <= x <= box.inner_length_m - r and r <= y <= box.inner_width_m - r):
@@ -627,6 +755,16 @@ class SceneConfig(StrictModel):
             for j in range(k):
                 if math.dist((x, y), self.box_items_xy_m[j]) < 2 * r:
                     raise ValueError(f"box_items_xy_m[{k}] overlaps box_items_xy_m[{j}]")
+        return self
+
+    @model_validator(mode="after")
+    def _items_fit_the_box(self) -> SceneConfig:
+        box = self.box
+        for k, kind in enumerate(self.items.item_kinds):
+            key = f"items.kinds[{k}]" if self.items.kinds else "items"
+            if kind.length_m > box.inner_length_m or kind.width_m > box.inner_width_m:
+                raise ValueError(f"{key}: the {kind.label} does not fit the box's inner floor "
+                                 f"({box.inner_length_m} x {box.inner_width_m} m)")
         return self
 
     @model_validator(mode="after")
@@ -654,6 +792,24 @@ class ScenarioConfig(StrictModel):
     human: HumanConfig = HumanConfig()
     viz: VizConfig = VizConfig()
     scene: SceneConfig = SceneConfig()
+
+    @model_validator(mode="after")
+    def _items_can_be_held(self) -> ScenarioConfig:
+        items, wall = self.scene.items, self.scene.box.wall_height_m
+        for k, kind in enumerate(items.item_kinds):
+            key = f"scene.items.kinds[{k}]" if items.kinds else "scene.items"
+            depth = grasp_depth_m(kind.height, self.gripper.grasp_depth_m, wall)
+            if depth < MIN_GRASP_DEPTH_M - 1e-12:
+                raise ValueError(
+                    f"{key}: the {kind.label} is too low for walls of {wall} m: held with its fingertips "
+                    f"{FINGERTIP_OVER_WALL_M * 1000:.0f} mm over the wall tops (so that they pass over the walls "
+                    f"as it slides), the hand would hold it {max(depth, 0.0) * 1000:.1f} mm deep, less than the "
+                    f"{MIN_GRASP_DEPTH_M * 1000:.0f} mm a grasp needs; lower scene.box.wall_height_m or take a "
+                    "taller item")
+        if self.human.enabled and self.human.supply_items and items.item_kinds[0].shape != "cylinder":
+            raise ValueError("human.supply_items: the human's items are of the first kind of scene.items.kinds, "
+                             "which must be a cylinder")
+        return self
 
     @model_validator(mode="after")
     def _human_has_items(self) -> ScenarioConfig:

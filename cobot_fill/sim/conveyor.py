@@ -4,6 +4,8 @@ Items wait in a feeder (a staging area behind the robot, out of the camera's vie
 station is free — the item brought last has been taken more than ``clearance`` away — the next item is
 put on the belt's upstream end and carried along the belt at ``speed_m_per_s`` (the belt drives it
 kinematically: its velocity is the belt's) until it reaches the pick station, where it stops and waits.
+Each item lies on the belt as :func:`~cobot_fill.sim.items.belt_point` says: across the belt by up to
+``lateral_jitter_m``, turned by up to ``yaw_jitter_deg``, a carton's length along the belt.
 """
 
 from __future__ import annotations
@@ -14,9 +16,10 @@ import mujoco
 import numpy as np
 
 from cobot_fill.config.models import SceneConfig
-from cobot_fill.sim.scene import ITEM_PREFIX, PICK_SITE
+from cobot_fill.sim.items import ITEM_PREFIX, belt_point, body_kinds
+from cobot_fill.sim.scene import PICK_SITE
 
-#: The feeder's staging area lies behind the robot, at x below this [m] (see scene.item_rest_positions).
+#: The feeder's staging area lies behind the robot, at x below this [m] (see items.item_rest_positions).
 FEEDER_MAX_X = -0.3
 
 
@@ -24,12 +27,23 @@ class Conveyor:
     """The feeding logic, run every physics tick by the World (:meth:`step`)."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scene: SceneConfig,
-                 *, clearance_m: float = 0.08) -> None:
+                 *, seed: int = 0, clearance_m: float = 0.08) -> None:
+        """``seed``: the scenario's, which draws the stream's kinds and the items' poses on the belt."""
         self.model = model
         self.data = data
         self.config = scene.conveyor
         self.items = scene.items
         self.clearance = clearance_m
+        catalogue = scene.items.item_kinds
+        kinds = body_kinds(scene, None, seed)[:scene.items.count]
+        self._half_heights = [catalogue[k].height / 2 for k in kinds]
+        points = [belt_point(scene, seed, index, catalogue[k]) for index, k in enumerate(kinds)]
+        conv = scene.conveyor
+        # Each item's rest point relative to the station (the station may move with the conveyor body),
+        # across the belt, and its yaw.
+        self._across = [(-math.sin(conv.yaw_rad) * (x - conv.pick_x_m) + math.cos(conv.yaw_rad) * (y - conv.pick_y_m))
+                        for (x, y), _ in points]
+        self._quats = [[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)] for _, yaw in points]
         names = [f"{ITEM_PREFIX}{k}" for k in range(scene.items.count)]
         self._joints = [model.body(n).jntadr[0] for n in names]
         self._qpos = [int(model.jnt_qposadr[j]) for j in self._joints]
@@ -59,7 +73,10 @@ class Conveyor:
         if self.current is None or self.moving:
             return False
         q = self._qpos[self.current]
-        return math.dist(self.data.qpos[q:q + 2], self.data.site_xpos[self.site_id][:2]) < 0.02
+        station = self.data.site_xpos[self.site_id]
+        rest = (station[0] - self._sin_yaw * self._across[self.current],
+                station[1] + self._cos_yaw * self._across[self.current])
+        return math.dist(self.data.qpos[q:q + 2], rest) < 0.02
 
     def _direction(self) -> np.ndarray:
         return np.array([self._cos_yaw, self._sin_yaw, 0.0])
@@ -106,9 +123,11 @@ class Conveyor:
         self.next_index += 1
         self.delivered += 1
         start = station - (self.config.length_m - 0.1) * self._direction()
-        start[2] = station[2] + self.items.height_m / 2 + 1e-4
+        start[0] -= self._sin_yaw * self._across[index]
+        start[1] += self._cos_yaw * self._across[index]
+        start[2] = station[2] + self._half_heights[index] + 1e-4
         q, dof = self._qpos[index], self._dof[index]
-        qpos[q:q + 7] = [*start, 1.0, 0.0, 0.0, 0.0]
+        qpos[q:q + 7] = [*start, *self._quats[index]]
         qvel[dof:dof + 6] = 0.0
         self.current = index
         self.moving = True

@@ -18,6 +18,7 @@ import mujoco
 from cobot_fill.config.models import HumanConfig, SceneConfig
 from cobot_fill.paths import panda_model_path
 from cobot_fill.sim.aruco import marker_texture, quiet_zone_scale
+from cobot_fill.sim.items import add_items
 
 #: Collision bits: world and items collide with everything; robot geoms (contype 2, conaffinity 1, set
 #: in panda.xml) collide with the world but not with themselves.
@@ -30,10 +31,6 @@ BOX_FRAME_SITE = "box_frame"
 CONVEYOR_BODY = "conveyor"
 PICK_SITE = "pick_station"
 MARKER_GEOM = "aruco_marker"
-ITEM_PREFIX = "item_"
-ITEM_SPACING_M = 0.02  # gap between queued items on the belt
-
-
 #: The scripted human: a hand and a forearm that give way (``sim/human/body.py``). Their capsules collide
 #: with the robot only (contype 4 meets the robot's conaffinity 2; items, box and bench do not) and are
 #: seen by the camera.
@@ -44,22 +41,6 @@ HUMAN_CONAFFINITY = 2  # the robot's contype: human and robot collide; items, bo
 CARRY_WELD_PREFIX = "human_carry_"
 """Weld constraints hand -> item k (``human_carry_item_k``) and hand -> box (``human_carry_box``),
 inactive until the human takes hold."""
-
-ITEM_MESH = "item_prism"
-ITEM_SIDES = 48
-
-
-def item_prism_vertices(radius_m: float, half_height_m: float, sides: int = ITEM_SIDES) -> list[float]:
-    """Vertices (flat x, y, z list) of the prism inscribed in a cylinder: its corners are on the
-    cylinder, its flat sides 0.2 % inside (0.06 mm for a 6 cm item with 48 sides)."""
-    corner = radius_m
-    vertices = []
-    for z in (-half_height_m, half_height_m):
-        for k in range(sides):
-            angle = 2 * math.pi * (k + 0.5) / sides
-            vertices += [corner * math.cos(angle), corner * math.sin(angle), z]
-    return vertices
-
 
 def yaw_quat(yaw: float) -> list[float]:
     """MuJoCo quaternion (w, x, y, z) of a rotation by ``yaw`` [rad] about z."""
@@ -76,49 +57,6 @@ def _static_box(parent: mujoco.MjsBody, name: str, pos, half, rgba, material: st
     return geom
 
 
-def box_floor_point(scene: SceneConfig, x_b: float, y_b: float, z_b: float = 0.0) -> tuple[float, float, float]:
-    """A point given in B (at the configured box pose) in R [m]."""
-    box = scene.box
-    c, s = math.cos(box.yaw_rad), math.sin(box.yaw_rad)
-    u, v = x_b - box.inner_length_m / 2, y_b - box.inner_width_m / 2
-    return (box.center_x_m + c * u - s * v, box.center_y_m + s * u + c * v, box.floor_thickness_m + z_b)
-
-
-def item_counts(scene: SceneConfig, human: HumanConfig | None = None) -> tuple[int, int, int]:
-    """(conveyor items, items in the box at the start, the human's supply): items 0.. in that order."""
-    supply = human.supply_items if human is not None and human.enabled else 0
-    return scene.items.count, len(scene.box_items_xy_m), supply
-
-
-def human_supply_positions(scene: SceneConfig, human: HumanConfig) -> list[tuple[float, float, float]]:
-    """Where the human's supply items stand on the bench, in R [m]: rows along +x from ``supply_xy_m``."""
-    items = scene.items
-    pitch = items.diameter_m + ITEM_SPACING_M
-    x0, y0 = human.supply_xy_m
-    return [(x0 + (k % 8) * pitch, y0 + (k // 8) * pitch, items.height_m / 2 + 1e-4)
-            for k in range(human.supply_items if human.enabled else 0)]
-
-
-def item_rest_positions(scene: SceneConfig, human: HumanConfig | None = None) -> list[tuple[float, float, float]]:
-    """Initial item centres in R. Conveyor items: the first waits at the pick station; the others wait in
-    the feeder, a staging grid on the bench behind the robot (out of the camera's view), from where the
-    conveyor (:class:`cobot_fill.sim.conveyor.Conveyor`) brings them one at a time. Then the items
-    standing in the box (``box_items_xy_m``), then the human's supply."""
-    conv, items = scene.conveyor, scene.items
-    pitch = items.diameter_m + ITEM_SPACING_M
-    positions = []
-    for k in range(items.count):
-        if k == 0:
-            positions.append((conv.pick_x_m, conv.pick_y_m, conv.height_m + items.height_m / 2 + 1e-4))
-        else:
-            row, col = divmod(k - 1, 6)
-            positions.append((-0.40 - row * pitch, -0.25 + col * pitch, items.height_m / 2 + 1e-4))
-    positions += [box_floor_point(scene, x, y, items.height_m / 2 + 1e-4) for x, y in scene.box_items_xy_m]
-    if human is not None:
-        positions += human_supply_positions(scene, human)
-    return positions
-
-
 def _add_human(spec: mujoco.MjSpec, human: HumanConfig, item_names: list[str]) -> None:
     """The hand and forearm (bodies that give way, :mod:`cobot_fill.sim.human.body`) at the rest pose, and
     the inactive carry welds."""
@@ -132,9 +70,9 @@ def _add_human(spec: mujoco.MjSpec, human: HumanConfig, item_names: list[str]) -
         weld.solref = [0.01, 1.0]
 
 
-def build_scene_spec(scene: SceneConfig, human: HumanConfig | None = None) -> mujoco.MjSpec:
+def build_scene_spec(scene: SceneConfig, human: HumanConfig | None = None, seed: int = 0) -> mujoco.MjSpec:
     """The whole cell as an MjSpec (compile it with ``spec.compile()``); with the human co-worker and his
-    supply of items when ``human.enabled``."""
+    supply of items when ``human.enabled``; ``seed`` draws the kinds of a mixed stream of items."""
     spec = mujoco.MjSpec.from_file(str(panda_model_path()))
     spec.modelname = "cobot_fill_cell"
     # Islands at rest (items in the box or on the belt, the box) sleep and cost nothing until something
@@ -204,21 +142,8 @@ def build_scene_spec(scene: SceneConfig, human: HumanConfig | None = None) -> mu
     box_body.add_site(name=BOX_FRAME_SITE, pos=[-length / 2, -width / 2, t_floor], size=[0.005, 0.005, 0.005],
                       rgba=[1, 0, 1, 0.5])
 
-    # Items: cylinders, collided as a 48-sided prism (a convex mesh). MuJoCo's cylinder-cylinder
-    # contacts are unreliable for two items standing side by side at (or within 0.2 mm of) contact,
-    # the normal state of a packed box: they push the pair apart at metres per second.
-    items = scene.items
-    spec.add_mesh(name=ITEM_MESH, uservert=item_prism_vertices(items.diameter_m / 2, items.height_m / 2))
-    names = []
-    for k, position in enumerate(item_rest_positions(scene, human)):
-        names.append(f"{ITEM_PREFIX}{k}")
-        body = world.add_body(name=f"{ITEM_PREFIX}{k}", pos=list(position))
-        body.add_freejoint(name=f"{ITEM_PREFIX}{k}_joint")
-        geom = body.add_geom(name=f"{ITEM_PREFIX}{k}_geom", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=ITEM_MESH,
-                             mass=items.mass_kg,
-                             rgba=[0.42, 0.45, 0.5, 1], contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY,
-                             condim=4, solref=[0.005, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0])
-        geom.friction = [items.friction, 0.01, 0.0001]
+    # Items (sim/items.py): the conveyor's stream, those standing in the box, the human's supply.
+    names = add_items(spec, scene, human, seed, contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY)
 
     if human is not None and human.enabled:
         _add_human(spec, human, names)

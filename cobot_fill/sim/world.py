@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from cobot_fill import franka
 from cobot_fill.config.models import ScenarioConfig
+from cobot_fill.sim import items as items_mod
 from cobot_fill.sim import scene as scene_mod
 from cobot_fill.sim.camera import SimCamera
 from cobot_fill.sim.conveyor import Conveyor
@@ -49,7 +50,7 @@ class World:
                  customize: Callable[[mujoco.MjSpec], None] | None = None) -> None:
         """``customize`` may add to the cell's MjSpec before it is compiled (e.g. a test's obstacle)."""
         self.config = config
-        self.spec = scene_mod.build_scene_spec(config.scene, config.human)
+        self.spec = scene_mod.build_scene_spec(config.scene, config.human, config.seed)
         if customize is not None:
             customize(self.spec)
         self.model = self.spec.compile()
@@ -59,7 +60,7 @@ class World:
         self.robot = PandaInterface(self.model, self.data,
                                     torque_rate_limit_nm_per_s=config.controller.torque_rate_limit_nm_per_s)
         self.gripper = Gripper(self.model, self.data)
-        self.conveyor = Conveyor(self.model, self.data, config.scene)
+        self.conveyor = Conveyor(self.model, self.data, config.scene, seed=config.seed)
         self.human: HumanAgent | None = None
         """The scripted co-worker (``human.enabled``)."""
         self._arm_qpos = self.robot._qpos_idx
@@ -167,7 +168,7 @@ class World:
 
     def item_names(self) -> list[str]:
         """Every item: the conveyor's, those in the box at the start, the human's supply."""
-        return [f"{scene_mod.ITEM_PREFIX}{k}" for k in range(sum(scene_mod.item_counts(self.config.scene,
+        return [f"{items_mod.ITEM_PREFIX}{k}" for k in range(sum(items_mod.item_counts(self.config.scene,
                                                                                          self.config.human)))]
 
     def arm_constraint_torque(self) -> NDArray[np.float64]:

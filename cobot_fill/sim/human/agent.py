@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from cobot_fill.config.models import HumanActionConfig, ScenarioConfig
 from cobot_fill.planning.point_to_point import QUINTIC_PEAK_VELOCITY, quintic_time_scaling
+from cobot_fill.sim import items as items_mod
 from cobot_fill.sim import scene as scene_mod
 from cobot_fill.sim.exceptions import SimError
 from cobot_fill.sim.human import queries
@@ -143,8 +144,8 @@ class HumanAgent:
         self._box_site = model.site(scene_mod.BOX_FRAME_SITE).id
         self._capsules = [model.geom(f"human_{region.name}_geom").id for region in (HAND, FOREARM)]
         self._tcp_site = model.site("tcp").id
-        counts = scene_mod.item_counts(config.scene, config.human)
-        self.item_names = [f"{scene_mod.ITEM_PREFIX}{k}" for k in range(sum(counts))]
+        counts = items_mod.item_counts(config.scene, config.human)
+        self.item_names = [f"{items_mod.ITEM_PREFIX}{k}" for k in range(sum(counts))]
         self._item_body = {name: model.body(name).id for name in self.item_names}
         self._supply_names = self.item_names[counts[0] + counts[1]:]
         self._weld = {name: model.equality(f"{scene_mod.CARRY_WELD_PREFIX}{name}").id
