@@ -6,7 +6,8 @@
 Prints: the ArUco pick pose error (position, angle) over random conveyor poses; the box pose error over
 random box poses, with and without camera noise; the occupancy grid's fraction of correct cells over
 random arrangements (and the fraction never observed); the removed-item and arm cases; item detection
-(found / expected, false positives, centre error) over random arrangements.
+(found / expected, false positives, centre error) over random arrangements; the item at the pick
+station (shape, size, height, centre, a carton's yaw, its kind named) per kind of item.
 """
 
 from __future__ import annotations
@@ -52,6 +53,13 @@ def main() -> None:
     result["items"] = {"found": sum(s.found for s in items), "expected": sum(s.expected for s in items),
                        "false_positives": sum(s.false_positives for s in items),
                        "max_error_mm": 1e3 * max(s.max_error_m for s in items), "scenes": n}
+    result["belt_items"] = {}
+    for noise in (False, True):
+        result["belt_items"]["noise" if noise else "no_noise"] = [
+            {"kind": e.label, "trials": e.trials, "missed": e.missed, "wrong_kind": e.wrong_kind,
+             "max_size_mm": 1e3 * e.max_size_m, "max_height_mm": 1e3 * e.max_height_m,
+             "max_center_mm": 1e3 * e.max_center_m, "max_yaw_deg": e.max_yaw_deg}
+            for e in ev.eval_belt_items(n, seed + 2, noise=noise)]
     result["wall_time_s"] = time.perf_counter() - start
     if args.json:
         print(json.dumps(result, indent=2))
@@ -73,6 +81,12 @@ def main() -> None:
     i = result["items"]
     print(f"  items: {i['found']}/{i['expected']} found, {i['false_positives']} false positives, max centre error"
           f" {i['max_error_mm']:.2f} mm  (target 5 mm)")
+    print(f"  item at the pick station, {n} trials per kind (targets 3 mm, 2 deg):")
+    for key, rows in result["belt_items"].items():
+        for r in rows:
+            print(f"  {key:>8}  {r['kind']:<26} size {r['max_size_mm']:.2f} mm, height {r['max_height_mm']:.2f} mm,"
+                  f" centre {r['max_center_mm']:.2f} mm, yaw {r['max_yaw_deg']:.2f} deg; missed {r['missed']},"
+                  f" wrong kind {r['wrong_kind']}")
 
 
 if __name__ == "__main__":

@@ -55,7 +55,10 @@ class OccupancyGrid:
     def __init__(self, *, inner_length_m: float, inner_width_m: float, item_height_m: float,
                  resolution_m: float = 0.01, p_hit: float = 0.75, p_miss: float = 0.25, log_odds_max: float = 3.0,
                  min_height_m: float = 0.012, top_band_m: float = 0.008, transient_margin_m: float = 0.03,
-                 wall_margin_m: float = 0.003, min_votes: int = 4, change_threshold: float = 0.6) -> None:
+                 wall_margin_m: float = 0.003, min_votes: int = 4, change_threshold: float = 0.6,
+                 max_item_height_m: float | None = None) -> None:
+        """``item_height_m``: the lowest item's height (its top makes a cell content); ``max_item_height_m``
+        (default: the same) the tallest's (above it, plus ``transient_margin_m``, is transient)."""
         if not (0.5 < p_hit < 1.0 and 0.0 < p_miss < 0.5):
             raise ValueError("need 0.5 < p_hit < 1 and 0 < p_miss < 0.5")
         self.length = inner_length_m
@@ -68,7 +71,7 @@ class OccupancyGrid:
         self.l_max = log_odds_max
         self.min_height = min_height_m
         self.content_height = max(min_height_m, item_height_m - top_band_m)
-        self.transient_height = item_height_m + transient_margin_m
+        self.transient_height = (item_height_m if max_item_height_m is None else max_item_height_m) + transient_margin_m
         self.wall_margin = wall_margin_m
         self.min_votes = min_votes
         self.change_threshold = change_threshold

@@ -12,6 +12,7 @@ import numpy as np
 
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.perception.aruco import ArucoLocalizer, MarkerDetection, pick_in_marker_from_offset
+from cobot_fill.perception.belt_item import BeltItem, BeltItemDetector, KindSize, match_kind
 from cobot_fill.perception.box_detection import BoxDetection, BoxDetector
 from cobot_fill.perception.camera import RGBDFrame
 from cobot_fill.perception.error_injection import InjectedError, PerceptionErrors
@@ -34,10 +35,16 @@ class Perception:
                                         wall_thickness_m=box.wall_thickness_m, wall_height_m=box.wall_height_m,
                                         floor_thickness_m=box.floor_thickness_m)
         self.grid = OccupancyGrid(inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m,
-                                  item_height_m=items.height_m, resolution_m=p.grid_resolution_m, p_hit=p.p_hit,
-                                  p_miss=p.p_miss, log_odds_max=p.log_odds_max)
-        self.item_detector = CircleDetector(diameter_m=items.diameter_m, height_m=items.height_m,
+                                  item_height_m=items.min_height_m, max_item_height_m=items.max_height_m,
+                                  resolution_m=p.grid_resolution_m, p_hit=p.p_hit, p_miss=p.p_miss,
+                                  log_odds_max=p.log_odds_max)
+        first = items.item_kinds[0]  # the items in the box at the start and the human's are of the first kind
+        self.item_detector = CircleDetector(diameter_m=first.width_m, height_m=first.height,
                                             inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m)
+        self.belt_item_detector = BeltItemDetector()
+        self.kinds = [KindSize("circle" if kind.shape == "cylinder" else "rectangle", kind.length_m, kind.width_m,
+                               kind.height) for kind in items.item_kinds]
+        """The catalogue of item kinds, as the belt item's measurement is matched against it."""
         self.frames_per_request = p.grid_frames
         self.last_box: BoxDetection | None = None
         """The last box detection as measured (without injected errors): it breaks the next one's symmetry."""
@@ -55,6 +62,14 @@ class Perception:
     def locate_conveyor(self, frame: RGBDFrame) -> MarkerDetection | None:
         detection = self.aruco.detect(frame)
         return detection if detection is None or self.errors is None else self.errors.marker(detection)
+
+    def measure_belt_item(self, frame: RGBDFrame, marker: MarkerDetection) -> BeltItem | None:
+        """The item waiting at the pick station the marker gives, measured from the frame's depth."""
+        return self.belt_item_detector.detect(frame, marker.pick_in_robot)
+
+    def match_kind(self, item: BeltItem) -> int | None:
+        """The catalogue kind (``scene.items.item_kinds``) the measured item is, or None."""
+        return match_kind(item, self.kinds)
 
     def detect_box(self, frame: RGBDFrame) -> BoxDetection | None:
         """The box, its corner kept stable across calls (the previous detection breaks the symmetry)."""
