@@ -55,7 +55,7 @@ def test_the_robot_and_the_human_fill_the_box(collaborative):
     print(result.summary())
     assert result.items_placed_human == 8 and result.items_placed_robot >= 10
     assert result.fill_ratio >= 0.95
-    inside, upright = items_in_box(task.world, task.config)
+    inside, upright, _ = items_in_box(task.world, task.config)
     assert inside == upright == result.items_placed_robot + result.items_placed_human
     assert result.placement_success >= 10, [p.cause for p in result.placements if not p.success]
     assert result.torque_demand.within_limits
@@ -164,7 +164,7 @@ def test_reorganizing_compacts_the_items_while_the_human_changes_them(tmp_path):
     from cobot_fill.viz import read_rows
     assert len(read_rows(path, "camera/items", "Points2D:positions")) >= 4
     names = in_box + ["item_3"]  # the human's item
-    inside, upright = items_in_box(world, config)
+    inside, upright, _ = items_in_box(world, config)
     assert inside == upright == len(names) == 4
     after = bounding_area(world, config, names)
     print("bounding rectangle", before, "->", after)

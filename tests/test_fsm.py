@@ -77,7 +77,7 @@ def test_two_items_are_picked_from_the_conveyor_and_placed_in_the_box(two_item_r
     assert task.state == "done"
     assert task.record.end_reason == "no more items"
     assert task.record.placed == 2
-    inside, upright = items_in_box(task.world, task.config)
+    inside, upright, _ = items_in_box(task.world, task.config)
     assert inside == upright == 2
     result = build_report(task)
     assert result.failures == {}
@@ -198,7 +198,7 @@ def test_an_item_pulled_out_of_the_gripper_is_recorded_as_lost_and_the_next_one_
     assert pulled["at"] is not None
     assert task.record.failures["item lost"] == 1
     assert task.record.placed == 1  # the second item made it
-    inside, _ = items_in_box(world, task.config)
+    inside, _, _ = items_in_box(world, task.config)
     assert inside == 1
 
 

@@ -12,7 +12,10 @@ from cobot_fill.perception import Perception
 from cobot_fill.perception.aruco import MarkerDetection
 from cobot_fill.perception.box_detection import BoxDetection
 from cobot_fill.perception.error_injection import PerceptionErrors
+from cobot_fill.task.held_item import HeldItem
 from cobot_fill.task.place_plan import plan_place
+
+CYLINDER = HeldItem("cylinder", 0.06, 0.06, 0.06, 0)
 
 
 def _box(yaw: float = 0.3, center=(0.5, 0.1)) -> BoxDetection:
@@ -124,9 +127,9 @@ def test_peg_in_hole_plans_straight_down_at_the_goal(config):
     box = np.eye(4)
     camera = np.eye(4)
     camera[:3, 3] = [0.45, -0.1, 1.1]
-    _, slide = plan_place(grid, config, box_in_robot=box, camera_in_robot=camera)
+    _, slide = plan_place(grid, config, CYLINDER, box_in_robot=box, camera_in_robot=camera)
     peg_config = parse_scenario({"strategy": {"method": "peg_in_hole"}})
-    _, peg = plan_place(grid, peg_config, box_in_robot=box, camera_in_robot=camera)
+    _, peg = plan_place(grid, peg_config, CYLINDER, box_in_robot=box, camera_in_robot=camera)
     assert slide.placement.direction is not None
     assert peg.placement.goal_cell == slide.placement.goal_cell
     assert peg.placement.start_cell == peg.placement.goal_cell and peg.placement.direction is None
@@ -136,5 +139,5 @@ def test_peg_in_hole_plans_straight_down_at_the_goal(config):
     shift = peg.targets.start_position - peg.targets.goal_position
     np.testing.assert_allclose(shift, [0.004 / np.sqrt(2), 0.004 / np.sqrt(2), 0.0], atol=1e-9)
     bare = parse_scenario({"strategy": {"method": "peg_in_hole"}, "additions": {"start_clearance": False}})
-    _, bare_peg = plan_place(grid, bare, box_in_robot=box, camera_in_robot=camera)
+    _, bare_peg = plan_place(grid, bare, CYLINDER, box_in_robot=box, camera_in_robot=camera)
     np.testing.assert_allclose(bare_peg.targets.start_position, bare_peg.targets.goal_position)

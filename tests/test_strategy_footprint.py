@@ -74,11 +74,11 @@ def test_rectangle_footprint_cells():
 
 
 def test_footprint_validation():
-    with pytest.raises(ValueError, match="must not exceed"):
-        Footprint(0.05, 0.06, "rectangle")
     with pytest.raises(ValueError, match="diameter"):
         Footprint(0.06, 0.05, "circle")
-    assert Footprint.rectangle(0.06, 0.10) == CARTON
+    with pytest.raises(ValueError, match="positive"):
+        Footprint(0.06, -0.05, "rectangle")
+    assert Footprint.rectangle(0.06, 0.10).extent_in_box(QUARTER_TURN) == (0.10, 0.06)
     assert Footprint.rectangle(0.06, 0.06).orientations == (0.0,)
     assert CARTON.area_m2 == pytest.approx(0.006)
     with pytest.raises(ValueError, match="multiple of pi/2"):
@@ -192,3 +192,102 @@ def test_fill_vs_ideal():
     assert fill_vs_ideal(20, result) == 1.0
     with pytest.raises(ValueError):
         fill_vs_ideal(-1, result)
+
+
+# ----- near starts, the expected centre, the start clearance in a lane -----
+
+from cobot_fill.strategy import Placement  # noqa: E402
+from cobot_fill.strategy import placement as placement_mod  # noqa: E402
+from cobot_fill.strategy.grid_geometry import expected_center_in_box, start_clearance_shift  # noqa: E402
+
+
+def _lane():
+    """A 24 x 30 grid with a lane of 12 free columns (0-11) over rows 13-23, columns 12-29 taken: a 12 x 8
+    carton's goal (13, 0) has no free border grid (+x is taken, +y leaves the grid)."""
+    grid = np.zeros((24, 30))
+    grid[:13, :] = 1.0
+    grid[13:, 12:] = 1.0
+    return grid
+
+
+def test_with_no_border_grid_a_near_start_overlaps_the_goal_on_its_plus_y_side():
+    grid = _lane()
+    paper = plan_placement(grid, RES, (0.12, 0.075))
+    assert paper.goal_cell == (13, 0) and paper.start_cell == (13, 0) and paper.direction is None
+    near = plan_placement(grid, RES, (0.12, 0.075), near_start=True)
+    assert near.goal_cell == (13, 0)
+    assert near.start_cell == (16, 0)  # as far up as the 3 free rows above the goal let it
+    assert near.direction == pytest.approx((0.0, -1.0))
+    r, c = near.start_cell
+    assert np.all(grid[r:r + 8, c:c + 12] < 0.2)
+
+
+def test_a_near_start_never_comes_from_the_minus_x_side(monkeypatch):
+    """The check of the direction rule, on the case seen in the cartons scenario: a ragged row band
+    leaves a turned 12 x 8 carton's goal (6, 12) no border grid; above-left of it (12, 8) is freer than
+    straight above (12, 12), and from there the slide would also push +x into whatever stands there."""
+    grid = np.zeros((24, 30))
+    grid[0:6, :] = 1.0
+    grid[6, 0:12] = 1.0  # the band's ragged top row
+    grid[6:10, 20:] = 1.0  # a neighbour on the goal's +x side, standing alone
+    shipped = plan_placement(grid, RES, (0.075, 0.12), near_start=True)
+    assert shipped.goal_cell == (6, 12) and shipped.start_cell == (12, 12)
+    assert shipped.direction == pytest.approx((0.0, -1.0))
+    monkeypatch.setattr(placement_mod, "NEAR_START_ORDER", ((0, 1), (1, -1), (1, 0), (1, 1)))
+    allowed = plan_placement(grid, RES, (0.075, 0.12), near_start=True)
+    assert allowed.start_cell == (12, 8) and allowed.direction[0] > 0.0
+
+
+@settings(max_examples=150, deadline=None)
+@given(rect_grids(), st.booleans())
+def test_near_starts_are_free_and_nearer_than_a_border_grid(case, clear):
+    grid, item = case
+    h, w = subgrid_shape(item, RES)
+    paper = plan_placement(grid, RES, item, clear_sweep=clear)
+    near = plan_placement(grid, RES, item, clear_sweep=clear, near_start=True)
+    assert (paper is None) == (near is None)
+    if paper is None:
+        return
+    assert near.goal_cell == paper.goal_cell
+    if paper.start_cell != paper.goal_cell:
+        assert near == paper  # a border grid exists: near_start changes nothing
+        return
+    r, c = near.start_cell
+    assert np.all(grid[r:r + h, c:c + w] < 0.2)
+    dr, dc = r - near.goal_cell[0], c - near.goal_cell[1]
+    assert dr >= 0 and dc >= 0 and abs(dr) < max(h, 1) + 1 and abs(dc) < max(w, 1) + 1
+
+
+def _carton_placement(goal, start, size_rc, res=RES):
+    g = ((goal[1] + size_rc[1] / 2) * res, (goal[0] + size_rc[0] / 2) * res)
+    s = ((start[1] + size_rc[1] / 2) * res, (start[0] + size_rc[0] / 2) * res)
+    d = np.array(g) - np.array(s)
+    direction = None if not d.any() else tuple(d / np.linalg.norm(d))
+    return Placement(goal, start, g, s, direction, size_rc)
+
+
+def test_the_expected_centre_meets_walls_without_the_plates_and_neighbours_with_them():
+    """A 100 x 55 carton, plates across its width (y): against the -y wall its side is at the wall (the
+    plates pass over the wall's top); against a neighbour in rows 0-5, a plate's thickness off it."""
+    box = (0.305, 0.245)
+    empty = np.zeros((24, 30))
+    at_wall = _carton_placement((0, 0), (7, 10), (7, 10))  # slid diagonally into the corner
+    assert expected_center_in_box(empty, at_wall, RES, (0.10, 0.055), seat_b=None, box_size_m=box, plate_axis=1,
+                                  plate_m=0.005) == pytest.approx((0.05, 0.0275), abs=1e-5)
+    neighbours = empty.copy()
+    neighbours[0:6, :] = 1.0  # a row of items up to y = 0.06
+    on_row = _carton_placement((6, 0), (13, 0), (7, 10))
+    assert expected_center_in_box(neighbours, on_row, RES, (0.10, 0.055), seat_b=np.array([-1.0, 0.0]),
+                                  box_size_m=box, plate_axis=1, plate_m=0.005) == pytest.approx(
+        (0.05, 0.06 + 0.005 + 0.0275), abs=1e-5)
+    # Without the plates in the model the neighbour would be met 5 mm lower: the check fails there.
+    assert expected_center_in_box(neighbours, on_row, RES, (0.10, 0.055), seat_b=np.array([-1.0, 0.0]),
+                                  box_size_m=box)[1] == pytest.approx(0.06 + 0.0275, abs=1e-5)
+
+
+def test_the_start_clearance_does_not_shift_an_item_across_a_lane():
+    grid = _lane()
+    lane = _carton_placement((13, 0), (16, 0), (8, 12))
+    shift = start_clearance_shift(grid, lane, RES, 0.004, (0.305, 0.245))
+    assert shift[0] == 0.0  # wall on -x and a neighbour on +x: no shift along x
+    assert shift[1] == pytest.approx(0.004)  # away from the row below

@@ -411,6 +411,8 @@ class TaskConfig(StrictModel):
     correctly bring the item into contact; 5 mm is the box's slack and the perception error."""
     placement_max_tilt_deg: Annotated[float, Field(gt=0, le=45, allow_inf_nan=False)] = 5.0
     """... and tilted by less than this from the box's vertical [deg] (``items_upright`` too)."""
+    placement_max_yaw_deg: Annotated[float, Field(gt=0, le=45, allow_inf_nan=False)] = 3.0
+    """... and a carton turned by at most this from its planned yaw in the box [deg]."""
     max_items: Annotated[int, Field(ge=0)] | None = None
     """Stop after placing this many items (None: until the box is full or no item comes)."""
     mode: Literal["fill", "reorganize"] = "fill"
@@ -433,6 +435,10 @@ class AdditionsConfig(StrictModel):
     ``strategy.push_back_cells`` on its -y or -x side counts as free when there is room behind the
     neighbour; the straight slide from the opposite side pushes it back (a box moved with the robot's item
     in it shoves the item's neighbour 2 cm off its wall, and the slot beside it was lost)."""
+    near_start: bool = True
+    """Alg. 1: with no border grid free to start from, a start nearer than one subgrid, overlapping the
+    goal, as far from it as the free cells allow, instead of a drop at the goal (in the last lane of a box
+    a carton has centimetres, not a subgrid, of room beside its goal)."""
     start_clearance: bool = True
     """Put the item down ``task.start_clearance_m`` off the occupied cells and walls around the start (the
     start subgrid touches its neighbours exactly; millimetres of error land the item on a rim)."""
@@ -598,6 +604,11 @@ class ItemKind(StrictModel):
     @property
     def grasp_width_m(self) -> float:
         return self.width_m
+
+    @property
+    def area_m2(self) -> float:
+        """Area of the floor the item covers [m^2]."""
+        return math.pi * self.diameter_m ** 2 / 4 if self.shape == "cylinder" else self.length_m * self.width_m
 
     @property
     def label(self) -> str:

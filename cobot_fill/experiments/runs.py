@@ -138,9 +138,17 @@ class RunSummary(BaseModel):
     safety: dict[str, Any] | None = Field(
         default=None, description="the report's safety headline (runs with a human): peaks per region, the "
                                   "longest contact, reflex latencies, stops after the human left, items lost")
+    items_upright: int | None = None
+    ideal_items: int | None = Field(default=None, description="the reference packer's fill of the stream")
+    fill_vs_ideal: float | None = None
+    compactness: float | None = Field(default=None, description="the area fraction of the floor covered")
+    carton_max_position_error_m: float | None = Field(
+        default=None, description="the largest settled distance of a carton from its planned centre (None: none)")
+    carton_max_yaw_error_deg: float | None = None
 
     @classmethod
     def of(cls, report) -> RunSummary:
+        cartons = [p for p in report.placements if p.yaw_error_deg is not None and p.position_error_m is not None]
         drawn = report.perception_errors
         rms = (math.sqrt(statistics.fmean(e.box_dxy_m[0] ** 2 + e.box_dxy_m[1] ** 2 for e in drawn))
                if drawn else None)
@@ -155,7 +163,11 @@ class RunSummary(BaseModel):
                    torque_within_limits=report.torque_demand.within_limits, sim_time_s=report.sim_time_s,
                    wall_time_s=report.wall_time_s, real_time_factor=report.real_time_factor, box_error_rms_m=rms,
                    placement_outcomes=[p.failure for p in report.placements],
-                   safety=_safety_headline(report) if report.config.human.enabled else None)
+                   safety=_safety_headline(report) if report.config.human.enabled else None,
+                   items_upright=report.items_upright, ideal_items=report.ideal_items,
+                   fill_vs_ideal=report.fill_vs_ideal, compactness=report.compactness,
+                   carton_max_position_error_m=max((p.position_error_m for p in cartons), default=None),
+                   carton_max_yaw_error_deg=max((p.yaw_error_deg for p in cartons), default=None))
 
 
 def _safety_headline(report) -> dict[str, Any]:

@@ -61,7 +61,8 @@ def subgrid_shape(item_size: float | tuple[float, float], resolution: float) -> 
 @dataclass(frozen=True)
 class Footprint:
     """What an item covers of the floor, in its own frame: ``length_m`` along its x, ``width_m`` along its
-    y (width <= length), and its ``outline``: a circle (length = width = the diameter) or a rectangle."""
+    y, and its ``outline``: a circle (length = width = the diameter) or a rectangle (e.g. a carton and
+    the fingers that hold it across its width: its width may then exceed its length)."""
 
     length_m: float
     width_m: float
@@ -70,8 +71,6 @@ class Footprint:
     def __post_init__(self) -> None:
         check_positive(self.length_m, "length_m")
         check_positive(self.width_m, "width_m")
-        if self.width_m > self.length_m:
-            raise ValueError(f"width_m ({self.width_m}) must not exceed length_m ({self.length_m})")
         if self.outline not in ("circle", "rectangle"):
             raise ValueError(f"outline must be 'circle' or 'rectangle', got {self.outline!r}")
         if self.outline == "circle" and self.width_m != self.length_m:
@@ -83,12 +82,12 @@ class Footprint:
 
     @classmethod
     def rectangle(cls, length_m: float, width_m: float) -> Footprint:
-        return cls(max(length_m, width_m), min(length_m, width_m), "rectangle")
+        return cls(length_m, width_m, "rectangle")
 
     @property
     def orientations(self) -> tuple[float, ...]:
-        """The yaws in B [rad] to try, in order: a circle or a square has one; a rectangle its length
-        along B's x (0), then along B's y (pi/2)."""
+        """The yaws in B [rad] to try, in order: a circle or a square has one; a rectangle its x (its
+        length) along B's x (0), then along B's y (pi/2)."""
         return (0.0,) if self.length_m == self.width_m else (0.0, QUARTER_TURN)
 
     def extent_in_box(self, yaw: float = 0.0) -> tuple[float, float]:

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from cobot_fill.strategy.ideal import slide_until_contact
 from cobot_fill.strategy.placement import Placement
 
 
@@ -20,7 +21,8 @@ def start_clearance_shift(probabilities: np.ndarray, placement: Placement, resol
     """A shift (3-vector in B) of ``clearance_m`` away from what borders the start subgrid: occupied cells
     on its ring, and walls where the grid's edge is the wall (the x = 0 and y = 0 sides always; the far
     sides only when the box is not wider than the grid by more than a millimetre). Zero when the ring is
-    free."""
+    free; none along an axis bordered on both sides (a lane between a wall and a neighbour: moved off
+    one, the item would land on the other's edge)."""
     size_r, size_c = placement.size_rc
     r, c = placement.start_cell
     rows, cols = probabilities.shape
@@ -34,6 +36,10 @@ def start_clearance_shift(probabilities: np.ndarray, placement: Placement, resol
     if xs.size == 0:
         return np.zeros(3)
     away = np.array([(size_c + 1) / 2 - xs.mean(), (size_r + 1) / 2 - ys.mean()])
+    if block[1:-1, 0].any() and block[1:-1, -1].any():
+        away[0] = 0.0
+    if block[0, 1:-1].any() and block[-1, 1:-1].any():
+        away[1] = 0.0
     norm = float(np.linalg.norm(away))
     if norm < 1e-9:
         return np.zeros(3)
@@ -69,6 +75,35 @@ def seat_direction_in_box(probabilities: np.ndarray, placement: Placement) -> np
     norm = float(np.linalg.norm(seat))
     return None if norm < 1e-9 else seat / norm
 
+
+def expected_center_in_box(probabilities: np.ndarray, placement: Placement, resolution: float,
+                           extent_xy_m: tuple[float, float], *, seat_b: np.ndarray | None,
+                           box_size_m: tuple[float, float], plate_axis: int | None = None,
+                           plate_m: float = 0.0) -> tuple[float, float]:
+    """Where the slide and the seat should leave the centre of a rectangular item of (x, y) extent
+    ``extent_xy_m`` (in B [m]): the item, with a finger plate of ``plate_m`` on either side across
+    ``plate_axis`` (0: x, 1: y; None: no plates), slid on the grid from the start along u with per-axis
+    stops and then along the seat direction (:func:`~cobot_fill.strategy.ideal.slide_until_contact`;
+    cells at OP >= 0.5 block). Where it ends against the grid's edge on an axis, it stands at the wall
+    itself: the plates pass over the walls' tops, and the box may be up to a cell longer than the grid."""
+    rows, cols = probabilities.shape
+    blocked = np.where(probabilities >= 0.5, 1.0, 0.0)
+    sliding = [extent_xy_m[0], extent_xy_m[1]]
+    if plate_axis is not None:
+        sliding[plate_axis] += 2 * plate_m
+    center = slide_until_contact(blocked, resolution, placement.start_xy, placement.direction, tuple(sliding),
+                                 free_below=0.5, shape="rectangle")
+    if seat_b is not None:
+        center = slide_until_contact(blocked, resolution, center, tuple(float(v) for v in seat_b), tuple(sliding),
+                                     free_below=0.5, shape="rectangle")
+    result = list(center)
+    for axis, count in ((0, cols), (1, rows)):
+        half_sliding, half = sliding[axis] / 2, extent_xy_m[axis] / 2
+        if result[axis] - half_sliding <= 1e-6:
+            result[axis] = half
+        elif result[axis] + half_sliding >= count * resolution - 1e-6:
+            result[axis] = box_size_m[axis] - half
+    return (float(result[0]), float(result[1]))
 
 
 def finger_axis_in_box(probabilities: np.ndarray, resolution: float, placement: Placement) -> np.ndarray:
@@ -132,5 +167,6 @@ def pick_finger_axis(item_xy: tuple[float, float], others_xy, radius_m: float, i
     return best
 
 
-__all__ = ["PAD_HALF_WIDTH_M", "PAD_OUTER_M", "blocked_sides", "finger_axis_in_box", "pick_finger_axis",
+__all__ = ["PAD_HALF_WIDTH_M", "PAD_OUTER_M", "blocked_sides", "expected_center_in_box", "finger_axis_in_box",
+           "pick_finger_axis",
            "seat_direction_in_box", "start_clearance_shift"]

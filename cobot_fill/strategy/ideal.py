@@ -12,24 +12,28 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from cobot_fill.strategy.footprint import Shape, footprint_cells
+from cobot_fill.strategy.footprint import Shape, extent_xy, footprint_cells
 
 
-def footprint_is_free(grid: NDArray[np.float64], resolution: float, center_xy: tuple[float, float], item_size: float,
-                      *, free_below: float = 0.2, shape: Shape = "circle") -> bool:
-    """Whether the item at ``center_xy`` lies inside the grid and covers no blocked cell."""
+def footprint_is_free(grid: NDArray[np.float64], resolution: float, center_xy: tuple[float, float],
+                      item_size: float | tuple[float, float], *, free_below: float = 0.2,
+                      shape: Shape = "circle") -> bool:
+    """Whether the item at ``center_xy`` lies inside the grid and covers no blocked cell; ``item_size``: a
+    diameter or side, or the (x, y) extent of a rectangle (``shape="rectangle"``)."""
     rows, cols = grid.shape
-    half = item_size / 2
+    half_x, half_y = (v / 2 for v in extent_xy(item_size))
     x, y = center_xy
     eps = 1e-12
-    if x < half - eps or y < half - eps or x > cols * resolution - half + eps or y > rows * resolution - half + eps:
+    if (x < half_x - eps or y < half_y - eps or x > cols * resolution - half_x + eps
+            or y > rows * resolution - half_y + eps):
         return False
     mask = footprint_cells(grid.shape, resolution, center_xy, item_size, shape=shape)
     return bool(np.all(grid[mask] < free_below))
 
 
 def slide_until_contact(grid: NDArray[np.float64], resolution: float, start_xy: tuple[float, float],
-                        direction: tuple[float, float] | None, item_size: float, *, free_below: float = 0.2,
+                        direction: tuple[float, float] | None, item_size: float | tuple[float, float], *,
+                        free_below: float = 0.2,
                         shape: Shape = "circle", step_m: float | None = None,
                         max_travel_m: float = 10.0) -> tuple[float, float]:
     """Final centre [m] of an item slid from ``start_xy`` along ``direction`` with per-axis stops."""

@@ -35,6 +35,9 @@ Beyond the paper (each selectable and off by default here; the task turns ``clea
   the centres, when the start subgrid and every subgrid on the way to the adjacent position are empty; this is
   the paper's human-inspired safety margin (0.05 m with eyes open, 0.16 m blindfolded) made a function
   of perception uncertainty. The largest feasible offset is used in each direction.
+- ``near_start``: with no border grid free (or, with ``clear_sweep``, none clear), a start nearer than
+  one subgrid, overlapping the goal, on its +x or +y side, as far from it as the free cells allow: the
+  item is still slid into contact instead of being dropped at the goal.
 - ``push_back_cells`` (scan order only): a goal subgrid that a displaced neighbour overlaps by at most
   this many rows (columns) on its -y (-x) side counts as free when the rows (columns) behind that
   neighbour, one subgrid further on, are free and the subgrid on the opposite side is an empty start; the
@@ -54,6 +57,11 @@ from cobot_fill.strategy.footprint import Footprint, check_positive, subgrid_sha
 
 #: The 8 border directions, as multiples of the offset, in the tie-breaking order of the module docstring.
 BORDER_ORDER: tuple[tuple[int, int], ...] = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+#: The directions a near start (``near_start``) may lie in from the goal: +x and +y only, so that the
+#: slide ends against the goal's -x and -y sides, which the scan order fills first (from -x, the slide
+#: would shove whatever stands unbacked on the goal's +x side).
+NEAR_START_ORDER: tuple[tuple[int, int], ...] = ((0, 1), (1, 0), (1, 1))
 
 ItemSize = float | tuple[float, float]
 """A footprint for Alg. 1: a circle's diameter or a square's side [m], or the (x, y) extent in B of an
@@ -238,13 +246,13 @@ def _extra_offset_cells(size: tuple[int, int], dr: int, dc: int, start_offset_m:
     return k
 
 
-def _sweep_cells(r: int, c: int, dr: int, dc: int, size: tuple[int, int]) -> list[tuple[int, int]]:
-    """The subgrids an item passes, cell by cell, from its start one subgrid away in direction (dr, dc)
-    to the goal at (r, c): for a rectangle on a diagonal, the cells either side of the straight line."""
-    steps = max(size[0] if dr else 0, size[1] if dc else 0)
+def _sweep_cells(r: int, c: int, offset_r: int, offset_c: int) -> list[tuple[int, int]]:
+    """The subgrids an item passes, cell by cell, from its start (offset_r, offset_c) cells away to the
+    goal at (r, c): for a rectangle on a diagonal, the cells either side of the straight line."""
+    steps = max(abs(offset_r), abs(offset_c))
     cells = []
     for t in range(1, steps):
-        fr, fc = dr * size[0] * t / steps, dc * size[1] * t / steps
+        fr, fc = offset_r * t / steps, offset_c * t / steps
         for rr in {math.floor(fr), math.ceil(fr)}:
             for cc in {math.floor(fc), math.ceil(fc)}:
                 cells.append((r + rr, c + cc))
@@ -254,7 +262,7 @@ def _sweep_cells(r: int, c: int, dr: int, dc: int, size: tuple[int, int]) -> lis
 def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_size: ItemSize, *,
                    free_below: float = 0.2, goal_policy: GoalPolicy | str = GoalPolicy.SCAN,
                    start_offset_m: float | None = None, clear_sweep: bool = False,
-                   push_back_cells: int = 0) -> Placement | None:
+                   push_back_cells: int = 0, near_start: bool = False) -> Placement | None:
     """Alg. 1 (the module docstring): the goal and start subgrids for an item of size ``item_size``.
 
     ``probabilities``: occupancy probabilities (rows along the box's y, columns along its x);
@@ -264,7 +272,8 @@ def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_s
     module docstring); ``clear_sweep`` keeps only start candidates from which the item's footprint, moved
     cell by cell to the goal, crosses no occupied cell (a diagonal start past a neighbour would push it);
     with none clear the item goes down at the goal (start = goal). ``push_back_cells``: see the module
-    docstring (0: off).
+    docstring (0: off). ``near_start``: with no border grid to start from, a start nearer than one,
+    overlapping the goal (:func:`_nearest_start`), so that the item still slides into place.
     """
     grid, size = validate_grid(probabilities, resolution, item_size, free_below)
     policy = GoalPolicy(goal_policy)
@@ -298,12 +307,46 @@ def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_s
         weight = _ring_weight(padded, start[0], start[1], size)
         if best is None or weight < best[0]:
             best = (weight, start)
-        if clear_sweep and (best_clear is None or weight < best_clear[0]) and all(
-                0 <= rr < n_r and 0 <= cc < n_c and empty[rr, cc] for rr, cc in _sweep_cells(r, c, dr, dc, size)):
+        if clear_sweep and (best_clear is None or weight < best_clear[0]) and _clear_path(
+                empty, r, c, dr * size[0], dc * size[1]):
             best_clear = (weight, start)
     if clear_sweep:
         best = best_clear
+    if best is None and near_start:
+        best = _nearest_start(empty, padded, r, c, size, clear_sweep)
     return _make_placement((r, c), (r, c) if best is None else best[1], size, resolution)
+
+
+def _clear_path(empty: NDArray[np.bool_], r: int, c: int, offset_r: int, offset_c: int) -> bool:
+    """Whether every subgrid between a start (offset_r, offset_c) cells from the goal at (r, c) and the
+    goal is inside the grid and empty."""
+    n_r, n_c = empty.shape
+    return all(0 <= rr < n_r and 0 <= cc < n_c and empty[rr, cc] for rr, cc in _sweep_cells(r, c, offset_r, offset_c))
+
+
+def _nearest_start(empty: NDArray[np.bool_], padded: NDArray[np.float64], r: int, c: int, size: tuple[int, int],
+                   clear_sweep: bool) -> tuple[float, tuple[int, int]] | None:
+    """``near_start``: the start nearer than a border grid, overlapping the goal, at the largest fraction
+    k / n (n = max(Dy, Dx), k = n - 1 .. 1) of a border grid's offset at which a start in one of the
+    directions :data:`NEAR_START_ORDER` is inside and empty (and, with ``clear_sweep``, its way to the goal
+    clear); of those at that fraction, the lowest ring weight, ties to the earlier direction."""
+    n_r, n_c = empty.shape
+    n = max(size)
+    for k in range(n - 1, 0, -1):
+        best: tuple[float, tuple[int, int]] | None = None
+        for dr, dc in NEAR_START_ORDER:
+            offset_r, offset_c = math.floor(dr * size[0] * k / n + 0.5), math.floor(dc * size[1] * k / n + 0.5)
+            rs, cs = r + offset_r, c + offset_c
+            if (offset_r, offset_c) == (0, 0) or not (0 <= rs < n_r and 0 <= cs < n_c) or not empty[rs, cs]:
+                continue
+            if clear_sweep and not _clear_path(empty, r, c, offset_r, offset_c):
+                continue
+            weight = _ring_weight(padded, rs, cs, size)
+            if best is None or weight < best[0]:
+                best = (weight, (rs, cs))
+        if best is not None:
+            return best
+    return None
 
 
 def plan_item_placement(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint,

@@ -26,8 +26,9 @@ from cobot_fill.strategy import plan_reorganization, reorganization_grid
 from cobot_fill.task.events import PerceptionEvent, PlacedEvent, PlanEvent, ReflexEvent
 from cobot_fill.task.feasibility import check_scenario
 from cobot_fill.task.fsm import STATES, TRANSITIONS
+from cobot_fill.task.held_item import HeldItem, held_item_for
 from cobot_fill.task.place_plan import PlacePlan, pick_in_box, plan_place
-from cobot_fill.task.poses import DOWN, box_under_arm, observe_position
+from cobot_fill.task.poses import DOWN, box_under_arm, hand_rotation, observe_position
 from cobot_fill.task.primitives import pick, put_down, slide_and_release, tcp_height_above_item_bottom
 from cobot_fill.task.record import Iteration, TaskRecord
 from cobot_fill.task.report import PlacementJudge
@@ -70,9 +71,11 @@ class BoxFillingTask:
             self.runner.speed_check = self.monitor
         self.runner.reflex_hooks.append(self._on_reflex)
         self.human = self.world.human
-        self._excluded_goals: list[tuple[int, int]] = []
-        """Goal cells given up after their start stayed blocked (``additions.give_up_blocked_goals``):
-        planned as occupied."""
+        self._held: HeldItem | None = None
+        """The item picked last, as measured and named (:mod:`cobot_fill.task.held_item`)."""
+        self._excluded_goals: list[tuple[tuple[int, int], tuple[int, int]]] = []
+        """Goal subgrids (top-left cell, size) given up after their start stayed blocked
+        (``additions.give_up_blocked_goals``): planned as occupied."""
         self.judge = PlacementJudge(self.world, config)  # ground truth for the report, never for decisions
         self.safety_judge: SafetyJudge | None = None
         """When the human was in the monitored volume (ground truth, for the report)."""
@@ -256,24 +259,36 @@ class BoxFillingTask:
             return
         self.record.iterations.append(Iteration(self.now))
         self.perception.begin_iteration()
-        detection = self._perceive(self.perception.locate_conveyor, self._frame())
+        detection, measured = self._look_at_belt()
         if detection is None and np.linalg.norm(self.runner.controller.dynamics.tcp_position
                                                 - self.home_position) > 0.005:
             self._go_home()  # straight from the last place: the arm may hide the marker
-            detection = self._perceive(self.perception.locate_conveyor, self._frame())
+            detection, measured = self._look_at_belt()
         if detection is None:
             self.record.iterations.pop()
             self._retry_or_give_up("marker", "marker not found", "retry_pick")
             return
         self._retries["marker"] = 0
+        if measured is None:
+            self.record.iterations.pop()
+            self._retry_or_give_up("item", "item not seen on the belt", "retry_pick")
+            return
+        self._retries["item"] = 0
+        kind = self.perception.match_kind(measured)
+        if kind is None:
+            self.record.transitions.append((self.now, self.state, f"a {measured.shape} of {measured.length_m:.3f} x "
+                                            f"{measured.width_m:.3f} x {measured.height_m:.3f} m matches no kind: "
+                                            "its measured sizes are used"))
+        self._held = held_item_for(cfg, measured, kind)
         if self.perception.last_box is None:  # the presence monitor needs to know where the box is
             self._perceive(self.perception.detect_box, self._frame(rgb=False))
-        items = cfg.scene.items
-        item_position = detection.pick_in_robot[:3, 3] + [0.0, 0.0, items.height_m / 2]
+        held = self._held
+        rotation = hand_rotation(held.finger_axis(held.yaw_rad)) if held.is_carton else DOWN
         early = cfg.additions.plan_during_pick
         self._early_look = None
-        result = pick(self.runner, item_position, DOWN, item_width_m=items.diameter_m, item_height_m=items.height_m,
-                      guard_m=self._guard_m(), while_grasping=self._look_while_grasping if early else None)
+        result = pick(self.runner, held.center_in_robot, rotation, item_width_m=held.width_m,
+                      item_height_m=held.height_m, grasp_depth_m=held.grasp_depth_m(cfg), guard_m=self._guard_m(),
+                      while_grasping=self._look_while_grasping if early else None)
         if not result.ok:
             self._pick_failed(result.cause)
             return
@@ -281,6 +296,15 @@ class BoxFillingTask:
         if not early:
             self._go_home()
         self.picked()
+
+    def _look_at_belt(self):
+        """(the pick station from the ArUco marker, the item measured there) in one frame; either None when
+        not seen."""
+        frame = self._frame()
+        detection = self._perceive(self.perception.locate_conveyor, frame)
+        if detection is None:
+            return None, None
+        return detection, self._perceive(self.perception.measure_belt_item, frame, detection)
 
     def _pick_failed(self, cause: str) -> None:
         self.record.iterations.pop()
@@ -301,17 +325,17 @@ class BoxFillingTask:
         if not self._static(update.static):
             self.scene_not_static()
             return
-        items = cfg.scene.items
+        held = self._held
         occupancy = self.perception.probabilities
         grid, detected = occupancy, ()
         if self.reorganizing:
             # Alg. 2: the held item is out of the box; plan on OG*.
             detected = tuple(d.center_xy for d in self._perceive(self.perception.detect_items, frames[-1], box))
-            grid, _ = reorganization_grid(occupancy, self.perception.grid.resolution, items.diameter_m, detected,
+            grid, _ = reorganization_grid(occupancy, self.perception.grid.resolution, held.length_m, detected,
                                           self.record.reorganized_xy, match_tolerance=cfg.task.reorganize_match_m,
                                           keep_unreorganized=cfg.additions.reorganize_others_as_obstacles)
         start = time.perf_counter()
-        grid, plan = plan_place(grid, cfg, box_in_robot=box.box_in_robot,
+        grid, plan = plan_place(grid, cfg, held, box_in_robot=box.box_in_robot,
                                 camera_in_robot=frame.camera.camera_in_robot, excluded_goals=self._excluded_goals)
         self.strategy_time_s += time.perf_counter() - start
         self._notify(PlanEvent(self.now, box, grid, occupancy, None if plan is None else plan.placement, detected,
@@ -321,16 +345,19 @@ class BoxFillingTask:
             self.full()
             return
         self._full_since = None
-        tcp_above_bottom = tcp_height_above_item_bottom(items.height_m, cfg.gripper.grasp_depth_m)
-        above = plan.targets.start_position + [0.0, 0.0, items.height_m + cfg.task.clearance_m + tcp_above_bottom]
+        tcp_above_bottom = tcp_height_above_item_bottom(held.height_m, held.grasp_depth_m(cfg))
+        # Over the tallest item the box may hold, on the way to the start.
+        above = plan.targets.start_position + [0.0, 0.0, cfg.scene.items.max_height_m + cfg.task.clearance_m
+                                               + tcp_above_bottom]
         # The item must stand on the floor: contact higher up means something is under the start.
         peg = cfg.strategy.method == "peg_in_hole"
         feel = cfg.additions.feel_for_floor and not peg
         result = put_down(self.runner, above, plan.rotation, floor_tcp_z=box.box_in_robot[2, 3] + tcp_above_bottom,
-                          max_travel_m=items.height_m + cfg.task.clearance_m + 0.05, holding=self._holding,
+                          max_travel_m=cfg.scene.items.max_height_m + cfg.task.clearance_m + 0.05,
+                          holding=self._holding,
                           box_rotation=box.box_in_robot[:3, :3], step_m=cfg.task.start_search_step_m,
                           tries=cfg.task.start_search_tries if feel else 0, guard_m=self._guard_m(),
-                          max_slip_m=items.height_m / 2 if feel else None)
+                          max_slip_m=held.height_m / 2 if feel else None)
         self.record.transitions += [(time_s, self.state, note) for time_s, note in result.notes]
         if result.slip_m > 0.0:
             self._fail("item slid in the hand")  # recovered: it stands on the floor, placed as planned
@@ -361,7 +388,7 @@ class BoxFillingTask:
         if self.config.additions.give_up_blocked_goals and self._retries["lower"] >= self.config.task.max_retries:
             self._fail("start pose blocked")
             self._fail("goal given up")
-            self._excluded_goals.append(placement.goal_cell)
+            self._excluded_goals.append((placement.goal_cell, placement.size_rc))
             self._retries["lower"] = 0
             self.record.transitions.append((self.now, self.state, f"goal {placement.goal_cell} given up"))
             self.retry_start()
@@ -456,7 +483,8 @@ class BoxFillingTask:
         if self.human is not None:
             self.human.robot_placed = self.record.placed
         self._notify(PlacedEvent(self.now, len(self.record.iterations) - 1, plan.placement, box.box_in_robot,
-                                 release_tcp, result.ok and not jammed, jammed or result.cause, bool(jammed)))
+                                 release_tcp, result.ok and not jammed, jammed or result.cause, bool(jammed),
+                                 plan.expected_xy_b))
         if self.reorganizing:
             final = iteration.release_xy if iteration.release_xy is not None else plan.placement.goal_xy
             self.record.reorganized_xy.append((float(final[0]), float(final[1])))
@@ -494,9 +522,9 @@ class BoxFillingTask:
             return
         detected = self._perceive(self.perception.detect_items, frames[-1], box)
         centers = [d.center_xy for d in detected]
-        items = cfg.scene.items
+        self._held = held = HeldItem.of_kind(cfg.scene.items.item_kinds[0], 0)  # the box's items: the first kind
         start = time.perf_counter()
-        step = plan_reorganization(self.perception.probabilities, self.perception.grid.resolution, items.diameter_m,
+        step = plan_reorganization(self.perception.probabilities, self.perception.grid.resolution, held.length_m,
                                    centers, self.record.reorganized_xy, match_tolerance=cfg.task.reorganize_match_m,
                                    others_as_obstacles=cfg.additions.reorganize_others_as_obstacles)
         self.strategy_time_s += time.perf_counter() - start
@@ -523,8 +551,8 @@ class BoxFillingTask:
         self.record.iterations.append(Iteration(self.now))
         item_position, rotation = pick_in_box(step.item_xy, [c for k, c in enumerate(centers) if k != step.item_index],
                                               box_in_robot=box.box_in_robot, config=cfg)
-        result = pick(self.runner, item_position, rotation, item_width_m=items.diameter_m, item_height_m=items.height_m,
-                      guard_m=self._guard_m(), in_box=True)
+        result = pick(self.runner, item_position, rotation, item_width_m=held.width_m, item_height_m=held.height_m,
+                      grasp_depth_m=held.grasp_depth_m(cfg), guard_m=self._guard_m(), in_box=True)
         if not result.ok:
             self._pick_failed(result.cause)
             return

@@ -66,6 +66,8 @@ class PlacedEvent:
     cause: str = ""
     jammed: bool = False
     """Peg-in-hole: the item stopped on something above the floor and was let go there."""
+    expected_xy: tuple[float, float] | None = None
+    """Where the plan expects the item's centre in B [m] (None: the goal subgrid's centre)."""
 
 
 __all__ = ["PerceptionEvent", "PlacedEvent", "PlanEvent", "ReflexEvent"]

@@ -26,7 +26,7 @@ import numpy as np
 
 from cobot_fill import franka
 from cobot_fill.config import ConfigError
-from cobot_fill.config.models import ScenarioConfig
+from cobot_fill.config.models import ItemKind, ScenarioConfig, grasp_depth_m
 from cobot_fill.paths import panda_model_path
 from cobot_fill.perception.camera import CameraModel
 from cobot_fill.sim.aruco import quiet_zone_scale
@@ -73,18 +73,24 @@ def _farthest(points: np.ndarray) -> tuple[float, np.ndarray]:
     return float(distances[k]), points[k]
 
 
+def _depth(config: ScenarioConfig, kind: ItemKind) -> float:
+    return grasp_depth_m(kind.height, config.gripper.grasp_depth_m, config.scene.box.wall_height_m)
+
+
 def _box_problems(config: ScenarioConfig, key: str, center_xy, yaw: float, camera: CameraModel) -> list[str]:
-    box, items, gripper = config.scene.box, config.scene.items, config.gripper
+    box, items = config.scene.box, config.scene.items
     inner = (box.inner_length_m, box.inner_width_m)
     origin, rotation = _box_frame(center_xy, yaw, inner)
     problems = []
-    # Where item centres can be: the inner floor inset by the item's radius.
-    r = items.diameter_m / 2
+    # Where item centres can be: the inner floor inset by the narrowest item's half width.
+    r = min(kind.width_m for kind in items.item_kinds) / 2
     corners_b = np.array([[r, r], [inner[0] - r, r], [inner[0] - r, inner[1] - r], [r, inner[1] - r]])
     corners = corners_b @ rotation.T + origin
-    grasp_z = box.floor_thickness_m + tcp_height_above_item_bottom(items.height_m, gripper.grasp_depth_m)
-    tcp = np.vstack([np.column_stack([corners, np.full(4, z)])
-                     for z in (grasp_z, grasp_z + items.height_m + config.task.clearance_m + APPROACH_M)])
+    heights = []
+    for kind in items.item_kinds:
+        grasp_z = box.floor_thickness_m + tcp_height_above_item_bottom(kind.height, _depth(config, kind))
+        heights += [grasp_z, grasp_z + items.max_height_m + config.task.clearance_m + APPROACH_M]
+    tcp = np.vstack([np.column_stack([corners, np.full(4, z)]) for z in heights])
     distance, point = _farthest(tcp)
     if distance > PANDA_REACH_M:
         problems.append(f"{key}: the box's corner at ({point[0]:.3f}, {point[1]:.3f}) m is out of the arm's reach "
@@ -111,10 +117,12 @@ def _outside_image(camera: CameraModel, points: np.ndarray) -> np.ndarray | None
 
 
 def _conveyor_problems(config: ScenarioConfig, camera: CameraModel) -> list[str]:
-    conv, items, gripper = config.scene.conveyor, config.scene.items, config.gripper
+    conv, items = config.scene.conveyor, config.scene.items
     problems = []
-    grasp_z = conv.height_m + tcp_height_above_item_bottom(items.height_m, gripper.grasp_depth_m)
-    pick = np.array([[conv.pick_x_m, conv.pick_y_m, z] for z in (grasp_z, grasp_z + items.height_m + APPROACH_M)])
+    grasps = [(conv.height_m + tcp_height_above_item_bottom(kind.height, _depth(config, kind)), kind.height)
+              for kind in items.item_kinds]
+    pick = np.array([[conv.pick_x_m, conv.pick_y_m, z] for grasp_z, height in grasps
+                     for z in (grasp_z, grasp_z + height + APPROACH_M)])
     distance, _ = _farthest(pick)
     if distance > PANDA_REACH_M:
         problems.append(f"scene.conveyor: the pick station at ({conv.pick_x_m:.3f}, {conv.pick_y_m:.3f}) m is out of "
@@ -136,7 +144,7 @@ def _human_problems(config: ScenarioConfig, camera: CameraModel) -> list[str]:
     human, box = config.human, config.scene.box
     if not human.enabled:
         return []
-    rows, cols = item_cells(box.inner_length_m, box.inner_width_m, config.scene.items.diameter_m,
+    rows, cols = item_cells(box.inner_length_m, box.inner_width_m, config.scene.items.item_kinds[0].length_m,
                             config.perception.grid_resolution_m)
     problems = []
     bodies = robot_body_names()
@@ -169,10 +177,10 @@ def scenario_problems(config: ScenarioConfig) -> list[str]:
     problems = _box_problems(config, "scene.box", (scene.box.center_x_m, scene.box.center_y_m), scene.box.yaw_rad,
                              camera)
     problems += _conveyor_problems(config, camera)
-    smallest = scene.items.diameter_m
+    smallest = min(kind.width_m for kind in scene.items.item_kinds)
     if config.perception.grid_resolution_m > smallest / 3 + 1e-12:
         problems.append(f"perception.grid_resolution_m: {config.perception.grid_resolution_m} m is coarser than a "
-                        f"third of the item's {smallest} m footprint: Alg. 1 cannot place it")
+                        f"third of the narrowest item's {smallest} m footprint: Alg. 1 cannot place it")
     width, height = config.safety.monitor_resolution_px
     if config.safety.monitor and (width > scene.camera.width_px or height > scene.camera.height_px):
         problems.append(f"safety.monitor_resolution_px: {width} x {height} is larger than the camera's "

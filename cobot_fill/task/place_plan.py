@@ -1,7 +1,9 @@
-"""One placement planned from the fused occupancy grid (paper 3.2-3.3): Alg. 1 on the grid (goals given
-up count as occupied; ``strategy.method = "peg_in_hole"`` keeps its goal and puts the start there), eq. 10
-into R, and what shapes the motions there — the start clearance
-(``additions.start_clearance``), the seat direction (``additions.seat``) and the hand's finger axis.
+"""One placement planned from the fused occupancy grid (paper 3.2-3.3): Alg. 1 on the grid for the held
+item's footprint and orientations (goals given up count as occupied; ``strategy.method = "peg_in_hole"``
+keeps its goal and puts the start there), eq. 10 into R, and what shapes the motions there — the start
+clearance (``additions.start_clearance``), the seat direction (``additions.seat``), the hand's finger
+axis (a cylinder's along a box diagonal, a carton's across its width at the orientation chosen) and
+where the slide should leave the item (:func:`~cobot_fill.strategy.grid_geometry.expected_center_in_box`).
 Pure: grids, poses and the config in, a :class:`PlacePlan` out.
 """
 
@@ -14,49 +16,57 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.config.models import ScenarioConfig
-from cobot_fill.strategy import Placement, PlacementTargets, placement_in_robot_frame, plan_placement, subgrid_size
+from cobot_fill.strategy import Placement, PlacementTargets, placement_in_robot_frame, plan_item_placement
 from cobot_fill.strategy.grid_geometry import (
+    expected_center_in_box,
     finger_axis_in_box,
     pick_finger_axis,
     seat_direction_in_box,
     start_clearance_shift,
 )
+from cobot_fill.task.held_item import FINGER_PLATE_M, HeldItem
 from cobot_fill.task.poses import hand_rotation
 
 
 @dataclass(frozen=True)
 class PlacePlan:
     """A placement and how to carry it out: the targets in R (the start shifted by the clearance), the
-    hand's rotation over the start, where to seat the item after the slide (unit 2-vector in B, or None)
-    and the grid it was planned on."""
+    hand's rotation over the start, where to seat the item after the slide (unit 2-vector in B, or None),
+    the grid it was planned on, and where the slide should leave the item's centre (in B [m])."""
 
     placement: Placement
     targets: PlacementTargets
     rotation: NDArray[np.float64]
     seat_b: NDArray[np.float64] | None
     grid: NDArray[np.float64]
+    expected_xy_b: tuple[float, float]
 
 
-def grid_without_goals(grid: NDArray[np.float64], goals: Sequence[tuple[int, int]], size: int) -> NDArray[np.float64]:
-    """``grid`` with the D x D subgrids at ``goals`` (top-left cells) marked occupied (a copy if any)."""
+def grid_without_goals(grid: NDArray[np.float64], goals: Sequence[tuple[tuple[int, int], tuple[int, int]]]
+                       ) -> NDArray[np.float64]:
+    """``grid`` with the subgrids ``goals`` ((top-left cell, (rows, cols)) each) marked occupied (a copy
+    if any)."""
     if not goals:
         return grid
     grid = grid.copy()
-    for r, c in goals:
-        grid[r:r + size, c:c + size] = 1.0
+    for (r, c), (rows, cols) in goals:
+        grid[r:r + rows, c:c + cols] = 1.0
     return grid
 
 
-def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, *, box_in_robot: NDArray[np.float64],
-               camera_in_robot: NDArray[np.float64], excluded_goals: Sequence[tuple[int, int]] = ()
+def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem, *,
+               box_in_robot: NDArray[np.float64], camera_in_robot: NDArray[np.float64],
+               excluded_goals: Sequence[tuple[tuple[int, int], tuple[int, int]]] = ()
                ) -> tuple[NDArray[np.float64], PlacePlan | None]:
-    """(the grid planned on, the plan) for the next item; the plan is None when no subgrid is free."""
+    """(the grid planned on, the plan) for the ``held`` item; the plan is None when no subgrid is free
+    for it in any orientation."""
     res = config.perception.grid_resolution_m
-    items, additions = config.scene.items, config.additions
-    grid = grid_without_goals(grid, excluded_goals, subgrid_size(items.diameter_m, res))
-    placement = plan_placement(grid, res, items.diameter_m, goal_policy=config.strategy.goal_policy,
-                               start_offset_m=config.strategy.start_offset_m, clear_sweep=additions.clear_sweep,
-                               push_back_cells=config.strategy.push_back_cells if additions.push_back else 0)
+    additions = config.additions
+    grid = grid_without_goals(grid, excluded_goals)
+    placement = plan_item_placement(grid, res, held.footprint(res), goal_policy=config.strategy.goal_policy,
+                                    start_offset_m=config.strategy.start_offset_m, clear_sweep=additions.clear_sweep,
+                                    push_back_cells=config.strategy.push_back_cells if additions.push_back else 0,
+                                    near_start=additions.near_start)
     if placement is None:
         return grid, None
     peg = config.strategy.method == "peg_in_hole"
@@ -66,12 +76,33 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, *, box_in_robo
     targets = placement_in_robot_frame(placement, box_in_camera=box_in_camera, camera_in_robot=camera_in_robot)
     if additions.start_clearance:  # peg-in-hole too: its put-down point keeps the same margin
         box = config.scene.box
-        shift_b = start_clearance_shift(grid, placement, res, config.task.start_clearance_m,
-                                        (box.inner_length_m, box.inner_width_m))
+        shift_b = start_clearance_shift(grid, _swept(placement) if held.is_carton else placement, res,
+                                        config.task.start_clearance_m, (box.inner_length_m, box.inner_width_m))
+        if held.is_carton and placement.direction is not None:  # only across u: the slide goes along it
+            u = np.array([*placement.direction, 0.0])
+            shift_b = shift_b - float(shift_b @ u) * u
         targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ shift_b)
-    rotation = hand_rotation(box_in_robot[:2, :2] @ finger_axis_in_box(grid, res, placement))
+    axis_b = held.finger_axis(placement.yaw_rad) if held.is_carton else finger_axis_in_box(grid, res, placement)
+    rotation = hand_rotation(box_in_robot[:2, :2] @ axis_b)
     seat = seat_direction_in_box(grid, placement) if additions.seat and not peg else None
-    return grid, PlacePlan(placement, targets, rotation, seat, grid)
+    expected = placement.goal_xy
+    if held.is_carton:  # a carton's place is where its sides meet its neighbours, not its subgrid's centre
+        box = config.scene.box
+        length, width = (held.length_m, held.width_m) if placement.yaw_rad == 0.0 else (held.width_m, held.length_m)
+        expected = expected_center_in_box(grid, placement, res, (length, width), seat_b=seat,
+                                          box_size_m=(box.inner_length_m, box.inner_width_m),
+                                          plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M)
+    return grid, PlacePlan(placement, targets, rotation, seat, grid, expected)
+
+
+def _swept(placement: Placement) -> Placement:
+    """The placement with its start subgrid grown to the rectangle the item sweeps from start to goal: a
+    carton slid past a neighbour's corner must clear it all the way, not only where it is put down (the
+    seat brings it back against the neighbour after the slide)."""
+    (rg, cg), (rs, cs), (rows, cols) = placement.goal_cell, placement.start_cell, placement.size_rc
+    corner = (min(rg, rs), min(cg, cs))
+    size = (abs(rg - rs) + rows, abs(cg - cs) + cols)
+    return replace(placement, start_cell=corner, size_rc=size)
 
 
 def pick_in_box(item_xy: tuple[float, float], others_xy: Sequence[tuple[float, float]], *,
@@ -79,10 +110,10 @@ def pick_in_box(item_xy: tuple[float, float], others_xy: Sequence[tuple[float, f
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(item centre in R [m], hand rotation) to pick the item at ``item_xy`` in B out of the box, the
     fingers turned where they keep farthest from the other items (``others_xy``) and the walls."""
-    items, box = config.scene.items, config.scene.box
-    axis_b = pick_finger_axis(item_xy, others_xy, items.diameter_m / 2, (box.inner_length_m, box.inner_width_m))
+    kind, box = config.scene.items.item_kinds[0], config.scene.box  # the box's items are of the first kind
+    axis_b = pick_finger_axis(item_xy, others_xy, kind.width_m / 2, (box.inner_length_m, box.inner_width_m))
     rotation_b = box_in_robot[:3, :3]
-    position = rotation_b @ np.array([*item_xy, items.height_m / 2]) + box_in_robot[:3, 3]
+    position = rotation_b @ np.array([*item_xy, kind.height / 2]) + box_in_robot[:3, 3]
     return position, hand_rotation(rotation_b[:2, :2] @ axis_b)
 
 

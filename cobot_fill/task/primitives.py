@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from cobot_fill import franka
 from cobot_fill.planning import MotionEvent, MotionOutcome, PointToPointMotion, contact_motion_from_config
 from cobot_fill.task.runner import CellRunner
 
@@ -71,21 +72,24 @@ def _approach_m(height_above_surface_m: float, guard_m: float | None) -> float:
 
 
 def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArray[np.float64], *,
-         item_width_m: float, item_height_m: float, approach_height_m: float = 0.10,
-         lift_height_m: float = 0.15, guard_m: float | None = None, in_box: bool = False,
-         while_grasping: Callable[[], None] | None = None) -> PrimitiveResult:
+         item_width_m: float, item_height_m: float, grasp_depth_m: float | None = None,
+         approach_height_m: float = 0.10, lift_height_m: float = 0.15, guard_m: float | None = None,
+         in_box: bool = False, while_grasping: Callable[[], None] | None = None) -> PrimitiveResult:
     """Pick the item standing at ``item_position`` (its centre in R: x, y of its axis, z half its height
     above the surface it stands on) with the hand at ``rotation`` (pointing down). ``guard_m``: the
     descent is a guarded approach to that far above the surface (at the box's approach speed when
     ``in_box``: the fingers pass between neighbours). ``while_grasping``: called once the
-    gripper has been told to close, while it closes (the arm held still)."""
+    gripper has been told to close, while it closes (the arm held still). ``grasp_depth_m``: how far below
+    the item's top the fingertips close (default: ``gripper.grasp_depth_m``)."""
     result = PrimitiveResult("pick")
     gripper = runner.world.gripper
     cfg = runner.config
     gripper.open(cfg.gripper.speed_m_per_s)
     above = np.asarray(item_position, dtype=float) + [0.0, 0.0, item_height_m / 2 + approach_height_m]
     result.events.append(move_to(runner, above, rotation))
-    if not runner.wait_until(lambda: gripper.width_m > item_width_m + 0.01, cfg.gripper.timeout_s):
+    # Open 1 cm wider than the item, or as wide as the hand opens (a 7 cm item: 5 mm either side).
+    opened = min(item_width_m + 0.01, franka.HAND_MAX_WIDTH - 0.001)
+    if not runner.wait_until(lambda: gripper.width_m > opened, cfg.gripper.timeout_s):
         return result.fail("gripper did not open")
     runner.hold(SETTLE_BEFORE_CONTACT_S)
     surface_z = float(item_position[2]) - item_height_m / 2
@@ -100,7 +104,7 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
     if event.outcome is not MotionOutcome.CONTACT:
         return result.fail(f"contact never found: {event.reason}")
     # The fingertips touch the surface: rise until they are grasp_depth below the item's top.
-    rise = item_height_m - cfg.gripper.grasp_depth_m
+    rise = item_height_m - (cfg.gripper.grasp_depth_m if grasp_depth_m is None else grasp_depth_m)
     if rise < 0:
         return result.fail("grasp_depth_m exceeds the item height")
     result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, rise],

@@ -18,6 +18,7 @@ import numpy as np
 from cobot_fill.planning import ContactDetectionMotion
 from cobot_fill.strategy.reorganize import match_reorganized
 from cobot_fill.task.events import PerceptionEvent, PlanEvent
+from cobot_fill.task.report import body_kinds_of
 from cobot_fill.viz import RunRecorder
 
 _NO_THRESHOLD = np.full(3, np.nan)
@@ -38,8 +39,12 @@ class TaskRecording:
         self._transitions_seen = 0
         self._camera = None
         """The camera model of the last perception request (to draw plans into its image)."""
-        items = config.scene.items
-        self._item_radius, self._item_height = items.diameter_m / 2, items.height_m
+        # A carton is drawn as the cylinder across its width (its outline in 3D is for a later version).
+        kinds = body_kinds_of(task.world, config)
+        self._item_radius = np.array([kind.width_m / 2 for kind in kinds])
+        self._item_height = np.array([kind.height for kind in kinds])
+        self._plan_height = config.scene.items.min_height_m  # plans are drawn at the lowest items' tops
+        self._box_item_radius = config.scene.items.item_kinds[0].width_m / 2  # Alg. 2's items: the first kind
         box = config.scene.box
         self._inner = (box.inner_length_m, box.inner_width_m)
         self._wall = box.wall_height_m
@@ -104,7 +109,7 @@ class TaskRecording:
 
     def _in_image(self, box_in_robot: np.ndarray, xy_b: np.ndarray) -> np.ndarray:
         """Pixels of points (N x 2) of B at the items' top height."""
-        points = np.column_stack([xy_b, np.full(len(xy_b), self._item_height)])
+        points = np.column_stack([xy_b, np.full(len(xy_b), self._plan_height)])
         return self._camera.project(points @ box_in_robot[:3, :3].T + box_in_robot[:3, 3])
 
     def _log_plan(self, event: PlanEvent) -> None:
@@ -128,7 +133,7 @@ class TaskRecording:
         if reorganizing and event.detected_xy:
             done = match_reorganized(event.detected_xy, event.reorganized_xy, self.task.config.task.reorganize_match_m)
             pixels = self._in_image(pose, np.array(event.detected_xy))
-            edge = self._in_image(pose, np.array(event.detected_xy[:1]) + [self._item_radius, 0.0])
+            edge = self._in_image(pose, np.array(event.detected_xy[:1]) + [self._box_item_radius, 0.0])
             recorder.log_detected_items(t, pixels, done, float(np.linalg.norm(edge[0] - pixels[0])))
 
     def _log_frame(self, time_s: float, rgb_job, depth: np.ndarray) -> None:

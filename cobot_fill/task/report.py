@@ -10,13 +10,17 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from dataclasses import replace
 
 import numpy as np
 from pydantic import Field
 
-from cobot_fill.config.models import ScenarioConfig
+from cobot_fill.config.models import ItemKind, ScenarioConfig
+from cobot_fill.sim.items import body_kinds
 from cobot_fill.strategy import item_cells
+from cobot_fill.strategy.reference_packer import PackResult, fill_vs_ideal, reference_pack
 from cobot_fill.task.events import PlacedEvent
+from cobot_fill.task.held_item import HeldItem
 from cobot_fill.task.report_models import ReportModel, TorqueDemandReport, torque_demand_of
 from cobot_fill.task.safety_judge import SafetyReport, safety_report
 
@@ -31,21 +35,29 @@ class PlacementResult(ReportModel):
     iteration: int = Field(description="index of the iteration (pick-and-place cycle) in the run")
     time_s: float = Field(description="sim time the arm had left the item [s]")
     item: str | None = Field(description="the simulator's body (ground truth); None: no item under the release")
+    kind: str | None = Field(default=None, description="the item's kind (ground truth), e.g. 'carton 100 x 60 x 50 mm'")
     goal_cell: tuple[int, int]
     start_cell: tuple[int, int]
     direction: tuple[float, float] | None = Field(description="u in B (None: start = goal)")
-    goal_xy_m: tuple[float, float] = Field(description="the goal subgrid's centre in B [m]")
+    goal_xy_m: tuple[float, float] = Field(description="where the plan puts the item's centre in B [m]: the goal "
+                                                       "subgrid's centre; a carton's, where its sides meet its "
+                                                       "neighbours and walls after the slide")
+    planned_yaw_deg: float | None = Field(default=None, description="a carton's planned yaw in B (0: its length "
+                                                                     "along B's x) [deg]; None for a cylinder")
+    yaw_error_deg: float | None = Field(default=None, description="a carton's settled yaw from the planned one, "
+                                                                   "modulo a half turn [deg]")
     settled_xy_m: tuple[float, float] | None = Field(description="the item's centre in B once the arm had left [m]")
     position_error_m: float | None = Field(description="|settled - goal| in B's plane [m]")
     tilt_deg: float | None = Field(description="the item's axis from the box's vertical [deg]")
     on_floor: bool
     in_goal_footprint: bool = Field(description="the settled centre lies inside the goal subgrid's square")
     slide_ok: bool = Field(description="the place primitive ended in contact")
-    success: bool = Field(description="slide ok, within task.placement_tolerance_m of the goal, upright, on the floor")
+    success: bool = Field(description="slide ok, within task.placement_tolerance_m of the goal, upright, on the "
+                                      "floor, a carton turned less than task.placement_max_yaw_deg")
     failure: str | None = Field(description="the first reason it is not a success, by kind (None: a success): "
                                             "slide failed, jam (peg-in-hole: let go on something above "
                                             "the floor), no item under the hand, off the goal, tilted, "
-                                            "not on the floor")
+                                            "not on the floor, turned")
     cause: str = Field(description="every reason it is not a success, in words ('' when it is)")
     final_xy_m: tuple[float, float] | None = Field(description="the item's centre in B at the end of the run [m]")
     moved_after_m: float | None = Field(description="how far it moved between settling and the end of the run [m]")
@@ -113,7 +125,11 @@ class RunReport(ReportModel):
     items_upright: int = Field(description="... of which standing on the floor, tilted < task.placement_max_tilt_deg")
     capacity: int = Field(description="items the floor holds in a D-grid")
     fill_ratio: float = Field(description="items_in_box / capacity")
-    compactness: float = Field(description="item footprint area in the box / floor area")
+    compactness: float = Field(description="the area fraction: the footprints' area of the items in the box / the "
+                                           "inner floor's")
+    ideal_items: int = Field(default=0, description="items of the conveyor's stream the offline reference packer "
+                                                    "places in the box (strategy/reference_packer.py)")
+    fill_vs_ideal: float | None = Field(default=None, description="items_in_box / ideal_items (None: no ideal)")
     placement_success: int = Field(description="placements that succeeded (see PlacementResult.success)")
     placement_success_ratio: float | None = Field(description="placement_success / placements (None: none)")
     placements: list[PlacementResult]
@@ -178,6 +194,8 @@ class PlacementJudge:
         self.world = world
         self.config = config
         self.results: list[PlacementResult] = []
+        self.kinds = body_kinds_of(world, config)
+        """The kind of every item body (ground truth), ``world.item_names()`` order."""
 
     def __call__(self, _task, event) -> None:
         if isinstance(event, PlacedEvent):
@@ -190,10 +208,10 @@ class PlacementJudge:
         return rotation.T @ (position - origin), _tilt_deg(rotation, item_rotation)
 
     def _goal_in_true_box(self, event: PlacedEvent) -> np.ndarray:
-        """The goal's centre in the simulator's B. Perception resolves the box's 180 deg symmetry on its
+        """The planned centre in the simulator's B. Perception resolves the box's 180 deg symmetry on its
         own, so its B may sit at the opposite corner of the simulator's: then the goal is mirrored."""
         _, rotation = self.world.site_pose("box_frame")
-        goal = np.array(event.placement.goal_xy)
+        goal = np.array(event.placement.goal_xy if event.expected_xy is None else event.expected_xy)
         if float(rotation[:, 0] @ event.box_in_robot[:3, 0]) < 0.0:
             box = self.config.scene.box
             goal = np.array([box.inner_length_m, box.inner_width_m]) - goal
@@ -209,9 +227,13 @@ class PlacementJudge:
             xy = np.array([self.world.body_pose(n)[0][:2] for n in names])
             distances = np.linalg.norm(xy - event.release_tcp[:2], axis=1)
             nearest = int(np.argmin(distances))
-            if distances[nearest] <= config.scene.items.diameter_m / 2:
+            if distances[nearest] <= self.kinds[nearest].width_m / 2:
                 item = names[nearest]
-        common = dict(iteration=event.iteration, time_s=event.time_s, item=item, goal_cell=placement.goal_cell,
+        kind = None if item is None else self.kinds[self.world.item_names().index(item)]
+        carton = kind is not None and kind.shape == "carton"
+        common = dict(iteration=event.iteration, time_s=event.time_s, item=item,
+                      kind=None if kind is None else kind.label, goal_cell=placement.goal_cell,
+                      planned_yaw_deg=math.degrees(placement.yaw_rad) if carton else None,
                       start_cell=placement.start_cell, direction=placement.direction, goal_xy_m=tuple(goal),
                       slide_ok=event.slide_ok, final_xy_m=None, moved_after_m=None)
         if item is None:
@@ -222,16 +244,28 @@ class PlacementJudge:
                                    cause=event.cause or "no item under the hand at release")
         local, tilt = self._in_box(item)
         error = float(np.hypot(*(local[:2] - goal)))
+        subgrid_center = np.array(placement.goal_xy if event.expected_xy is None else goal)
+        if event.expected_xy is not None:
+            subgrid_center = self._goal_in_true_box(replace(event, expected_xy=None))
         half_subgrid = 0.5 * np.array(placement.size_rc[::-1]) * config.perception.grid_resolution_m  # (x, y)
-        in_footprint = bool(np.all(np.abs(local[:2] - goal) <= half_subgrid))
-        on_floor = abs(float(local[2]) - config.scene.items.height_m / 2) <= ON_FLOOR_TOLERANCE_M
+        in_footprint = bool(np.all(np.abs(local[:2] - subgrid_center) <= half_subgrid))
+        on_floor = abs(float(local[2]) - kind.height / 2) <= ON_FLOOR_TOLERANCE_M
+        yaw_error = None
+        if carton:
+            _, rotation = self.world.site_pose("box_frame")
+            x_in_box = rotation.T @ self.world.body_pose(item)[1][:, 0]
+            yaw_error = math.degrees(abs(math.remainder(math.atan2(x_in_box[1], x_in_box[0]) - placement.yaw_rad,
+                                                        math.pi)))
         failures = [(kind, words) for kind, words, failed in (
             ("jam" if event.jammed else "slide failed", event.cause, not event.slide_ok),
             ("off the goal", f"settled {error * 1000:.1f} mm from the goal", error > task.placement_tolerance_m),
             ("tilted", f"tilted {tilt:.1f} deg", tilt >= task.placement_max_tilt_deg),
-            ("not on the floor", "not on the floor", not on_floor)) if failed]
+            ("not on the floor", "not on the floor", not on_floor),
+            ("turned", f"turned {yaw_error or 0.0:.1f} deg from the planned yaw",
+             yaw_error is not None and yaw_error > task.placement_max_yaw_deg)) if failed]
         return PlacementResult(**common, settled_xy_m=(float(local[0]), float(local[1])), position_error_m=error,
-                               tilt_deg=tilt, on_floor=on_floor, in_goal_footprint=in_footprint,
+                               yaw_error_deg=yaw_error, tilt_deg=tilt, on_floor=on_floor,
+                               in_goal_footprint=in_footprint,
                                success=not failures, failure=failures[0][0] if failures else None,
                                cause="; ".join(words for _, words in failures))
 
@@ -249,26 +283,47 @@ class PlacementJudge:
 
 
 def capacity(config: ScenarioConfig) -> int:
-    """Items the box floor holds in a D-grid."""
-    box = config.scene.box
-    rows, cols = item_cells(box.inner_length_m, box.inner_width_m, config.scene.items.diameter_m,
+    """Items of the first kind the box floor holds in a D-grid."""
+    box, first = config.scene.box, config.scene.items.item_kinds[0]
+    rows, cols = item_cells(box.inner_length_m, box.inner_width_m, first.length_m if first.shape == "cylinder"
+                            else HeldItem.of_kind(first, 0).footprint(config.perception.grid_resolution_m)
+                            .extent_in_box(0.0),
                             config.perception.grid_resolution_m)
     return rows * cols
 
 
-def items_in_box(world, config: ScenarioConfig) -> tuple[int, int]:
-    """Ground truth: (items inside the box's inner rectangle, of which upright on the floor)."""
+def body_kinds_of(world, config: ScenarioConfig) -> list[ItemKind]:
+    """The kind of every item body of ``world`` (ground truth), in ``world.item_names()`` order."""
+    catalogue = config.scene.items.item_kinds
+    return [catalogue[k] for k in body_kinds(config.scene, config.human, config.seed)]
+
+
+def items_in_box(world, config: ScenarioConfig) -> tuple[int, int, float]:
+    """Ground truth: (items inside the box's inner rectangle, of which upright on the floor, the area
+    fraction of the inner floor their footprints cover)."""
     origin, rotation = world.site_pose("box_frame")
-    box, h = config.scene.box, config.scene.items.height_m
+    box = config.scene.box
     inside = upright = 0
-    for name in world.item_names():
+    area = 0.0
+    for name, kind in zip(world.item_names(), body_kinds_of(world, config), strict=True):
         position, item_rotation = world.body_pose(name)
         local = rotation.T @ (position - origin)
+        h = kind.height
         if 0 <= local[0] <= box.inner_length_m and 0 <= local[1] <= box.inner_width_m and local[2] < h:
             inside += 1
+            area += kind.area_m2
             upright += int(_tilt_deg(rotation, item_rotation) < config.task.placement_max_tilt_deg
                            and abs(local[2] - h / 2) <= ON_FLOOR_TOLERANCE_M)
-    return int(inside), int(upright)
+    return int(inside), int(upright), area / (box.inner_length_m * box.inner_width_m)
+
+
+def ideal_pack(config: ScenarioConfig) -> PackResult:
+    """The reference packer's fill of the conveyor's stream in the box (the strategy's footprints)."""
+    catalogue, box = config.scene.items.item_kinds, config.scene.box
+    res = config.perception.grid_resolution_m
+    stream = [HeldItem.of_kind(catalogue[k], k).footprint(res) for k in config.scene.items.stream(config.seed)]
+    return reference_pack(stream, inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m,
+                          resolution=res)
 
 
 def wall_time_split(task) -> WallTimeSplit:
@@ -290,9 +345,9 @@ def torque_demand_report(task) -> TorqueDemandReport:
 def build_report(task) -> RunReport:
     """The report of a task (a :class:`~cobot_fill.task.box_filling.BoxFillingTask`), run or stopped."""
     config, record, world, human = task.config, task.record, task.world, task.human
-    inside, upright = items_in_box(world, config)
+    inside, upright, area_fraction = items_in_box(world, config)
     cap = capacity(config)
-    box, items = config.scene.box, config.scene.items
+    ideal = ideal_pack(config)
     placements = task.judge.finish()
     succeeded = sum(p.success for p in placements)
     placement_failures = Counter(p.failure for p in placements if p.failure is not None)
@@ -304,7 +359,8 @@ def build_report(task) -> RunReport:
         items_placed_human=human.items_added if human is not None else 0,
         items_removed_human=human.items_removed if human is not None else 0,
         items_in_box=inside, items_upright=upright, capacity=cap, fill_ratio=inside / cap if cap else 0.0,
-        compactness=inside * math.pi * items.diameter_m ** 2 / 4 / (box.inner_length_m * box.inner_width_m),
+        compactness=area_fraction, ideal_items=ideal.placed,
+        fill_vs_ideal=fill_vs_ideal(inside, ideal) if ideal.placed else None,
         placement_success=succeeded, placement_success_ratio=succeeded / len(placements) if placements else None,
         placements=placements, placement_failures=dict(sorted(placement_failures.items())),
         failures=dict(sorted(record.failures.items())),

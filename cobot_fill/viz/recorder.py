@@ -259,12 +259,15 @@ class RunRecorder:
                                                    colors=[[180, 140, 90]]))
 
     def log_scene(self, time_s: float, robot_skeleton: NDArray[np.float64] | None, items: NDArray[np.float64] | None,
-                  hand: NDArray[np.float64] | None = None, *, item_radius_m: float, item_height_m: float) -> None:
-        """The robot (skeleton as a line strip), the items (cylinders at their centres), the human hand
-        (buffered); a part given as None is not logged (the viewer keeps showing it as last logged)."""
+                  hand: NDArray[np.float64] | None = None, *, item_radius_m, item_height_m) -> None:
+        """The robot (skeleton as a line strip), the items (cylinders at their centres; ``item_radius_m`` and
+        ``item_height_m`` one value or one per item), the human hand (buffered); a part given as None is not
+        logged (the viewer keeps showing it as last logged)."""
         if items is not None and len(items):
             # Each item as (centre, height, radius).
-            items = np.column_stack([items, np.full(len(items), item_height_m), np.full(len(items), item_radius_m)])
+            n = len(items)
+            items = np.column_stack([items, np.broadcast_to(np.asarray(item_height_m, dtype=float), (n,)),
+                                     np.broadcast_to(np.asarray(item_radius_m, dtype=float), (n,))])
         for name, value in (("world/robot", robot_skeleton), ("world/items", items), ("world/human", hand)):
             if value is not None and len(value):
                 times, rows = self._scenes[name]

@@ -146,6 +146,8 @@ class HumanAgent:
         self._tcp_site = model.site("tcp").id
         counts = items_mod.item_counts(config.scene, config.human)
         self.item_names = [f"{items_mod.ITEM_PREFIX}{k}" for k in range(sum(counts))]
+        self._kind = config.scene.items.item_kinds[0]
+        """The kind of the human's items (and those in the box at the start): the first."""
         self._item_body = {name: model.body(name).id for name in self.item_names}
         self._supply_names = self.item_names[counts[0] + counts[1]:]
         self._weld = {name: model.equality(f"{scene_mod.CARRY_WELD_PREFIX}{name}").id
@@ -487,7 +489,7 @@ class HumanAgent:
                 continue
             local = self._to_box(self.data.xpos[self._item_body[name]])
             if -0.01 <= local[0] <= box.inner_length_m + 0.01 and -0.01 <= local[1] <= box.inner_width_m + 0.01 \
-                    and local[2] < self.config.scene.items.height_m:
+                    and local[2] < self.config.scene.items.max_height_m:
                 inside[name] = local
         return inside
 
@@ -496,7 +498,7 @@ class HumanAgent:
         return self.config.scene.box.inner_length_m, self.config.scene.box.inner_width_m
 
     def _cells(self) -> tuple[int, int]:
-        return item_cells(*self._inner, self.config.scene.items.diameter_m, self.config.perception.grid_resolution_m)
+        return item_cells(*self._inner, self._kind.diameter_m, self.config.perception.grid_resolution_m)
 
     def _cell_center(self, cell: tuple[int, int]) -> NDArray[np.float64]:
         try:
@@ -506,10 +508,10 @@ class HumanAgent:
 
     def _clear_spot(self, spot) -> NDArray[np.float64] | None:
         return queries.clear_spot(spot, list(self._items_in_box().values()),
-                                  diameter_m=self.config.scene.items.diameter_m, inner_size_m=self._inner)
+                                  diameter_m=self._kind.diameter_m, inner_size_m=self._inner)
 
     def _free_spot(self) -> NDArray[np.float64] | None:
-        return queries.free_spot(list(self._items_in_box().values()), diameter_m=self.config.scene.items.diameter_m,
+        return queries.free_spot(list(self._items_in_box().values()), diameter_m=self._kind.diameter_m,
                                  inner_size_m=self._inner, shape=self._cells())
 
     # ----- actions -----
@@ -544,7 +546,7 @@ class HumanAgent:
 
     def _carry(self, name: str, speed: float | None) -> Iterator[None]:
         """Take the item ``name`` from where it stands (grip point on its top)."""
-        h = self.config.scene.items.height_m
+        h = self._kind.height
         position = self.data.xpos[self._item_body[name]].copy()
         yield from self._transit_to(position[:2], speed=speed)
         yield from self._move(position + [0.0, 0.0, h / 2], yaw=self._yaw, speed=speed)
@@ -554,7 +556,7 @@ class HumanAgent:
 
     def _put_down(self, xy_b: NDArray[np.float64], speed: float | None) -> Iterator[None]:
         """Put the carried item down at ``xy_b`` in B (2 mm above the floor, then let go)."""
-        h = self.config.scene.items.height_m
+        h = self._kind.height
         target = self._from_box(xy_b, h + 0.002)
         yield from self._transit_to(target[:2], speed=speed)
         yield from self._move(target, yaw=self._yaw, speed=0.3 if speed is None else min(speed, 0.3))
@@ -616,7 +618,7 @@ class HumanAgent:
         """Put the carried item on the bench beside the supply, out of the camera's view."""
         x0, y0 = self.human.supply_xy_m
         self._set_aside += 1
-        spot = np.array([x0 + 0.07 * (self._set_aside - 1), y0 + 0.09, self.config.scene.items.height_m + 0.002])
+        spot = np.array([x0 + 0.07 * (self._set_aside - 1), y0 + 0.09, self._kind.height + 0.002])
         yield from self._transit_to(spot[:2], speed=speed)
         yield from self._move(spot, yaw=self._yaw, speed=speed)
         self._let_go()
@@ -668,7 +670,7 @@ class HumanAgent:
         box = self.config.scene.box
         xy = self._cell_center(action.cell) if action.cell is not None else np.array(
             [box.inner_length_m / 2, box.inner_width_m / 2])
-        target = self._from_box(xy, self.config.scene.items.height_m + 0.04)
+        target = self._from_box(xy, self._kind.height + 0.04)
         yield from self._transit_to(target[:2], speed=speed)
         yield from self._move(target, yaw=self._yaw, speed=speed)
         yield from self._wait(action.stay_s)

@@ -1,0 +1,56 @@
+"""Mixed items in a run (docs/strategy.md, "Mixed items"): each measured on the belt and named, grasped
+across its width, a carton turned in the air to the orientation Alg. 1 chose, slid into place, judged on
+ground truth; fill_vs_ideal against the reference packer."""
+
+from __future__ import annotations
+
+import pytest
+
+from cobot_fill.config import parse_scenario
+from cobot_fill.task.box_filling import BoxFillingTask
+from cobot_fill.task.report import build_report
+
+CARTONS = [{"shape": "carton", "size_m": [0.100, 0.055, 0.055], "mass_kg": 0.2, "friction": 0.5},
+           {"shape": "carton", "size_m": [0.120, 0.065, 0.060], "mass_kg": 0.25, "friction": 0.5}]
+CYLINDERS = [{"shape": "cylinder", "diameter_m": 0.05, "height_m": 0.06, "mass_kg": 0.2},
+             {"shape": "cylinder", "diameter_m": 0.07, "height_m": 0.06, "mass_kg": 0.3}]
+
+
+def run(kinds, count, *, order="cycle", seed=0, max_sim_s=200.0):
+    config = parse_scenario({"seed": seed, "scene": {
+        "items": {"count": count, "order": order, "kinds": kinds},
+        "conveyor": {"lateral_jitter_m": 0.01, "yaw_jitter_deg": 10.0}},
+        "task": {"item_wait_s": 20.0, "box_full_timeout_s": 0.0}})
+    task = BoxFillingTask(config)
+    task.run(max_sim_s=max_sim_s)
+    return task, build_report(task)
+
+
+@pytest.fixture(scope="module")
+def cartons():
+    return run(CARTONS, 3)
+
+
+def test_cartons_are_turned_slid_and_end_within_5_mm_and_3_degrees_of_their_plan(cartons):
+    task, report = cartons
+    assert report.items_placed_robot == report.items_in_box == report.items_upright == 3
+    assert report.placement_success == 3 and report.failures == {}
+    assert report.torque_demand.within_limits
+    kinds = [p.kind for p in report.placements]
+    assert kinds == ["carton 100 x 55 x 55 mm", "carton 120 x 65 x 60 mm", "carton 100 x 55 x 55 mm"]
+    assert {p.planned_yaw_deg for p in report.placements} == {0.0, 90.0}  # the third one is turned
+    for p in report.placements:
+        assert p.position_error_m <= 0.005 and p.yaw_error_deg <= 3.0, p
+
+
+def test_the_report_counts_the_reference_packers_fill(cartons):
+    _, report = cartons
+    assert report.ideal_items == 3 and report.fill_vs_ideal == 1.0
+    assert report.compactness == pytest.approx((0.1 * 0.055 * 2 + 0.12 * 0.065) / (0.305 * 0.245))
+
+
+def test_cylinders_of_two_sizes_use_their_own_footprints():
+    _, report = run(CYLINDERS, 4)
+    assert report.items_in_box == report.items_upright == 4 and report.placement_success == 4
+    assert [p.kind for p in report.placements] == ["cylinder 50 x 60 mm", "cylinder 70 x 60 mm"] * 2
+    assert [p.planned_yaw_deg for p in report.placements] == [None] * 4

@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Mixed items in boxes of any size: the issue's matrix of box sizes x item mixes x seeds, and a stream of
+5 cm cylinders in the default box.
+
+    python tools/exp_mixed.py [--seeds 3] [--workers 2] [--out runs/mixed] [--json]
+
+Each run is ``scenes/mixed.toml`` (cylinders of 5 and 7 cm, cartons of two sizes) or ``scenes/cartons.toml``
+in a box of inner size :data:`BOXES` (none a multiple of the items), seed 0.., run to the end (the box
+full for the next item of the stream, or the stream used up); then ``scenes/autonomous.toml`` with 5 cm
+cylinders. Runs on ``cobot-fill sweep``'s engine (Ray, one fresh worker per run, resumable in ``--out``).
+
+Printed per run: items in the box against the reference packer's fill of the same stream
+(``fill_vs_ideal``, strategy/reference_packer.py), upright, placements that succeeded, the cartons'
+largest distance and yaw from their planned pose, and the torque demand; then each acceptance check with
+its verdict: fill_vs_ideal >= 0.95, every item inside and upright, placement success >= 95 %, no torque
+demand over the limits, cartons within 5 mm and 3 deg of their plan, the 5 cm cylinders filling what the
+reference packer fills.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from cobot_fill.experiments.runs import ResultStore, RunSpec  # noqa: E402
+from cobot_fill.experiments.sweep import check_manifest, import_ray, run_scenario_summary, run_specs  # noqa: E402
+
+MIXES = {"mixed": ROOT / "scenes" / "mixed.toml", "cartons": ROOT / "scenes" / "cartons.toml"}
+#: Inner (length, width) of the boxes [m]: the default box and one smaller and one larger, no side a
+#: multiple of an item's footprint.
+BOXES = ((0.285, 0.235), (0.305, 0.245), (0.335, 0.265))
+SMALL_CYLINDERS = ROOT / "scenes" / "autonomous.toml"
+SMALL_CYLINDER_KEYS = (("scene.items.diameter_m", "0.05"), ("scene.items.count", "30"))
+MAX_SIM_S = 1200.0
+
+
+def acceptance(runs: dict[str, list[dict]], small: dict | None) -> dict[str, bool]:
+    """The issue's checks over the runs' summaries (a missing or failed run fails them)."""
+    records = [r for rows in runs.values() for r in rows]
+    ok = bool(records) and all(r.get("ok") and r.get("summary") for r in records)
+    summaries = [r["summary"] for r in records if r.get("summary")]
+    placed = sum(s["placements"] for s in summaries)
+    succeeded = sum(s["placement_success"] for s in summaries)
+    cartons = [s for s in summaries if s.get("carton_max_position_error_m") is not None]
+    small_summary = (small or {}).get("summary")
+    return {
+        "fill_vs_ideal >= 0.95 in every run": ok and all((s["fill_vs_ideal"] or 0.0) >= 0.95 for s in summaries),
+        "every item inside and upright": ok and all(
+            s["items_in_box"] == s["items_upright"] == s["items_placed_robot"] for s in summaries),
+        "placement success >= 95 %": ok and placed > 0 and succeeded >= 0.95 * placed,
+        "no torque demand over the limits": ok and all(s["torque_within_limits"] for s in summaries),
+        "cartons within 5 mm and 3 deg of their planned pose": ok and bool(cartons) and all(
+            s["carton_max_position_error_m"] <= 0.005 and s["carton_max_yaw_error_deg"] <= 3.0 for s in cartons),
+        "5 cm cylinders fill what the reference packer fills": bool(small_summary) and (
+            small_summary["items_in_box"] >= small_summary["ideal_items"]),
+    }
+
+
+def _row(mix: str, record) -> dict:
+    s = record.summary or {}
+    return {"mix": mix, "box": dict(record.variant).get("scene.box.inner_length_m", "") + " x "
+            + dict(record.variant).get("scene.box.inner_width_m", ""), "seed": record.seed, "ok": record.ok,
+            "error": record.error, "in_box": s.get("items_in_box"), "ideal": s.get("ideal_items"),
+            "fill_vs_ideal": s.get("fill_vs_ideal"), "upright": s.get("items_upright"),
+            "placements": f"{s.get('placement_success')}/{s.get('placements')}",
+            "carton_max_mm": None if s.get("carton_max_position_error_m") is None
+            else 1e3 * s["carton_max_position_error_m"], "carton_max_yaw_deg": s.get("carton_max_yaw_error_deg"),
+            "torque_ok": s.get("torque_within_limits"), "end": s.get("end_reason"), "failures": s.get("failures"),
+            "wall_s": s.get("wall_time_s")}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "mixed")
+    parser.add_argument("--address", default=None)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    import_ray()
+    runs: dict[str, list[dict]] = {}
+    rows = []
+    for mix, scenario in MIXES.items():
+        out = args.out / mix
+        out.mkdir(parents=True, exist_ok=True)
+        check_manifest(out, {"scenario": str(scenario), "tool": "exp_mixed", "max_sim_s": MAX_SIM_S})
+        specs = [RunSpec((("scene.box.inner_length_m", str(length)), ("scene.box.inner_width_m", str(width)),
+                          ("seed", str(seed))), seed) for length, width in BOXES for seed in range(args.seeds)]
+        records = run_specs(specs, ResultStore(out / "runs.jsonl"), fn=run_scenario_summary,
+                            args=(str(scenario), MAX_SIM_S), workers=args.workers, address=args.address,
+                            quiet=args.json)
+        runs[mix] = [r.model_dump() for r in records]
+        rows += [_row(mix, r) for r in records]
+    out = args.out / "small_cylinders"
+    out.mkdir(parents=True, exist_ok=True)
+    check_manifest(out, {"scenario": str(SMALL_CYLINDERS), "tool": "exp_mixed", "max_sim_s": MAX_SIM_S})
+    (small,) = run_specs([RunSpec(SMALL_CYLINDER_KEYS, 0)], ResultStore(out / "runs.jsonl"), fn=run_scenario_summary,
+                         args=(str(SMALL_CYLINDERS), MAX_SIM_S), workers=args.workers, address=args.address,
+                         quiet=args.json)
+    checks = acceptance(runs, small.model_dump())
+    small_row = _row("5 cm cylinders", small)
+    result = {"runs": rows, "small_cylinders": small_row, "acceptance": checks}
+    if args.json:
+        print(json.dumps(result, indent=1, default=str))
+    else:
+        for r in [*rows, small_row]:
+            carton = ("" if r["carton_max_mm"] is None
+                      else f", cartons within {r['carton_max_mm']:.1f} mm, {r['carton_max_yaw_deg']:.2f} deg")
+            print(f"{r['mix']:>14} {r['box']:>13} seed {r['seed']}: {r['in_box']}/{r['ideal']} of the ideal "
+                  f"(fill_vs_ideal {r['fill_vs_ideal']}), upright {r['upright']}, placements {r['placements']}"
+                  f"{carton}, torque ok {r['torque_ok']}, {r['end']}, failures {r['failures']}, "
+                  f"{r['wall_s'] or 0:.0f} s" + (f", ERROR {r['error']}" if r["error"] else ""))
+        for name, verdict in checks.items():
+            print(f"  {'PASS' if verdict else 'FAIL'}  {name}")
+    return 0 if all(checks.values()) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
