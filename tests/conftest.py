@@ -28,3 +28,13 @@ def empty_cell_config() -> ScenarioConfig:
 def random_arm_configurations(rng: np.random.Generator, n: int, margin: float = 0.0) -> np.ndarray:
     """n joint configurations drawn uniformly inside Franka's limits (shrunk by ``margin`` rad)."""
     return rng.uniform(franka.Q_MIN + margin, franka.Q_MAX - margin, size=(n, 7))
+
+
+def random_occupancy(seed: int, shape: tuple[int, int], fill: float) -> np.ndarray:
+    """An occupancy grid of ``shape`` for Alg. 1's property tests: about ``fill`` of its cells drawn from
+    a mix of beliefs around the 0.2 free threshold (0.1999, 0.2, occupied, unknown), the rest free."""
+    rng = np.random.default_rng(seed)
+    values = rng.choice([0.0, 0.05, 0.1999, 0.2, 0.5, 0.95, 1.0], size=shape, p=[0.4, 0.1, 0.05, 0.05, 0.1, 0.1, 0.2])
+    blank = rng.random(shape) > fill
+    values[blank] = rng.choice([0.0, 0.1], size=int(blank.sum()))
+    return values

@@ -50,7 +50,8 @@ def test_the_report_counts_the_reference_packers_fill(cartons):
 
 
 def test_cylinders_of_two_sizes_use_their_own_footprints():
-    _, report = run(CYLINDERS, 4)
-    assert report.items_in_box == report.items_upright == 4 and report.placement_success == 4
-    assert [p.kind for p in report.placements] == ["cylinder 50 x 60 mm", "cylinder 70 x 60 mm"] * 2
-    assert [p.planned_yaw_deg for p in report.placements] == [None] * 4
+    _, report = run(CYLINDERS, 2)
+    assert report.items_in_box == report.items_upright == 2 and report.placement_success == 2
+    assert [p.kind for p in report.placements] == ["cylinder 50 x 60 mm", "cylinder 70 x 60 mm"]
+    assert [p.planned_yaw_deg for p in report.placements] == [None, None]
+    assert [p.goal_cell for p in report.placements] == [(0, 0), (0, 5)]  # 5 cells, then 7

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import random_occupancy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -98,13 +99,7 @@ def grids(draw):
     size_cells = draw(st.integers(1, min(rows, cols)))
     item = size_cells * RES - draw(st.sampled_from([0.0, 0.3 * RES, 0.9 * RES]))
     fill = draw(st.floats(0.0, 0.6))
-    seed = draw(st.integers(0, 2**32 - 1))
-    rng = np.random.default_rng(seed)
-    values = rng.choice([0.0, 0.05, 0.1999, 0.2, 0.5, 0.95, 1.0], size=(rows, cols), p=[0.4, 0.1, 0.05, 0.05,
-                                                                                   0.1, 0.1, 0.2])
-    blank = rng.random((rows, cols)) > fill
-    values[blank] = rng.choice([0.0, 0.1], size=int(blank.sum()))
-    return values, item
+    return random_occupancy(draw(st.integers(0, 2**32 - 1)), (rows, cols), fill), item
 
 
 @settings(max_examples=300, deadline=None)

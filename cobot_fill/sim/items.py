@@ -26,7 +26,7 @@ ITEM_SPACING_M = 0.02
 ITEM_MESH_PREFIX = "item_prism_"
 ITEM_SIDES = 48
 CYLINDER_RGBA = (0.42, 0.45, 0.5, 1.0)
-CARTON_RGBA = (0.86, 0.80, 0.66, 1.0)
+CARTON_RGBA = (0.58, 0.44, 0.28, 1.0)  # kraft, darker than the box so that the two read apart
 
 
 def item_prism_vertices(radius_m: float, half_height_m: float, sides: int = ITEM_SIDES) -> list[float]:

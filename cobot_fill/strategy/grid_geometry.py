@@ -79,23 +79,26 @@ def seat_direction_in_box(probabilities: np.ndarray, placement: Placement) -> np
 def expected_center_in_box(probabilities: np.ndarray, placement: Placement, resolution: float,
                            extent_xy_m: tuple[float, float], *, seat_b: np.ndarray | None,
                            box_size_m: tuple[float, float], plate_axis: int | None = None,
-                           plate_m: float = 0.0) -> tuple[float, float]:
-    """Where the slide and the seat should leave the centre of a rectangular item of (x, y) extent
-    ``extent_xy_m`` (in B [m]): the item, with a finger plate of ``plate_m`` on either side across
-    ``plate_axis`` (0: x, 1: y; None: no plates), slid on the grid from the start along u with per-axis
-    stops and then along the seat direction (:func:`~cobot_fill.strategy.ideal.slide_until_contact`;
-    cells at OP >= 0.5 block). Where it ends against the grid's edge on an axis, it stands at the wall
-    itself: the plates pass over the walls' tops, and the box may be up to a cell longer than the grid."""
+                           plate_m: float = 0.0, circle: bool = False) -> tuple[float, float]:
+    """Where the slide and the seat should leave the centre of an item of (x, y) extent ``extent_xy_m``
+    (in B [m]; ``circle``: a disc of that diameter): the item, with a finger plate of ``plate_m`` on either
+    side across ``plate_axis`` (0: x, 1: y; None: no plates), slid on the grid from the start along u
+    with per-axis stops and then along the seat direction
+    (:func:`~cobot_fill.strategy.ideal.slide_until_contact`; cells at OP >= 0.5 block). Where it ends
+    against the grid's edge on an axis, it stands at the wall itself: the plates pass over the walls'
+    tops, and the box may be up to a cell longer than the grid."""
     rows, cols = probabilities.shape
     blocked = np.where(probabilities >= 0.5, 1.0, 0.0)
     sliding = [extent_xy_m[0], extent_xy_m[1]]
     if plate_axis is not None:
         sliding[plate_axis] += 2 * plate_m
-    center = slide_until_contact(blocked, resolution, placement.start_xy, placement.direction, tuple(sliding),
-                                 free_below=0.5, shape="rectangle")
+    size = sliding[0] if circle else tuple(sliding)
+    shape = "circle" if circle else "rectangle"
+    center = slide_until_contact(blocked, resolution, placement.start_xy, placement.direction, size,
+                                 free_below=0.5, shape=shape)
     if seat_b is not None:
-        center = slide_until_contact(blocked, resolution, center, tuple(float(v) for v in seat_b), tuple(sliding),
-                                     free_below=0.5, shape="rectangle")
+        center = slide_until_contact(blocked, resolution, center, tuple(float(v) for v in seat_b), size,
+                                     free_below=0.5, shape=shape)
     result = list(center)
     for axis, count in ((0, cols), (1, rows)):
         half_sliding, half = sliding[axis] / 2, extent_xy_m[axis] / 2

@@ -354,8 +354,8 @@ class BoxFillingTask:
         feel = cfg.additions.feel_for_floor and not peg
         result = put_down(self.runner, above, plan.rotation, floor_tcp_z=box.box_in_robot[2, 3] + tcp_above_bottom,
                           max_travel_m=cfg.scene.items.max_height_m + cfg.task.clearance_m + 0.05,
-                          holding=self._holding,
-                          box_rotation=box.box_in_robot[:3, :3], step_m=cfg.task.start_search_step_m,
+                          holding=self._holding, box_rotation=box.box_in_robot[:3, :3],
+                          step_m=cfg.task.start_search_step_m,
                           tries=cfg.task.start_search_tries if feel else 0, guard_m=self._guard_m(),
                           max_slip_m=held.height_m / 2 if feel else None)
         self.record.transitions += [(time_s, self.state, note) for time_s, note in result.notes]

@@ -85,13 +85,17 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
     axis_b = held.finger_axis(placement.yaw_rad) if held.is_carton else finger_axis_in_box(grid, res, placement)
     rotation = hand_rotation(box_in_robot[:2, :2] @ axis_b)
     seat = seat_direction_in_box(grid, placement) if additions.seat and not peg else None
-    expected = placement.goal_xy
-    if held.is_carton:  # a carton's place is where its sides meet its neighbours, not its subgrid's centre
-        box = config.scene.box
+    # The place is where the item's sides meet what it is slid against, not its subgrid's centre (in a
+    # mixed box a goal subgrid is seldom blocked on the sides u points to).
+    box = config.scene.box
+    if held.is_carton:
         length, width = (held.length_m, held.width_m) if placement.yaw_rad == 0.0 else (held.width_m, held.length_m)
         expected = expected_center_in_box(grid, placement, res, (length, width), seat_b=seat,
                                           box_size_m=(box.inner_length_m, box.inner_width_m),
                                           plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M)
+    else:
+        expected = expected_center_in_box(grid, placement, res, (held.length_m, held.length_m), seat_b=seat,
+                                          box_size_m=(box.inner_length_m, box.inner_width_m), circle=True)
     return grid, PlacePlan(placement, targets, rotation, seat, grid, expected)
 
 

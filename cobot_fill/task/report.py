@@ -39,9 +39,9 @@ class PlacementResult(ReportModel):
     goal_cell: tuple[int, int]
     start_cell: tuple[int, int]
     direction: tuple[float, float] | None = Field(description="u in B (None: start = goal)")
-    goal_xy_m: tuple[float, float] = Field(description="where the plan puts the item's centre in B [m]: the goal "
-                                                       "subgrid's centre; a carton's, where its sides meet its "
-                                                       "neighbours and walls after the slide")
+    goal_xy_m: tuple[float, float] = Field(description="where the plan puts the item's centre in B [m]: where its "
+                                                       "slide (and seat) should leave it, against what it is slid "
+                                                       "to; in a regular fill, the goal subgrid's centre")
     planned_yaw_deg: float | None = Field(default=None, description="a carton's planned yaw in B (0: its length "
                                                                      "along B's x) [deg]; None for a cylinder")
     yaw_error_deg: float | None = Field(default=None, description="a carton's settled yaw from the planned one, "
@@ -244,9 +244,7 @@ class PlacementJudge:
                                    cause=event.cause or "no item under the hand at release")
         local, tilt = self._in_box(item)
         error = float(np.hypot(*(local[:2] - goal)))
-        subgrid_center = np.array(placement.goal_xy if event.expected_xy is None else goal)
-        if event.expected_xy is not None:
-            subgrid_center = self._goal_in_true_box(replace(event, expected_xy=None))
+        subgrid_center = goal if event.expected_xy is None else self._goal_in_true_box(replace(event, expected_xy=None))
         half_subgrid = 0.5 * np.array(placement.size_rc[::-1]) * config.perception.grid_resolution_m  # (x, y)
         in_footprint = bool(np.all(np.abs(local[:2] - subgrid_center) <= half_subgrid))
         on_floor = abs(float(local[2]) - kind.height / 2) <= ON_FLOOR_TOLERANCE_M

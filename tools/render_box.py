@@ -1,0 +1,61 @@
+#!/usr/bin/env python3
+"""Run a scenario to its end and render the filled box from above and aside (for docs/).
+
+    python tools/render_box.py scenes/mixed.toml [--set KEY=VALUE ...] [-o docs/mixed_box.png]
+
+The run is the scenario's (``cobot-fill run``). At its end the arm waits out of the camera's view of
+the box, holding the item that no longer fits, and the cell is rendered by MuJoCo from a free camera
+0.6 m from the box's centre, 60 deg above its floor. The picture is the simulator's, ground truth: what
+the robot saw was the top camera's depth.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+import cv2
+import mujoco
+import numpy as np
+
+from cobot_fill.config import load_scenario
+from cobot_fill.task.box_filling import BoxFillingTask
+from cobot_fill.task.report import build_report
+
+
+def render_box(task: BoxFillingTask, *, width: int = 640, height: int = 480, distance_m: float = 0.6,
+               elevation_deg: float = -60.0, azimuth_deg: float = 200.0) -> np.ndarray:
+    world = task.world
+    center, _ = world.body_pose("box")
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+    camera.lookat[:] = center + [0.0, 0.0, 0.03]
+    camera.distance, camera.elevation, camera.azimuth = distance_m, elevation_deg, azimuth_deg
+    renderer = mujoco.Renderer(world.model, height=height, width=width)
+    try:
+        renderer.update_scene(world.data, camera)
+        return renderer.render().copy()
+    finally:
+        renderer.close()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenario", type=Path)
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("-o", "--out", type=Path, default=Path("box.png"))
+    args = parser.parse_args()
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    task = BoxFillingTask(load_scenario(args.scenario, args.overrides))
+    task.run(max_sim_s=1800.0)
+    report = build_report(task)
+    image = render_box(task)
+    cv2.imwrite(str(args.out), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+    print(f"{args.out}: {report.items_in_box} items in the box ({report.ideal_items} for the reference packer, "
+          f"fill_vs_ideal {report.fill_vs_ideal}), {report.placement_success} of {len(report.placements)} "
+          f"placements succeeded; {report.end_reason}")
+
+
+if __name__ == "__main__":
+    main()
