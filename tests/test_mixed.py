@@ -55,3 +55,30 @@ def test_cylinders_of_two_sizes_use_their_own_footprints():
     assert [p.kind for p in report.placements] == ["cylinder 50 x 60 mm", "cylinder 70 x 60 mm"]
     assert [p.planned_yaw_deg for p in report.placements] == [None, None]
     assert [p.goal_cell for p in report.placements] == [(0, 0), (0, 5)]  # 5 cells, then 7
+
+
+def test_the_recording_draws_cartons_as_boxes_at_their_poses(tmp_path):
+    """The rerun recording logs cylinders under world/items and cartons under world/cartons, each carton at
+    its pose (ground truth at the end of the run)."""
+    import numpy as np
+
+    from cobot_fill.task.recording import record_task
+    from cobot_fill.viz.reader import read_rows
+
+    config = parse_scenario({"scene": {"items": {"count": 2, "order": "cycle", "kinds": [CYLINDERS[0], CARTONS[0]]},
+                                       "conveyor": {"yaw_jitter_deg": 10.0}}, "task": {"item_wait_s": 20.0}})
+    task = BoxFillingTask(config)
+    recording = record_task(task, path=tmp_path / "run.rrd")
+    task.run(max_sim_s=60.0)
+    recording.close()
+    centers = read_rows(tmp_path / "run.rrd", "world/cartons", "Boxes3D:centers")
+    quaternions = read_rows(tmp_path / "run.rrd", "world/cartons", "Boxes3D:quaternions")
+    half_sizes = read_rows(tmp_path / "run.rrd", "world/cartons", "Boxes3D:half_sizes")
+    cylinders = read_rows(tmp_path / "run.rrd", "world/items", "Cylinders3D:centers")
+    assert len(centers) >= 2 and len(cylinders) >= 2 and len(cylinders[-1][1]) == 1
+    position, rotation = task.world.body_pose("item_1")
+    np.testing.assert_allclose(centers[-1][1][0], position, atol=1e-3)
+    np.testing.assert_allclose(half_sizes[-1][1][0], [0.05, 0.0275, 0.0275], atol=1e-6)
+    x, y, z, w = quaternions[-1][1][0]
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    assert yaw == pytest.approx(np.arctan2(rotation[1, 0], rotation[0, 0]), abs=np.radians(0.5))

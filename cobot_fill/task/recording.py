@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from cobot_fill.planning import ContactDetectionMotion
 from cobot_fill.strategy.reorganize import match_reorganized
@@ -39,10 +40,14 @@ class TaskRecording:
         self._transitions_seen = 0
         self._camera = None
         """The camera model of the last perception request (to draw plans into its image)."""
-        # A carton is drawn as the cylinder across its width (its outline in 3D is for a later version).
         kinds = body_kinds_of(task.world, config)
-        self._item_radius = np.array([kind.width_m / 2 for kind in kinds])
-        self._item_height = np.array([kind.height for kind in kinds])
+        names = task.world.item_names()
+        self._cylinders = [name for name, kind in zip(names, kinds, strict=True) if kind.shape == "cylinder"]
+        self._cartons = [name for name, kind in zip(names, kinds, strict=True) if kind.shape == "carton"]
+        self._item_radius = np.array([kind.width_m / 2 for kind in kinds if kind.shape == "cylinder"])
+        self._item_height = np.array([kind.height for kind in kinds if kind.shape == "cylinder"])
+        self._half_sizes = np.array([np.array(kind.size_m) / 2 for kind in kinds if kind.shape == "carton"])
+        self._cartons_logged: np.ndarray | None = None
         self._plan_height = config.scene.items.min_height_m  # plans are drawn at the lowest items' tops
         self._box_item_radius = config.scene.items.item_kinds[0].width_m / 2  # Alg. 2's items: the first kind
         box = config.scene.box
@@ -84,15 +89,32 @@ class TaskRecording:
         if now >= self._next_scene_s:
             self._next_scene_s = now + self.scene_period_s
             world = task.world
-            items = np.array([world.body_pose(name)[0] for name in world.item_names()]).reshape(-1, 3)
+            items = np.array([world.body_pose(name)[0] for name in self._cylinders]).reshape(-1, 3)
+            cartons = self._carton_rows(world)
             hand = world.human.hand_position.copy() if world.human is not None else None
             # The robot at every sample; the items and the hand when they moved.
             items = items if _moved(items, self._items_logged) else None
+            # (a carton's centre and the tip of its length: one that turns in place moves the tip)
+            moved = None if cartons is None else np.vstack([cartons[:, :3], cartons[:, 10:13]])
+            cartons = cartons if moved is not None and _moved(moved, self._cartons_logged) else None
             hand = hand if _moved(hand, self._hand_logged) else None
             self.recorder.log_scene(now, controller.dynamics.skeleton(), items, hand, item_radius_m=self._item_radius,
-                                    item_height_m=self._item_height)
+                                    item_height_m=self._item_height,
+                                    cartons=None if cartons is None else cartons[:, :10])
             self._items_logged = self._items_logged if items is None else items
+            self._cartons_logged = self._cartons_logged if cartons is None else moved
             self._hand_logged = self._hand_logged if hand is None else hand
+
+    def _carton_rows(self, world) -> np.ndarray | None:
+        """Per carton: centre, half sizes, quaternion (x, y, z, w) and the tip of its length, in R."""
+        if not self._cartons:
+            return None
+        rows = []
+        for name, half in zip(self._cartons, self._half_sizes, strict=True):
+            position, rotation = world.body_pose(name)
+            quaternion = Rotation.from_matrix(rotation).as_quat()  # x, y, z, w: rerun's order
+            rows.append(np.concatenate([position, half, quaternion, position + rotation[:, 0] * half[0]]))
+        return np.array(rows)
 
     def _on_event(self, task, event) -> None:
         if isinstance(event, PerceptionEvent):

@@ -18,7 +18,8 @@ Entities (timeline ``sim``, sim time):
   (boxes, in cells) and ``grid/u`` (arrow from the start's centre to the goal's); when reorganizing
   also ``grid_star/occupancy`` (OG*, the grid Alg. 2 planned on) with the same overlays.
 - ``world/box`` (transform of B and the inner floor), ``world/robot`` (the arm's skeleton),
-  ``world/items`` (item centres), ``world/human`` (the hand), at a decimated rate.
+  ``world/items`` (the cylinders' centres), ``world/cartons`` (the cartons' poses), ``world/human`` (the
+  hand), at a decimated rate.
 
 Time series and the 3D scene are buffered and sent in columns (one ``send_columns`` call per entity every
 few thousand rows, or hundred scenes): logging a row at a time would cost more than the 1 kHz loop itself
@@ -144,9 +145,10 @@ class RunRecorder:
         self.rec.log("world/robot", rr.LineStrips3D.from_fields(radii=[0.03], colors=[[230, 230, 230]]), static=True)
         self.rec.log("world/human", rr.Points3D.from_fields(radii=[0.045], colors=[[220, 170, 130]]), static=True)
         self.rec.log("world/items", rr.Cylinders3D.from_fields(colors=[[110, 115, 130]]), static=True)
+        self.rec.log("world/cartons", rr.Boxes3D.from_fields(colors=[[150, 112, 72]], fill_mode="solid"), static=True)
         self.rows_logged = 0
         self._scenes: dict[str, tuple[list[float], list[NDArray[np.float64]]]] = {
-            "world/robot": ([], []), "world/items": ([], []), "world/human": ([], [])}
+            "world/robot": ([], []), "world/items": ([], []), "world/cartons": ([], []), "world/human": ([], [])}
 
     # ----- time series -----
 
@@ -259,16 +261,19 @@ class RunRecorder:
                                                    colors=[[180, 140, 90]]))
 
     def log_scene(self, time_s: float, robot_skeleton: NDArray[np.float64] | None, items: NDArray[np.float64] | None,
-                  hand: NDArray[np.float64] | None = None, *, item_radius_m, item_height_m) -> None:
-        """The robot (skeleton as a line strip), the items (cylinders at their centres; ``item_radius_m`` and
-        ``item_height_m`` one value or one per item), the human hand (buffered); a part given as None is not
+                  hand: NDArray[np.float64] | None = None, *, item_radius_m, item_height_m,
+                  cartons: NDArray[np.float64] | None = None) -> None:
+        """The robot (skeleton as a line strip), the cylindrical items (cylinders at their centres;
+        ``item_radius_m`` and ``item_height_m`` one value or one per item), the cartons (rows of centre,
+        half sizes and quaternion x, y, z, w), the human hand (buffered); a part given as None is not
         logged (the viewer keeps showing it as last logged)."""
         if items is not None and len(items):
             # Each item as (centre, height, radius).
             n = len(items)
             items = np.column_stack([items, np.broadcast_to(np.asarray(item_height_m, dtype=float), (n,)),
                                      np.broadcast_to(np.asarray(item_radius_m, dtype=float), (n,))])
-        for name, value in (("world/robot", robot_skeleton), ("world/items", items), ("world/human", hand)):
+        for name, value in (("world/robot", robot_skeleton), ("world/items", items), ("world/cartons", cartons),
+                            ("world/human", hand)):
             if value is not None and len(value):
                 times, rows = self._scenes[name]
                 times.append(time_s)
@@ -288,6 +293,10 @@ class RunRecorder:
                 items = np.concatenate(rows)
                 columns = rr.Cylinders3D.columns(centers=items[:, :3], lengths=items[:, 3],
                                                  radii=items[:, 4]).partition([len(r) for r in rows])
+            elif name == "world/cartons":
+                cartons = np.concatenate(rows)
+                columns = rr.Boxes3D.columns(centers=cartons[:, :3], half_sizes=cartons[:, 3:6],
+                                             quaternions=cartons[:, 6:10]).partition([len(r) for r in rows])
             else:
                 columns = rr.Points3D.columns(positions=np.stack(rows))
             self.rec.send_columns(name, indexes=index, columns=columns)
