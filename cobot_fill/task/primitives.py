@@ -131,6 +131,9 @@ RISE_SPEED_M_PER_S = 0.1
 #: Speed at which the target is brought back to the measured pose after pressing on a contact [m/s]: the
 #: force of the pressing spring fades out over a tenth of a second instead of vanishing in one tick.
 RELAX_SPEED_M_PER_S = 0.1
+#: How far the hand lifts slowly after letting go, for its pads to leave the neighbours' sides [m].
+CLEAR_PADS_M = 0.02
+
 #: How far a disturbed place backs the held item off its contacts (against u) before it lifts it [m].
 BACK_OFF_M = 0.003
 
@@ -321,5 +324,11 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     # Retreat only once the fingers are open: pads still touching the item would lift it with them.
     runner.wait_until(lambda: gripper.settled, cfg.gripper.timeout_s)
     runner.controller.stiffness.set_motion_direction(None)
-    result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, retreat_height_m]))
+    # The open pads stand in the gaps beside the neighbours: the first centimetres of the lift go slowly, so
+    # that the pads slide off them instead of sticking and slipping (impacts the law would answer with a
+    # torque step over Franka's rate limit).
+    top = runner.controller.dynamics.tcp_position + [0.0, 0.0, retreat_height_m]
+    result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, CLEAR_PADS_M],
+                                 max_speed_m_per_s=runner.config.planning.contact_speed_m_per_s))
+    result.events.append(move_to(runner, top))
     return result
