@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from cobot_fill import franka
@@ -660,8 +661,6 @@ class ItemsConfig(StrictModel):
             return (0,) * self.count
         if self.order == "cycle":
             return tuple(k % len(kinds) for k in range(self.count))
-        import numpy as np  # imported here: only a mixed random stream needs it
-
         weights = np.array([kind.weight for kind in kinds])
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(4,)))
         return tuple(int(k) for k in rng.choice(len(kinds), size=self.count, p=weights / weights.sum()))

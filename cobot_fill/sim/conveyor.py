@@ -4,7 +4,7 @@ Items wait in a feeder (a staging area behind the robot, out of the camera's vie
 station is free — the item brought last has been taken more than ``clearance`` away — the next item is
 put on the belt's upstream end and carried along the belt at ``speed_m_per_s`` (the belt drives it
 kinematically: its velocity is the belt's) until it reaches the pick station, where it stops and waits.
-Each item lies on the belt as :func:`~cobot_fill.sim.items.belt_point` says: across the belt by up to
+Each item lies on the belt as :func:`~cobot_fill.sim.items.belt_rest` says: across the belt by up to
 ``lateral_jitter_m``, turned by up to ``yaw_jitter_deg``, a carton's length along the belt.
 """
 
@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from cobot_fill.config.models import SceneConfig
-from cobot_fill.sim.items import ITEM_PREFIX, belt_point, body_kinds
+from cobot_fill.sim.items import ITEM_PREFIX, belt_rest, body_kinds
 from cobot_fill.sim.scene import PICK_SITE
 
 #: The feeder's staging area lies behind the robot, at x below this [m] (see items.item_rest_positions).
@@ -37,13 +37,11 @@ class Conveyor:
         catalogue = scene.items.item_kinds
         kinds = body_kinds(scene, None, seed)[:scene.items.count]
         self._half_heights = [catalogue[k].height / 2 for k in kinds]
-        points = [belt_point(scene, seed, index, catalogue[k]) for index, k in enumerate(kinds)]
-        conv = scene.conveyor
-        # Each item's rest point relative to the station (the station may move with the conveyor body),
-        # across the belt, and its yaw.
-        self._across = [(-math.sin(conv.yaw_rad) * (x - conv.pick_x_m) + math.cos(conv.yaw_rad) * (y - conv.pick_y_m))
-                        for (x, y), _ in points]
-        self._quats = [[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)] for _, yaw in points]
+        # Each item's rest point across the belt from the station (the station may move with the conveyor
+        # body), and its yaw.
+        rests = [belt_rest(scene, seed, index, catalogue[k]) for index, k in enumerate(kinds)]
+        self._across = [offset for offset, _ in rests]
+        self._quats = [[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)] for _, yaw in rests]
         names = [f"{ITEM_PREFIX}{k}" for k in range(scene.items.count)]
         self._joints = [model.body(n).jntadr[0] for n in names]
         self._qpos = [int(model.jnt_qposadr[j]) for j in self._joints]

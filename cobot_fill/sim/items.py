@@ -78,7 +78,7 @@ def box_floor_point(scene: SceneConfig, x_b: float, y_b: float, z_b: float = 0.0
 def item_rest_poses(scene: SceneConfig, human: HumanConfig | None, seed: int, kinds: list[int]
                     ) -> list[tuple[tuple[float, float, float], float]]:
     """Initial item (centre in R [m], yaw about z [rad]). Conveyor items: the first waits at the pick
-    station (as :func:`belt_pose` puts it there); the others wait in the feeder, a staging grid on the
+    station (as :func:`belt_rest` puts it there); the others wait in the feeder, a staging grid on the
     bench behind the robot (out of the camera's view), from where the conveyor
     (:class:`cobot_fill.sim.conveyor.Conveyor`) brings them one at a time. Then the items standing in the
     box (``box_items_xy_m``), then the human's supply. ``kinds``: :func:`body_kinds`."""
@@ -100,26 +100,26 @@ def item_rest_poses(scene: SceneConfig, human: HumanConfig | None, seed: int, ki
     return poses
 
 
-def belt_pose(scene: SceneConfig, seed: int, index: int) -> tuple[float, float]:
-    """(offset across the belt [m], yaw about z relative to the belt's travel direction [rad]) with which
-    the conveyor puts item ``index`` on the belt: uniform within ``scene.conveyor``'s
-    ``lateral_jitter_m`` and ``yaw_jitter_deg``, from ``SeedSequence(seed, spawn_key=(5, index))``."""
+def belt_rest(scene: SceneConfig, seed: int, index: int, kind: ItemKind) -> tuple[float, float]:
+    """(offset across the belt from the pick station [m], yaw about z [rad]) at which item ``index`` of
+    ``kind`` comes to rest: uniform within ``scene.conveyor``'s ``lateral_jitter_m`` and
+    ``yaw_jitter_deg``, from ``SeedSequence(seed, spawn_key=(5, index))``; a carton's yaw is taken from
+    the belt's travel direction (its length runs along the belt), a cylinder's from R's x."""
     conv = scene.conveyor
+    base = conv.yaw_rad if kind.shape == "carton" else 0.0
     if conv.lateral_jitter_m == 0.0 and conv.yaw_jitter_deg == 0.0:
-        return (0.0, 0.0)
+        return (0.0, base)
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(5, index)))
     offset, yaw = rng.uniform(-1.0, 1.0, size=2)
-    return (float(offset) * conv.lateral_jitter_m, math.radians(float(yaw) * conv.yaw_jitter_deg))
+    return (float(offset) * conv.lateral_jitter_m, base + math.radians(float(yaw) * conv.yaw_jitter_deg))
 
 
 def belt_point(scene: SceneConfig, seed: int, index: int, kind: ItemKind) -> tuple[tuple[float, float], float]:
-    """((x, y) in R [m], yaw [rad]) where item ``index`` of ``kind`` comes to rest at the pick station:
-    :func:`belt_pose` applied to the station; a carton's length runs along the belt."""
+    """((x, y) in R [m], yaw [rad]) where item ``index`` of ``kind`` comes to rest at the configured pick
+    station (:func:`belt_rest`)."""
     conv = scene.conveyor
-    offset, yaw = belt_pose(scene, seed, index)
-    c, s = math.cos(conv.yaw_rad), math.sin(conv.yaw_rad)
-    base = conv.yaw_rad if kind.shape == "carton" else 0.0
-    return ((conv.pick_x_m - s * offset, conv.pick_y_m + c * offset), base + yaw)
+    offset, yaw = belt_rest(scene, seed, index, kind)
+    return ((conv.pick_x_m - math.sin(conv.yaw_rad) * offset, conv.pick_y_m + math.cos(conv.yaw_rad) * offset), yaw)
 
 
 def _add_geom(spec: mujoco.MjSpec, body: mujoco.MjsBody, name: str, kind: ItemKind, mesh: str | None,
@@ -158,5 +158,5 @@ def add_items(spec: mujoco.MjSpec, scene: SceneConfig, human: HumanConfig | None
     return names
 
 
-__all__ = ["ITEM_PREFIX", "ITEM_SIDES", "ITEM_SPACING_M", "add_items", "belt_pose", "body_kinds", "box_floor_point",
+__all__ = ["ITEM_PREFIX", "ITEM_SIDES", "ITEM_SPACING_M", "add_items", "belt_rest", "body_kinds", "box_floor_point",
            "belt_point", "human_supply_positions", "item_counts", "item_prism_vertices", "item_rest_poses"]

@@ -104,10 +104,6 @@ class Footprint:
         return self.length_m if self.outline == "circle" else self.extent_in_box(yaw)
 
     @property
-    def shape(self) -> Shape:
-        return "circle" if self.outline == "circle" else "rectangle"
-
-    @property
     def area_m2(self) -> float:
         if self.outline == "circle":
             return math.pi * self.length_m ** 2 / 4
