@@ -7,7 +7,9 @@ Prints: the ArUco pick pose error (position, angle) over random conveyor poses; 
 random box poses, with and without camera noise; the occupancy grid's fraction of correct cells over
 random arrangements (and the fraction never observed); the removed-item and arm cases; item detection
 (found / expected, false positives, centre error) over random arrangements; the item at the pick
-station (shape, size, height, centre, a carton's yaw, its kind named) per kind of item.
+station (shape, size, height, centre, a carton's yaw, its kind named) per kind of item; mixed items in
+the box (scenes/mixed.toml's cylinders and cartons, found, named, centre and a carton's yaw), packed in
+touching rows and scattered at any yaw.
 """
 
 from __future__ import annotations
@@ -60,6 +62,14 @@ def main() -> None:
              "max_size_mm": 1e3 * e.max_size_m, "max_height_mm": 1e3 * e.max_height_m,
              "max_center_mm": 1e3 * e.max_center_m, "max_yaw_deg": e.max_yaw_deg}
             for e in ev.eval_belt_items(n, seed + 2, noise=noise)]
+    result["box_items"] = {}
+    for packed in (True, False):
+        scores = ev.eval_box_items(range(seed, seed + max(n // 2, 1)), packed=packed)
+        result["box_items"]["packed" if packed else "scattered"] = {
+            "found": sum(s.found for s in scores), "expected": sum(s.expected for s in scores),
+            "wrong_kind": sum(s.wrong_kind for s in scores), "false_positives": sum(s.false_positives for s in scores),
+            "max_center_mm": 1e3 * max(s.max_center_m for s in scores),
+            "max_yaw_deg": max(s.max_yaw_deg for s in scores), "scenes": len(scores)}
     result["wall_time_s"] = time.perf_counter() - start
     if args.json:
         print(json.dumps(result, indent=2))
@@ -87,6 +97,10 @@ def main() -> None:
             print(f"  {key:>8}  {r['kind']:<26} size {r['max_size_mm']:.2f} mm, height {r['max_height_mm']:.2f} mm,"
                   f" centre {r['max_center_mm']:.2f} mm, yaw {r['max_yaw_deg']:.2f} deg; missed {r['missed']},"
                   f" wrong kind {r['wrong_kind']}")
+    for key, r in result["box_items"].items():
+        print(f"  mixed items in the box, {key:>9}, {r['scenes']} scenes: {r['found']}/{r['expected']} found,"
+              f" wrong kind {r['wrong_kind']}, false positives {r['false_positives']}, centre"
+              f" {r['max_center_mm']:.2f} mm, carton yaw {r['max_yaw_deg']:.2f} deg")
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ from cobot_fill.perception.belt_item import BeltItem, BeltItemDetector, KindSize
 from cobot_fill.perception.box_detection import BoxDetection, BoxDetector
 from cobot_fill.perception.camera import RGBDFrame
 from cobot_fill.perception.error_injection import InjectedError, PerceptionErrors
-from cobot_fill.perception.items import CircleDetector, DetectedItem
+from cobot_fill.perception.items import CatalogueItemDetector, CatalogueKind, CircleDetector, DetectedItem, ItemDetector
 from cobot_fill.perception.occupancy import GridUpdate, OccupancyGrid
 
 
@@ -38,9 +38,15 @@ class Perception:
                                   item_height_m=items.min_height_m, max_item_height_m=items.max_height_m,
                                   resolution_m=p.grid_resolution_m, p_hit=p.p_hit, p_miss=p.p_miss,
                                   log_odds_max=p.log_odds_max)
-        first = items.item_kinds[0]  # the items in the box at the start and the human's are of the first kind
-        self.item_detector = CircleDetector(diameter_m=first.width_m, height_m=first.height,
-                                            inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m)
+        first = items.item_kinds[0]
+        self.item_detector: ItemDetector
+        if len(items.item_kinds) == 1:  # one cylinder: the paper's circles (Hough, refined on depth)
+            self.item_detector = CircleDetector(diameter_m=first.width_m, height_m=first.height,
+                                                inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m)
+        else:  # a catalogue: every kind's outline on the box's height map
+            self.item_detector = CatalogueItemDetector(
+                [CatalogueKind("circle" if k.shape == "cylinder" else "rectangle", k.length_m, k.width_m, k.height)
+                 for k in items.item_kinds], inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m)
         self.belt_item_detector = BeltItemDetector()
         self.kinds = [KindSize("circle" if kind.shape == "cylinder" else "rectangle", kind.length_m, kind.width_m,
                                kind.height) for kind in items.item_kinds]
