@@ -134,6 +134,9 @@ RELAX_SPEED_M_PER_S = 0.1
 #: How far the hand lifts slowly after letting go, for its pads to leave the neighbours' sides [m].
 CLEAR_PADS_M = 0.02
 
+#: A seat this close to the finger axis (the cosine between them) presses a finger plate on the neighbour.
+SEAT_ALONG_FINGERS = 0.9
+
 #: How far a disturbed place backs the held item off its contacts (against u) before it lifts it [m].
 BACK_OFF_M = 0.003
 
@@ -301,13 +304,21 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
             relax(runner)
             runner.hold(SETTLE_BEFORE_CONTACT_S)
             result.events.append(runner.execute(again))
+    seated_on_plate = None  # the finger axis (unit, in R) when the seat pressed a finger plate on a neighbour
     if seat is not None and result.ok:
         relax(runner)
         runner.hold(SETTLE_BEFORE_CONTACT_S)
-        result.events.append(runner.execute(contact_motion_from_config(
+        event = runner.execute(contact_motion_from_config(
             np.asarray(seat, dtype=float), cfg.planning, threshold_n=cfg.planning.seat_threshold_n,
             adapt_stiffness=True, name="seat", max_travel_m=cfg.planning.seat_max_travel_m, axes=axes,
-            keep_height=True)))
+            keep_height=True))
+        result.events.append(event)
+        fingers = runner.controller.dynamics.tcp_rotation[:, 1].copy()
+        fingers[2] = 0.0
+        fingers /= max(float(np.linalg.norm(fingers)), 1e-9)
+        along = float(np.asarray(seat, dtype=float) @ fingers)
+        if event.outcome is MotionOutcome.CONTACT and abs(along) > SEAT_ALONG_FINGERS:
+            seated_on_plate = math.copysign(1.0, along) * fingers
     # Release where the hand is: the slide's target ends past the contact (pressing with the threshold
     # force), and with the item let go the TCP would lunge there and shove the item and its neighbours
     # with the pads.
@@ -320,10 +331,17 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
         result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, retreat_height_m]))
         return result.fail("disturbed")
     gripper = runner.world.gripper
+    released_at = runner.controller.dynamics.tcp_position.copy()
     gripper.release(cfg.gripper.speed_m_per_s, cfg.gripper.release_opening_m)
     # Retreat only once the fingers are open: pads still touching the item would lift it with them.
     runner.wait_until(lambda: gripper.settled, cfg.gripper.timeout_s)
     runner.controller.stiffness.set_motion_direction(None)
+    if seated_on_plate is not None:
+        # The finger seated against the neighbour cannot open: it presses the neighbour with the servo's
+        # force, and lifted so it drags the item off its seat (8 mm in a carton's row). Centre the open
+        # hand on the item instead, the blocked finger where it stands.
+        result.events.append(move_to(runner, released_at - 0.5 * cfg.gripper.release_opening_m * seated_on_plate,
+                                     max_speed_m_per_s=runner.config.planning.contact_speed_m_per_s))
     # The open pads stand in the gaps beside the neighbours: the first centimetres of the lift go slowly, so
     # that the pads slide off them instead of sticking and slipping (impacts the law would answer with a
     # torque step over Franka's rate limit).
