@@ -46,7 +46,7 @@ def test_a_row_of_touching_cartons_is_told_apart():
              (3, 0.225, 0.0325, 0.0)]
     found = _explain(truth)
     assert [f[0] for f in found] == [2, 2, 2, 3]
-    for (kind, x, y, yaw), (_, fx, fy, fyaw) in zip(truth, found, strict=True):
+    for (_, x, y, yaw), (_, fx, fy, fyaw) in zip(truth, found, strict=True):
         assert math.dist((x, y), (fx, fy)) < 0.0025  # about a cell where the seams are unseen
         assert abs(math.remainder(fyaw - yaw, math.pi)) < math.radians(2.0)
 
@@ -108,3 +108,23 @@ def test_the_scores_catch_a_detector_that_lacks_a_kind(monkeypatch):
     monkeypatch.setattr(CatalogueItemDetector, "__init__", without_large_carton)
     (score,) = ev.eval_box_items([0], packed=True)
     assert score.found < score.expected or score.wrong_kind > 0 or score.false_positives > 0
+
+
+def test_the_contact_map_places_the_items_outlines_to_3_mm():
+    over, under = ev.eval_contact_map(range(2))
+    assert over <= 0.003 and under <= 0.003, (over, under)
+
+
+def test_the_contact_map_check_catches_holes_filled_with_the_median(monkeypatch):
+    """The check of the contact map's check: built from the map with its holes filled (an edge's hole can
+    take the top's height), items grow by a cell and more."""
+    from cobot_fill.perception import Perception
+    from cobot_fill.perception.heightmap import contact_heights
+
+    def filled_map(self, frame, box):
+        heightmap = self.box_heightmap(frame, box, fill_holes=True)
+        return contact_heights(heightmap), heightmap.resolution_m
+
+    monkeypatch.setattr(Perception, "contact_map", filled_map)
+    over, _ = ev.eval_contact_map(range(2))
+    assert over > 0.003

@@ -287,3 +287,77 @@ def test_the_start_clearance_does_not_shift_an_item_across_a_lane():
     shift = start_clearance_shift(grid, lane, RES, 0.004, (0.305, 0.245))
     assert shift[0] == 0.0  # wall on -x and a neighbour on +x: no shift along x
     assert shift[1] == pytest.approx(0.004)  # away from the row below
+
+
+# ----- one-cell gaps, the expected centre on the height map -----
+
+from cobot_fill.strategy.grid_geometry import close_single_cell_gaps, expected_center_on_heights  # noqa: E402
+
+
+def test_one_cell_gaps_close_along_rows_and_columns():
+    grid = np.zeros((5, 9))
+    grid[2, 0:9:2] = 0.8  # an edge row read #.#.#.#.#
+    grid[0, 4] = grid[2 - 0, 4] = 0.8
+    closed = close_single_cell_gaps(grid)
+    assert np.all(closed[2] >= 0.5)
+    assert closed[1, 4] >= 0.5  # between (0, 4) and (2, 4)
+    assert closed[1, 0] < 0.5 and closed[3, 3] < 0.5  # not between two occupied cells: left free
+    assert closed[2, 1] == pytest.approx(0.8)  # as the less certain neighbour
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 7), st.integers(2, 7))
+def test_closing_one_cell_gaps_loses_no_place_of_two_cells_or_more(seed, rows, cols):
+    rng = np.random.default_rng(seed)
+    grid = np.where(rng.random((16, 20)) < rng.uniform(0.1, 0.6), 0.9, 0.1)
+    closed = close_single_cell_gaps(grid)
+
+    def places(g):
+        free = g < 0.5
+        return {(r, c) for r in range(free.shape[0] - rows + 1) for c in range(free.shape[1] - cols + 1)
+                if free[r:r + rows, c:c + cols].all()}
+
+    assert places(closed) == places(grid)
+
+
+def test_the_closing_check_fails_for_a_one_cell_wide_footprint():
+    """The check of the claim's condition: a footprint one cell wide can stand in a gap the closing fills."""
+    grid = np.array([[0.9, 0.1, 0.9]])
+    assert (grid[0, 1] < 0.5) and close_single_cell_gaps(grid)[0, 1] >= 0.5
+
+
+def test_on_the_height_map_plates_meet_only_what_stands_higher_than_their_bottom_edge():
+    """A 100 x 55 carton slid -y onto a row of items up to y = 0.06: its plates (5 mm, at the carton's
+    middle, bottom edge 42 mm up) meet a 60 mm neighbour but pass over a 30 mm one; the carton's side
+    meets both. Where the neighbour is only under the carton's end, the plate at its middle misses it."""
+    res, box = 0.002, (0.305, 0.245)
+    heights = np.zeros((123, 153))
+    slide = Placement((0, 0), (0, 0), (0.15, 0.15), (0.15, 0.15), (0.0, -1.0), (7, 11))
+    kwargs = dict(seat_b=None, box_size_m=box, plate_axis=1, plate_m=0.005, plate_half_width_m=0.010,
+                  plate_bottom_m=0.042, step_m=0.001, graze_cells=0)
+    tall = heights.copy()
+    tall[:30, :] = 0.06
+    low = heights.copy()
+    low[:30, :] = 0.03
+    end_only = heights.copy()
+    end_only[:30, :60] = 0.06  # x < 0.12: under the carton's end (0.10-0.20), not its middle
+    y = {name: expected_center_on_heights(h, res, slide, (0.10, 0.055), **kwargs)[1]
+         for name, h in (("tall", tall), ("low", low), ("end", end_only))}
+    assert y["tall"] == pytest.approx(0.06 + 0.005 + 0.0275, abs=1.5e-3)
+    assert y["low"] == pytest.approx(0.06 + 0.0275, abs=1.5e-3)
+    assert y["end"] == pytest.approx(0.06 + 0.0275, abs=1.5e-3)
+    assert expected_center_on_heights(heights, res, slide, (0.10, 0.055), **kwargs) == pytest.approx(
+        (0.15, 0.0275), abs=1e-4)  # at the wall, the plates over its top
+
+
+def test_on_the_height_map_an_item_brushes_past_a_corner_it_overlaps_by_a_millimetre():
+    """A 7 cm cylinder slid -y past a carton whose side stands 1 mm into its lane reaches the wall; with no
+    grazing allowed (the check of the rule) it stops on the carton's corner, 3 cm short."""
+    res, box = 0.002, (0.305, 0.245)
+    heights = np.zeros((123, 153))
+    heights[:28, :51] = 0.055  # a carton up to x = 0.102, y = 0.056
+    slide = Placement((0, 10), (7, 10), (0.135, 0.035), (0.135, 0.105), (0.0, -1.0), (7, 7))
+    kwargs = dict(seat_b=None, box_size_m=box, circle=True, step_m=0.001)
+    assert expected_center_on_heights(heights, res, slide, (0.07, 0.07), **kwargs)[1] == pytest.approx(0.035, abs=1e-3)
+    stopped = expected_center_on_heights(heights, res, slide, (0.07, 0.07), graze_cells=0, **kwargs)[1]
+    assert stopped > 0.06

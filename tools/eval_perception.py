@@ -9,7 +9,7 @@ random arrangements (and the fraction never observed); the removed-item and arm 
 (found / expected, false positives, centre error) over random arrangements; the item at the pick
 station (shape, size, height, centre, a carton's yaw, its kind named) per kind of item; mixed items in
 the box (scenes/mixed.toml's cylinders and cartons, found, named, centre and a carton's yaw), packed in
-touching rows and scattered at any yaw.
+touching rows and scattered at any yaw; the contact map's outlines against the items'.
 """
 
 from __future__ import annotations
@@ -70,6 +70,9 @@ def main() -> None:
             "wrong_kind": sum(s.wrong_kind for s in scores), "false_positives": sum(s.false_positives for s in scores),
             "max_center_mm": 1e3 * max(s.max_center_m for s in scores),
             "max_yaw_deg": max(s.max_yaw_deg for s in scores), "scenes": len(scores)}
+    over, under = ev.eval_contact_map(range(seed, seed + max(n // 4, 1)))
+    result["contact_map"] = {"max_taken_outside_mm": 1e3 * over, "max_free_inside_mm": 1e3 * under,
+                             "scenes": max(n // 4, 1)}
     result["wall_time_s"] = time.perf_counter() - start
     if args.json:
         print(json.dumps(result, indent=2))
@@ -101,6 +104,9 @@ def main() -> None:
         print(f"  mixed items in the box, {key:>9}, {r['scenes']} scenes: {r['found']}/{r['expected']} found,"
               f" wrong kind {r['wrong_kind']}, false positives {r['false_positives']}, centre"
               f" {r['max_center_mm']:.2f} mm, carton yaw {r['max_yaw_deg']:.2f} deg")
+    c = result["contact_map"]
+    print(f"  contact map, {c['scenes']} scattered scenes: taken up to {c['max_taken_outside_mm']:.1f} mm outside an"
+          f" item, free up to {c['max_free_inside_mm']:.1f} mm inside one")
 
 
 if __name__ == "__main__":

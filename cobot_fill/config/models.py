@@ -440,6 +440,11 @@ class AdditionsConfig(StrictModel):
     """Alg. 1: with no border grid free to start from, a start nearer than one subgrid, overlapping the
     goal, as far from it as the free cells allow, instead of a drop at the goal (in the last lane of a box
     a carton has centimetres, not a subgrid, of room beside its goal)."""
+    close_gaps: bool = True
+    """Alg. 1 plans on the grid with its one-cell gaps closed: a free cell between two occupied ones along
+    a row or a column reads occupied (a cell half covered by an item's edge reads occupied and free by
+    turns along it, and a goal is taken beside a row that seems blocked but is not; no footprint of two
+    cells or more loses a place by it)."""
     start_clearance: bool = True
     """Put the item down ``task.start_clearance_m`` off the occupied cells and walls around the start (the
     start subgrid touches its neighbours exactly; millimetres of error land the item on a rim)."""

@@ -541,3 +541,39 @@ def eval_box_items(seeds, *, packed: bool) -> list[BoxItemScore]:
         scores.append(BoxItemScore(packed, len(truth), len(matched), wrong, false_positives,
                                    max(centers, default=math.inf), max(yaws, default=0.0)))
     return scores
+
+
+def eval_contact_map(seeds, *, packed: bool = False) -> tuple[float, float]:
+    """(the largest distance [m] of a cell the contact map reads taken from the nearest item, of a cell
+    under an item it reads free from the item's outline), over :func:`mixed_box_world` scenes; a cell is
+    judged at its centre."""
+    from scipy import ndimage
+
+    over, under = 0.0, 0.0
+    for seed in seeds:
+        config, world, perception, layout = mixed_box_world(seed, packed=packed)
+        kinds = config.scene.items.item_kinds
+        frame = frames_over_time(world, 1)[-1]
+        box = perception.detect_box(frame)
+        heights, res = perception.contact_map(frame, box)
+        taken = heights > 0.012
+        truth_box = canonical_box(world, config, box.yaw_rad)
+        box_yaw = math.atan2(truth_box[1, 0], truth_box[0, 0])
+        x, y = np.meshgrid((np.arange(taken.shape[1]) + 0.5) * res, (np.arange(taken.shape[0]) + 0.5) * res)
+        truth = np.zeros(taken.shape, dtype=bool)
+        for body, _, _, _ in layout:
+            kind = kinds[body % len(kinds)]
+            center, rotation = world.body_pose(f"item_{body}")
+            local = truth_box[:3, :3].T @ (center - truth_box[:3, 3])
+            dx, dy = x - local[0], y - local[1]
+            if kind.shape == "cylinder":
+                truth |= np.hypot(dx, dy) <= kind.diameter_m / 2
+            else:
+                yaw = math.atan2(rotation[1, 0], rotation[0, 0]) - box_yaw
+                c, s = math.cos(yaw), math.sin(yaw)
+                truth |= (np.abs(c * dx + s * dy) <= kind.length_m / 2) & (np.abs(-s * dx + c * dy) <= kind.width_m / 2)
+        outside = ndimage.distance_transform_edt(~truth) * res
+        inside = ndimage.distance_transform_edt(truth) * res
+        over = max(over, float(outside[taken & ~truth].max(initial=0.0)))
+        under = max(under, float(inside[truth & ~taken].max(initial=0.0)))
+    return over, under

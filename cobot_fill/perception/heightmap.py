@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -76,6 +77,22 @@ def box_heightmap(frame: RGBDFrame, box_in_robot: NDArray[np.float64], *, inner_
     return Heightmap(heights, resolution_m)
 
 
+def contact_heights(heightmap: Heightmap, *, wall_margin_m: float = 0.003) -> NDArray[np.float64]:
+    """The heights a slid item meets [m]: the map's one-cell holes closed (a 3 x 3 grey closing: it fills
+    the cells no pixel fell in and moves no straight edge), unseen cells 0 (floor: an item there would
+    show its top), and the cells within ``wall_margin_m`` of a wall 0 (the camera sees the inner faces of
+    the walls it looks at, edge-on, in them). Give it a map without its holes filled
+    (``fill_holes=False``): a hole at an item's edge filled with its neighbours' median can take the top's
+    height, and the item grows by a cell."""
+    heights = np.nan_to_num(heightmap.heights, nan=0.0).astype(np.float32)
+    heights = cv2.morphologyEx(heights, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)).astype(np.float64)
+    band = int(math.ceil(wall_margin_m / heightmap.resolution_m - 1e-9))
+    if band:
+        heights[:band, :] = heights[-band:, :] = 0.0
+        heights[:, :band] = heights[:, -band:] = 0.0
+    return heights
+
+
 def filled(heights: NDArray[np.float64]) -> NDArray[np.float64]:
     """``heights`` with each sampling hole filled: a NaN cell seen on both sides of it (the two neighbours
     across it in a row, a column or a diagonal) takes the median of its seen neighbours. The floor hidden
@@ -97,4 +114,4 @@ def filled(heights: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-__all__ = ["Heightmap", "box_heightmap"]
+__all__ = ["Heightmap", "box_heightmap", "contact_heights", "filled"]

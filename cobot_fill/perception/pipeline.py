@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.perception.aruco import ArucoLocalizer, MarkerDetection, pick_in_marker_from_offset
@@ -16,6 +17,7 @@ from cobot_fill.perception.belt_item import BeltItem, BeltItemDetector, KindSize
 from cobot_fill.perception.box_detection import BoxDetection, BoxDetector
 from cobot_fill.perception.camera import RGBDFrame
 from cobot_fill.perception.error_injection import InjectedError, PerceptionErrors
+from cobot_fill.perception.heightmap import Heightmap, box_heightmap, contact_heights
 from cobot_fill.perception.items import CatalogueItemDetector, CatalogueKind, CircleDetector, DetectedItem, ItemDetector
 from cobot_fill.perception.occupancy import GridUpdate, OccupancyGrid
 
@@ -97,6 +99,19 @@ class Perception:
 
     def update_grid(self, frames: Sequence[RGBDFrame], box: BoxDetection) -> GridUpdate:
         return self.grid.update(frames, self._as_measured(box).box_in_robot)
+
+    def box_heightmap(self, frame: RGBDFrame, box: BoxDetection, *, fill_holes: bool = True) -> Heightmap:
+        """The height map of the box's inner floor (:mod:`cobot_fill.perception.heightmap`, 2 mm cells)."""
+        return box_heightmap(frame, self._as_measured(box).box_in_robot, inner_length_m=self.grid.length,
+                             inner_width_m=self.grid.width, max_height_m=self.grid.transient_height,
+                             fill_holes=fill_holes)
+
+    def contact_map(self, frame: RGBDFrame, box: BoxDetection) -> tuple[NDArray[np.float64], float]:
+        """(heights [m], the cells' size [m]) over the box's inner floor, from its height map
+        (:func:`~cobot_fill.perception.heightmap.contact_heights`): where a slid item and its finger plates
+        meet the neighbours, to a cell of 2 mm."""
+        heightmap = self.box_heightmap(frame, box, fill_holes=False)
+        return contact_heights(heightmap), heightmap.resolution_m
 
     def detect_items(self, frame: RGBDFrame, box: BoxDetection) -> list[DetectedItem]:
         return self.item_detector.detect(frame, self._as_measured(box).box_in_robot)

@@ -12,8 +12,32 @@ import math
 
 import numpy as np
 
+from cobot_fill.strategy.footprint import footprint_cells
 from cobot_fill.strategy.ideal import slide_until_contact
 from cobot_fill.strategy.placement import Placement
+
+
+def close_single_cell_gaps(probabilities: np.ndarray) -> np.ndarray:
+    """``probabilities`` with every free cell whose two neighbours along its row, or along its column, are
+    occupied (OP >= 0.5) read as occupied as the less certain of them.
+
+    A cell half covered by an item's edge reads occupied or free by turns along the edge (``#.#.#``) as
+    the pixels fall: a goal then seems blocked where the row is free and free where it is not. Closing
+    the one-cell gaps loses no place an item could stand in: a footprint two or more cells long that
+    holds the gap cell holds one of its neighbours too (items span at least two cells at any useful
+    resolution).
+    """
+    p = np.asarray(probabilities, dtype=float)
+    out = p.copy()
+    occupied = p >= 0.5
+    rows_gap = np.zeros_like(occupied)
+    rows_gap[:, 1:-1] = ~occupied[:, 1:-1] & occupied[:, :-2] & occupied[:, 2:]
+    out[:, 1:-1] = np.where(rows_gap[:, 1:-1], np.minimum(p[:, :-2], p[:, 2:]), out[:, 1:-1])
+    cols_gap = np.zeros_like(occupied)
+    cols_gap[1:-1, :] = ~occupied[1:-1, :] & occupied[:-2, :] & occupied[2:, :]
+    out[1:-1, :] = np.where(cols_gap[1:-1, :], np.maximum(out[1:-1, :], np.minimum(p[:-2, :], p[2:, :])),
+                            out[1:-1, :])
+    return out
 
 
 def start_clearance_shift(probabilities: np.ndarray, placement: Placement, resolution: float,
@@ -79,14 +103,16 @@ def seat_direction_in_box(probabilities: np.ndarray, placement: Placement) -> np
 def expected_center_in_box(probabilities: np.ndarray, placement: Placement, resolution: float,
                            extent_xy_m: tuple[float, float], *, seat_b: np.ndarray | None,
                            box_size_m: tuple[float, float], plate_axis: int | None = None,
-                           plate_m: float = 0.0, circle: bool = False) -> tuple[float, float]:
+                           plate_m: float = 0.0, circle: bool = False,
+                           step_m: float | None = None) -> tuple[float, float]:
     """Where the slide and the seat should leave the centre of an item of (x, y) extent ``extent_xy_m``
     (in B [m]; ``circle``: a disc of that diameter): the item, with a finger plate of ``plate_m`` on either
     side across ``plate_axis`` (0: x, 1: y; None: no plates), slid on the grid from the start along u
     with per-axis stops and then along the seat direction
     (:func:`~cobot_fill.strategy.ideal.slide_until_contact`; cells at OP >= 0.5 block). Where it ends
     against the grid's edge on an axis, it stands at the wall itself: the plates pass over the walls'
-    tops, and the box may be up to a cell longer than the grid."""
+    tops, and the box may be up to a cell longer than the grid. ``step_m``: the slide's search step
+    (default: a tenth of a cell)."""
     rows, cols = probabilities.shape
     blocked = np.where(probabilities >= 0.5, 1.0, 0.0)
     sliding = [extent_xy_m[0], extent_xy_m[1]]
@@ -95,10 +121,10 @@ def expected_center_in_box(probabilities: np.ndarray, placement: Placement, reso
     size = sliding[0] if circle else tuple(sliding)
     shape = "circle" if circle else "rectangle"
     center = slide_until_contact(blocked, resolution, placement.start_xy, placement.direction, size,
-                                 free_below=0.5, shape=shape)
+                                 free_below=0.5, shape=shape, step_m=step_m)
     if seat_b is not None:
         center = slide_until_contact(blocked, resolution, center, tuple(float(v) for v in seat_b), size,
-                                     free_below=0.5, shape=shape)
+                                     free_below=0.5, shape=shape, step_m=step_m)
     result = list(center)
     for axis, count in ((0, cols), (1, rows)):
         half_sliding, half = sliding[axis] / 2, extent_xy_m[axis] / 2
@@ -107,6 +133,86 @@ def expected_center_in_box(probabilities: np.ndarray, placement: Placement, reso
         elif result[axis] + half_sliding >= count * resolution - 1e-6:
             result[axis] = box_size_m[axis] - half
     return (float(result[0]), float(result[1]))
+
+
+def expected_center_on_heights(heights: np.ndarray, resolution: float, placement: Placement,
+                               extent_xy_m: tuple[float, float], *, seat_b: np.ndarray | None,
+                               box_size_m: tuple[float, float], circle: bool = False, plate_axis: int | None = None,
+                               plate_m: float = 0.0, plate_half_width_m: float = 0.0, plate_bottom_m: float = 0.0,
+                               floor_above_m: float = 0.012, graze_cells: int = 1,
+                               step_m: float | None = None) -> tuple[float, float]:
+    """:func:`expected_center_in_box` on a height map of the box (heights [m] above its floor on cells of
+    ``resolution``, finer than the grid; 0 where nothing was seen): the item collides with the cells higher
+    than ``floor_above_m``, and a carton's finger plates — ``plate_m`` thick across ``plate_axis``,
+    ``2 * plate_half_width_m`` wide along the carton, at its middle — with the cells higher than their
+    bottom edge (``plate_bottom_m``): a plate passes over a lower neighbour as over the walls' tops.
+
+    What stands is shrunk by ``graze_cells`` cells all round (an erosion) before the item meets it: a map
+    cell reads taken when any point in it stands, so an outline reads up to a cell large, and an item slid
+    past a neighbour's corner that it overlaps by a millimetre or two brushes past it rather than stopping
+    (a 7 cm cylinder planned tangent to a carton's side ran on 32 mm past where a contact on the map's
+    own outline had it stop)."""
+    rows, cols = heights.shape
+    blocked = _eroded(heights > floor_above_m, graze_cells)
+    tall = _eroded(heights > plate_bottom_m, graze_cells)
+    half = (extent_xy_m[0] / 2, extent_xy_m[1] / 2)
+    eps = 1e-6
+
+    def any_in(mask: np.ndarray, x0: float, x1: float, y0: float, y1: float) -> bool:
+        c0, c1 = max(int(math.floor(x0 / resolution + eps)), 0), min(int(math.ceil(x1 / resolution - eps)), cols)
+        r0, r1 = max(int(math.floor(y0 / resolution + eps)), 0), min(int(math.ceil(y1 / resolution - eps)), rows)
+        return c1 > c0 and r1 > r0 and bool(mask[r0:r1, c0:c1].any())
+
+    def is_free(x: float, y: float) -> bool:
+        if x < half[0] - 1e-9 or y < half[1] - 1e-9 or x > cols * resolution - half[0] + 1e-9 or (
+                y > rows * resolution - half[1] + 1e-9):
+            return False
+        if circle:
+            cells = footprint_cells(heights.shape, resolution, (x, y), extent_xy_m[0], shape="circle")
+            if bool(blocked[cells].any()):
+                return False
+        elif any_in(blocked, x - half[0], x + half[0], y - half[1], y + half[1]):
+            return False
+        if plate_axis is None or plate_m <= 0.0:
+            return True
+        along = 1 - plate_axis  # the plates stand on the carton's sides across plate_axis, at its middle
+        centre, reach = (x, y), half[plate_axis]
+        for side in (-1.0, 1.0):
+            lo = [0.0, 0.0]
+            hi = [0.0, 0.0]
+            lo[plate_axis] = centre[plate_axis] + side * reach - (plate_m if side < 0 else 0.0)
+            hi[plate_axis] = centre[plate_axis] + side * reach + (plate_m if side > 0 else 0.0)
+            lo[along], hi[along] = centre[along] - plate_half_width_m, centre[along] + plate_half_width_m
+            if any_in(tall, lo[0], hi[0], lo[1], hi[1]):
+                return False
+        return True
+
+    shape = "circle" if circle else "rectangle"
+    size = extent_xy_m[0] if circle else tuple(extent_xy_m)
+    center = slide_until_contact(blocked, resolution, placement.start_xy, placement.direction, size, shape=shape,
+                                 step_m=step_m, is_free=is_free)
+    if seat_b is not None:
+        center = slide_until_contact(blocked, resolution, center, tuple(float(v) for v in seat_b), size, shape=shape,
+                                     step_m=step_m, is_free=is_free)
+    result = list(center)
+    for axis, count in ((0, cols), (1, rows)):
+        if result[axis] - half[axis] <= 1e-6:
+            result[axis] = half[axis]
+        elif result[axis] + half[axis] >= count * resolution - 1e-6:
+            result[axis] = box_size_m[axis] - half[axis]
+    return (float(result[0]), float(result[1]))
+
+
+def _eroded(mask: np.ndarray, cells: int) -> np.ndarray:
+    """``mask`` eroded by a square of ``2 cells + 1`` (cells beyond the map count as set: the walls)."""
+    out = mask.copy()
+    rows, cols = mask.shape
+    for _ in range(cells):
+        padded = np.pad(out, 1, constant_values=True)
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                out &= padded[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols]
+    return out
 
 
 def finger_axis_in_box(probabilities: np.ndarray, resolution: float, placement: Placement) -> np.ndarray:
@@ -170,6 +276,6 @@ def pick_finger_axis(item_xy: tuple[float, float], others_xy, radius_m: float, i
     return best
 
 
-__all__ = ["PAD_HALF_WIDTH_M", "PAD_OUTER_M", "blocked_sides", "expected_center_in_box", "finger_axis_in_box",
-           "pick_finger_axis",
-           "seat_direction_in_box", "start_clearance_shift"]
+__all__ = ["PAD_HALF_WIDTH_M", "PAD_OUTER_M", "blocked_sides", "close_single_cell_gaps", "expected_center_in_box",
+           "expected_center_on_heights", "finger_axis_in_box", "pick_finger_axis", "seat_direction_in_box",
+           "start_clearance_shift"]

@@ -8,6 +8,7 @@ combined motion is blocked, the motion continues along the axis that is still fr
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,8 +36,11 @@ def slide_until_contact(grid: NDArray[np.float64], resolution: float, start_xy: 
                         direction: tuple[float, float] | None, item_size: float | tuple[float, float], *,
                         free_below: float = 0.2,
                         shape: Shape = "circle", step_m: float | None = None,
-                        max_travel_m: float = 10.0) -> tuple[float, float]:
-    """Final centre [m] of an item slid from ``start_xy`` along ``direction`` with per-axis stops."""
+                        max_travel_m: float = 10.0,
+                        is_free: Callable[[float, float], bool] | None = None) -> tuple[float, float]:
+    """Final centre [m] of an item slid from ``start_xy`` along ``direction`` with per-axis stops.
+    ``is_free(x, y)``: whether the item may stand with its centre there (default: its footprint on the
+    grid, :func:`footprint_is_free`)."""
     if direction is None:
         return start_xy
     step = step_m if step_m is not None else resolution / 10
@@ -47,6 +51,8 @@ def slide_until_contact(grid: NDArray[np.float64], resolution: float, start_xy: 
         axes += [(math.copysign(1.0, ux), 0.0), (0.0, math.copysign(1.0, uy))]
 
     def free(px: float, py: float) -> bool:
+        if is_free is not None:
+            return is_free(px, py)
         return footprint_is_free(grid, resolution, (px, py), item_size, free_below=free_below, shape=shape)
 
     travelled = 0.0

@@ -334,9 +334,11 @@ class BoxFillingTask:
             grid, _ = reorganization_grid(occupancy, self.perception.grid.resolution, held.length_m, detected,
                                           self.record.reorganized_xy, match_tolerance=cfg.task.reorganize_match_m,
                                           keep_unreorganized=cfg.additions.reorganize_others_as_obstacles)
+        contact_map = self._perceive(self.perception.contact_map, frames[-1], box)
         start = time.perf_counter()
         grid, plan = plan_place(grid, cfg, held, box_in_robot=box.box_in_robot,
-                                camera_in_robot=frame.camera.camera_in_robot, excluded_goals=self._excluded_goals)
+                                camera_in_robot=frame.camera.camera_in_robot, excluded_goals=self._excluded_goals,
+                                contact_map=contact_map)
         self.strategy_time_s += time.perf_counter() - start
         self._notify(PlanEvent(self.now, box, grid, occupancy, None if plan is None else plan.placement, detected,
                                tuple(self.record.reorganized_xy)))

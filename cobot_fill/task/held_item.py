@@ -31,6 +31,8 @@ from cobot_fill.strategy import Footprint
 
 #: Thickness of a finger plate of our hand (``models/panda/panda.xml``: 5 mm x 20 mm x 55 mm) [m].
 FINGER_PLATE_M = 0.005
+#: Half the width of a finger plate (20 mm, centred on the grasp) [m].
+FINGER_HALF_WIDTH_M = 0.010
 
 
 @dataclass(frozen=True)
@@ -87,4 +89,4 @@ def held_item_for(config: ScenarioConfig, item: BeltItem, kind: int | None) -> H
     return HeldItem.measured(item, None if kind is None else kinds[kind], kind)
 
 
-__all__ = ["FINGER_PLATE_M", "HeldItem", "held_item_for"]
+__all__ = ["FINGER_HALF_WIDTH_M", "FINGER_PLATE_M", "HeldItem", "held_item_for"]

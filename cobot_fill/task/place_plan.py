@@ -1,5 +1,6 @@
 """One placement planned from the fused occupancy grid (paper 3.2-3.3): Alg. 1 on the grid for the held
-item's footprint and orientations (goals given up count as occupied; ``strategy.method = "peg_in_hole"``
+item's footprint and orientations (goals given up count as occupied, one-cell gaps closed with
+``additions.close_gaps``; ``strategy.method = "peg_in_hole"``
 keeps its goal and puts the start there), eq. 10 into R, and what shapes the motions there — the start
 clearance (``additions.start_clearance``), the seat direction (``additions.seat``), the hand's finger
 axis (a cylinder's along a box diagonal, a carton's across its width at the orientation chosen) and
@@ -18,13 +19,15 @@ from numpy.typing import NDArray
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.strategy import Placement, PlacementTargets, placement_in_robot_frame, plan_item_placement
 from cobot_fill.strategy.grid_geometry import (
+    close_single_cell_gaps,
     expected_center_in_box,
+    expected_center_on_heights,
     finger_axis_in_box,
     pick_finger_axis,
     seat_direction_in_box,
     start_clearance_shift,
 )
-from cobot_fill.task.held_item import FINGER_PLATE_M, HeldItem
+from cobot_fill.task.held_item import FINGER_HALF_WIDTH_M, FINGER_PLATE_M, HeldItem
 from cobot_fill.task.poses import hand_rotation
 
 
@@ -56,13 +59,20 @@ def grid_without_goals(grid: NDArray[np.float64], goals: Sequence[tuple[tuple[in
 
 def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem, *,
                box_in_robot: NDArray[np.float64], camera_in_robot: NDArray[np.float64],
-               excluded_goals: Sequence[tuple[tuple[int, int], tuple[int, int]]] = ()
+               excluded_goals: Sequence[tuple[tuple[int, int], tuple[int, int]]] = (),
+               contact_map: tuple[NDArray[np.float64], float] | None = None
                ) -> tuple[NDArray[np.float64], PlacePlan | None]:
     """(the grid planned on, the plan) for the ``held`` item; the plan is None when no subgrid is free
-    for it in any orientation."""
+    for it in any orientation. ``contact_map``: (heights [m], their cells' size [m]) over the inner floor,
+    finer than the grid (the box's height map, :func:`cobot_fill.perception.heightmap.contact_heights`):
+    where the slide should leave the item is found on it (the grid's cells place a neighbour's side only
+    to half a cell, and know nothing of its height, which says whether the finger plates meet it), else
+    on the grid."""
     res = config.perception.grid_resolution_m
     additions = config.additions
     grid = grid_without_goals(grid, excluded_goals)
+    if additions.close_gaps:
+        grid = close_single_cell_gaps(grid)
     placement = plan_item_placement(grid, res, held.footprint(res), goal_policy=config.strategy.goal_policy,
                                     start_offset_m=config.strategy.start_offset_m, clear_sweep=additions.clear_sweep,
                                     push_back_cells=config.strategy.push_back_cells if additions.push_back else 0,
@@ -74,6 +84,7 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
         placement = replace(placement, start_cell=placement.goal_cell, start_xy=placement.goal_xy, direction=None)
     box_in_camera = np.linalg.inv(camera_in_robot) @ box_in_robot
     targets = placement_in_robot_frame(placement, box_in_camera=box_in_camera, camera_in_robot=camera_in_robot)
+    shift_b = np.zeros(3)
     if additions.start_clearance:  # peg-in-hole too: its put-down point keeps the same margin
         box = config.scene.box
         shift_b = start_clearance_shift(grid, _swept(placement) if held.is_carton else placement, res,
@@ -88,14 +99,24 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
     # The place is where the item's sides meet what it is slid against, not its subgrid's centre (in a
     # mixed box a goal subgrid is seldom blocked on the sides u points to).
     box = config.scene.box
+    put_down = replace(placement, start_xy=(placement.start_xy[0] + float(shift_b[0]),
+                                            placement.start_xy[1] + float(shift_b[1])))
+    box_size = (box.inner_length_m, box.inner_width_m)
+    extent = (held.length_m, held.length_m)
+    plates: dict = {}
     if held.is_carton:
-        length, width = (held.length_m, held.width_m) if placement.yaw_rad == 0.0 else (held.width_m, held.length_m)
-        expected = expected_center_in_box(grid, placement, res, (length, width), seat_b=seat,
-                                          box_size_m=(box.inner_length_m, box.inner_width_m),
-                                          plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M)
+        extent = (held.length_m, held.width_m) if placement.yaw_rad == 0.0 else (held.width_m, held.length_m)
+        plates = dict(plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M)
+    if contact_map is not None:
+        heights, cell = contact_map
+        if plates:
+            plates.update(plate_half_width_m=FINGER_HALF_WIDTH_M,
+                          plate_bottom_m=held.height_m - held.grasp_depth_m(config))
+        expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
+                                              circle=not held.is_carton, step_m=cell / 2, **plates)
     else:
-        expected = expected_center_in_box(grid, placement, res, (held.length_m, held.length_m), seat_b=seat,
-                                          box_size_m=(box.inner_length_m, box.inner_width_m), circle=True)
+        expected = expected_center_in_box(grid, put_down, res, extent, seat_b=seat, box_size_m=box_size,
+                                          circle=not held.is_carton, **plates)
     return grid, PlacePlan(placement, targets, rotation, seat, grid, expected)
 
 
