@@ -333,8 +333,8 @@ def test_on_the_height_map_plates_meet_only_what_stands_higher_than_their_bottom
     res, box = 0.002, (0.305, 0.245)
     heights = np.zeros((123, 153))
     slide = Placement((0, 0), (0, 0), (0.15, 0.15), (0.15, 0.15), (0.0, -1.0), (7, 11))
-    kwargs = dict(seat_b=None, box_size_m=box, plate_axis=1, plate_m=0.005, plate_half_width_m=0.010,
-                  plate_bottom_m=0.042, step_m=0.001, graze_cells=0)
+    kwargs = dict(seat_b=None, box_size_m=box, finger_axis=np.array([0.0, 1.0]), plate_m=0.005,
+                  plate_half_width_m=0.010, plate_bottom_m=0.042, step_m=0.001, graze_cells=0)
     tall = heights.copy()
     tall[:30, :] = 0.06
     low = heights.copy()
@@ -361,3 +361,4 @@ def test_on_the_height_map_an_item_brushes_past_a_corner_it_overlaps_by_a_millim
     assert expected_center_on_heights(heights, res, slide, (0.07, 0.07), **kwargs)[1] == pytest.approx(0.035, abs=1e-3)
     stopped = expected_center_on_heights(heights, res, slide, (0.07, 0.07), graze_cells=0, **kwargs)[1]
     assert stopped > 0.06
+

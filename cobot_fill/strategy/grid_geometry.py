@@ -12,7 +12,6 @@ import math
 
 import numpy as np
 
-from cobot_fill.strategy.footprint import footprint_cells
 from cobot_fill.strategy.ideal import slide_until_contact
 from cobot_fill.strategy.placement import Placement
 
@@ -137,15 +136,17 @@ def expected_center_in_box(probabilities: np.ndarray, placement: Placement, reso
 
 def expected_center_on_heights(heights: np.ndarray, resolution: float, placement: Placement,
                                extent_xy_m: tuple[float, float], *, seat_b: np.ndarray | None,
-                               box_size_m: tuple[float, float], circle: bool = False, plate_axis: int | None = None,
-                               plate_m: float = 0.0, plate_half_width_m: float = 0.0, plate_bottom_m: float = 0.0,
+                               box_size_m: tuple[float, float], circle: bool = False,
+                               finger_axis: np.ndarray | None = None, plate_m: float = 0.0,
+                               plate_half_width_m: float = 0.0, plate_bottom_m: float = 0.0,
                                floor_above_m: float = 0.012, graze_cells: int = 1,
                                step_m: float | None = None) -> tuple[float, float]:
     """:func:`expected_center_in_box` on a height map of the box (heights [m] above its floor on cells of
     ``resolution``, finer than the grid; 0 where nothing was seen): the item collides with the cells higher
-    than ``floor_above_m``, and a carton's finger plates — ``plate_m`` thick across ``plate_axis``,
-    ``2 * plate_half_width_m`` wide along the carton, at its middle — with the cells higher than their
-    bottom edge (``plate_bottom_m``): a plate passes over a lower neighbour as over the walls' tops.
+    than ``floor_above_m``, and the hand's finger plates — ``plate_m`` thick along ``finger_axis`` (a unit
+    2-vector in B; None: no plates) on either side of the item, ``2 * plate_half_width_m`` wide across it
+    — with the cells higher than their bottom edge (``plate_bottom_m``): a plate passes over a lower
+    neighbour as over the walls' tops.
 
     What stands is shrunk by ``graze_cells`` cells all round (an erosion) before the item meets it: a map
     cell reads taken when any point in it stands, so an outline reads up to a cell large, and an item slid
@@ -157,6 +158,17 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
     tall = _eroded(heights > plate_bottom_m, graze_cells)
     half = (extent_xy_m[0] / 2, extent_xy_m[1] / 2)
     eps = 1e-6
+    plate_points = np.zeros((0, 2))
+    if finger_axis is not None and plate_m > 0.0:
+        axis = np.asarray(finger_axis, dtype=float) / np.linalg.norm(finger_axis)
+        across = np.array([-axis[1], axis[0]])
+        reach = half[0] if circle else float(abs(axis[0]) * half[0] + abs(axis[1]) * half[1])
+        n_along = max(int(math.ceil(plate_m / (resolution / 2))), 1) + 1
+        n_across = max(int(math.ceil(2 * plate_half_width_m / (resolution / 2))), 1) + 1
+        a, b = np.meshgrid(np.linspace(reach, reach + plate_m, n_along),
+                           np.linspace(-plate_half_width_m, plate_half_width_m, n_across))
+        one = np.outer(a.ravel(), axis) + np.outer(b.ravel(), across)
+        plate_points = np.vstack([one, -one])
 
     def any_in(mask: np.ndarray, x0: float, x1: float, y0: float, y1: float) -> bool:
         c0, c1 = max(int(math.floor(x0 / resolution + eps)), 0), min(int(math.ceil(x1 / resolution - eps)), cols)
@@ -168,24 +180,24 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
                 y > rows * resolution - half[1] + 1e-9):
             return False
         if circle:
-            cells = footprint_cells(heights.shape, resolution, (x, y), extent_xy_m[0], shape="circle")
-            if bool(blocked[cells].any()):
+            # The disc is free when no taken cell's centre lies within its radius plus half a cell.
+            c, r = min(int(x / resolution), cols - 1), min(int(y / resolution), rows - 1)
+            window = int(math.ceil(half[0] / resolution)) + 1
+            r0, r1 = max(r - window, 0), min(r + window + 1, rows)
+            c0, c1 = max(c - window, 0), min(c + window + 1, cols)
+            ys, xs = np.nonzero(blocked[r0:r1, c0:c1])
+            if len(ys) and bool(np.any(np.hypot((xs + c0 + 0.5) * resolution - x, (ys + r0 + 0.5) * resolution - y)
+                                       < half[0] + 0.5 * resolution)):
                 return False
         elif any_in(blocked, x - half[0], x + half[0], y - half[1], y + half[1]):
             return False
-        if plate_axis is None or plate_m <= 0.0:
+        if not len(plate_points):
             return True
-        along = 1 - plate_axis  # the plates stand on the carton's sides across plate_axis, at its middle
-        centre, reach = (x, y), half[plate_axis]
-        for side in (-1.0, 1.0):
-            lo = [0.0, 0.0]
-            hi = [0.0, 0.0]
-            lo[plate_axis] = centre[plate_axis] + side * reach - (plate_m if side < 0 else 0.0)
-            hi[plate_axis] = centre[plate_axis] + side * reach + (plate_m if side > 0 else 0.0)
-            lo[along], hi[along] = centre[along] - plate_half_width_m, centre[along] + plate_half_width_m
-            if any_in(tall, lo[0], hi[0], lo[1], hi[1]):
-                return False
-        return True
+        points = plate_points + (x, y)
+        c = np.floor(points[:, 0] / resolution).astype(int)
+        r = np.floor(points[:, 1] / resolution).astype(int)
+        inside = (c >= 0) & (c < cols) & (r >= 0) & (r < rows)  # beyond the map: over the walls' tops
+        return not bool(tall[r[inside], c[inside]].any())
 
     shape = "circle" if circle else "rectangle"
     size = extent_xy_m[0] if circle else tuple(extent_xy_m)
@@ -195,11 +207,11 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
         center = slide_until_contact(blocked, resolution, center, tuple(float(v) for v in seat_b), size, shape=shape,
                                      step_m=step_m, is_free=is_free)
     result = list(center)
-    for axis, count in ((0, cols), (1, rows)):
-        if result[axis] - half[axis] <= 1e-6:
-            result[axis] = half[axis]
-        elif result[axis] + half[axis] >= count * resolution - 1e-6:
-            result[axis] = box_size_m[axis] - half[axis]
+    for axis_index, count in ((0, cols), (1, rows)):
+        if result[axis_index] - half[axis_index] <= 1e-6:
+            result[axis_index] = half[axis_index]
+        elif result[axis_index] + half[axis_index] >= count * resolution - 1e-6:
+            result[axis_index] = box_size_m[axis_index] - half[axis_index]
     return (float(result[0]), float(result[1]))
 
 
@@ -276,6 +288,6 @@ def pick_finger_axis(item_xy: tuple[float, float], others_xy, radius_m: float, i
     return best
 
 
-__all__ = ["PAD_HALF_WIDTH_M", "PAD_OUTER_M", "blocked_sides", "close_single_cell_gaps", "expected_center_in_box",
-           "expected_center_on_heights", "finger_axis_in_box", "pick_finger_axis", "seat_direction_in_box",
-           "start_clearance_shift"]
+__all__ = ["PAD_HALF_WIDTH_M", "PAD_OUTER_M", "blocked_sides", "close_single_cell_gaps",
+           "expected_center_in_box", "expected_center_on_heights",
+           "finger_axis_in_box", "pick_finger_axis", "seat_direction_in_box", "start_clearance_shift"]

@@ -94,7 +94,6 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
             shift_b = shift_b - float(shift_b @ u) * u
         targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ shift_b)
     axis_b = held.finger_axis(placement.yaw_rad) if held.is_carton else finger_axis_in_box(grid, res, placement)
-    rotation = hand_rotation(box_in_robot[:2, :2] @ axis_b)
     seat = seat_direction_in_box(grid, placement) if additions.seat and not peg else None
     # The place is where the item's sides meet what it is slid against, not its subgrid's centre (in a
     # mixed box a goal subgrid is seldom blocked on the sides u points to).
@@ -103,20 +102,23 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
                                             placement.start_xy[1] + float(shift_b[1])))
     box_size = (box.inner_length_m, box.inner_width_m)
     extent = (held.length_m, held.length_m)
-    plates: dict = {}
     if held.is_carton:
         extent = (held.length_m, held.width_m) if placement.yaw_rad == 0.0 else (held.width_m, held.length_m)
-        plates = dict(plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M)
     if contact_map is not None:
         heights, cell = contact_map
-        if plates:
-            plates.update(plate_half_width_m=FINGER_HALF_WIDTH_M,
-                          plate_bottom_m=held.height_m - held.grasp_depth_m(config))
-        expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
-                                              circle=not held.is_carton, step_m=cell / 2, **plates)
+        plates = dict(plate_m=FINGER_PLATE_M, plate_half_width_m=FINGER_HALF_WIDTH_M,
+                      plate_bottom_m=held.height_m - held.grasp_depth_m(config))
+        if held.is_carton:
+            expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
+                                                  finger_axis=axis_b, step_m=cell / 2, **plates)
+        else:  # a cylinder's plates stand into the gaps along a diagonal: the cylinder alone
+            expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
+                                                  circle=True, step_m=cell / 2)
     else:
+        plates = dict(plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M) if held.is_carton else {}
         expected = expected_center_in_box(grid, put_down, res, extent, seat_b=seat, box_size_m=box_size,
                                           circle=not held.is_carton, **plates)
+    rotation = hand_rotation(box_in_robot[:2, :2] @ axis_b)
     return grid, PlacePlan(placement, targets, rotation, seat, grid, expected)
 
 
