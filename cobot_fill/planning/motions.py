@@ -210,8 +210,10 @@ class ContactDetectionMotion(Motion):
         """The guarded approach: this much of the travel at ``approach_speed`` [m] (0: none)."""
         self.approach_speed = approach_speed
         self.approach_acceleration = approach_acceleration
-        # Brake at stop_deceleration where the rest of the approach is just the way down to the contact speed.
-        self._brake_at_m = approach_m - (approach_speed**2 - speed_m_per_s**2) / (2.0 * stop_deceleration_m_per_s2)
+        # Brake where the rest of the approach is just the way down from the speed reached to the contact
+        # speed, as gently as the approach accelerated: the planned brake at the contact stop's 1.5 m/s^2
+        # stepped the law's torque at joint 2 by 1.01 x Franka's rate limit in a tick.
+        self._brake_rate = max(approach_acceleration, acceleration_m_per_s2)
         self._approaching = approach_m > 0.0 and approach_speed > speed_m_per_s
         self.adapt_stiffness = adapt_stiffness
         self.raise_threshold = raise_threshold
@@ -252,6 +254,11 @@ class ContactDetectionMotion(Motion):
         self.force_over_bias = np.zeros(3)
         self.contact_time_s: float | None = None
         """Sim time when the last axis met contact (before the target came to rest)."""
+
+    def _brake_now(self, velocity: list[float]) -> bool:
+        """Whether the rest of the approach is the way down from the present speed to the contact speed."""
+        braking = max(sum(v * v for v in velocity) - self.speed * self.speed, 0.0) / (2.0 * self._brake_rate)
+        return self.approach_m - self._travel <= braking + 1e-9
 
     def _remaining_direction(self) -> NDArray[np.float64] | None:
         """The unit direction along the axes still moving (None once all met contact); the same object
@@ -363,7 +370,7 @@ class ContactDetectionMotion(Motion):
         if self.adapt_stiffness and remaining is not None:
             self.stiffness_direction = remaining
         velocity = self._velocity
-        if self._approaching and (self._travel >= self._brake_at_m or self.contact_axes):
+        if self._approaching and (self.contact_axes or self._brake_now(velocity)):
             self._approaching = False
             self._desired_key = False  # the speed changed: new per-axis speeds
         if remaining is not self._desired_key:  # the remaining direction changed: new per-axis speeds
@@ -374,9 +381,11 @@ class ContactDetectionMotion(Motion):
         if velocity != self._desired:
             # Per-axis rate limit: accelerate gently, stop quickly.
             acceleration = self.approach_acceleration if self._approaching else self.acceleration
+            # Stopping on a contact (or a failure) is quick; the brake at the approach's end is planned.
+            stop = self.stop_deceleration if self.contact_axes or self._outcome is not None else self._brake_rate
             for i, desired in enumerate(self._desired):
                 current = velocity[i]
-                rate = (self.stop_deceleration if abs(desired) < abs(current) else acceleration) * dt
+                rate = (stop if abs(desired) < abs(current) else acceleration) * dt
                 velocity[i] = current + min(max(desired - current, -rate), rate)
         # The target's velocity in R and its step, in scalars (this runs every tick).
         (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = self._axes_rows
