@@ -15,6 +15,10 @@ import numpy as np
 from cobot_fill.strategy.ideal import slide_until_contact
 from cobot_fill.strategy.placement import Placement
 
+#: On a height map, a cell something stands on is higher than this above the floor [m] (the occupancy
+#: grid's floor band: floor noise and a dropped sliver stay below it).
+STANDS_ABOVE_M = 0.012
+
 
 def close_single_cell_gaps(probabilities: np.ndarray) -> np.ndarray:
     """``probabilities`` with every free cell whose two neighbours along its row, or along its column, are
@@ -139,7 +143,7 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
                                box_size_m: tuple[float, float], circle: bool = False,
                                finger_axis: np.ndarray | None = None, plate_m: float = 0.0,
                                plate_half_width_m: float = 0.0, plate_bottom_m: float = 0.0,
-                               floor_above_m: float = 0.012, graze_cells: int = 1,
+                               floor_above_m: float = STANDS_ABOVE_M, graze_cells: int = 1,
                                step_m: float | None = None) -> tuple[float, float]:
     """:func:`expected_center_in_box` on a height map of the box (heights [m] above its floor on cells of
     ``resolution``, finer than the grid; 0 where nothing was seen): the item collides with the cells higher
@@ -215,6 +219,30 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
     return (float(result[0]), float(result[1]))
 
 
+def surface_under(heights: np.ndarray, resolution: float, center_xy: tuple[float, float],
+                  extent_xy_m: tuple[float, float], *, circle: bool = False) -> float:
+    """The highest point [m] of the height map under an item's outline at ``center_xy`` (a disc of
+    ``extent_xy_m[0]`` or an axis-aligned rectangle: the cells whose centres it covers), 0 when nothing
+    stands there (nothing over :data:`STANDS_ABOVE_M`). The map's outlines are not shrunk here: a
+    neighbour's rim a millimetre or two under the outline is what the item would land on."""
+    rows, cols = heights.shape
+    x, y = center_xy
+    hx, hy = extent_xy_m[0] / 2, extent_xy_m[1] / 2
+    c0, c1 = max(int(math.floor((x - hx) / resolution)), 0), min(int(math.ceil((x + hx) / resolution)), cols)
+    r0, r1 = max(int(math.floor((y - hy) / resolution)), 0), min(int(math.ceil((y + hy) / resolution)), rows)
+    if c1 <= c0 or r1 <= r0:
+        return 0.0
+    window = heights[r0:r1, c0:c1]
+    xs = (np.arange(c0, c1) + 0.5) * resolution - x
+    ys = (np.arange(r0, r1) + 0.5) * resolution - y
+    if circle:
+        under = np.hypot(xs[None, :], ys[:, None]) <= hx
+    else:
+        under = (np.abs(xs[None, :]) <= hx) & (np.abs(ys[:, None]) <= hy)
+    standing = under & (window > STANDS_ABOVE_M)
+    return float(window[standing].max()) if standing.any() else 0.0
+
+
 def _eroded(mask: np.ndarray, cells: int) -> np.ndarray:
     """``mask`` eroded by a square of ``2 cells + 1`` (cells beyond the map count as set: the walls)."""
     out = mask.copy()
@@ -288,6 +316,7 @@ def pick_finger_axis(item_xy: tuple[float, float], others_xy, radius_m: float, i
     return best
 
 
-__all__ = ["PAD_HALF_WIDTH_M", "PAD_OUTER_M", "blocked_sides", "close_single_cell_gaps",
+__all__ = ["PAD_HALF_WIDTH_M", "PAD_OUTER_M", "STANDS_ABOVE_M", "blocked_sides", "close_single_cell_gaps",
            "expected_center_in_box", "expected_center_on_heights",
-           "finger_axis_in_box", "pick_finger_axis", "seat_direction_in_box", "start_clearance_shift"]
+           "finger_axis_in_box", "pick_finger_axis", "seat_direction_in_box", "start_clearance_shift",
+           "surface_under"]

@@ -359,7 +359,7 @@ class BoxFillingTask:
                           holding=self._holding, box_rotation=box.box_in_robot[:3, :3],
                           step_m=cfg.task.start_search_step_m,
                           tries=cfg.task.start_search_tries if feel else 0, guard_m=self._guard_m(),
-                          max_slip_m=held.height_m / 2 if feel else None)
+                          max_slip_m=held.height_m / 2 if feel else None, surface_m=plan.start_surface_m)
         self.record.transitions += [(time_s, self.state, note) for time_s, note in result.notes]
         if result.slip_m > 0.0:
             self._fail("item slid in the hand")  # recovered: it stands on the floor, placed as planned

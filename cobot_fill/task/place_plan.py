@@ -26,6 +26,7 @@ from cobot_fill.strategy.grid_geometry import (
     pick_finger_axis,
     seat_direction_in_box,
     start_clearance_shift,
+    surface_under,
 )
 from cobot_fill.task.held_item import FINGER_HALF_WIDTH_M, FINGER_PLATE_M, HeldItem
 from cobot_fill.task.poses import hand_rotation
@@ -35,7 +36,8 @@ from cobot_fill.task.poses import hand_rotation
 class PlacePlan:
     """A placement and how to carry it out: the targets in R (the start shifted by the clearance), the
     hand's rotation over the start, where to seat the item after the slide (unit 2-vector in B, or None),
-    the grid it was planned on, and where the slide should leave the item's centre (in B [m])."""
+    the grid it was planned on, where the slide should leave the item's centre (in B [m]), and the
+    highest surface under the item where it is put down, above the floor [m] (0 without a height map)."""
 
     placement: Placement
     targets: PlacementTargets
@@ -43,6 +45,7 @@ class PlacePlan:
     seat_b: NDArray[np.float64] | None
     grid: NDArray[np.float64]
     expected_xy_b: tuple[float, float]
+    start_surface_m: float = 0.0
 
 
 def grid_without_goals(grid: NDArray[np.float64], goals: Sequence[tuple[tuple[int, int], tuple[int, int]]]
@@ -119,7 +122,10 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
         expected = expected_center_in_box(grid, put_down, res, extent, seat_b=seat, box_size_m=box_size,
                                           circle=not held.is_carton, **plates)
     rotation = hand_rotation(box_in_robot[:2, :2] @ axis_b)
-    return grid, PlacePlan(placement, targets, rotation, seat, grid, expected)
+    surface = 0.0
+    if contact_map is not None:
+        surface = surface_under(contact_map[0], contact_map[1], put_down.start_xy, extent, circle=not held.is_carton)
+    return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface)
 
 
 def _swept(placement: Placement) -> Placement:

@@ -225,10 +225,12 @@ def slid_in_hand(heights_m: Sequence[float | None], *, tolerance_m: float, max_s
 def put_down(runner: CellRunner, above: NDArray[np.float64], rotation: NDArray[np.float64], *, floor_tcp_z: float,
              max_travel_m: float, holding: Callable[[], bool], box_rotation: NDArray[np.float64] | None = None,
              step_m: float = 0.0, tries: int = 0, tolerance_m: float = 0.012,
-             guard_m: float | None = None, max_slip_m: float | None = None) -> PrimitiveResult:
+             guard_m: float | None = None, max_slip_m: float | None = None,
+             surface_m: float = 0.0) -> PrimitiveResult:
     """Carry the held item to ``above`` (TCP position, hand at ``rotation``), then lower it until it touches
-    a surface (``guard_m``: a guarded approach to that far above the floor). It must stand on the floor
-    (the TCP within ``tolerance_m`` of ``floor_tcp_z``); if it stopped higher and ``tries`` > 0,
+    a surface (``guard_m``: a guarded approach to that far above the floor, or above ``surface_m`` over it
+    when perception saw something stand there under the item: it slows down before it meets it). It must
+    stand on the floor (the TCP within ``tolerance_m`` of ``floor_tcp_z``); if it stopped higher and ``tries`` > 0,
     :func:`feel_for_floor` around there (``box_rotation``: B in R, ``step_m``). ``max_slip_m``: when the
     floor was not found but every try stopped at the same height, at most this far up
     (:func:`slid_in_hand`), the item has slid in the fingers (a push while it was held turned it there) and
@@ -238,7 +240,7 @@ def put_down(runner: CellRunner, above: NDArray[np.float64], rotation: NDArray[n
     result.events.append(move_to(runner, above, rotation))
     if not holding():
         return result.fail("item lost")
-    height = float(runner.controller.dynamics.tcp_position[2]) - floor_tcp_z
+    height = float(runner.controller.dynamics.tcp_position[2]) - floor_tcp_z - max(surface_m, 0.0)
     lowered = lower_to_surface(runner, max_travel_m=max_travel_m, approach_m=_approach_m(height, guard_m))
     result.events += lowered.events
     if not lowered.ok:
