@@ -362,3 +362,19 @@ def test_on_the_height_map_an_item_brushes_past_a_corner_it_overlaps_by_a_millim
     stopped = expected_center_on_heights(heights, res, slide, (0.07, 0.07), graze_cells=0, **kwargs)[1]
     assert stopped > 0.06
 
+
+
+def test_the_surface_under_an_outline_is_the_highest_rim_it_covers_and_the_floor_beside_one():
+    from cobot_fill.strategy.grid_geometry import surface_under
+
+    res = 0.002
+    heights = np.zeros((123, 153))
+    heights[:, :50] = 0.06  # a neighbour up to x = 0.100
+    # A 100 x 55 carton at x = 0.152: its side 2 mm clear of the neighbour; at x = 0.148, 2 mm over its rim.
+    assert surface_under(heights, res, (0.152, 0.1), (0.10, 0.055)) == 0.0
+    assert surface_under(heights, res, (0.148, 0.1), (0.10, 0.055)) == pytest.approx(0.06)
+    # A disc covers less of the cells of its bounding square: 5 cm at x = 0.126, 1 mm clear.
+    assert surface_under(heights, res, (0.126, 0.1), (0.05, 0.05), circle=True) == 0.0
+    assert surface_under(heights, res, (0.122, 0.1), (0.05, 0.05), circle=True) == pytest.approx(0.06)
+    heights[60, 70] = 0.008  # floor noise under the outline: below what counts as standing
+    assert surface_under(heights, res, (0.152, 0.1), (0.10, 0.055)) == 0.0
