@@ -38,3 +38,18 @@ def random_occupancy(seed: int, shape: tuple[int, int], fill: float) -> np.ndarr
     blank = rng.random(shape) > fill
     values[blank] = rng.choice([0.0, 0.1], size=int(blank.sum()))
     return values
+
+
+#: Modules whose runs take longest (a whole scenario in a module fixture, a Ray sweep), started first so that
+#: the parallel suite does not end waiting on one of them (``--dist loadscope`` in pyproject.toml keeps each
+#: module on one worker, so its fixture runs once).
+SLOW_FIRST = ("test_scenarios.py", "test_collaboration.py", "test_sweep.py", "test_exp_stiffness_modes.py",
+              "test_mixed.py", "test_report.py", "test_perception.py")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    def rank(item):
+        name = item.path.name
+        return SLOW_FIRST.index(name) if name in SLOW_FIRST else len(SLOW_FIRST)
+
+    items.sort(key=rank)  # stable: the order within a module is kept
