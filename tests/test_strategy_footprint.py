@@ -378,3 +378,17 @@ def test_the_surface_under_an_outline_is_the_highest_rim_it_covers_and_the_floor
     assert surface_under(heights, res, (0.122, 0.1), (0.05, 0.05), circle=True) == pytest.approx(0.06)
     heights[60, 70] = 0.008  # floor noise under the outline: below what counts as standing
     assert surface_under(heights, res, (0.152, 0.1), (0.10, 0.055)) == 0.0
+
+
+def test_the_surface_under_the_plates_is_a_neighbours_top_beside_the_item():
+    """A 65 mm wide carton turned along y, its plates along x: a 60 mm neighbour 1.5 mm inside the +x
+    plate's reach is under it; one 2 mm beyond its reach is not."""
+    from cobot_fill.strategy.grid_geometry import plate_points, surface_under_plates
+
+    res = 0.002
+    plates = plate_points(np.array([1.0, 0.0]), 0.0325, 0.005, 0.010, res / 2)
+    assert plates[:, 0].max() == pytest.approx(0.0375) and plates[:, 1].max() == pytest.approx(0.010)
+    heights = np.zeros((123, 153))
+    heights[:, 58:] = 0.06  # from x = 0.116
+    assert surface_under_plates(heights, res, (0.08, 0.135), plates) == pytest.approx(0.06)
+    assert surface_under_plates(heights, res, (0.076, 0.135), plates) == 0.0

@@ -162,17 +162,11 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
     tall = _eroded(heights > plate_bottom_m, graze_cells)
     half = (extent_xy_m[0] / 2, extent_xy_m[1] / 2)
     eps = 1e-6
-    plate_points = np.zeros((0, 2))
+    plates = np.zeros((0, 2))
     if finger_axis is not None and plate_m > 0.0:
         axis = np.asarray(finger_axis, dtype=float) / np.linalg.norm(finger_axis)
-        across = np.array([-axis[1], axis[0]])
         reach = half[0] if circle else float(abs(axis[0]) * half[0] + abs(axis[1]) * half[1])
-        n_along = max(int(math.ceil(plate_m / (resolution / 2))), 1) + 1
-        n_across = max(int(math.ceil(2 * plate_half_width_m / (resolution / 2))), 1) + 1
-        a, b = np.meshgrid(np.linspace(reach, reach + plate_m, n_along),
-                           np.linspace(-plate_half_width_m, plate_half_width_m, n_across))
-        one = np.outer(a.ravel(), axis) + np.outer(b.ravel(), across)
-        plate_points = np.vstack([one, -one])
+        plates = plate_points(axis, reach, plate_m, plate_half_width_m, resolution / 2)
 
     def any_in(mask: np.ndarray, x0: float, x1: float, y0: float, y1: float) -> bool:
         c0, c1 = max(int(math.floor(x0 / resolution + eps)), 0), min(int(math.ceil(x1 / resolution - eps)), cols)
@@ -195,9 +189,9 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
                 return False
         elif any_in(blocked, x - half[0], x + half[0], y - half[1], y + half[1]):
             return False
-        if not len(plate_points):
+        if not len(plates):
             return True
-        points = plate_points + (x, y)
+        points = plates + (x, y)
         c = np.floor(points[:, 0] / resolution).astype(int)
         r = np.floor(points[:, 1] / resolution).astype(int)
         inside = (c >= 0) & (c < cols) & (r >= 0) & (r < rows)  # beyond the map: over the walls' tops
@@ -241,6 +235,35 @@ def surface_under(heights: np.ndarray, resolution: float, center_xy: tuple[float
         under = (np.abs(xs[None, :]) <= hx) & (np.abs(ys[:, None]) <= hy)
     standing = under & (window > STANDS_ABOVE_M)
     return float(window[standing].max()) if standing.any() else 0.0
+
+
+def plate_points(finger_axis: np.ndarray, reach_m: float, plate_m: float, half_width_m: float,
+                 spacing_m: float) -> np.ndarray:
+    """Points (N x 2, relative to the item's centre) over the two finger plates: ``plate_m`` thick from
+    ``reach_m`` out along ``finger_axis`` on either side, ``2 * half_width_m`` wide across it, at most
+    ``spacing_m`` apart."""
+    axis = np.asarray(finger_axis, dtype=float) / np.linalg.norm(finger_axis)
+    across = np.array([-axis[1], axis[0]])
+    n_along = max(int(math.ceil(plate_m / spacing_m)), 1) + 1
+    n_across = max(int(math.ceil(2 * half_width_m / spacing_m)), 1) + 1
+    a, b = np.meshgrid(np.linspace(reach_m, reach_m + plate_m, n_along),
+                       np.linspace(-half_width_m, half_width_m, n_across))
+    one = np.outer(a.ravel(), axis) + np.outer(b.ravel(), across)
+    return np.vstack([one, -one])
+
+
+def surface_under_plates(heights: np.ndarray, resolution: float, center_xy: tuple[float, float],
+                         points: np.ndarray) -> float:
+    """The highest point [m] of the height map under the plates' ``points`` (:func:`plate_points`) about
+    ``center_xy``, 0 when nothing stands there (beyond the map: the walls' tops, which the fingertips clear)."""
+    rows, cols = heights.shape
+    xy = points + np.asarray(center_xy, dtype=float)
+    c = np.floor(xy[:, 0] / resolution).astype(int)
+    r = np.floor(xy[:, 1] / resolution).astype(int)
+    inside = (c >= 0) & (c < cols) & (r >= 0) & (r < rows)
+    under = heights[r[inside], c[inside]]
+    under = under[under > STANDS_ABOVE_M]
+    return float(under.max()) if len(under) else 0.0
 
 
 def _eroded(mask: np.ndarray, cells: int) -> np.ndarray:
@@ -318,5 +341,5 @@ def pick_finger_axis(item_xy: tuple[float, float], others_xy, radius_m: float, i
 
 __all__ = ["PAD_HALF_WIDTH_M", "PAD_OUTER_M", "STANDS_ABOVE_M", "blocked_sides", "close_single_cell_gaps",
            "expected_center_in_box", "expected_center_on_heights",
-           "finger_axis_in_box", "pick_finger_axis", "seat_direction_in_box", "start_clearance_shift",
-           "surface_under"]
+           "finger_axis_in_box", "pick_finger_axis", "plate_points", "seat_direction_in_box",
+           "start_clearance_shift", "surface_under", "surface_under_plates"]

@@ -24,9 +24,11 @@ from cobot_fill.strategy.grid_geometry import (
     expected_center_on_heights,
     finger_axis_in_box,
     pick_finger_axis,
+    plate_points,
     seat_direction_in_box,
     start_clearance_shift,
     surface_under,
+    surface_under_plates,
 )
 from cobot_fill.task.held_item import FINGER_HALF_WIDTH_M, FINGER_PLATE_M, HeldItem
 from cobot_fill.task.poses import hand_rotation
@@ -124,7 +126,15 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
     rotation = hand_rotation(box_in_robot[:2, :2] @ axis_b)
     surface = 0.0
     if contact_map is not None:
-        surface = surface_under(contact_map[0], contact_map[1], put_down.start_xy, extent, circle=not held.is_carton)
+        # What the item, or a finger plate, would land on: a plate's bottom edge meets a neighbour's top
+        # when the item is that much lower. The plates are taken a map cell larger all round: a
+        # neighbour's edge cells hold its side's points, lower than its top.
+        heights, cell = contact_map
+        fingertips_up = held.height_m - held.grasp_depth_m(config)
+        reach = float(abs(axis_b[0]) * extent[0] + abs(axis_b[1]) * extent[1]) / 2 if held.is_carton else extent[0] / 2
+        plates = plate_points(axis_b, reach, FINGER_PLATE_M + cell, FINGER_HALF_WIDTH_M + cell, cell / 2)
+        surface = max(surface_under(heights, cell, put_down.start_xy, extent, circle=not held.is_carton),
+                      surface_under_plates(heights, cell, put_down.start_xy, plates) - fingertips_up)
     return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface)
 
 
