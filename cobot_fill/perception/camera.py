@@ -71,6 +71,22 @@ class CameraModel:
         return np.column_stack([k[0, 0] * points_c[:, 0] / z + k[0, 2], k[1, 1] * points_c[:, 1] / z + k[1, 2]])
 
 
+def box_image_region(camera: CameraModel, box_in_robot: NDArray[np.float64], inner_length_m: float,
+                     inner_width_m: float, height_m: float) -> tuple[slice, slice] | None:
+    """(rows, cols) of the image rectangle that holds the inner floor of a box at ``box_in_robot`` (T_B^R)
+    up to ``height_m`` above it: the bounding rectangle of the projected corners; None when a corner is
+    behind the camera."""
+    corners = np.array([[x, y, z, 1.0] for x in (0.0, inner_length_m) for y in (0.0, inner_width_m)
+                        for z in (0.0, height_m)]).T
+    pixels = camera.project((box_in_robot @ corners)[:3].T)
+    if not np.all(np.isfinite(pixels)):
+        return None
+    u0, v0 = np.maximum(np.floor(pixels.min(axis=0)).astype(int), 0)
+    u1 = min(int(np.ceil(pixels[:, 0].max())) + 1, camera.width_px)
+    v1 = min(int(np.ceil(pixels[:, 1].max())) + 1, camera.height_px)
+    return slice(int(v0), int(v1)), slice(int(u0), int(u1))
+
+
 @dataclass(frozen=True)
 class RGBDFrame:
     """One frame: RGB (H, W, 3) uint8, depth (H, W) float32 [m] (0 = missing), the sim time the scene was

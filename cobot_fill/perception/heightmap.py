@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from cobot_fill.perception.camera import RGBDFrame
+from cobot_fill.perception.camera import RGBDFrame, box_image_region
 
 
 @dataclass(frozen=True)
@@ -53,17 +53,12 @@ def box_heightmap(frame: RGBDFrame, box_in_robot: NDArray[np.float64], *, inner_
     rows = int(math.ceil(inner_width_m / resolution_m - 1e-9))
     heights = np.full(rows * cols, -np.inf)
     camera = frame.camera
-    corners = np.array([[x, y, z, 1.0] for x in (0.0, inner_length_m) for y in (0.0, inner_width_m)
-                        for z in (0.0, max_height_m)]).T
-    pixels = camera.project((box_in_robot @ corners)[:3].T)
-    if np.all(np.isfinite(pixels)):
-        u0, v0 = np.maximum(np.floor(pixels.min(axis=0)).astype(int), 0)
-        u1 = min(int(np.ceil(pixels[:, 0].max())) + 1, camera.width_px)
-        v1 = min(int(np.ceil(pixels[:, 1].max())) + 1, camera.height_px)
-        depth = frame.depth[v0:v1, u0:u1]
+    region = box_image_region(camera, box_in_robot, inner_length_m, inner_width_m, max_height_m)
+    if region is not None:
+        depth = frame.depth[region]
         valid = depth > 0
         box_from_camera = np.linalg.inv(box_in_robot) @ camera.camera_in_robot
-        points = (camera.rays[v0:v1, u0:u1][valid] * depth[valid][:, None]) @ box_from_camera[:3, :3].T
+        points = (camera.rays[region][valid] * depth[valid][:, None]) @ box_from_camera[:3, :3].T
         points += box_from_camera[:3, 3]
         x, y, z = points[:, 0], points[:, 1], points[:, 2]
         inside = (x >= 0) & (x < inner_length_m) & (y >= 0) & (y < inner_width_m) & (z <= max_height_m)

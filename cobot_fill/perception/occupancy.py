@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from cobot_fill.perception.camera import RGBDFrame
+from cobot_fill.perception.camera import RGBDFrame, box_image_region
 
 
 @dataclass(frozen=True)
@@ -99,19 +99,14 @@ class OccupancyGrid:
         camera = frame.camera
         # Only the pixels of the box's image region: project the inner floor's corners (at the floor and
         # above it) and take their bounding rectangle.
-        corners = np.array([[x, y, z, 1.0] for x in (0.0, self.length) for y in (0.0, self.width)
-                            for z in (0.0, self.transient_height)]).T
-        pixels = camera.project((box_in_robot @ corners)[:3].T)
-        if not np.all(np.isfinite(pixels)):
+        region = box_image_region(camera, box_in_robot, self.length, self.width, self.transient_height)
+        if region is None:
             return tuple(np.zeros(self.shape, dtype=np.int64) for _ in range(5))
-        u0, v0 = np.maximum(np.floor(pixels.min(axis=0)).astype(int), 0)
-        u1 = min(int(np.ceil(pixels[:, 0].max())) + 1, camera.width_px)
-        v1 = min(int(np.ceil(pixels[:, 1].max())) + 1, camera.height_px)
-        depth = frame.depth[v0:v1, u0:u1]
+        depth = frame.depth[region]
         valid = depth > 0
         # C -> B in one affine map: p_B = R_B^T R_C p_C + R_B^T (t_C - t_B).
         box_from_camera = np.linalg.inv(box_in_robot) @ camera.camera_in_robot
-        directions = camera.rays[v0:v1, u0:u1][valid] @ box_from_camera[:3, :3].T
+        directions = camera.rays[region][valid] @ box_from_camera[:3, :3].T
         measured = depth[valid]
         origin = box_from_camera[:3, 3]
         local = directions * measured[:, None] + origin
