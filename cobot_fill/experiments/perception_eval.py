@@ -15,11 +15,13 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 import pinocchio as pin
+from scipy import ndimage
 
 from cobot_fill.config import ScenarioConfig, parse_scenario
 from cobot_fill.perception import Perception
 from cobot_fill.sim import World
 from cobot_fill.sim.scene import yaw_quat
+from cobot_fill.strategy.grid_geometry import STANDS_ABOVE_M
 
 PARKED_Q = (2.5, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 
@@ -508,6 +510,21 @@ class BoxItemScore:
     max_yaw_deg: float
 
 
+def layout_truth(world: World, config: ScenarioConfig, layout, detected_yaw: float
+                 ) -> list[tuple[int, np.ndarray, float]]:
+    """(kind, centre (x, y), yaw) in the ground-truth B (the symmetric frame nearest ``detected_yaw``) of
+    each body of a :func:`mixed_box_world` layout, as it settled."""
+    kinds = config.scene.items.item_kinds
+    truth_box = canonical_box(world, config, detected_yaw)
+    box_yaw = math.atan2(truth_box[1, 0], truth_box[0, 0])
+    truth = []
+    for body, _, _, _ in layout:
+        center, rotation = world.body_pose(f"item_{body}")
+        local = truth_box[:3, :3].T @ (center - truth_box[:3, 3])
+        truth.append((body % len(kinds), local[:2], math.atan2(rotation[1, 0], rotation[0, 0]) - box_yaw))
+    return truth
+
+
 def eval_box_items(seeds, *, packed: bool) -> list[BoxItemScore]:
     scores = []
     for seed in seeds:
@@ -518,13 +535,7 @@ def eval_box_items(seeds, *, packed: bool) -> list[BoxItemScore]:
         if box is None:
             scores.append(BoxItemScore(packed, len(layout), 0, 0, 0, math.inf, math.inf))
             continue
-        truth_box = canonical_box(world, config, box.yaw_rad)
-        box_yaw = math.atan2(truth_box[1, 0], truth_box[0, 0])
-        truth = []
-        for body, _, _, _ in layout:
-            center, rotation = world.body_pose(f"item_{body}")
-            local = truth_box[:3, :3].T @ (center - truth_box[:3, 3])
-            truth.append((body % len(kinds), local[:2], math.atan2(rotation[1, 0], rotation[0, 0]) - box_yaw))
+        truth = layout_truth(world, config, layout, box.yaw_rad)
         matched, wrong, false_positives, centers, yaws = set(), 0, 0, [], []
         for item in perception.detect_items(frame, box):
             distances = [float(np.linalg.norm(np.array(item.center_xy) - t[1])) for t in truth]
@@ -547,8 +558,6 @@ def eval_contact_map(seeds, *, packed: bool = False) -> tuple[float, float]:
     """(the largest distance [m] of a cell the contact map reads taken from the nearest item, of a cell
     under an item it reads free from the item's outline), over :func:`mixed_box_world` scenes; a cell is
     judged at its centre."""
-    from scipy import ndimage
-
     over, under = 0.0, 0.0
     for seed in seeds:
         config, world, perception, layout = mixed_box_world(seed, packed=packed)
@@ -556,20 +565,15 @@ def eval_contact_map(seeds, *, packed: bool = False) -> tuple[float, float]:
         frame = frames_over_time(world, 1)[-1]
         box = perception.detect_box(frame)
         heights, res = perception.contact_map(frame, box)
-        taken = heights > 0.012
-        truth_box = canonical_box(world, config, box.yaw_rad)
-        box_yaw = math.atan2(truth_box[1, 0], truth_box[0, 0])
+        taken = heights > STANDS_ABOVE_M
         x, y = np.meshgrid((np.arange(taken.shape[1]) + 0.5) * res, (np.arange(taken.shape[0]) + 0.5) * res)
         truth = np.zeros(taken.shape, dtype=bool)
-        for body, _, _, _ in layout:
-            kind = kinds[body % len(kinds)]
-            center, rotation = world.body_pose(f"item_{body}")
-            local = truth_box[:3, :3].T @ (center - truth_box[:3, 3])
-            dx, dy = x - local[0], y - local[1]
+        for k, center, yaw in layout_truth(world, config, layout, box.yaw_rad):
+            kind = kinds[k]
+            dx, dy = x - center[0], y - center[1]
             if kind.shape == "cylinder":
                 truth |= np.hypot(dx, dy) <= kind.diameter_m / 2
             else:
-                yaw = math.atan2(rotation[1, 0], rotation[0, 0]) - box_yaw
                 c, s = math.cos(yaw), math.sin(yaw)
                 truth |= (np.abs(c * dx + s * dy) <= kind.length_m / 2) & (np.abs(-s * dx + c * dy) <= kind.width_m / 2)
         outside = ndimage.distance_transform_edt(~truth) * res

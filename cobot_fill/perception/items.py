@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from cobot_fill.perception.belt_item import wrap_half_turn
 from cobot_fill.perception.camera import RGBDFrame
 from cobot_fill.perception.heightmap import Heightmap, box_heightmap
 
@@ -215,8 +216,6 @@ class CatalogueItemDetector:
         self.ring_m = ring_m
         self.yaw_search_deg = yaw_search_deg
         self._templates: dict[tuple[int, int], _Template] = {}
-        self.last_heightmap: Heightmap | None = None
-        """The height map of the last call (for display and tests)."""
 
     # -- templates --
     def template(self, kind: int, yaw_deg: int) -> _Template:
@@ -254,7 +253,6 @@ class CatalogueItemDetector:
 
     def detect(self, frame: RGBDFrame, box_in_robot: NDArray[np.float64]) -> list[DetectedItem]:
         heightmap = self.heightmap(frame, box_in_robot)
-        self.last_heightmap = heightmap
         box_yaw = math.atan2(box_in_robot[1, 0], box_in_robot[0, 0])
         items = []
         for kind, x, y, yaw in self.explain(heightmap):
@@ -265,7 +263,7 @@ class CatalogueItemDetector:
             items.append(DetectedItem((x, y), spec.width_m / 2, (float(top_r[0]), float(top_r[1]), float(top_r[2])),
                                       (float(pixel[0]), float(pixel[1])), kind=kind, shape=spec.shape,
                                       size_m=(spec.length_m, spec.width_m), yaw_rad=0.0 if circle else yaw,
-                                      yaw_in_robot_rad=0.0 if circle else _half_turn(box_yaw + yaw)))
+                                      yaw_in_robot_rad=0.0 if circle else wrap_half_turn(box_yaw + yaw)))
         return items
 
     def levels(self, heightmap: Heightmap) -> list[NDArray[np.float32]]:
@@ -317,7 +315,7 @@ class CatalogueItemDetector:
             if self.kinds[template.kind].shape == "rectangle":
                 yaw = self._refine_yaw(level, template, row, col, largest)
             found.append((template.kind, float((col + 0.5 + dx) * res), float((row + 0.5 + dy) * res),
-                          float(_half_turn(yaw))))
+                          float(wrap_half_turn(yaw))))
             # Take its cells off every level and score again where that changed anything.
             half = template.footprint.shape[0] // 2
             r0, c0 = max(row - half, 0), max(col - half, 0)
@@ -380,8 +378,3 @@ def _parabola_peak(score: NDArray[np.float64], row: int, col: int) -> tuple[floa
     dy = _vertex(score[row - 1, col], score[row, col], score[row + 1, col]) if 0 < row < rows - 1 else 0.0
     dx = _vertex(score[row, col - 1], score[row, col], score[row, col + 1]) if 0 < col < cols - 1 else 0.0
     return dy, dx
-
-
-def _half_turn(angle: float) -> float:
-    wrapped = math.remainder(angle, math.pi)
-    return math.pi / 2 if math.isclose(wrapped, -math.pi / 2, abs_tol=1e-12) else wrapped

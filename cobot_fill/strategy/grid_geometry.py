@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy import ndimage
 
 from cobot_fill.strategy.ideal import slide_until_contact
 from cobot_fill.strategy.placement import Placement
@@ -128,14 +129,31 @@ def expected_center_in_box(probabilities: np.ndarray, placement: Placement, reso
     if seat_b is not None:
         center = slide_until_contact(blocked, resolution, center, tuple(float(v) for v in seat_b), size,
                                      free_below=0.5, shape=shape, step_m=step_m)
+    return _at_walls(center, (sliding[0] / 2, sliding[1] / 2), extent_xy_m, (cols, rows), resolution, box_size_m)
+
+
+def _at_walls(center: tuple[float, float], half_sliding: tuple[float, float], extent_xy_m: tuple[float, float],
+              cells_xy: tuple[int, int], resolution: float, box_size_m: tuple[float, float]) -> tuple[float, float]:
+    """``center`` with each axis on which the slid outline (``half_sliding`` about it) ends at the map's
+    edge moved to where the item's own side (``extent_xy_m``) meets the wall: the plates pass over the
+    walls' tops, and the box may be up to a cell longer than the map."""
     result = list(center)
-    for axis, count in ((0, cols), (1, rows)):
-        half_sliding, half = sliding[axis] / 2, extent_xy_m[axis] / 2
-        if result[axis] - half_sliding <= 1e-6:
+    for axis, count in ((0, cells_xy[0]), (1, cells_xy[1])):
+        half = extent_xy_m[axis] / 2
+        if result[axis] - half_sliding[axis] <= 1e-6:
             result[axis] = half
-        elif result[axis] + half_sliding >= count * resolution - 1e-6:
+        elif result[axis] + half_sliding[axis] >= count * resolution - 1e-6:
             result[axis] = box_size_m[axis] - half
     return (float(result[0]), float(result[1]))
+
+
+def plate_reach_m(finger_axis: np.ndarray, extent_xy_m: tuple[float, float], *, circle: bool = False) -> float:
+    """How far from the item's centre its finger plates begin along ``finger_axis``: a disc's radius, or
+    an axis-aligned rectangle's half extent along that axis."""
+    if circle:
+        return extent_xy_m[0] / 2
+    axis = np.asarray(finger_axis, dtype=float) / np.linalg.norm(finger_axis)
+    return float(abs(axis[0]) * extent_xy_m[0] + abs(axis[1]) * extent_xy_m[1]) / 2
 
 
 def expected_center_on_heights(heights: np.ndarray, resolution: float, placement: Placement,
@@ -164,9 +182,8 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
     eps = 1e-6
     plates = np.zeros((0, 2))
     if finger_axis is not None and plate_m > 0.0:
-        axis = np.asarray(finger_axis, dtype=float) / np.linalg.norm(finger_axis)
-        reach = half[0] if circle else float(abs(axis[0]) * half[0] + abs(axis[1]) * half[1])
-        plates = plate_points(axis, reach, plate_m, plate_half_width_m, resolution / 2)
+        plates = plate_points(finger_axis, plate_reach_m(finger_axis, extent_xy_m, circle=circle), plate_m,
+                              plate_half_width_m, resolution / 2)
 
     def any_in(mask: np.ndarray, x0: float, x1: float, y0: float, y1: float) -> bool:
         c0, c1 = max(int(math.floor(x0 / resolution + eps)), 0), min(int(math.ceil(x1 / resolution - eps)), cols)
@@ -204,13 +221,7 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
     if seat_b is not None:
         center = slide_until_contact(blocked, resolution, center, tuple(float(v) for v in seat_b), size, shape=shape,
                                      step_m=step_m, is_free=is_free)
-    result = list(center)
-    for axis_index, count in ((0, cols), (1, rows)):
-        if result[axis_index] - half[axis_index] <= 1e-6:
-            result[axis_index] = half[axis_index]
-        elif result[axis_index] + half[axis_index] >= count * resolution - 1e-6:
-            result[axis_index] = box_size_m[axis_index] - half[axis_index]
-    return (float(result[0]), float(result[1]))
+    return _at_walls(center, half, extent_xy_m, (cols, rows), resolution, box_size_m)
 
 
 def surface_under(heights: np.ndarray, resolution: float, center_xy: tuple[float, float],
@@ -268,14 +279,9 @@ def surface_under_plates(heights: np.ndarray, resolution: float, center_xy: tupl
 
 def _eroded(mask: np.ndarray, cells: int) -> np.ndarray:
     """``mask`` eroded by a square of ``2 cells + 1`` (cells beyond the map count as set: the walls)."""
-    out = mask.copy()
-    rows, cols = mask.shape
-    for _ in range(cells):
-        padded = np.pad(out, 1, constant_values=True)
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                out &= padded[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols]
-    return out
+    if cells <= 0:
+        return mask.copy()
+    return ndimage.binary_erosion(mask, structure=np.ones((3, 3), dtype=bool), iterations=cells, border_value=1)
 
 
 def finger_axis_in_box(probabilities: np.ndarray, resolution: float, placement: Placement) -> np.ndarray:
@@ -341,5 +347,5 @@ def pick_finger_axis(item_xy: tuple[float, float], others_xy, radius_m: float, i
 
 __all__ = ["PAD_HALF_WIDTH_M", "PAD_OUTER_M", "STANDS_ABOVE_M", "blocked_sides", "close_single_cell_gaps",
            "expected_center_in_box", "expected_center_on_heights",
-           "finger_axis_in_box", "pick_finger_axis", "plate_points", "seat_direction_in_box",
+           "finger_axis_in_box", "pick_finger_axis", "plate_points", "plate_reach_m", "seat_direction_in_box",
            "start_clearance_shift", "surface_under", "surface_under_plates"]

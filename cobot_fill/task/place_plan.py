@@ -25,6 +25,7 @@ from cobot_fill.strategy.grid_geometry import (
     finger_axis_in_box,
     pick_finger_axis,
     plate_points,
+    plate_reach_m,
     seat_direction_in_box,
     start_clearance_shift,
     surface_under,
@@ -89,9 +90,9 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
         placement = replace(placement, start_cell=placement.goal_cell, start_xy=placement.goal_xy, direction=None)
     box_in_camera = np.linalg.inv(camera_in_robot) @ box_in_robot
     targets = placement_in_robot_frame(placement, box_in_camera=box_in_camera, camera_in_robot=camera_in_robot)
+    box = config.scene.box
     shift_b = np.zeros(3)
     if additions.start_clearance:  # peg-in-hole too: its put-down point keeps the same margin
-        box = config.scene.box
         shift_b = start_clearance_shift(grid, _swept(placement) if held.is_carton else placement, res,
                                         config.task.start_clearance_m, (box.inner_length_m, box.inner_width_m))
         if held.is_carton and placement.direction is not None:  # only across u: the slide goes along it
@@ -102,39 +103,36 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
     seat = seat_direction_in_box(grid, placement) if additions.seat and not peg else None
     # The place is where the item's sides meet what it is slid against, not its subgrid's centre (in a
     # mixed box a goal subgrid is seldom blocked on the sides u points to).
-    box = config.scene.box
     put_down = replace(placement, start_xy=(placement.start_xy[0] + float(shift_b[0]),
                                             placement.start_xy[1] + float(shift_b[1])))
     box_size = (box.inner_length_m, box.inner_width_m)
     extent = (held.length_m, held.length_m)
     if held.is_carton:
         extent = (held.length_m, held.width_m) if placement.yaw_rad == 0.0 else (held.width_m, held.length_m)
+    rotation = hand_rotation(box_in_robot[:2, :2] @ axis_b)
+    surface = 0.0
     if contact_map is not None:
         heights, cell = contact_map
-        plates = dict(plate_m=FINGER_PLATE_M, plate_half_width_m=FINGER_HALF_WIDTH_M,
-                      plate_bottom_m=held.height_m - held.grasp_depth_m(config))
+        fingertips_up = held.height_m - held.grasp_depth_m(config)  # the plates' bottom edge over the item's
         if held.is_carton:
             expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
-                                                  finger_axis=axis_b, step_m=cell / 2, **plates)
+                                                  finger_axis=axis_b, plate_m=FINGER_PLATE_M,
+                                                  plate_half_width_m=FINGER_HALF_WIDTH_M,
+                                                  plate_bottom_m=fingertips_up, step_m=cell / 2)
         else:  # a cylinder's plates stand into the gaps along a diagonal: the cylinder alone
             expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
                                                   circle=True, step_m=cell / 2)
+        # What the item, or a finger plate, would land on: a plate's bottom edge meets a neighbour's top
+        # when the item is that much lower. The plates are taken a map cell larger all round: a
+        # neighbour's edge cells hold its side's points, lower than its top.
+        plates = plate_points(axis_b, plate_reach_m(axis_b, extent, circle=not held.is_carton), FINGER_PLATE_M + cell,
+                              FINGER_HALF_WIDTH_M + cell, cell / 2)
+        surface = max(surface_under(heights, cell, put_down.start_xy, extent, circle=not held.is_carton),
+                      surface_under_plates(heights, cell, put_down.start_xy, plates) - fingertips_up)
     else:
         plates = dict(plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M) if held.is_carton else {}
         expected = expected_center_in_box(grid, put_down, res, extent, seat_b=seat, box_size_m=box_size,
                                           circle=not held.is_carton, **plates)
-    rotation = hand_rotation(box_in_robot[:2, :2] @ axis_b)
-    surface = 0.0
-    if contact_map is not None:
-        # What the item, or a finger plate, would land on: a plate's bottom edge meets a neighbour's top
-        # when the item is that much lower. The plates are taken a map cell larger all round: a
-        # neighbour's edge cells hold its side's points, lower than its top.
-        heights, cell = contact_map
-        fingertips_up = held.height_m - held.grasp_depth_m(config)
-        reach = float(abs(axis_b[0]) * extent[0] + abs(axis_b[1]) * extent[1]) / 2 if held.is_carton else extent[0] / 2
-        plates = plate_points(axis_b, reach, FINGER_PLATE_M + cell, FINGER_HALF_WIDTH_M + cell, cell / 2)
-        surface = max(surface_under(heights, cell, put_down.start_xy, extent, circle=not held.is_carton),
-                      surface_under_plates(heights, cell, put_down.start_xy, plates) - fingertips_up)
     return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface)
 
 
