@@ -291,3 +291,49 @@ def test_an_axis_that_met_contact_comes_to_rest_at_the_configured_deceleration(d
     steps = np.diff([-0.03, *speeds])
     assert steps.max() == pytest.approx(deceleration * 0.001)
     assert len(speeds) == pytest.approx(0.03 / deceleration / 0.001, abs=1)
+
+
+@pytest.mark.parametrize("per_axis", [True, False])
+def test_a_slide_stops_at_its_travel_bound_and_an_axis_in_contact_keeps_its_contact(per_axis):
+    """``bound_point``: with nothing met (a light neighbour pushed along reads no force), an axis stops once
+    the TCP is the overrun past the bound along it; the other axis goes on to its contact. Without the
+    bound, the same slide runs on to its travel limit."""
+    from cobot_fill.planning import MotionFeedback
+
+    u = np.array([-1.0, -1.0, 0.0]) / np.sqrt(2)
+    bound = np.array([-0.010, -0.050, 0.0])
+
+    def slide(bound_point, wall_y=-0.040):
+        motion = ContactDetectionMotion(u, threshold_n=10.0, speed_m_per_s=0.03, max_travel_m=0.1,
+                                        max_duration_s=10.0, per_axis=per_axis, bound_point=bound_point,
+                                        bound_overrun_m=0.002)
+        position, rotation, t = np.zeros(3), np.eye(3), 0.0
+        motion.start(MotionFeedback(t, position, rotation, np.zeros(6)))
+        while motion.event is None and t < 10.0:
+            t += 0.001
+            force = np.zeros(6)
+            if position[1] <= wall_y:  # a wall across -y, 1000 N/m: the robot pushes it along -y
+                force[1] = 1000.0 * (position[1] - wall_y)
+            target = motion.update(MotionFeedback(t, position, rotation, force))
+            position = target.position.copy()  # the TCP follows its target (stiff, nothing in the way)
+        return motion, position
+
+    motion, position = slide(bound)
+    assert motion.event is not None
+    if per_axis:
+        # x passes the bound's -10 mm by the 2 mm overrun and stops; y goes on to the wall at -40 mm.
+        assert motion.event.outcome is MotionOutcome.CONTACT
+        assert motion.event.bounded_axes == ("x",) and motion.event.contact_axes == ("y",)
+        assert position[0] == pytest.approx(-0.012, abs=0.0005)
+        assert position[1] < -0.040
+    else:
+        # One test along u: the TCP is 2 mm past the bound along u, short of the wall.
+        assert motion.event.outcome is MotionOutcome.BOUNDED
+        assert motion.event.bounded_axes == ("x", "y") and motion.event.contact_axes == ()
+        assert float((position - bound) @ u) == pytest.approx(0.002, abs=0.0005)
+    unbounded, position = slide(None, wall_y=-1.0)
+    assert unbounded.event.outcome is MotionOutcome.FAILED and not unbounded.event.bounded_axes
+    assert float(position @ u) == pytest.approx(0.1, abs=0.001)
+    with pytest.raises(ValueError, match="bound_point"):
+        ContactDetectionMotion(u, threshold_n=1.0, speed_m_per_s=0.1, max_travel_m=1, max_duration_s=1,
+                               bound_point=np.array([np.nan, 0.0, 0.0]))

@@ -178,3 +178,41 @@ def test_an_item_slid_in_the_hand_is_told_from_a_start_that_is_blocked():
     world.set_free_body_pose("item_1", [0.45, -0.05, items.height_m / 2])
     on_top = put_down_at((0.45, -0.05), max_slip_m=items.height_m / 2)
     assert not on_top.ok and on_top.cause == "start pose blocked" and on_top.slip_m == 0.0
+
+
+@pytest.mark.parametrize("bounded", [True, False])
+def test_a_light_neighbour_met_at_a_slant_is_pushed_no_further_than_the_slide_bound(bounded):
+    """``additions.slide_bound``: the held 6 cm cylinder slides along -x and meets a neighbour 3 cm off its
+    line. The neighbour moves at about 1 N, a tenth of the slide's 10 N, so the slide never feels it:
+    unbounded, it shoves the neighbour centimetres; bounded 5 mm past the expected contact, the slide
+    stops there without a contact and the neighbour has moved millimetres."""
+    config = parse_scenario({"scene": {"items": {"count": 2}}})
+    runner = CellRunner(config)
+    assert pick_from_conveyor(runner).ok
+    world = runner.world
+    box_frame, box_rotation = world.site_pose("box_frame")
+    items = config.scene.items
+    neighbour = np.array([0.08, 0.15, items.height_m / 2])
+    world.set_free_body_pose("item_1", box_frame + box_rotation @ neighbour)
+    above = 0.05 + tcp_height_above_item_bottom(items.height_m, config.gripper.grasp_depth_m)
+    move_to(runner, box_frame + box_rotation @ np.array([0.20, 0.12, above]))
+    assert lower_to_surface(runner).ok
+
+    def in_box(name):
+        return box_rotation.T @ (world.body_pose(name)[0] - box_frame)
+
+    held_x = in_box("item_0")[0]
+    contact_x = neighbour[0] + np.sqrt(items.diameter_m ** 2 - 0.03 ** 2)  # where the two sides meet
+    bound = runner.controller.dynamics.tcp_position + box_rotation @ np.array([contact_x - held_x, 0.0, 0.0])
+    result = slide_and_release(runner, box_rotation @ np.array([-1.0, 0.0, 0.0]), axes=box_rotation,
+                               bound=bound if bounded else None)
+    runner.hold(0.3)
+    pushed = float(np.linalg.norm(in_box("item_1")[:2] - neighbour[:2]))
+    slide = result.events[0]
+    if bounded:
+        assert result.ok, result.cause
+        assert slide.outcome is MotionOutcome.BOUNDED and slide.bounded_axes == ("x",) and not slide.contact_axes
+        assert in_box("item_0")[0] == pytest.approx(contact_x - config.planning.slide_overrun_m, abs=0.002)
+        assert pushed < 0.006
+    else:
+        assert pushed > 0.02

@@ -71,6 +71,7 @@ def _row(mix: str, record) -> dict:
             "carton_max_mm": None if s.get("carton_max_position_error_m") is None
             else 1e3 * s["carton_max_position_error_m"], "carton_max_yaw_deg": s.get("carton_max_yaw_error_deg"),
             "torque_ok": s.get("torque_within_limits"), "end": s.get("end_reason"), "failures": s.get("failures"),
+            "slides_bounded": s.get("slides_bounded"),
             "wall_s": s.get("wall_time_s")}
 
 
@@ -113,7 +114,8 @@ def main(argv: list[str] | None = None) -> int:
                       else f", cartons within {r['carton_max_mm']:.1f} mm, {r['carton_max_yaw_deg']:.2f} deg")
             print(f"{r['mix']:>14} {r['box']:>13} seed {r['seed']}: {r['in_box']}/{r['ideal']} of the ideal "
                   f"(fill_vs_ideal {r['fill_vs_ideal']}), upright {r['upright']}, placements {r['placements']}"
-                  f"{carton}, torque ok {r['torque_ok']}, {r['end']}, failures {r['failures']}, "
+                  f"{carton}, slides at the bound {r['slides_bounded']}, torque ok {r['torque_ok']}, {r['end']}, "
+                  f"failures {r['failures']}, "
                   f"{r['wall_s'] or 0:.0f} s" + (f", ERROR {r['error']}" if r["error"] else ""))
         for name, verdict in checks.items():
             print(f"  {'PASS' if verdict else 'FAIL'}  {name}")

@@ -127,6 +127,10 @@ class PlanningConfig(StrictModel):
     seat_max_travel_m: Positive = 0.015
     """The seating move ends after this much travel without contact [m] (not a failure: nothing was
     there to seat against)."""
+    slide_overrun_m: NonNegative = 0.003
+    """``additions.slide_bound``: an axis of the slide stops once the item is this far past where the
+    box's height map expects it to meet its neighbour or wall [m] (where it stops on a contact, an item
+    ends within about 2 mm of that; at 5 mm the cartons' worst run ended 6 mm off, at 3 mm 4.4 mm)."""
     contact_max_travel_m: Positive = 0.25
     """A contact-detection motion that travels this far without contact ends as a failure [m]."""
     contact_max_duration_s: Positive = 12.0
@@ -460,6 +464,11 @@ class AdditionsConfig(StrictModel):
     second_slide_pass: bool = True
     """After a diagonal slide, a second pass along u from rest (an axis stops for good on its first
     contact, even a neighbour's side it was passing; the second pass lets it reach its real contact)."""
+    slide_bound: bool = True
+    """The slide goes no further than ``planning.slide_overrun_m`` past where the box's height map expects
+    the item's contact, axis by axis (a 0.25 kg item needs about 1 N to push, a tenth of the slide's
+    threshold: a neighbour met at a slant or a round one is pushed on, not felt, and both items end
+    centimetres off)."""
     seat: bool = True
     """After the slide, a short contact move across u towards the goal's blocked side (the start clearance
     and the grasp offset would otherwise stay in the box; a row drifts out of its subgrids)."""

@@ -145,6 +145,8 @@ class RunSummary(BaseModel):
     carton_max_position_error_m: float | None = Field(
         default=None, description="the largest settled distance of a carton from its planned centre (None: none)")
     carton_max_yaw_error_deg: float | None = None
+    slides_bounded: int | None = Field(default=None, description="placements whose slide stopped at its travel "
+                                                                 "bound on some axis (additions.slide_bound)")
 
     @classmethod
     def of(cls, report) -> RunSummary:
@@ -167,7 +169,8 @@ class RunSummary(BaseModel):
                    items_upright=report.items_upright, ideal_items=report.ideal_items,
                    fill_vs_ideal=report.fill_vs_ideal, compactness=report.compactness,
                    carton_max_position_error_m=max((p.position_error_m for p in cartons), default=None),
-                   carton_max_yaw_error_deg=max((p.yaw_error_deg for p in cartons), default=None))
+                   carton_max_yaw_error_deg=max((p.yaw_error_deg for p in cartons), default=None),
+                   slides_bounded=report.slides_bounded)
 
 
 def _safety_headline(report) -> dict[str, Any]:

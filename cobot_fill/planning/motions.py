@@ -12,7 +12,10 @@ with one :class:`MotionEvent`, the acknowledgement the FSM consumes.
   that each axis stops at its own wall in a box at any yaw). Travel and duration are bounded: no
   contact within them is a failure. A guarded approach (``approach_m``): the first part of the travel
   at a higher speed, braking to the contact speed where it ends — a few cm above the surface perception
-  expects — the contact test on all the way.
+  expects — the contact test on all the way. A travel bound (``bound_point``, ``bound_overrun_m``): an
+  axis also stops once the measured TCP has passed that point by the overrun along it (the slide goes no
+  further than where perception expects its contact: a neighbour lighter than the threshold would be
+  pushed along instead of stopping it).
 
 Sign: the wrench is Franka's ``O_F_ext_hat_K``, the force the robot applies to the environment, so a
 contact while moving along u reads (F - F_bias) . u > 0 (per axis: (F_i - F_bias,i) sign(u_i)).
@@ -40,7 +43,10 @@ class MotionOutcome(StrEnum):
     REACHED = "reached"
     """A point-to-point motion arrived (after its settle time)."""
     CONTACT = "contact"
-    """A contact-detection motion met contact on all its axes."""
+    """A contact-detection motion met contact on all its axes (or on some, the others at its bound)."""
+    BOUNDED = "bounded"
+    """A contact-detection motion stopped at its travel bound (``bound_point``) on every axis, without
+    contact."""
     FAILED = "failed"
     """The motion ended without doing its job (see ``reason``)."""
 
@@ -61,6 +67,8 @@ class MotionEvent:
     reason: str = ""
     force_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """F_ext - bias at the end [N] (contact-detection motions)."""
+    bounded_axes: tuple[str, ...] = ()
+    """Axes that stopped at the motion's travel bound, not on a contact, in order."""
 
 
 @dataclass(slots=True)  # made every tick: not frozen (a frozen __init__ costs 4x); do not mutate
@@ -170,7 +178,8 @@ class ContactDetectionMotion(Motion):
                  stop_deceleration_m_per_s2: float = 1.5, per_axis: bool = True, adapt_stiffness: bool = False,
                  raise_threshold: bool = True, axes: NDArray[np.float64] | None = None,
                  name: str | None = None, approach_m: float = 0.0, approach_speed_m_per_s: float | None = None,
-                 approach_acceleration_m_per_s2: float | None = None) -> None:
+                 approach_acceleration_m_per_s2: float | None = None,
+                 bound_point: NDArray[np.float64] | None = None, bound_overrun_m: float = 0.0) -> None:
         super().__init__()
         u = np.asarray(direction, dtype=float)
         norm = float(np.linalg.norm(u))
@@ -195,6 +204,15 @@ class ContactDetectionMotion(Motion):
             raise ValueError(f"approach_speed_m_per_s must be >= speed_m_per_s, got {approach_speed}")
         if not (math.isfinite(approach_acceleration) and approach_acceleration > 0):
             raise ValueError(f"approach_acceleration_m_per_s2 must be > 0, got {approach_acceleration}")
+        if bound_point is not None:
+            bound_point = np.asarray(bound_point, dtype=float)
+            if bound_point.shape != (3,) or not np.all(np.isfinite(bound_point)):
+                raise ValueError(f"bound_point must be a finite 3-vector, got {bound_point}")
+        if not (math.isfinite(bound_overrun_m) and bound_overrun_m >= 0):
+            raise ValueError(f"bound_overrun_m must be >= 0, got {bound_overrun_m}")
+        self.bound_point = bound_point
+        """The travel bound (in R): an axis stops once the TCP is ``bound_overrun_m`` past it (None: none)."""
+        self.bound_overrun_m = bound_overrun_m
         self.direction = u / norm
         self.axes = axes
         """Columns: the per-axis test directions in R."""
@@ -240,6 +258,7 @@ class ContactDetectionMotion(Motion):
         self._moving_axes: tuple[int, ...] | None = None
         self._remaining: NDArray[np.float64] | None = self.direction
         self.contact_axes: list[str] = []
+        self.bounded_axes: list[str] = []
         self.bias_n = np.zeros(3)
         self._velocity = [0.0, 0.0, 0.0]
         """The target's velocity in the axes frame (floats: cheaper than an array for the per-axis ramp)."""
@@ -264,7 +283,7 @@ class ContactDetectionMotion(Motion):
         """The unit direction along the axes still moving (None once all met contact); the same object
         until an axis stops, so that callers can compare it by identity."""
         if not self._axes:
-            return None if self.contact_axes else self.direction
+            return None if self.contact_axes or self.bounded_axes else self.direction
         moving = tuple(axis.index for axis in self._axes if not axis.stopped)
         if moving != self._moving_axes:
             self._moving_axes = moving
@@ -287,7 +306,9 @@ class ContactDetectionMotion(Motion):
         whole threshold along u under the name of every active axis when the test is along u alone."""
         if self._axes:
             return {AXIS_NAMES[axis.index]: axis.threshold_n for axis in self._axes if not axis.stopped}
-        return {} if self.contact_axes else {AXIS_NAMES[i]: self.threshold_n for i in self._active_indices}
+        if self.contact_axes or self.bounded_axes:
+            return {}
+        return {AXIS_NAMES[i]: self.threshold_n for i in self._active_indices}
 
     def threshold_lines_in_robot(self) -> NDArray[np.float64]:
         """Where F_ext (Franka sign, in R) meets the contact test on each axis of R [N]: bias + sign x
@@ -298,7 +319,7 @@ class ContactDetectionMotion(Motion):
             return lines
         if self._axes:
             tested = [(axis.index, axis.sign, axis.threshold_n) for axis in self._axes if not axis.stopped]
-        elif not self.contact_axes and len(self._active_indices) == 1:
+        elif not self.contact_axes and not self.bounded_axes and len(self._active_indices) == 1:
             index = self._active_indices[0]
             tested = [(index, math.copysign(1.0, self._direction_axes[index]), self.threshold_n)]
         else:
@@ -335,7 +356,7 @@ class ContactDetectionMotion(Motion):
         """How far ``position`` stands above the height the motion began at [m]."""
         return 0.0 if self.line_start is None else float(position[2] - self.line_start[2])
 
-    def _detect(self, force: NDArray[np.float64], time_s: float) -> None:
+    def _detect(self, force: NDArray[np.float64]) -> None:
         if self._axes:
             force = self.axes.T @ force
             stopped = False
@@ -345,11 +366,25 @@ class ContactDetectionMotion(Motion):
                     self.contact_axes.append(AXIS_NAMES[axis.index])
             if stopped and self.raise_threshold:
                 self._project_threshold()
-        elif not self.contact_axes and float(force @ self.direction) >= self.threshold_n:
+        elif not self.contact_axes and not self.bounded_axes and float(force @ self.direction) >= self.threshold_n:
             self.contact_axes = [AXIS_NAMES[i] for i in self._active_indices]
-        if self._outcome is None and self._remaining_direction() is None:
-            self._outcome = MotionOutcome.CONTACT
-            self.contact_time_s = time_s
+
+    def _stop_at_bound(self, tcp_position: NDArray[np.float64]) -> None:
+        """Stop the axes whose TCP has passed :attr:`bound_point` by the overrun."""
+        assert self.bound_point is not None
+        offset = tcp_position - self.bound_point
+        if self._axes:
+            along = self.axes.T @ offset
+            stopped = False
+            for axis in self._axes:
+                if not axis.stopped and along[axis.index] * axis.sign >= self.bound_overrun_m:
+                    axis.stopped = stopped = True
+                    self.bounded_axes.append(AXIS_NAMES[axis.index])
+            if stopped and self.raise_threshold:
+                self._project_threshold()
+        elif (not self.contact_axes and not self.bounded_axes
+              and float(offset @ self.direction) >= self.bound_overrun_m):
+            self.bounded_axes = [AXIS_NAMES[i] for i in self._active_indices]
 
     def update(self, feedback: MotionFeedback) -> CartesianTarget:
         dt = feedback.time_s - self._last_time
@@ -358,7 +393,12 @@ class ContactDetectionMotion(Motion):
             return CartesianTarget(self._target_position.copy(), self._rotation)
         force = feedback.external_wrench[:3] - self.bias_n
         self.force_over_bias = force
-        self._detect(force, feedback.time_s)
+        self._detect(force)
+        if self.bound_point is not None and self._outcome is None:
+            self._stop_at_bound(feedback.tcp_position)
+        if self._outcome is None and self._remaining_direction() is None:
+            self._outcome = MotionOutcome.CONTACT if self.contact_axes else MotionOutcome.BOUNDED
+            self.contact_time_s = feedback.time_s
         elapsed = feedback.time_s - self._t0
         if self._outcome is None and self._travel >= self.max_travel_m:
             self._outcome = MotionOutcome.FAILED
@@ -398,7 +438,7 @@ class ContactDetectionMotion(Motion):
         if self._outcome is not None and not any(velocity):
             self.event = MotionEvent(self.name, self._outcome, feedback.time_s, elapsed, self._travel,
                                      tuple(self.contact_axes), self._reason,
-                                     tuple(float(v) for v in self.force_over_bias))
+                                     tuple(float(v) for v in self.force_over_bias), tuple(self.bounded_axes))
         return CartesianTarget(self._target_position.copy(), self._rotation, np.array((vx, vy, vz, 0.0, 0.0, 0.0)))
 
 
@@ -409,11 +449,14 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
                                speed_m_per_s: float | None = None,
                                keep_line: bool = False, keep_height: bool = False,
                                approach_m: float = 0.0,
-                               approach_speed_m_per_s: float | None = None) -> ContactDetectionMotion:
+                               approach_speed_m_per_s: float | None = None,
+                               bound_point: NDArray[np.float64] | None = None,
+                               bound_overrun_m: float = 0.0) -> ContactDetectionMotion:
     """A contact-detection motion with the configured speed (or ``speed_m_per_s``), bounds and per-axis
     behaviour (``keep_line``, ``keep_height``: :attr:`ContactDetectionMotion.keep_line`, ``keep_height``);
     ``approach_m`` > 0: a guarded approach over that much of the travel at ``approach_speed_m_per_s``
-    (the configured one when None), accelerating at ``max_acceleration_m_per_s2``."""
+    (the configured one when None), accelerating at ``max_acceleration_m_per_s2``; ``bound_point``,
+    ``bound_overrun_m``: the travel bound (:class:`ContactDetectionMotion`)."""
     approach_speed = config.approach_speed_m_per_s if approach_speed_m_per_s is None else approach_speed_m_per_s
     speed = config.contact_speed_m_per_s if speed_m_per_s is None else speed_m_per_s
     motion = ContactDetectionMotion(direction, threshold_n=threshold_n, speed_m_per_s=speed,
@@ -425,7 +468,8 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
                                   adapt_stiffness=adapt_stiffness, axes=axes, name=name,
                                   approach_m=approach_m,
                                   approach_speed_m_per_s=max(approach_speed, speed),
-                                  approach_acceleration_m_per_s2=config.max_acceleration_m_per_s2)
+                                  approach_acceleration_m_per_s2=config.max_acceleration_m_per_s2,
+                                  bound_point=bound_point, bound_overrun_m=bound_overrun_m)
     motion.keep_line, motion.keep_height = keep_line, keep_height
     return motion
 

@@ -459,7 +459,9 @@ class BoxFillingTask:
         may_replan = self._retries["replan"] < self.config.task.max_retries
         result = slide_and_release(runner, plan.targets.direction,
                                    axes=rotation if additions.slide_axes_in_box_frame else None, seat=seat,
-                                   second_pass=additions.second_slide_pass, disturbed=disturbed if may_replan else None)
+                                   second_pass=additions.second_slide_pass,
+                                   bound=plan.expected_tcp if additions.slide_bound else None,
+                                   disturbed=disturbed if may_replan else None)
         self.runner.tick_hooks.remove(remember_release)
         self._placing = False
         if result.cause == "disturbed":
@@ -484,9 +486,10 @@ class BoxFillingTask:
         self.record.placed += 1
         if self.human is not None:
             self.human.robot_placed = self.record.placed
+        slides = [e for e in result.events if e.motion in ("slide", "slide_again")]
         self._notify(PlacedEvent(self.now, len(self.record.iterations) - 1, plan.placement, box.box_in_robot,
                                  release_tcp, result.ok and not jammed, jammed or result.cause, bool(jammed),
-                                 plan.expected_xy_b))
+                                 plan.expected_xy_b, slides[-1].bounded_axes if slides else ()))
         if self.reorganizing:
             final = iteration.release_xy if iteration.release_xy is not None else plan.placement.goal_xy
             self.record.reorganized_xy.append((float(final[0]), float(final[1])))

@@ -68,6 +68,8 @@ class PlacedEvent:
     """Peg-in-hole: the item stopped on something above the floor and was let go there."""
     expected_xy: tuple[float, float] | None = None
     """Where the plan expects the item's centre in B [m] (None: the goal subgrid's centre)."""
+    bounded_axes: tuple[str, ...] = ()
+    """Axes of the slide that stopped at its travel bound, not on a contact (``additions.slide_bound``)."""
 
 
 __all__ = ["PerceptionEvent", "PlacedEvent", "PlanEvent", "ReflexEvent"]

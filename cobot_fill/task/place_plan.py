@@ -39,8 +39,9 @@ from cobot_fill.task.poses import hand_rotation
 class PlacePlan:
     """A placement and how to carry it out: the targets in R (the start shifted by the clearance), the
     hand's rotation over the start, where to seat the item after the slide (unit 2-vector in B, or None),
-    the grid it was planned on, where the slide should leave the item's centre (in B [m]), and the
-    highest surface under the item where it is put down, above the floor [m] (0 without a height map)."""
+    the grid it was planned on, where the slide should leave the item's centre (in B [m]), the highest
+    surface under the item where it is put down, above the floor [m] (0 without a height map), and where
+    the TCP is when the item's centre is there (in R [m]: the start target moved by as much)."""
 
     placement: Placement
     targets: PlacementTargets
@@ -49,6 +50,7 @@ class PlacePlan:
     grid: NDArray[np.float64]
     expected_xy_b: tuple[float, float]
     start_surface_m: float = 0.0
+    expected_tcp: NDArray[np.float64] | None = None
 
 
 def grid_without_goals(grid: NDArray[np.float64], goals: Sequence[tuple[tuple[int, int], tuple[int, int]]]
@@ -133,7 +135,9 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
         plates = dict(plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M) if held.is_carton else {}
         expected = expected_center_in_box(grid, put_down, res, extent, seat_b=seat, box_size_m=box_size,
                                           circle=not held.is_carton, **plates)
-    return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface)
+    to_expected = np.array([expected[0] - put_down.start_xy[0], expected[1] - put_down.start_xy[1], 0.0])
+    expected_tcp = targets.start_position + box_in_robot[:3, :3] @ to_expected
+    return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface, expected_tcp)
 
 
 def _swept(placement: Placement) -> Placement:

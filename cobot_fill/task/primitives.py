@@ -273,6 +273,7 @@ def put_down(runner: CellRunner, above: NDArray[np.float64], rotation: NDArray[n
 def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None, *, retreat_height_m: float = 0.10,
                       max_travel_m: float | None = None, axes: NDArray[np.float64] | None = None,
                       seat: NDArray[np.float64] | None = None, second_pass: bool = True,
+                      bound: NDArray[np.float64] | None = None,
                       disturbed: Callable[[], bool] | None = None) -> PrimitiveResult:
     """Slide along ``direction`` (a unit vector in R's xy-plane; None: just release) until contact,
     stiff along the motion and soft across it, then release and retreat (after a collision reflex each
@@ -281,28 +282,32 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     a slide that stopped on more than one axis, slide along u once more from rest. ``seat``
     (``additions.seat``): after the slide, a short contact-detection move along this unit vector
     (``planning.seat_threshold_n``, at most ``planning.seat_max_travel_m``; no contact there is not a
-    failure). ``disturbed``: asked before the release; True keeps the item, backs it :data:`BACK_OFF_M` off
-    its contacts, lifts it ``retreat_height_m`` and fails with the cause ``disturbed`` (the caller
-    re-plans)."""
+    failure). ``bound`` (``additions.slide_bound``): where the TCP is when the item stands where its
+    contact is expected (in R); no axis of the slide, nor the seat, goes on more than
+    ``planning.slide_overrun_m`` past it (an axis stopped there is not a failure). ``disturbed``: asked
+    before the release; True keeps the item, backs it :data:`BACK_OFF_M` off its contacts, lifts it
+    ``retreat_height_m`` and fails with the cause ``disturbed`` (the caller re-plans)."""
     result = PrimitiveResult("slide_and_release")
     cfg = runner.config
+    bounded = dict(bound_point=bound, bound_overrun_m=cfg.planning.slide_overrun_m)
     if direction is not None:
         runner.hold(SETTLE_BEFORE_CONTACT_S)
         slide = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
                                            threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
-                                           name="slide", max_travel_m=max_travel_m, axes=axes, keep_height=True)
+                                           name="slide", max_travel_m=max_travel_m, axes=axes, keep_height=True,
+                                           **bounded)
         event = runner.execute(slide)
         result.events.append(event)
-        if event.outcome is not MotionOutcome.CONTACT:
+        if event.outcome not in (MotionOutcome.CONTACT, MotionOutcome.BOUNDED):
             result.fail(f"contact never found: {event.reason}")
-        elif second_pass and len(event.contact_axes) > 1:
+        elif second_pass and event.contact_axes and len(event.contact_axes) + len(event.bounded_axes) > 1:
             # Beyond the paper: an axis stops for good on its first contact, even when that obstacle was
             # only passing (a neighbour's side during a diagonal slide). A second pass along u, from
             # rest, lets a freed axis go on to its real contact; axes still pressing stop at once.
             again = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
                                                threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
                                                name="slide_again", max_travel_m=max_travel_m, axes=axes,
-                                               keep_height=True)
+                                               keep_height=True, **bounded)
             relax(runner)
             runner.hold(SETTLE_BEFORE_CONTACT_S)
             result.events.append(runner.execute(again))
@@ -313,7 +318,7 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
         event = runner.execute(contact_motion_from_config(
             np.asarray(seat, dtype=float), cfg.planning, threshold_n=cfg.planning.seat_threshold_n,
             adapt_stiffness=True, name="seat", max_travel_m=cfg.planning.seat_max_travel_m, axes=axes,
-            keep_height=True))
+            keep_height=True, **bounded))
         result.events.append(event)
         fingers = runner.controller.dynamics.tcp_rotation[:, 1].copy()
         fingers[2] = 0.0

@@ -51,7 +51,12 @@ class PlacementResult(ReportModel):
     tilt_deg: float | None = Field(description="the item's axis from the box's vertical [deg]")
     on_floor: bool
     in_goal_footprint: bool = Field(description="the settled centre lies inside the goal subgrid's square")
-    slide_ok: bool = Field(description="the place primitive ended in contact")
+    slide_ok: bool = Field(description="the place primitive ended in contact (or at its travel bound: "
+                                       "additions.slide_bound)")
+    slide_bounded_axes: tuple[str, ...] = Field(default=(), description="the slide's axes (of B) that stopped "
+                                                "at its travel bound, not on a contact: the item went "
+                                                "planning.slide_overrun_m past where its contact was "
+                                                "expected and met nothing (additions.slide_bound)")
     success: bool = Field(description="slide ok, within task.placement_tolerance_m of the goal, upright, on the "
                                       "floor, a carton turned less than task.placement_max_yaw_deg")
     failure: str | None = Field(description="the first reason it is not a success, by kind (None: a success): "
@@ -132,6 +137,8 @@ class RunReport(ReportModel):
     fill_vs_ideal: float | None = Field(default=None, description="items_in_box / ideal_items (None: no ideal)")
     placement_success: int = Field(description="placements that succeeded (see PlacementResult.success)")
     placement_success_ratio: float | None = Field(description="placement_success / placements (None: none)")
+    slides_bounded: int = Field(default=0, description="placements whose slide stopped at its travel bound on "
+                                                       "some axis (PlacementResult.slide_bounded_axes)")
     placements: list[PlacementResult]
     placement_failures: dict[str, int] = Field(description="failed placements by kind of cause")
     failures: dict[str, int] = Field(description="every failure the FSM met, by cause, recovered ones included")
@@ -235,7 +242,8 @@ class PlacementJudge:
                       kind=None if kind is None else kind.label, goal_cell=placement.goal_cell,
                       planned_yaw_deg=math.degrees(placement.yaw_rad) if carton else None,
                       start_cell=placement.start_cell, direction=placement.direction, goal_xy_m=tuple(goal),
-                      slide_ok=event.slide_ok, final_xy_m=None, moved_after_m=None)
+                      slide_ok=event.slide_ok, slide_bounded_axes=event.bounded_axes, final_xy_m=None,
+                      moved_after_m=None)
         if item is None:
             return PlacementResult(**common, settled_xy_m=None, position_error_m=None, tilt_deg=None, on_floor=False,
                                    in_goal_footprint=False, success=False,
@@ -360,6 +368,7 @@ def build_report(task) -> RunReport:
         compactness=area_fraction, ideal_items=ideal.placed,
         fill_vs_ideal=fill_vs_ideal(inside, ideal) if ideal.placed else None,
         placement_success=succeeded, placement_success_ratio=succeeded / len(placements) if placements else None,
+        slides_bounded=sum(bool(p.slide_bounded_axes) for p in placements),
         placements=placements, placement_failures=dict(sorted(placement_failures.items())),
         failures=dict(sorted(record.failures.items())),
         cycle_time_s=CycleTimes(mean=float(np.mean(cycle_times)) if cycle_times else None,
