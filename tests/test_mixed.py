@@ -82,3 +82,34 @@ def test_the_recording_draws_cartons_as_boxes_at_their_poses(tmp_path):
     x, y, z, w = quaternions[-1][1][0]
     yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     assert yaw == pytest.approx(np.arctan2(rotation[1, 0], rotation[0, 0]), abs=np.radians(0.5))
+
+
+def test_a_carton_is_planned_to_stop_on_a_corner_that_overlaps_its_lane_by_two_millimetres(monkeypatch):
+    """On the height map a carton, flat-sided, meets a neighbour's corner standing 2 mm into its lane (it
+    stops there: no brushing past, as a disc would); the check of the rule: shrinking what stands by a
+    cell, as for a disc, has the plan run on past the corner to the wall."""
+    import numpy as np
+
+    import cobot_fill.task.place_plan as place_plan
+    from cobot_fill.task.held_item import HeldItem
+
+    config = parse_scenario({"scene": {"box": {"inner_length_m": 0.305, "inner_width_m": 0.245}}})
+    grid = np.zeros((24, 30))
+    grid[:6, :10] = 0.9  # the grid has the neighbour up to x = 0.10 ...
+    heights = np.zeros((122, 152))
+    heights[:28, :54] = 0.055  # ... the height map up to x = 0.108, y = 0.056
+    camera = np.eye(4)
+    camera[:3, 3] = [0.45, -0.1, 1.1]
+    carton = HeldItem("carton", 0.10, 0.055, 0.055, 0)
+
+    def plan():
+        _, planned = place_plan.plan_place(grid, config, carton, box_in_robot=np.eye(4), camera_in_robot=camera,
+                                           contact_map=(heights, 0.002))
+        assert planned.placement.direction == (0.0, -1.0) and planned.placement.start_xy[0] - 0.05 < 0.108
+        return planned.expected_xy_b
+
+    assert plan()[1] == pytest.approx(0.056 + 0.0275, abs=1e-3)
+    shrunk = place_plan.expected_center_on_heights
+    monkeypatch.setattr(place_plan, "expected_center_on_heights",
+                        lambda *args, **kwargs: shrunk(*args, **{**kwargs, "graze_cells": 1}))
+    assert plan()[1] == pytest.approx(0.0275, abs=1e-3)

@@ -216,3 +216,28 @@ def test_a_light_neighbour_met_at_a_slant_is_pushed_no_further_than_the_slide_bo
         assert pushed < 0.006
     else:
         assert pushed > 0.02
+
+
+def test_a_contact_along_the_finger_axis_marks_the_finger_on_that_side_as_pressed():
+    """The release centres the open hand on the item when a slide (or the seat) met contact on an axis
+    along the finger axis: the plate on that side is pressed on the neighbour and cannot open. Not for a
+    contact across the fingers, nor the diagonal fingers of a cylinder, nor a slide stopped at its bound."""
+    from cobot_fill.planning import MotionEvent
+    from cobot_fill.task.primitives import _pressed_finger
+
+    def event(outcome, axes):
+        return MotionEvent("slide", outcome, 1.0, 1.0, 0.05, contact_axes=axes)
+
+    down_fingers_y = np.diag([1.0, -1.0, -1.0])  # pointing down, the fingers along R's y
+    minus_y = np.array([0.0, -1.0, 0.0])
+    pressed = _pressed_finger([(event(MotionOutcome.CONTACT, ("y",)), minus_y)], np.eye(3), down_fingers_y)
+    np.testing.assert_allclose(pressed, minus_y)  # towards the finger ahead of the slide
+    assert _pressed_finger([(event(MotionOutcome.CONTACT, ("x",)), np.array([-1.0, 0.0, 0.0]))], np.eye(3),
+                           down_fingers_y) is None
+    assert _pressed_finger([(event(MotionOutcome.BOUNDED, ()), minus_y)], np.eye(3), down_fingers_y) is None
+    diagonal = pin.exp3(np.array([0.0, 0.0, np.pi / 4])) @ down_fingers_y
+    assert _pressed_finger([(event(MotionOutcome.CONTACT, ("y",)), minus_y)], np.eye(3), diagonal) is None
+    # In a box turned 90 deg, the box's x is R's y: a contact on the box's x along the fingers.
+    box = pin.exp3(np.array([0.0, 0.0, np.pi / 2]))
+    np.testing.assert_allclose(_pressed_finger([(event(MotionOutcome.CONTACT, ("x",)), minus_y)], box,
+                                               down_fingers_y), minus_y, atol=1e-12)

@@ -124,6 +124,10 @@ class PlanningConfig(StrictModel):
     """Contact threshold of the slide along u [N], projected on the axes (about 7 N each on a diagonal)."""
     seat_threshold_n: Positive = 5.0
     """Contact threshold of the seating move after the slide [N] (``task.seat``)."""
+    seat_speed_m_per_s: Annotated[float, Field(gt=0, le=0.1, allow_inf_nan=False)] = 0.02
+    """Speed of the seating move [m/s]: slower than the slide's, as a carton's plate drags along the row it
+    was slid against while its side meets the next neighbour (at 3 cm/s that impact stepped the law's
+    torque at joint 4 by 1.04 x Franka's rate limit in one tick)."""
     seat_max_travel_m: Positive = 0.015
     """The seating move ends after this much travel without contact [m] (not a failure: nothing was
     there to seat against)."""

@@ -120,10 +120,10 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
             expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
                                                   finger_axis=axis_b, plate_m=FINGER_PLATE_M,
                                                   plate_half_width_m=FINGER_HALF_WIDTH_M,
-                                                  plate_bottom_m=fingertips_up, step_m=cell / 2)
+                                                  plate_bottom_m=fingertips_up, step_m=cell / 2, graze_cells=0)
         else:  # a cylinder's plates stand into the gaps along a diagonal: the cylinder alone
             expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
-                                                  circle=True, step_m=cell / 2)
+                                                  circle=True, step_m=cell / 2, graze_cells=1)
         # What the item, or a finger plate, would land on: a plate's bottom edge meets a neighbour's top
         # when the item is that much lower. The plates are taken a map cell larger all round: a
         # neighbour's edge cells hold its side's points, lower than its top.
