@@ -218,26 +218,48 @@ def test_a_light_neighbour_met_at_a_slant_is_pushed_no_further_than_the_slide_bo
         assert pushed > 0.02
 
 
-def test_a_contact_along_the_finger_axis_marks_the_finger_on_that_side_as_pressed():
-    """The release centres the open hand on the item when a slide (or the seat) met contact on an axis
-    along the finger axis: the plate on that side is pressed on the neighbour and cannot open. Not for a
-    contact across the fingers, nor the diagonal fingers of a cylinder, nor a slide stopped at its bound."""
-    from cobot_fill.planning import MotionEvent
-    from cobot_fill.task.primitives import _pressed_finger
 
-    def event(outcome, axes):
-        return MotionEvent("slide", outcome, 1.0, 1.0, 0.05, contact_axes=axes)
+@pytest.mark.parametrize("blocked", [True, False])
+def test_a_finger_that_cannot_open_is_told_by_the_hand_it_pushes_and_the_open_hand_is_centred(blocked):
+    """The held cylinder, fingers along the box's x, slid -x into a neighbour held by the wall: the leading
+    finger's plate meets the neighbour and cannot open. Opening, it pushes the hand off along the fingers
+    (the servo's force against the law's stiffness); told from that, the open hand is centred on the item
+    (half the opening, away from the blocked finger) before it lifts, and the item stays where it was let
+    go (a carton, lifted with a blocked finger pressing its neighbour, was dragged 7-8 mm). With nothing
+    beside the finger (the check of the rule: slid to the wall, whose top the plate passes over) the hand
+    is not pushed and not moved."""
+    config = parse_scenario({"scene": {"items": {"count": 2}}})
+    runner = CellRunner(config)
+    assert pick_from_conveyor(runner).ok
+    world = runner.world
+    box_frame, box_rotation = world.site_pose("box_frame")
+    items = config.scene.items
+    if blocked:
+        world.set_free_body_pose("item_1", box_frame + box_rotation @ np.array([0.031, 0.12, items.height_m / 2]))
+    above = 0.05 + tcp_height_above_item_bottom(items.height_m, config.gripper.grasp_depth_m)
+    along_x = pin.exp3(np.array([0.0, 0.0, -np.pi / 4])) @ runner.controller.dynamics.tcp_rotation  # diagonal -> x
+    move_to(runner, box_frame + box_rotation @ np.array([0.16, 0.12, above]), along_x)
+    fingers = runner.controller.dynamics.tcp_rotation[:, 1]
+    assert abs(fingers @ (box_rotation @ [1.0, 0.0, 0.0])) > 0.99
+    assert lower_to_surface(runner).ok
 
-    down_fingers_y = np.diag([1.0, -1.0, -1.0])  # pointing down, the fingers along R's y
-    minus_y = np.array([0.0, -1.0, 0.0])
-    pressed = _pressed_finger([(event(MotionOutcome.CONTACT, ("y",)), minus_y)], np.eye(3), down_fingers_y)
-    np.testing.assert_allclose(pressed, minus_y)  # towards the finger ahead of the slide
-    assert _pressed_finger([(event(MotionOutcome.CONTACT, ("x",)), np.array([-1.0, 0.0, 0.0]))], np.eye(3),
-                           down_fingers_y) is None
-    assert _pressed_finger([(event(MotionOutcome.BOUNDED, ()), minus_y)], np.eye(3), down_fingers_y) is None
-    diagonal = pin.exp3(np.array([0.0, 0.0, np.pi / 4])) @ down_fingers_y
-    assert _pressed_finger([(event(MotionOutcome.CONTACT, ("y",)), minus_y)], np.eye(3), diagonal) is None
-    # In a box turned 90 deg, the box's x is R's y: a contact on the box's x along the fingers.
-    box = pin.exp3(np.array([0.0, 0.0, np.pi / 2]))
-    np.testing.assert_allclose(_pressed_finger([(event(MotionOutcome.CONTACT, ("x",)), minus_y)], box,
-                                               down_fingers_y), minus_y, atol=1e-12)
+    def in_box(name):
+        return box_rotation.T @ (world.body_pose(name)[0] - box_frame)
+
+    released = []
+    runner.tick_hooks.append(lambda: released or world.gripper.grasped or released.append(
+        (in_box("item_0"), runner.controller.dynamics.tcp_position.copy())))
+    result = slide_and_release(runner, box_rotation @ np.array([-1.0, 0.0, 0.0]), axes=box_rotation)
+    assert result.ok and result.events[0].contact_axes == ("x",)
+    runner.hold(0.3)
+    moved = [e for e in result.events if e.motion == "point_to_point"
+             and abs(e.travel_m - config.gripper.release_opening_m / 2) < 0.0015]
+    item_at_release, _ = released[0]
+    assert float(np.linalg.norm(in_box("item_0")[:2] - item_at_release[:2])) < 0.001
+    if blocked:
+        # The plate (5 mm) between the two items: the held one stopped a plate's thickness off its neighbour.
+        assert in_box("item_0")[0] - in_box("item_1")[0] == pytest.approx(items.diameter_m + 0.005, abs=0.002)
+        assert len(moved) == 1  # centred, 5 mm away from the blocked finger
+    else:
+        assert in_box("item_0")[0] == pytest.approx(items.diameter_m / 2, abs=0.002)
+        assert not moved

@@ -131,10 +131,10 @@ class PlanningConfig(StrictModel):
     seat_max_travel_m: Positive = 0.015
     """The seating move ends after this much travel without contact [m] (not a failure: nothing was
     there to seat against)."""
-    slide_overrun_m: NonNegative = 0.003
+    slide_overrun_m: NonNegative = 0.002
     """``additions.slide_bound``: an axis of the slide stops once the item is this far past where the
     box's height map expects it to meet its neighbour or wall [m] (where it stops on a contact, an item
-    ends within about 2 mm of that; at 5 mm the cartons' worst run ended 6 mm off, at 3 mm 4.4 mm)."""
+    ends within about 2 mm of that; at 3 mm a bounded carton ended up to 5.3 mm off its plan)."""
     contact_max_travel_m: Positive = 0.25
     """A contact-detection motion that travels this far without contact ends as a failure [m]."""
     contact_max_duration_s: Positive = 12.0

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill import franka
-from cobot_fill.planning import AXIS_NAMES, MotionEvent, MotionOutcome, PointToPointMotion, contact_motion_from_config
+from cobot_fill.planning import MotionEvent, MotionOutcome, PointToPointMotion, contact_motion_from_config
 from cobot_fill.task.runner import CellRunner
 
 #: Fingertips below the TCP along the hand's z [m] (the finger pads end 1 cm past the Franka Hand's TCP).
@@ -134,9 +134,8 @@ RELAX_SPEED_M_PER_S = 0.1
 #: How far the hand lifts slowly after letting go, for its pads to leave the neighbours' sides [m].
 CLEAR_PADS_M = 0.02
 
-#: A contact on an axis this close to the finger axis (the cosine between them) presses a finger plate on
-#: what the item met.
-CONTACT_ALONG_FINGERS = 0.9
+#: How far the opening fingers may push the hand along their axis before one counts as blocked [m].
+FINGER_PUSHED_HAND_M = 0.001
 
 #: How far a disturbed place backs the held item off its contacts (against u) before it lifts it [m].
 BACK_OFF_M = 0.003
@@ -271,28 +270,6 @@ def put_down(runner: CellRunner, above: NDArray[np.float64], rotation: NDArray[n
     return result
 
 
-def _pressed_finger(contacts: list[tuple[MotionEvent, NDArray[np.float64] | None]], axes: NDArray[np.float64],
-                    tcp_rotation: NDArray[np.float64]) -> NDArray[np.float64] | None:
-    """The finger axis (unit, in R's plane, towards the blocked finger) when one of the contact motions
-    ``contacts`` ((event, its direction in R) each) ended in contact on an axis of ``axes`` within
-    :data:`CONTACT_ALONG_FINGERS` of the finger axis: the finger plate on that side is pressed on what the
-    item met (a carton held across its width meets a neighbour along the finger axis with a plate, or
-    with the plate beside it); the last such contact, None without one."""
-    fingers = tcp_rotation[:, 1].copy()
-    fingers[2] = 0.0
-    fingers /= max(float(np.linalg.norm(fingers)), 1e-9)
-    pressed = None
-    for event, moving in contacts:
-        if event.outcome is not MotionOutcome.CONTACT or moving is None:
-            continue
-        for name in event.contact_axes:
-            axis = axes[:, AXIS_NAMES.index(name)]
-            along, towards = float(axis @ fingers), float(np.asarray(moving, dtype=float) @ axis)
-            if abs(along) > CONTACT_ALONG_FINGERS and abs(towards) > 1e-3:
-                pressed = math.copysign(1.0, along * towards) * fingers
-    return pressed
-
-
 def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None, *, retreat_height_m: float = 0.10,
                       max_travel_m: float | None = None, axes: NDArray[np.float64] | None = None,
                       seat: NDArray[np.float64] | None = None, second_pass: bool = True,
@@ -304,12 +281,13 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     stop one by one (the box's; R's when None). ``second_pass`` (``additions.second_slide_pass``): after
     a slide that stopped on more than one axis, slide along u once more from rest. ``seat``
     (``additions.seat``): after the slide, a short contact-detection move along this unit vector
-    (``planning.seat_threshold_n``, at most ``planning.seat_max_travel_m``; no contact there is not a
-    failure). ``bound`` (``additions.slide_bound``): where the TCP is when the item stands where its
-    contact is expected (in R); no axis of the slide, nor the seat, goes on more than
-    ``planning.slide_overrun_m`` past it (an axis stopped there is not a failure). ``disturbed``: asked
-    before the release; True keeps the item, backs it :data:`BACK_OFF_M` off its contacts, lifts it
-    ``retreat_height_m`` and fails with the cause ``disturbed`` (the caller re-plans)."""
+    (``planning.seat_threshold_n``, ``planning.seat_speed_m_per_s``, at most ``planning.seat_max_travel_m``;
+    no contact there is not a failure), stiff every way (soft across it, the slide's contact drifted off).
+    ``bound`` (``additions.slide_bound``): where the TCP is when the item stands where its contact is
+    expected (in R); no axis of the slide, nor the seat, goes on more than ``planning.slide_overrun_m``
+    past it (an axis stopped there is not a failure). ``disturbed``: asked before the release; True keeps
+    the item, backs it :data:`BACK_OFF_M` off its contacts, lifts it ``retreat_height_m`` and fails with
+    the cause ``disturbed`` (the caller re-plans)."""
     result = PrimitiveResult("slide_and_release")
     cfg = runner.config
     bounded = dict(bound_point=bound, bound_overrun_m=cfg.planning.slide_overrun_m)
@@ -339,14 +317,10 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
         runner.hold(SETTLE_BEFORE_CONTACT_S)
         event = runner.execute(contact_motion_from_config(
             np.asarray(seat, dtype=float), cfg.planning, threshold_n=cfg.planning.seat_threshold_n,
-            adapt_stiffness=True, name="seat", max_travel_m=cfg.planning.seat_max_travel_m, axes=axes,
+            adapt_stiffness=False, name="seat", max_travel_m=cfg.planning.seat_max_travel_m, axes=axes,
             speed_m_per_s=cfg.planning.seat_speed_m_per_s,
             keep_height=True, **bounded))
         result.events.append(event)
-    moves = {"slide": direction, "slide_again": direction, "seat": seat}
-    on_plate = _pressed_finger([(e, moves[e.motion]) for e in result.events if e.motion in moves],
-                               np.eye(3) if axes is None else np.asarray(axes, dtype=float),
-                               runner.controller.dynamics.tcp_rotation)
     # Release where the hand is: the slide's target ends past the contact (pressing with the threshold
     # force), and with the item let go the TCP would lunge there and shove the item and its neighbours
     # with the pads.
@@ -364,10 +338,15 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     # Retreat only once the fingers are open: pads still touching the item would lift it with them.
     runner.wait_until(lambda: gripper.settled, cfg.gripper.timeout_s)
     runner.controller.stiffness.set_motion_direction(None)
-    if on_plate is not None:
-        # The finger pressed on the neighbour cannot open: it presses the neighbour with the servo's force,
-        # and lifted so it drags the item off its place (8 mm in a carton's row). Centre the open hand on
-        # the item instead, the blocked finger where it stands.
+    fingers = runner.controller.dynamics.tcp_rotation[:, 1].copy()
+    fingers[2] = 0.0
+    fingers /= max(float(np.linalg.norm(fingers)), 1e-9)
+    pushed = float((runner.controller.dynamics.tcp_position - released_at) @ fingers)
+    if abs(pushed) > FINGER_PUSHED_HAND_M:
+        # A finger that could not open — its plate pressed on the neighbour the item met — pushes the hand
+        # off with the servo's force, and lifted so it drags the item off its place (8 mm in a carton's
+        # row). Centre the open hand on the item instead, the blocked finger where it stands.
+        on_plate = -math.copysign(1.0, pushed) * fingers
         result.events.append(move_to(runner, released_at - 0.5 * cfg.gripper.release_opening_m * on_plate,
                                      max_speed_m_per_s=runner.config.planning.contact_speed_m_per_s))
     # The open pads stand in the gaps beside the neighbours: the first centimetres of the lift go slowly, so
