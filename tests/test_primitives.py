@@ -41,6 +41,22 @@ def pick_from_conveyor(runner: CellRunner):
     return result
 
 
+def put_down_in_box(runner: CellRunner, start_xy_b, rotation=None, neighbour_xy_b=None):
+    """Pick item_0 from the conveyor and put it down on the box floor at ``start_xy_b`` (in B), the hand
+    turned to ``rotation`` (None: as picked), with item_1 standing at ``neighbour_xy_b`` (None: on the
+    belt); (box origin, box rotation) in R."""
+    assert pick_from_conveyor(runner).ok
+    world, config = runner.world, runner.config
+    box_frame, box_rotation = world.site_pose("box_frame")
+    items = config.scene.items
+    if neighbour_xy_b is not None:
+        world.set_free_body_pose("item_1", box_frame + box_rotation @ np.array([*neighbour_xy_b, items.height_m / 2]))
+    above = 0.05 + tcp_height_above_item_bottom(items.height_m, config.gripper.grasp_depth_m)
+    move_to(runner, box_frame + box_rotation @ np.array([*start_xy_b, above]), rotation)
+    assert lower_to_surface(runner).ok
+    return box_frame, box_rotation
+
+
 @pytest.fixture(scope="module")
 def held():
     """A runner whose hand holds item_0, picked from the conveyor's pick station."""
@@ -110,14 +126,8 @@ def test_diagonal_slide_into_the_corner_stops_on_both_axes_at_the_walls():
     each axis stops at its wall and the item ends in the corner."""
     config = parse_scenario({"scene": {"items": {"count": 1}}})
     runner = CellRunner(config)
-    assert pick_from_conveyor(runner).ok
     world = runner.world
-    box_frame, box_rotation = world.site_pose("box_frame")
-    items = config.scene.items
-    above = 0.05 + tcp_height_above_item_bottom(items.height_m, config.gripper.grasp_depth_m)
-    start_b = np.array([0.09, 0.09, above])  # above the start subgrid's centre (D = 6)
-    move_to(runner, box_frame + box_rotation @ start_b)
-    assert lower_to_surface(runner).ok
+    box_frame, box_rotation = put_down_in_box(runner, (0.09, 0.09))  # the start subgrid's centre (D = 6)
     u = box_rotation @ (np.array([-1.0, -1.0, 0.0]) / np.sqrt(2))
     result = slide_and_release(runner, u)
     assert result.ok, result.cause
@@ -188,15 +198,9 @@ def test_a_light_neighbour_met_at_a_slant_is_pushed_no_further_than_the_slide_bo
     stops there without a contact and the neighbour has moved millimetres."""
     config = parse_scenario({"scene": {"items": {"count": 2}}})
     runner = CellRunner(config)
-    assert pick_from_conveyor(runner).ok
-    world = runner.world
-    box_frame, box_rotation = world.site_pose("box_frame")
-    items = config.scene.items
-    neighbour = np.array([0.08, 0.15, items.height_m / 2])
-    world.set_free_body_pose("item_1", box_frame + box_rotation @ neighbour)
-    above = 0.05 + tcp_height_above_item_bottom(items.height_m, config.gripper.grasp_depth_m)
-    move_to(runner, box_frame + box_rotation @ np.array([0.20, 0.12, above]))
-    assert lower_to_surface(runner).ok
+    world, items = runner.world, config.scene.items
+    neighbour = np.array([0.08, 0.15])
+    box_frame, box_rotation = put_down_in_box(runner, (0.20, 0.12), neighbour_xy_b=neighbour)
 
     def in_box(name):
         return box_rotation.T @ (world.body_pose(name)[0] - box_frame)
@@ -230,18 +234,11 @@ def test_a_finger_that_cannot_open_is_told_by_the_hand_it_pushes_and_the_open_ha
     is not pushed and not moved."""
     config = parse_scenario({"scene": {"items": {"count": 2}}})
     runner = CellRunner(config)
-    assert pick_from_conveyor(runner).ok
-    world = runner.world
-    box_frame, box_rotation = world.site_pose("box_frame")
-    items = config.scene.items
-    if blocked:
-        world.set_free_body_pose("item_1", box_frame + box_rotation @ np.array([0.031, 0.12, items.height_m / 2]))
-    above = 0.05 + tcp_height_above_item_bottom(items.height_m, config.gripper.grasp_depth_m)
-    along_x = pin.exp3(np.array([0.0, 0.0, -np.pi / 4])) @ runner.controller.dynamics.tcp_rotation  # diagonal -> x
-    move_to(runner, box_frame + box_rotation @ np.array([0.16, 0.12, above]), along_x)
-    fingers = runner.controller.dynamics.tcp_rotation[:, 1]
-    assert abs(fingers @ (box_rotation @ [1.0, 0.0, 0.0])) > 0.99
-    assert lower_to_surface(runner).ok
+    world, items = runner.world, config.scene.items
+    along_x = pin.exp3(np.array([0.0, 0.0, -np.pi / 4])) @ hand_rotation_for_box(runner)  # diagonal -> x
+    box_frame, box_rotation = put_down_in_box(runner, (0.16, 0.12), along_x,
+                                              neighbour_xy_b=(0.031, 0.12) if blocked else None)
+    assert abs(runner.controller.dynamics.tcp_rotation[:, 1] @ (box_rotation @ [1.0, 0.0, 0.0])) > 0.99
 
     def in_box(name):
         return box_rotation.T @ (world.body_pose(name)[0] - box_frame)

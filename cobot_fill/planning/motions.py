@@ -356,35 +356,30 @@ class ContactDetectionMotion(Motion):
         """How far ``position`` stands above the height the motion began at [m]."""
         return 0.0 if self.line_start is None else float(position[2] - self.line_start[2])
 
-    def _detect(self, force: NDArray[np.float64]) -> None:
+    def _stop_where(self, vector: NDArray[np.float64], level, names: list[str]) -> None:
+        """Stop each moving axis along which ``vector`` (in R) reaches ``level(axis)`` (``level(None)``
+        along u when the motion has no per-axis test), its name appended to ``names``."""
         if self._axes:
-            force = self.axes.T @ force
+            along = self.axes.T @ vector
             stopped = False
             for axis in self._axes:
-                if not axis.stopped and force[axis.index] * axis.sign >= axis.threshold_n:
+                if not axis.stopped and along[axis.index] * axis.sign >= level(axis):
                     axis.stopped = stopped = True
-                    self.contact_axes.append(AXIS_NAMES[axis.index])
+                    names.append(AXIS_NAMES[axis.index])
             if stopped and self.raise_threshold:
                 self._project_threshold()
-        elif not self.contact_axes and not self.bounded_axes and float(force @ self.direction) >= self.threshold_n:
-            self.contact_axes = [AXIS_NAMES[i] for i in self._active_indices]
+        elif not self.contact_axes and not self.bounded_axes and float(vector @ self.direction) >= level(None):
+            names.extend(AXIS_NAMES[i] for i in self._active_indices)
+
+    def _detect(self, force: NDArray[np.float64]) -> None:
+        """Contact: the force over the bias reaches the threshold along an axis (or along u)."""
+        self._stop_where(force, lambda axis: self.threshold_n if axis is None else axis.threshold_n,
+                         self.contact_axes)
 
     def _stop_at_bound(self, tcp_position: NDArray[np.float64]) -> None:
-        """Stop the axes whose TCP has passed :attr:`bound_point` by the overrun."""
+        """The travel bound: the TCP has passed :attr:`bound_point` by the overrun along an axis (or u)."""
         assert self.bound_point is not None
-        offset = tcp_position - self.bound_point
-        if self._axes:
-            along = self.axes.T @ offset
-            stopped = False
-            for axis in self._axes:
-                if not axis.stopped and along[axis.index] * axis.sign >= self.bound_overrun_m:
-                    axis.stopped = stopped = True
-                    self.bounded_axes.append(AXIS_NAMES[axis.index])
-            if stopped and self.raise_threshold:
-                self._project_threshold()
-        elif (not self.contact_axes and not self.bounded_axes
-              and float(offset @ self.direction) >= self.bound_overrun_m):
-            self.bounded_axes = [AXIS_NAMES[i] for i in self._active_indices]
+        self._stop_where(tcp_position - self.bound_point, lambda axis: self.bound_overrun_m, self.bounded_axes)
 
     def update(self, feedback: MotionFeedback) -> CartesianTarget:
         dt = feedback.time_s - self._last_time
