@@ -113,3 +113,35 @@ def test_a_carton_is_planned_to_stop_on_a_corner_that_overlaps_its_lane_by_two_m
     monkeypatch.setattr(place_plan, "expected_center_on_heights",
                         lambda *args, **kwargs: shrunk(*args, **{**kwargs, "graze_cells": 1}))
     assert plan()[1] == pytest.approx(0.0275, abs=1e-3)
+
+
+def test_the_planned_pose_seats_no_further_than_the_seat_goes():
+    """The seat's plan stops where the seating move itself would (``planning.seat_max_travel_m``, 15 mm),
+    not at a contact further off: the grid has a neighbour beside the goal (the seat points at it), the
+    height map nothing (it has gone), and the carton is planned 15 mm along its seat; allowed 20 cm (the
+    check of the rule), the plan goes on to the wall."""
+    import numpy as np
+
+    from cobot_fill.task.held_item import HeldItem
+    from cobot_fill.task.place_plan import plan_place
+
+    grid = np.zeros((24, 30))
+    grid[:6, :10] = 0.9
+    heights = np.zeros((122, 152))
+    camera = np.eye(4)
+    camera[:3, 3] = [0.45, -0.1, 1.1]
+    carton = HeldItem("carton", 0.10, 0.055, 0.055, 0)
+
+    def planned(seat_max_travel_m):
+        config = parse_scenario({"scene": {"box": {"inner_length_m": 0.305, "inner_width_m": 0.245}},
+                                 "planning": {"seat_max_travel_m": seat_max_travel_m}})
+        _, plan = plan_place(grid, config, carton, box_in_robot=np.eye(4), camera_in_robot=camera,
+                             contact_map=(heights, 0.002))
+        assert plan.placement.direction == (0.0, -1.0) and plan.seat_b is not None and plan.seat_b[0] < -0.99
+        return plan.placement.start_xy[0], plan.expected_xy_b
+
+    start_x, (x, y) = planned(0.015)
+    assert y == pytest.approx(0.0275, abs=1e-3)  # slid to the wall
+    assert start_x - x == pytest.approx(0.015, abs=1.5e-3)
+    _, (far_x, _) = planned(0.2)
+    assert far_x == pytest.approx(0.05, abs=1e-3)  # seated to the x = 0 wall

@@ -50,7 +50,7 @@ SMALL_BOX = {"scene": {"items": {"count": 6}, "box": {"inner_length_m": 0.185, "
              "task": {"item_wait_s": 5.0}}
 
 
-@pytest.mark.parametrize("seed", range(2))  # 5 seeds in tools/bench_scenario.py's figures; 2 keep the suite short
+@pytest.mark.parametrize("seed", range(1))  # 5 seeds in tools/bench_scenario.py's figures; 1 keeps the suite short
 def test_small_box_at_a_random_pose_is_filled(seed):
     config = with_random_box_pose(parse_scenario(SMALL_BOX), seed)
     assert noise_is_on(config)

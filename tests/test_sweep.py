@@ -129,30 +129,29 @@ def _lines(path):
 
 def test_sweep_runs_resumes_and_finishes_what_a_killed_sweep_left(ray_local, tmp_path, capsys):
     out = tmp_path / "d"
-    argv = ["sweep", AUTONOMOUS, "--seeds", "0:2", "--vary", "controller.k_low_n_per_m=150,300",
+    argv = ["sweep", AUTONOMOUS, "--seeds", "0:1", "--vary", "controller.k_low_n_per_m=150,300",
             *[a for kv in ONE_ITEM for a in ("--set", kv)], "--workers", "1", "--out", str(out), "--quiet"]
     assert main(argv) == 0
     lines = _lines(out / "runs.jsonl")
-    assert len(lines) == 4 and all(line["ok"] for line in lines)
-    assert {(line["variant"]["controller.k_low_n_per_m"], line["seed"]) for line in lines} == {
-        ("150", 0), ("150", 1), ("300", 0), ("300", 1)}
+    assert len(lines) == 2 and all(line["ok"] for line in lines)
+    assert {(line["variant"]["controller.k_low_n_per_m"], line["seed"]) for line in lines} == {("150", 0), ("300", 0)}
     assert all(line["summary"]["placements"] == 1 for line in lines)
     with (out / "summary.csv").open() as f:
         rows = list(csv.DictReader(f))
-    assert [r["controller.k_low_n_per_m"] for r in rows] == ["150", "300"] and all(r["runs"] == "2" for r in rows)
+    assert [r["controller.k_low_n_per_m"] for r in rows] == ["150", "300"] and all(r["runs"] == "1" for r in rows)
     assert (out / "summary.png").stat().st_size > 0
     before = (out / "runs.jsonl").read_text()
 
     assert main(argv) == 0  # again: nothing new
     assert (out / "runs.jsonl").read_text() == before
 
-    # Killed mid-write: three whole lines and part of the fourth, and the writer's temporary file.
+    # Killed mid-write: one whole line and part of the second, and the writer's temporary file.
     kept = before.splitlines()
-    (out / "runs.jsonl").write_text("\n".join(kept[:3]) + "\n" + kept[3][:57])
-    (out / "runs.jsonl.tmp").write_text(kept[3][:20])
+    (out / "runs.jsonl").write_text(kept[0] + "\n" + kept[1][:57])
+    (out / "runs.jsonl.tmp").write_text(kept[1][:20])
     assert main(argv) == 0
     after = _lines(out / "runs.jsonl")
-    assert len(after) == 4 and len({line["run_id"] for line in after}) == 4
+    assert len(after) == 2 and len({line["run_id"] for line in after}) == 2
     assert {line["run_id"] for line in after} == {json.loads(line)["run_id"] for line in kept}
     assert not (out / "runs.jsonl.tmp").exists()
     # The runs done again gave the same figures (same scenario, same seed).

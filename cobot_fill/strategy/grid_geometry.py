@@ -108,7 +108,7 @@ def expected_center_in_box(probabilities: np.ndarray, placement: Placement, reso
                            extent_xy_m: tuple[float, float], *, seat_b: np.ndarray | None,
                            box_size_m: tuple[float, float], plate_axis: int | None = None,
                            plate_m: float = 0.0, circle: bool = False,
-                           step_m: float | None = None) -> tuple[float, float]:
+                           step_m: float | None = None, seat_max_travel_m: float = 10.0) -> tuple[float, float]:
     """Where the slide and the seat should leave the centre of an item of (x, y) extent ``extent_xy_m``
     (in B [m]; ``circle``: a disc of that diameter): the item, with a finger plate of ``plate_m`` on either
     side across ``plate_axis`` (0: x, 1: y; None: no plates), slid on the grid from the start along u
@@ -116,7 +116,8 @@ def expected_center_in_box(probabilities: np.ndarray, placement: Placement, reso
     (:func:`~cobot_fill.strategy.ideal.slide_until_contact`; cells at OP >= 0.5 block). Where it ends
     against the grid's edge on an axis, it stands at the wall itself: the plates pass over the walls'
     tops, and the box may be up to a cell longer than the grid. ``step_m``: the slide's search step
-    (default: a tenth of a cell)."""
+    (default: a tenth of a cell); ``seat_max_travel_m``: the seat goes no further than this (the seating
+    move's own bound, ``planning.seat_max_travel_m``)."""
     rows, cols = probabilities.shape
     blocked = np.where(probabilities >= 0.5, 1.0, 0.0)
     sliding = [extent_xy_m[0], extent_xy_m[1]]
@@ -128,7 +129,7 @@ def expected_center_in_box(probabilities: np.ndarray, placement: Placement, reso
                                  free_below=0.5, shape=shape, step_m=step_m)
     if seat_b is not None:
         center = slide_until_contact(blocked, resolution, center, tuple(float(v) for v in seat_b), size,
-                                     free_below=0.5, shape=shape, step_m=step_m)
+                                     free_below=0.5, shape=shape, step_m=step_m, max_travel_m=seat_max_travel_m)
     return _at_walls(center, (sliding[0] / 2, sliding[1] / 2), extent_xy_m, (cols, rows), resolution, box_size_m)
 
 
@@ -162,7 +163,7 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
                                finger_axis: np.ndarray | None = None, plate_m: float = 0.0,
                                plate_half_width_m: float = 0.0, plate_bottom_m: float = 0.0,
                                floor_above_m: float = STANDS_ABOVE_M, graze_cells: int = 1,
-                               step_m: float | None = None) -> tuple[float, float]:
+                               step_m: float | None = None, seat_max_travel_m: float = 10.0) -> tuple[float, float]:
     """:func:`expected_center_in_box` on a height map of the box (heights [m] above its floor on cells of
     ``resolution``, finer than the grid; 0 where nothing was seen): the item collides with the cells higher
     than ``floor_above_m``, and the hand's finger plates — ``plate_m`` thick along ``finger_axis`` (a unit
@@ -220,7 +221,7 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
                                  step_m=step_m, is_free=is_free)
     if seat_b is not None:
         center = slide_until_contact(blocked, resolution, center, tuple(float(v) for v in seat_b), size, shape=shape,
-                                     step_m=step_m, is_free=is_free)
+                                     step_m=step_m, is_free=is_free, max_travel_m=seat_max_travel_m)
     return _at_walls(center, half, extent_xy_m, (cols, rows), resolution, box_size_m)
 
 

@@ -112,6 +112,7 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
     if held.is_carton:
         extent = (held.length_m, held.width_m) if placement.yaw_rad == 0.0 else (held.width_m, held.length_m)
     rotation = hand_rotation(box_in_robot[:2, :2] @ axis_b)
+    seat_travel = config.planning.seat_max_travel_m  # the seating move's own bound
     surface = 0.0
     if contact_map is not None:
         heights, cell = contact_map
@@ -120,10 +121,12 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
             expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
                                                   finger_axis=axis_b, plate_m=FINGER_PLATE_M,
                                                   plate_half_width_m=FINGER_HALF_WIDTH_M,
-                                                  plate_bottom_m=fingertips_up, step_m=cell / 2, graze_cells=0)
+                                                  plate_bottom_m=fingertips_up, step_m=cell / 2, graze_cells=0,
+                                                  seat_max_travel_m=seat_travel)
         else:  # a cylinder's plates stand into the gaps along a diagonal: the cylinder alone
             expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
-                                                  circle=True, step_m=cell / 2, graze_cells=1)
+                                                  circle=True, step_m=cell / 2, graze_cells=1,
+                                                  seat_max_travel_m=seat_travel)
         # What the item, or a finger plate, would land on: a plate's bottom edge meets a neighbour's top
         # when the item is that much lower. The plates are taken a map cell larger all round: a
         # neighbour's edge cells hold its side's points, lower than its top.
@@ -134,7 +137,7 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
     else:
         plates = dict(plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M) if held.is_carton else {}
         expected = expected_center_in_box(grid, put_down, res, extent, seat_b=seat, box_size_m=box_size,
-                                          circle=not held.is_carton, **plates)
+                                          circle=not held.is_carton, seat_max_travel_m=seat_travel, **plates)
     to_expected = np.array([expected[0] - put_down.start_xy[0], expected[1] - put_down.start_xy[1], 0.0])
     expected_tcp = targets.start_position + box_in_robot[:3, :3] @ to_expected
     return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface, expected_tcp)
