@@ -279,11 +279,16 @@ class ContactDetectionMotion(Motion):
         braking = max(sum(v * v for v in velocity) - self.speed * self.speed, 0.0) / (2.0 * self._brake_rate)
         return self.approach_m - self._travel <= braking + 1e-9
 
+    @property
+    def _stopped_along_u(self) -> bool:
+        """With one test along u alone: whether it has stopped (on a contact or at the bound)."""
+        return bool(self.contact_axes or self.bounded_axes)
+
     def _remaining_direction(self) -> NDArray[np.float64] | None:
         """The unit direction along the axes still moving (None once all met contact); the same object
         until an axis stops, so that callers can compare it by identity."""
         if not self._axes:
-            return None if self.contact_axes or self.bounded_axes else self.direction
+            return None if self._stopped_along_u else self.direction
         moving = tuple(axis.index for axis in self._axes if not axis.stopped)
         if moving != self._moving_axes:
             self._moving_axes = moving
@@ -306,9 +311,7 @@ class ContactDetectionMotion(Motion):
         whole threshold along u under the name of every active axis when the test is along u alone."""
         if self._axes:
             return {AXIS_NAMES[axis.index]: axis.threshold_n for axis in self._axes if not axis.stopped}
-        if self.contact_axes or self.bounded_axes:
-            return {}
-        return {AXIS_NAMES[i]: self.threshold_n for i in self._active_indices}
+        return {} if self._stopped_along_u else {AXIS_NAMES[i]: self.threshold_n for i in self._active_indices}
 
     def threshold_lines_in_robot(self) -> NDArray[np.float64]:
         """Where F_ext (Franka sign, in R) meets the contact test on each axis of R [N]: bias + sign x
@@ -319,7 +322,7 @@ class ContactDetectionMotion(Motion):
             return lines
         if self._axes:
             tested = [(axis.index, axis.sign, axis.threshold_n) for axis in self._axes if not axis.stopped]
-        elif not self.contact_axes and not self.bounded_axes and len(self._active_indices) == 1:
+        elif not self._stopped_along_u and len(self._active_indices) == 1:
             index = self._active_indices[0]
             tested = [(index, math.copysign(1.0, self._direction_axes[index]), self.threshold_n)]
         else:
@@ -356,30 +359,22 @@ class ContactDetectionMotion(Motion):
         """How far ``position`` stands above the height the motion began at [m]."""
         return 0.0 if self.line_start is None else float(position[2] - self.line_start[2])
 
-    def _stop_where(self, vector: NDArray[np.float64], level, names: list[str]) -> None:
-        """Stop each moving axis along which ``vector`` (in R) reaches ``level(axis)`` (``level(None)``
-        along u when the motion has no per-axis test), its name appended to ``names``."""
+    def _stop_where(self, vector: NDArray[np.float64], names: list[str], level: float | None = None) -> None:
+        """Stop each moving axis along which ``vector`` (in R) reaches ``level`` (None: the axis's contact
+        threshold; along u when the motion has no per-axis test), its name appended to ``names``."""
         if self._axes:
             along = self.axes.T @ vector
             stopped = False
             for axis in self._axes:
-                if not axis.stopped and along[axis.index] * axis.sign >= level(axis):
+                if not axis.stopped and along[axis.index] * axis.sign >= (
+                        axis.threshold_n if level is None else level):
                     axis.stopped = stopped = True
                     names.append(AXIS_NAMES[axis.index])
             if stopped and self.raise_threshold:
                 self._project_threshold()
-        elif not self.contact_axes and not self.bounded_axes and float(vector @ self.direction) >= level(None):
+        elif not self._stopped_along_u and float(vector @ self.direction) >= (
+                self.threshold_n if level is None else level):
             names.extend(AXIS_NAMES[i] for i in self._active_indices)
-
-    def _detect(self, force: NDArray[np.float64]) -> None:
-        """Contact: the force over the bias reaches the threshold along an axis (or along u)."""
-        self._stop_where(force, lambda axis: self.threshold_n if axis is None else axis.threshold_n,
-                         self.contact_axes)
-
-    def _stop_at_bound(self, tcp_position: NDArray[np.float64]) -> None:
-        """The travel bound: the TCP has passed :attr:`bound_point` by the overrun along an axis (or u)."""
-        assert self.bound_point is not None
-        self._stop_where(tcp_position - self.bound_point, lambda axis: self.bound_overrun_m, self.bounded_axes)
 
     def update(self, feedback: MotionFeedback) -> CartesianTarget:
         dt = feedback.time_s - self._last_time
@@ -388,9 +383,9 @@ class ContactDetectionMotion(Motion):
             return CartesianTarget(self._target_position.copy(), self._rotation)
         force = feedback.external_wrench[:3] - self.bias_n
         self.force_over_bias = force
-        self._detect(force)
-        if self.bound_point is not None and self._outcome is None:
-            self._stop_at_bound(feedback.tcp_position)
+        self._stop_where(force, self.contact_axes)  # contact: the force over the bias at the threshold
+        if self.bound_point is not None and self._outcome is None:  # the travel bound
+            self._stop_where(feedback.tcp_position - self.bound_point, self.bounded_axes, self.bound_overrun_m)
         if self._outcome is None and self._remaining_direction() is None:
             self._outcome = MotionOutcome.CONTACT if self.contact_axes else MotionOutcome.BOUNDED
             self.contact_time_s = feedback.time_s

@@ -117,16 +117,13 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
     if contact_map is not None:
         heights, cell = contact_map
         fingertips_up = held.height_m - held.grasp_depth_m(config)  # the plates' bottom edge over the item's
-        if held.is_carton:
-            expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
-                                                  finger_axis=axis_b, plate_m=FINGER_PLATE_M,
-                                                  plate_half_width_m=FINGER_HALF_WIDTH_M,
-                                                  plate_bottom_m=fingertips_up, step_m=cell / 2, graze_cells=0,
-                                                  seat_max_travel_m=seat_travel)
-        else:  # a cylinder's plates stand into the gaps along a diagonal: the cylinder alone
-            expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
-                                                  circle=True, step_m=cell / 2, graze_cells=1,
-                                                  seat_max_travel_m=seat_travel)
+        # A carton with its plates, against what stands unshrunk (flat sides meet square); a cylinder alone
+        # (its plates stand into the gaps along a diagonal), brushing past a corner it overlaps by a cell.
+        shape = (dict(finger_axis=axis_b, plate_m=FINGER_PLATE_M, plate_half_width_m=FINGER_HALF_WIDTH_M,
+                      plate_bottom_m=fingertips_up, graze_cells=0) if held.is_carton
+                 else dict(circle=True, graze_cells=1))
+        expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
+                                              step_m=cell / 2, seat_max_travel_m=seat_travel, **shape)
         # What the item, or a finger plate, would land on: a plate's bottom edge meets a neighbour's top
         # when the item is that much lower. The plates are taken a map cell larger all round: a
         # neighbour's edge cells hold its side's points, lower than its top.
