@@ -52,6 +52,9 @@ HAND_MAX_WIDTH = 0.08
 HAND_MAX_FORCE = 70.0
 #: TCP distance from the flange along z [m] (Franka Hand).
 HAND_TCP_OFFSET = 0.1034
+#: How far the hand's body stands above its fingertips [m]: the finger plates of models/panda/panda.xml
+#: are 55 mm long below the hand's collision box, which is 0.18 m long along the finger axis.
+HAND_OVER_FINGERTIPS_M = 0.055
 
 
 def dh_transform(a: float, d: float, alpha: float, theta: float) -> NDArray[np.float64]:

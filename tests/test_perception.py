@@ -9,6 +9,7 @@ import pytest
 
 from cobot_fill.experiments import perception_eval as ev
 from cobot_fill.perception import CameraModel
+from cobot_fill.perception.heightmap import FusedHeightmap
 from cobot_fill.perception.occupancy import belief
 from cobot_fill.sim import World
 from cobot_fill.sim.exceptions import SimError
@@ -276,3 +277,19 @@ def test_every_item_found_within_5_mm_and_no_false_positives():
     assert sum(s.false_positives for s in scores) == 0
     assert max(s.max_error_m for s in scores) <= 0.005
     assert sum(s.expected for s in scores) > 60
+
+
+def test_the_fused_height_map_is_within_5_mm_on_95_percent_of_cells(monkeypatch):
+    scores = ev.eval_heightmap(range(2))
+    assert all(s.static for s in scores)
+    assert min(s.within_5mm for s in scores) >= 0.95
+    # The check of the check: a map that reads every surface 6 mm high fails it.
+    update = FusedHeightmap.update
+
+    def high(self, *args, **kwargs):
+        result = update(self, *args, **kwargs)
+        self.heights += 0.006
+        return result
+
+    monkeypatch.setattr(FusedHeightmap, "update", high)
+    assert max(s.within_5mm for s in ev.eval_heightmap(range(1))) < 0.95

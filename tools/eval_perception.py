@@ -9,7 +9,8 @@ random arrangements (and the fraction never observed); the removed-item and arm 
 (found / expected, false positives, centre error) over random arrangements; the item at the pick
 station (shape, size, height, centre, a carton's yaw, its kind named) per kind of item; mixed items in
 the box (scenes/mixed.toml's cylinders and cartons, found, named, centre and a carton's yaw), packed in
-touching rows and scattered at any yaw; the contact map's outlines against the items'.
+touching rows and scattered at any yaw; the contact map's outlines against the items'; the fused
+height map of a box of cartons in two layers (cells within 5 mm of the surface).
 """
 
 from __future__ import annotations
@@ -73,6 +74,11 @@ def main() -> None:
     over, under = ev.eval_contact_map(range(seed, seed + max(n // 4, 1)))
     result["contact_map"] = {"max_taken_outside_mm": 1e3 * over, "max_free_inside_mm": 1e3 * under,
                              "scenes": max(n // 4, 1)}
+    heights = ev.eval_heightmap(range(seed, seed + max(n // 4, 1)))
+    result["heightmap"] = {"min_within_5mm": min(h.within_5mm for h in heights),
+                           "mean_within_5mm": float(np.mean([h.within_5mm for h in heights])),
+                           "mean_unseen": float(np.mean([h.unseen for h in heights])),
+                           "all_static": all(h.static for h in heights), "scenes": len(heights)}
     result["wall_time_s"] = time.perf_counter() - start
     if args.json:
         print(json.dumps(result, indent=2))
@@ -107,6 +113,10 @@ def main() -> None:
     c = result["contact_map"]
     print(f"  contact map, {c['scenes']} scattered scenes: taken up to {c['max_taken_outside_mm']:.1f} mm outside an"
           f" item, free up to {c['max_free_inside_mm']:.1f} mm inside one")
+    h = result["heightmap"]
+    print(f"  fused height map, {h['scenes']} two-layer carton scenes: cells within 5 mm min"
+          f" {100 * h['min_within_5mm']:.1f} %, mean {100 * h['mean_within_5mm']:.1f} %, unseen"
+          f" {100 * h['mean_unseen']:.1f} %, all static {h['all_static']}  (target 95 %)")
 
 
 if __name__ == "__main__":

@@ -206,6 +206,17 @@ class GripperConfig(StrictModel):
     the gaps between the neighbours; opening further pushes them."""
 
 
+class SupportConfig(StrictModel):
+    """The support rule of a layered box (``docs/strategy.md``, "Layers"): a goal or a start on a layer
+    above the floor is admissible when at least ``min_share`` of the footprint stands on surfaces within
+    ``tolerance_m`` of the layer's height and its centre lies ``com_margin_m`` inside the support polygon."""
+
+    min_share: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = 0.75
+    tolerance_m: Annotated[float, Field(gt=0, le=0.02, allow_inf_nan=False)] = 0.008
+    """Also: a cell higher than the layer by more than this stands above it (occupied there) [m]."""
+    com_margin_m: Annotated[float, Field(ge=0, le=0.05, allow_inf_nan=False)] = 0.0
+
+
 class StrategyConfig(StrictModel):
     """Items placing strategy (paper Alg. 1) as the task uses it."""
 
@@ -215,6 +226,8 @@ class StrategyConfig(StrictModel):
     """Start further than one subgrid from the goal, up to this distance, when space allows [m]."""
     push_back_cells: Annotated[int, Field(ge=1, le=3)] = 2
     """With ``additions.push_back``: how far a displaced neighbour may overlap a goal [cells]."""
+    support: SupportConfig = SupportConfig()
+    """Where an item may stand on the items below it (``task.max_layers`` > 1)."""
     method: Literal["place_and_slide", "peg_in_hole"] = "place_and_slide"
     """``place_and_slide``: the paper's method, put down at a free start and slide along u to the goal;
     ``peg_in_hole``: the baseline it argues against, lowered straight down at the goal (start = goal,
@@ -429,6 +442,9 @@ class TaskConfig(StrictModel):
     in the box and compact them with Alg. 2 (paper Fig. 11)."""
     reorganize_match_m: Positive = 0.02
     """Alg. 2: a detected item within this of a reorganized pose is that item [m]."""
+    max_layers: Annotated[int, Field(ge=1, le=4)] = 1
+    """Fill the box in up to this many layers (``docs/strategy.md``, "Layers"); 1: the floor only, the
+    paper's single layer."""
 
 
 class AdditionsConfig(StrictModel):
@@ -536,9 +552,15 @@ class BoxConfig(StrictModel):
 
     inner_length_m: Positive = 0.305
     inner_width_m: Positive = 0.245
-    wall_height_m: Positive = 0.04
-    """Height of the walls above the inner floor [m]. Lower than the items, so that the fingers, which
-    hold an item by its top, pass over the walls when the item slides against them."""
+    wall_height_m: Annotated[float, Field(gt=0, le=0.2, allow_inf_nan=False)] = 0.04
+    """Height of the walls above the inner floor [m]. On one layer lower than the items, so that the
+    fingers, which hold an item by its top, pass over the walls when the item slides against them. In a
+    box filled in layers (``task.max_layers`` > 1) the fingers may go below the wall tops (their plates
+    meet the walls), but the hand's body, 0.18 m long along the finger axis, must pass over them with
+    the lowest item on the floor: walls up to that item's height less its grasp depth plus 5.0 cm."""
+    fill_height_m: Annotated[float, Field(gt=0, le=0.4, allow_inf_nan=False)] | None = None
+    """How high above the inner floor the items may stand [m] (None: the wall tops). A box filled in layers
+    may be filled above its walls: a layer is not begun when its items would pass this."""
     wall_thickness_m: Positive = 0.01
     floor_thickness_m: Positive = 0.01
     mass_kg: Positive = 4.0
@@ -562,6 +584,8 @@ class BoxConfig(StrictModel):
 GRASP_MAX_WIDTH_M = franka.HAND_MAX_WIDTH - 0.005
 #: The fingertips stay this far above the box's wall tops while an item slides against a wall [m].
 FINGERTIP_OVER_WALL_M = 0.002
+#: In a layered box, the hand's body stays this far above the wall tops with an item on the floor [m].
+HAND_OVER_WALL_M = 0.005
 #: The shallowest grasp (fingertips below an item's top) that still holds an item [m].
 MIN_GRASP_DEPTH_M = 0.006
 
@@ -821,9 +845,62 @@ class ScenarioConfig(StrictModel):
     viz: VizConfig = VizConfig()
     scene: SceneConfig = SceneConfig()
 
+    @property
+    def layered(self) -> bool:
+        """Whether the box is filled in layers (``task.max_layers`` > 1)."""
+        return self.task.max_layers > 1
+
+    @property
+    def fingertips_clear_m(self) -> float:
+        """The height above the floor the fingertips of a held item stay over [m]: the wall tops on one
+        layer; nothing (0) in a layered box, where the fingers go below the wall tops."""
+        return 0.0 if self.layered else self.scene.box.wall_height_m
+
+    @property
+    def fill_height_m(self) -> float:
+        """How high above the floor the items may stand [m] (``scene.box.fill_height_m``, else the walls')."""
+        box = self.scene.box
+        return box.wall_height_m if box.fill_height_m is None else box.fill_height_m
+
+    @property
+    def stack_height_m(self) -> float:
+        """The highest the items in the box may reach above its floor [m]: the tallest item on one layer;
+        with layers, ``max_layers`` of them, at most the fill height (plus the support tolerance)."""
+        tallest = self.scene.items.max_height_m
+        if not self.layered:
+            return tallest
+        return max(tallest, min(self.task.max_layers * tallest,
+                                self.fill_height_m + self.strategy.support.tolerance_m))
+
+    @model_validator(mode="after")
+    def _layers_fit(self) -> ScenarioConfig:
+        if not self.layered:
+            return self
+        low, box = self.scene.items.min_height_m, self.scene.box
+        if 2 * low > self.fill_height_m + self.strategy.support.tolerance_m:
+            raise ValueError(f"task.max_layers: {self.task.max_layers} layers, but two of the lowest items ({low} m) "
+                             f"stand higher than the box is filled (scene.box.fill_height_m, else "
+                             f"scene.box.wall_height_m: {self.fill_height_m} m): a second layer never fits")
+        for k, kind in enumerate(self.scene.items.item_kinds):
+            hand = kind.height - grasp_depth_m(kind.height, self.gripper.grasp_depth_m, 0.0) \
+                + franka.HAND_OVER_FINGERTIPS_M
+            if hand < box.wall_height_m + HAND_OVER_WALL_M - 1e-12:
+                key = f"scene.items.kinds[{k}]" if self.scene.items.kinds else "scene.items"
+                raise ValueError(
+                    f"scene.box.wall_height_m: with the {kind.label} ({key}) on the floor, the hand's body "
+                    f"({franka.HAND_OVER_FINGERTIPS_M * 1000:.0f} mm over the fingertips, 0.18 m long along the "
+                    f"finger axis) would be {hand:.3f} m above the floor, below the wall tops at "
+                    f"{box.wall_height_m} m (plus {HAND_OVER_WALL_M * 1000:.0f} mm): it would hit a wall whenever the "
+                    f"item slides near one; lower the walls to {hand - HAND_OVER_WALL_M:.3f} m or less (let "
+                    "scene.box.fill_height_m say how high the layers go)")
+        if self.task.mode != "fill" or self.human.enabled:
+            raise ValueError("task.max_layers > 1: layers are filled from the conveyor alone (task.mode = "
+                             "'fill', human.enabled = false)")
+        return self
+
     @model_validator(mode="after")
     def _items_can_be_held(self) -> ScenarioConfig:
-        items, wall = self.scene.items, self.scene.box.wall_height_m
+        items, wall = self.scene.items, self.fingertips_clear_m
         for k, kind in enumerate(items.item_kinds):
             key = f"scene.items.kinds[{k}]" if items.kinds else "scene.items"
             depth = grasp_depth_m(kind.height, self.gripper.grasp_depth_m, wall)

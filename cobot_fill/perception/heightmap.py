@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy import ndimage
 from numpy.typing import NDArray
 
 from cobot_fill.perception.camera import RGBDFrame, box_image_region
@@ -42,6 +43,50 @@ class Heightmap:
         return np.meshgrid(x, y)
 
 
+def box_points(frame: RGBDFrame, box_in_robot: NDArray[np.float64], *, inner_length_m: float,
+               inner_width_m: float, max_height_m: float) -> NDArray[np.float64]:
+    """The frame's valid depth pixels of the box's image region (up to ``max_height_m`` above its floor)
+    deprojected into B, (n, 3) [m]."""
+    camera = frame.camera
+    region = box_image_region(camera, box_in_robot, inner_length_m, inner_width_m, max_height_m)
+    if region is None:
+        return np.zeros((0, 3))
+    depth = frame.depth[region]
+    valid = depth > 0
+    box_from_camera = np.linalg.inv(box_in_robot) @ camera.camera_in_robot
+    points = (camera.rays[region][valid] * depth[valid][:, None]) @ box_from_camera[:3, :3].T
+    points += box_from_camera[:3, 3]
+    return points
+
+
+def cell_maxima(points: NDArray[np.float64], shape: tuple[int, int], resolution_m: float, *,
+                inner_length_m: float, inner_width_m: float, margin_m: float = 0.0,
+                skip_highest: bool = False) -> NDArray[np.float64]:
+    """The largest z of the ``points`` (in B) over each cell of ``shape`` (rows along y), the points more
+    than ``margin_m`` inside the inner floor's rectangle (cells past the last whole one fold into it);
+    NaN where none fell. ``skip_highest``: the second largest in a cell of three points or more (one
+    noisy pixel does not lift a cell)."""
+    rows, cols = shape
+    x, y, z = points[:, 0], points[:, 1], points[:, 2]
+    inside = (x >= margin_m) & (x < inner_length_m - margin_m) & (y >= margin_m) & (y < inner_width_m - margin_m)
+    col = np.minimum((x[inside] / resolution_m).astype(np.int64), cols - 1)
+    row = np.minimum((y[inside] / resolution_m).astype(np.int64), rows - 1)
+    flat, z = row * cols + col, z[inside]
+    heights = np.full(rows * cols, np.nan)
+    if not skip_highest:
+        heights[:] = -np.inf
+        np.maximum.at(heights, flat, z)
+        heights = np.where(np.isfinite(heights), heights, np.nan)
+        return heights.reshape(rows, cols)
+    order = np.lexsort((z, flat))  # by cell, then by height
+    counts = np.bincount(flat, minlength=rows * cols)
+    last = np.cumsum(counts) - 1  # the index (in order) of each cell's highest point
+    seen = counts > 0
+    pick = np.where(counts >= 3, last - 1, last)
+    heights[seen] = z[order[pick[seen]]]
+    return heights.reshape(rows, cols)
+
+
 def box_heightmap(frame: RGBDFrame, box_in_robot: NDArray[np.float64], *, inner_length_m: float,
                   inner_width_m: float, max_height_m: float, resolution_m: float = 0.002,
                   fill_holes: bool = True) -> Heightmap:
@@ -51,25 +96,113 @@ def box_heightmap(frame: RGBDFrame, box_in_robot: NDArray[np.float64], *, inner_
         raise ValueError(f"resolution_m must be a positive finite number, got {resolution_m}")
     cols = int(math.ceil(inner_length_m / resolution_m - 1e-9))
     rows = int(math.ceil(inner_width_m / resolution_m - 1e-9))
-    heights = np.full(rows * cols, -np.inf)
-    camera = frame.camera
-    region = box_image_region(camera, box_in_robot, inner_length_m, inner_width_m, max_height_m)
-    if region is not None:
-        depth = frame.depth[region]
-        valid = depth > 0
-        box_from_camera = np.linalg.inv(box_in_robot) @ camera.camera_in_robot
-        points = (camera.rays[region][valid] * depth[valid][:, None]) @ box_from_camera[:3, :3].T
-        points += box_from_camera[:3, 3]
-        x, y, z = points[:, 0], points[:, 1], points[:, 2]
-        inside = (x >= 0) & (x < inner_length_m) & (y >= 0) & (y < inner_width_m) & (z <= max_height_m)
-        col = np.minimum((x[inside] / resolution_m).astype(np.int64), cols - 1)
-        row = np.minimum((y[inside] / resolution_m).astype(np.int64), rows - 1)
-        np.maximum.at(heights, row * cols + col, z[inside])
-    heights = heights.reshape(rows, cols)
-    heights = np.where(np.isfinite(heights), heights, np.nan)
+    points = box_points(frame, box_in_robot, inner_length_m=inner_length_m, inner_width_m=inner_width_m,
+                        max_height_m=max_height_m)
+    heights = cell_maxima(points[points[:, 2] <= max_height_m], (rows, cols), resolution_m,
+                          inner_length_m=inner_length_m, inner_width_m=inner_width_m)
     if fill_holes:
         heights = filled(heights)
     return Heightmap(heights, resolution_m)
+
+
+@dataclass(frozen=True)
+class HeightUpdate:
+    """What one fused request of the height map saw: whether it was static, and its transient cells."""
+
+    static: bool
+    transient: NDArray[np.bool_]
+
+
+class FusedHeightmap:
+    """The box's surface height per cell of the occupancy grid, fused over frames, with a confidence
+    (``docs/perception.md``, "Height map").
+
+    Each frame gives a cell the largest height of its points (the surface there, seen from above; NaN
+    when no point falls in it: the floor hidden behind an item's side). A request's frames are fused one
+    by one: a cell whose estimate the frame agrees with (within ``tolerance_m``) takes the confidence-
+    weighted mean and gains confidence (at most ``confidence_max``); one it disagrees with loses a unit,
+    and at zero the frame's height replaces the estimate at confidence 1 (the map follows an item added
+    or taken away, as the log-odds grid does). As in the occupancy grid, a cell is *transient* — left out of
+    the request and the scene not static — when ``min_votes`` of a frame's points stand above
+    ``max_height_m`` (an arm over the box) or its frames' heights spread by more than ``change_m``.
+    """
+
+    def __init__(self, *, inner_length_m: float, inner_width_m: float, max_height_m: float,
+                 resolution_m: float = 0.01, tolerance_m: float = 0.005, confidence_max: int = 3,
+                 change_m: float = 0.02, wall_margin_m: float = 0.003, min_votes: int = 4) -> None:
+        for name, value in (("inner_length_m", inner_length_m), ("inner_width_m", inner_width_m),
+                            ("max_height_m", max_height_m), ("resolution_m", resolution_m),
+                            ("tolerance_m", tolerance_m), ("change_m", change_m)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {value}")
+        if confidence_max < 1:
+            raise ValueError(f"confidence_max must be >= 1, got {confidence_max}")
+        self.length, self.width, self.max_height = inner_length_m, inner_width_m, max_height_m
+        self.resolution = resolution_m
+        self.shape = (int(math.floor(inner_width_m / resolution_m + 1e-9)),
+                      int(math.floor(inner_length_m / resolution_m + 1e-9)))
+        self.tolerance, self.confidence_max, self.change = tolerance_m, confidence_max, change_m
+        self.wall_margin, self.min_votes = wall_margin_m, min_votes
+        self.heights = np.full(self.shape, np.nan)
+        """The fused surface height of each cell above the inner floor [m] (NaN: never seen)."""
+        self.confidence = np.zeros(self.shape, dtype=np.int64)
+        """How many frames in a row, net, agreed with it (0: never seen)."""
+
+    def reset(self) -> None:
+        self.heights[:] = np.nan
+        self.confidence[:] = 0
+
+    def frame_heights(self, frame: RGBDFrame, box_in_robot: NDArray[np.float64]
+                      ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """(each cell's height in this frame, NaN where no point fell; the cells ``min_votes`` of whose points
+        stand above ``max_height_m``)."""
+        reach = self.max_height + 0.5  # the image region: the box up to well above the tallest surface
+        points = box_points(frame, box_in_robot, inner_length_m=self.length, inner_width_m=self.width,
+                            max_height_m=reach)
+        high = points[:, 2] > self.max_height
+        heights = cell_maxima(points[~high], self.shape, self.resolution, inner_length_m=self.length,
+                              inner_width_m=self.width, margin_m=self.wall_margin, skip_highest=True)
+        votes = np.zeros(self.shape, dtype=np.int64)
+        over = points[high]
+        inside = ((over[:, 0] >= 0) & (over[:, 0] < self.length) & (over[:, 1] >= 0) & (over[:, 1] < self.width))
+        col = np.minimum((over[inside, 0] / self.resolution).astype(np.int64), self.shape[1] - 1)
+        row = np.minimum((over[inside, 1] / self.resolution).astype(np.int64), self.shape[0] - 1)
+        np.add.at(votes, (row, col), 1)
+        return heights, votes >= self.min_votes
+
+    def update(self, frames, box_in_robot: NDArray[np.float64],
+               transient: NDArray[np.bool_] | None = None) -> HeightUpdate:
+        """Fuse ``frames`` (all showing the box at ``box_in_robot`` = T_B^R) into the map; ``transient``:
+        cells already known to be transient (the occupancy grid's, on the same cells)."""
+        if not frames:
+            raise ValueError("frames must not be empty")
+        measured = []
+        transient = np.zeros(self.shape, dtype=bool) if transient is None else transient.copy()
+        for frame in frames:
+            heights, high = self.frame_heights(frame, box_in_robot)
+            measured.append(heights)
+            transient |= high
+        stack = np.array(measured)
+        with np.errstate(invalid="ignore"):
+            spread = np.fmax.reduce(stack, axis=0) - np.fmin.reduce(stack, axis=0)
+        # A cell changing between the frames, as seen over its 3 x 3 neighbourhood (a cell on an item's
+        # side, its highest point now on the top's edge, now lower on the side, is not a change).
+        changing = ndimage.minimum_filter(np.nan_to_num(spread, nan=0.0), size=3, mode="nearest") > self.change
+        transient |= changing
+        for heights in measured:
+            seen = np.isfinite(heights) & ~transient
+            known = self.confidence > 0
+            with np.errstate(invalid="ignore"):
+                agree = seen & known & (np.abs(heights - self.heights) <= self.tolerance)
+            weight = self.confidence[agree]
+            self.heights[agree] = (self.heights[agree] * weight + heights[agree]) / (weight + 1)
+            self.confidence[agree] = np.minimum(weight + 1, self.confidence_max)
+            disagree = seen & known & ~agree
+            self.confidence[disagree] -= 1
+            replace = seen & (self.confidence <= 0)
+            self.heights[replace] = heights[replace]
+            self.confidence[replace] = 1
+        return HeightUpdate(static=not transient.any(), transient=transient)
 
 
 def contact_heights(heightmap: Heightmap, *, wall_margin_m: float = 0.003) -> NDArray[np.float64]:
@@ -109,4 +242,5 @@ def filled(heights: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-__all__ = ["Heightmap", "box_heightmap", "contact_heights", "filled"]
+__all__ = ["FusedHeightmap", "HeightUpdate", "Heightmap", "box_heightmap", "box_points", "cell_maxima",
+           "contact_heights", "filled"]

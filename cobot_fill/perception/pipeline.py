@@ -7,6 +7,7 @@ marker->pick calibration, the box's and the items' sizes, the bench height — a
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,7 +18,7 @@ from cobot_fill.perception.belt_item import BeltItem, BeltItemDetector, KindSize
 from cobot_fill.perception.box_detection import BoxDetection, BoxDetector
 from cobot_fill.perception.camera import RGBDFrame
 from cobot_fill.perception.error_injection import InjectedError, PerceptionErrors
-from cobot_fill.perception.heightmap import Heightmap, box_heightmap, contact_heights
+from cobot_fill.perception.heightmap import FusedHeightmap, Heightmap, box_heightmap, contact_heights
 from cobot_fill.perception.items import CatalogueItemDetector, CatalogueKind, CircleDetector, DetectedItem, ItemDetector
 from cobot_fill.perception.occupancy import GridUpdate, OccupancyGrid
 
@@ -37,9 +38,14 @@ class Perception:
                                         wall_thickness_m=box.wall_thickness_m, wall_height_m=box.wall_height_m,
                                         floor_thickness_m=box.floor_thickness_m)
         self.grid = OccupancyGrid(inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m,
-                                  item_height_m=items.min_height_m, max_item_height_m=items.max_height_m,
+                                  item_height_m=items.min_height_m, max_item_height_m=config.stack_height_m,
                                   resolution_m=p.grid_resolution_m, p_hit=p.p_hit, p_miss=p.p_miss,
                                   log_odds_max=p.log_odds_max)
+        self.heights: FusedHeightmap | None = None
+        """The box's fused height map on the grid's cells, in a box filled in layers (``task.max_layers``)."""
+        if config.layered:
+            self.heights = FusedHeightmap(inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m,
+                                          max_height_m=self.grid.transient_height, resolution_m=p.grid_resolution_m)
         first = items.item_kinds[0]
         self.item_detector: ItemDetector
         if len(items.item_kinds) == 1:  # one cylinder: the paper's circles (Hough, refined on depth)
@@ -98,7 +104,14 @@ class Perception:
         return measured if acting is box else box
 
     def update_grid(self, frames: Sequence[RGBDFrame], box: BoxDetection) -> GridUpdate:
-        return self.grid.update(frames, self._as_measured(box).box_in_robot)
+        """Fuse ``frames`` into the occupancy grid (and the height map, in a layered box): the scene is
+        static when neither saw a transient cell."""
+        box_in_robot = self._as_measured(box).box_in_robot
+        update = self.grid.update(frames, box_in_robot)
+        if self.heights is None:
+            return update
+        heights = self.heights.update(frames, box_in_robot, update.transient)
+        return replace(update, static=update.static and heights.static, transient=update.transient | heights.transient)
 
     def box_heightmap(self, frame: RGBDFrame, box: BoxDetection, *, fill_holes: bool = True) -> Heightmap:
         """The height map of the box's inner floor (:mod:`cobot_fill.perception.heightmap`, 2 mm cells)."""

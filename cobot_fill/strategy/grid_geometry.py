@@ -163,13 +163,15 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
                                finger_axis: np.ndarray | None = None, plate_m: float = 0.0,
                                plate_half_width_m: float = 0.0, plate_bottom_m: float = 0.0,
                                floor_above_m: float = STANDS_ABOVE_M, graze_cells: int = 1,
-                               step_m: float | None = None, seat_max_travel_m: float = 10.0) -> tuple[float, float]:
+                               step_m: float | None = None, seat_max_travel_m: float = 10.0,
+                               plates_clear_walls: bool = True) -> tuple[float, float]:
     """:func:`expected_center_in_box` on a height map of the box (heights [m] above its floor on cells of
     ``resolution``, finer than the grid; 0 where nothing was seen): the item collides with the cells higher
     than ``floor_above_m``, and the hand's finger plates — ``plate_m`` thick along ``finger_axis`` (a unit
     2-vector in B; None: no plates) on either side of the item, ``2 * plate_half_width_m`` wide across it
     — with the cells higher than their bottom edge (``plate_bottom_m``): a plate passes over a lower
-    neighbour as over the walls' tops.
+    neighbour as over the walls' tops (``plates_clear_walls``; False: the plates' bottom edge is below
+    the wall tops, as in a box filled in layers, and a plate meets a wall).
 
     What stands is shrunk by ``graze_cells`` cells all round (an erosion) before the item meets it: a map
     cell reads taken when any point in it stands, so an outline reads up to a cell large, and an item slid
@@ -212,7 +214,9 @@ def expected_center_on_heights(heights: np.ndarray, resolution: float, placement
         points = plates + (x, y)
         c = np.floor(points[:, 0] / resolution).astype(int)
         r = np.floor(points[:, 1] / resolution).astype(int)
-        inside = (c >= 0) & (c < cols) & (r >= 0) & (r < rows)  # beyond the map: over the walls' tops
+        inside = (c >= 0) & (c < cols) & (r >= 0) & (r < rows)  # beyond the map: the walls
+        if not plates_clear_walls and not inside.all():
+            return False
         return not bool(tall[r[inside], c[inside]].any())
 
     shape = "circle" if circle else "rectangle"

@@ -47,6 +47,7 @@ Beyond the paper (each selectable and off by default here; the task turns ``clea
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
@@ -165,19 +166,25 @@ def _outer_cells_op_loops(grid: NDArray[np.float64], r: int, c: int, size: tuple
 
 
 def plan_placement_reference(probabilities: NDArray[np.float64], resolution: float, item_size: ItemSize, *,
-                             free_below: float = 0.2) -> Placement | None:
+                             free_below: float = 0.2, admissible: NDArray[np.bool_] | None = None
+                             ) -> Placement | None:
     """Alg. 1 with the paper's loops (the module docstring); the oracle of :func:`plan_placement`."""
     grid, size = validate_grid(probabilities, resolution, item_size, free_below)
     rows, cols = grid.shape
+    _check_admissible(admissible, (rows - size[0] + 1, cols - size[1] + 1))
+
+    def free(r: int, c: int) -> bool:
+        return _empty_grid_loops(grid, r, c, size, free_below) and (admissible is None or bool(admissible[r, c]))
+
     for r in range(rows - size[0] + 1):
         for c in range(cols - size[1] + 1):
-            if not _empty_grid_loops(grid, r, c, size, free_below):
+            if not free(r, c):
                 continue
             candidates: list[tuple[float, tuple[int, int]]] = []  # reset for every goal
             for dr, dc in BORDER_ORDER:
                 rs, cs = r + dr * size[0], c + dc * size[1]
                 inside = 0 <= rs <= rows - size[0] and 0 <= cs <= cols - size[1]
-                if inside and _empty_grid_loops(grid, rs, cs, size, free_below):
+                if inside and free(rs, cs):
                     candidates.append((_outer_cells_op_loops(grid, rs, cs, size), (rs, cs)))
             start = (r, c)
             if candidates:
@@ -188,6 +195,11 @@ def plan_placement_reference(probabilities: NDArray[np.float64], resolution: flo
                 start = best[1]
             return _make_placement((r, c), start, size, resolution)
     return None
+
+
+def _check_admissible(admissible: NDArray[np.bool_] | None, shape: tuple[int, int]) -> None:
+    if admissible is not None and np.shape(admissible) != shape:
+        raise ValueError(f"admissible must have one entry per subgrid position, {shape}, got {np.shape(admissible)}")
 
 
 # ----- the fast implementation -----
@@ -262,7 +274,8 @@ def _sweep_cells(r: int, c: int, offset_r: int, offset_c: int) -> list[tuple[int
 def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_size: ItemSize, *,
                    free_below: float = 0.2, goal_policy: GoalPolicy | str = GoalPolicy.SCAN,
                    start_offset_m: float | None = None, clear_sweep: bool = False,
-                   push_back_cells: int = 0, near_start: bool = False) -> Placement | None:
+                   push_back_cells: int = 0, near_start: bool = False,
+                   admissible: NDArray[np.bool_] | None = None) -> Placement | None:
     """Alg. 1 (the module docstring): the goal and start subgrids for an item of size ``item_size``.
 
     ``probabilities``: occupancy probabilities (rows along the box's y, columns along its x);
@@ -274,12 +287,18 @@ def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_s
     with none clear the item goes down at the goal (start = goal). ``push_back_cells``: see the module
     docstring (0: off). ``near_start``: with no border grid to start from, a start nearer than one,
     overlapping the goal (:func:`_nearest_start`), so that the item still slides into place.
+    ``admissible`` (one entry per subgrid position, by top-left cell): only these may be the goal or the
+    start (a layer's supported positions, :func:`~cobot_fill.strategy.support.supported_subgrids`); None:
+    all.
     """
     grid, size = validate_grid(probabilities, resolution, item_size, free_below)
     policy = GoalPolicy(goal_policy)
     rows, cols = grid.shape
     blocked = ~(grid < free_below)
     empty = _window_rect_sums(blocked, *size) == 0  # empty[r, c]: the subgrid at (r, c) is free
+    _check_admissible(admissible, empty.shape)
+    if admissible is not None:
+        empty &= admissible
     pushed = _push_back_goals(blocked, empty, size, push_back_cells) if push_back_cells else {}
     if not empty.any() and not (pushed and policy is GoalPolicy.SCAN):
         return None
@@ -349,14 +368,18 @@ def _nearest_start(empty: NDArray[np.bool_], padded: NDArray[np.float64], r: int
     return None
 
 
-def plan_item_placement(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint,
+def plan_item_placement(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint, *,
+                        admissible_for: Callable[[ItemSize], NDArray[np.bool_]] | None = None,
                         **options) -> Placement | None:
     """Alg. 1 for an item of ``footprint``, over its orientations (the module docstring): the placement
     whose goal comes first in scan order, the earlier orientation on a tie, with the item's yaw in B set;
-    None when no orientation fits. ``options`` are :func:`plan_placement`'s."""
+    None when no orientation fits. ``admissible_for``: the ``admissible`` positions for an orientation's
+    item size (a layer's support); ``options`` are :func:`plan_placement`'s."""
     best: Placement | None = None
     for yaw in footprint.orientations:
-        placement = plan_placement(probabilities, resolution, footprint.item_size(yaw), **options)
+        size = footprint.item_size(yaw)
+        admissible = None if admissible_for is None else admissible_for(size)
+        placement = plan_placement(probabilities, resolution, size, admissible=admissible, **options)
         if placement is not None and (best is None or placement.goal_cell < best.goal_cell):
             best = replace(placement, yaw_rad=yaw)
     return best

@@ -8,8 +8,12 @@ subgrid in scan order, over the footprint's orientations in their stated order:
 is no slide and no error: the items stand exactly on their subgrids. The fill stops at the first item that
 fits nowhere, as the robot's run does (the belt brings the items in order; the box is full for that item).
 
+With a :class:`~cobot_fill.strategy.layers.Layering` (a box filled in layers) the packer keeps a perfect
+height map on the same cells too: each item goes where :func:`~cobot_fill.strategy.layers.plan_on_layers`
+puts it (the lowest surface with a supported goal), and the cells of its outline take its top's height.
+
 ``fill_vs_ideal`` = items the robot placed / :attr:`PackResult.placed`. The area fraction is the
-footprints' area over the inner floor's.
+footprints' area over the inner floor's (above 1 with layers).
 """
 
 from __future__ import annotations
@@ -21,7 +25,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.strategy.footprint import Footprint, check_positive
+from cobot_fill.strategy.layers import Layering, plan_on_layers
 from cobot_fill.strategy.placement import Placement, plan_item_placement
+from cobot_fill.strategy.support import outline_mask
 
 
 @dataclass(frozen=True)
@@ -32,6 +38,10 @@ class PackResult:
     placements: tuple[Placement, ...]
     grid: NDArray[np.float64]
     area_fraction: float
+    layers: tuple[int, ...] = ()
+    """The layer of each placement (0: the floor); empty without layering."""
+    heights: NDArray[np.float64] | None = None
+    """The height map at the end [m] (with layering)."""
 
     @property
     def placed(self) -> int:
@@ -46,20 +56,39 @@ def grid_shape(inner_length_m: float, inner_width_m: float, resolution: float) -
 
 
 def reference_pack(stream: Sequence[Footprint], *, inner_length_m: float, inner_width_m: float,
-                   resolution: float) -> PackResult:
-    """Bottom-left fill of ``stream`` in an empty box (the module docstring)."""
+                   resolution: float, layering: Layering | None = None,
+                   item_heights_m: Sequence[float] | None = None) -> PackResult:
+    """Bottom-left fill of ``stream`` in an empty box (the module docstring); with ``layering``, in layers
+    (``item_heights_m``: each item's height [m])."""
     grid = np.zeros(grid_shape(inner_length_m, inner_width_m, resolution))
+    if layering is not None and (item_heights_m is None or len(item_heights_m) != len(stream)):
+        raise ValueError("item_heights_m must give one height per item of the stream when packing in layers")
+    heights = None if layering is None else np.zeros_like(grid)
     placements: list[Placement] = []
+    layers: list[int] = []
     area = 0.0
-    for footprint in stream:
-        placement = plan_item_placement(grid, resolution, footprint)
+    for k, footprint in enumerate(stream):
+        surface, layer = 0.0, 0
+        if heights is None:
+            placement = plan_item_placement(grid, resolution, footprint)
+        else:
+            on_layer = plan_on_layers(grid, heights, resolution, footprint, item_heights_m[k], layering)
+            placement = None if on_layer is None else on_layer.placement
+            if on_layer is not None:
+                surface, layer = on_layer.surface_m, on_layer.layer
         if placement is None:
             break
         (r, c), (size_r, size_c) = placement.goal_cell, placement.size_rc
-        grid[r:r + size_r, c:c + size_c] = 1.0
+        if layer == 0:
+            grid[r:r + size_r, c:c + size_c] = 1.0
+        if heights is not None:
+            outline = outline_mask(footprint.item_size(placement.yaw_rad), resolution,
+                                   circle=footprint.outline == "circle")
+            heights[r:r + size_r, c:c + size_c][outline] = surface + item_heights_m[k]
+            layers.append(layer)
         placements.append(placement)
         area += footprint.area_m2
-    return PackResult(tuple(placements), grid, area / (inner_length_m * inner_width_m))
+    return PackResult(tuple(placements), grid, area / (inner_length_m * inner_width_m), tuple(layers), heights)
 
 
 def fill_vs_ideal(placed: int, reference: PackResult) -> float:

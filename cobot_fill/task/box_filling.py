@@ -36,6 +36,9 @@ from cobot_fill.task.runner import CellRunner
 from cobot_fill.task.safety import PresenceMonitor
 from cobot_fill.task.safety_judge import SafetyJudge
 
+#: How far the open hand rises after a release on one layer [m].
+RETREAT_M = 0.10
+
 
 class BoxFillingTask:
     """The FSM model: its ``state`` is one of :data:`STATES`; :meth:`run` drives it to ``done``."""
@@ -335,10 +338,11 @@ class BoxFillingTask:
                                           self.record.reorganized_xy, match_tolerance=cfg.task.reorganize_match_m,
                                           keep_unreorganized=cfg.additions.reorganize_others_as_obstacles)
         contact_map = self._perceive(self.perception.contact_map, frames[-1], box)
+        fused = self.perception.heights
         start = time.perf_counter()
         grid, plan = plan_place(grid, cfg, held, box_in_robot=box.box_in_robot,
                                 camera_in_robot=frame.camera.camera_in_robot, excluded_goals=self._excluded_goals,
-                                contact_map=contact_map)
+                                contact_map=contact_map, heights=None if fused is None else fused.heights)
         self.strategy_time_s += time.perf_counter() - start
         self._notify(PlanEvent(self.now, box, grid, occupancy, None if plan is None else plan.placement, detected,
                                tuple(self.record.reorganized_xy)))
@@ -348,18 +352,22 @@ class BoxFillingTask:
             return
         self._full_since = None
         tcp_above_bottom = tcp_height_above_item_bottom(held.height_m, held.grasp_depth_m(cfg))
-        # Over the tallest item the box may hold, on the way to the start.
-        above = plan.targets.start_position + [0.0, 0.0, cfg.scene.items.max_height_m + cfg.task.clearance_m
-                                               + tcp_above_bottom]
-        # The item must stand on the floor: contact higher up means something is under the start.
+        # Over the tallest item the box may hold (in layers: the tallest stack it shows, and its walls), on
+        # the way to the start.
+        tallest = self._tallest_m(contact_map)
+        above = plan.targets.start_position + [0.0, 0.0, tallest + cfg.task.clearance_m + tcp_above_bottom]
+        # The item must stand on the floor (on its layer's surface): contact higher up means something is
+        # under the start.
         peg = cfg.strategy.method == "peg_in_hole"
         feel = cfg.additions.feel_for_floor and not peg
-        result = put_down(self.runner, above, plan.rotation, floor_tcp_z=box.box_in_robot[2, 3] + tcp_above_bottom,
-                          max_travel_m=cfg.scene.items.max_height_m + cfg.task.clearance_m + 0.05,
+        layer_tcp_z = box.box_in_robot[2, 3] + plan.layer_surface_m + tcp_above_bottom
+        result = put_down(self.runner, above, plan.rotation, floor_tcp_z=layer_tcp_z,
+                          max_travel_m=tallest - plan.layer_surface_m + cfg.task.clearance_m + 0.05,
                           holding=self._holding, box_rotation=box.box_in_robot[:3, :3],
                           step_m=cfg.task.start_search_step_m,
                           tries=cfg.task.start_search_tries if feel else 0, guard_m=self._guard_m(),
-                          max_slip_m=held.height_m / 2 if feel else None, surface_m=plan.start_surface_m)
+                          max_slip_m=held.height_m / 2 if feel else None,
+                          surface_m=plan.start_surface_m - plan.layer_surface_m)
         self.record.transitions += [(time_s, self.state, note) for time_s, note in result.notes]
         if result.slip_m > 0.0:
             self._fail("item slid in the hand")  # recovered: it stands on the floor, placed as planned
@@ -382,6 +390,25 @@ class BoxFillingTask:
         self._plan, self._box = plan, box
         self.record.iterations[-1].placement = plan.placement
         self.at_start()
+
+    def _tallest_m(self, contact_map) -> float:
+        """How high above the floor a held item's bottom must pass on its way over the box [m]: the tallest
+        item the box may hold; in a layered box the tallest stack its height map shows (at least one item
+        above the floor), and the walls."""
+        cfg = self.config
+        if not cfg.layered:
+            return cfg.scene.items.max_height_m
+        shown = float(np.max(contact_map[0], initial=0.0)) if contact_map is not None else cfg.stack_height_m
+        return max(shown, cfg.scene.items.max_height_m, cfg.scene.box.wall_height_m)
+
+    def _retreat_m(self) -> float:
+        """How far the open hand rises after a release: 10 cm, or, in a layered box, until the fingertips
+        are ``task.clearance_m`` over the walls and the tallest stack the box may hold."""
+        cfg, plan, held = self.config, self._plan, self._held
+        if not cfg.layered:
+            return RETREAT_M
+        fingertips = plan.layer_surface_m + held.height_m - held.grasp_depth_m(cfg)
+        return max(RETREAT_M, max(cfg.stack_height_m, cfg.scene.box.wall_height_m) + cfg.task.clearance_m - fingertips)
 
     def _start_blocked(self, plan: PlacePlan) -> None:
         """Something is under the start: look again (bounded); with ``additions.give_up_blocked_goals``
@@ -461,7 +488,7 @@ class BoxFillingTask:
                                    axes=rotation if additions.slide_axes_in_box_frame else None, seat=seat,
                                    second_pass=additions.second_slide_pass,
                                    bound=plan.expected_tcp if additions.slide_bound else None,
-                                   disturbed=disturbed if may_replan else None)
+                                   disturbed=disturbed if may_replan else None, retreat_height_m=self._retreat_m())
         self.runner.tick_hooks.remove(remember_release)
         self._placing = False
         if result.cause == "disturbed":
@@ -489,7 +516,8 @@ class BoxFillingTask:
         slides = [e for e in result.events if e.motion in ("slide", "slide_again")]
         self._notify(PlacedEvent(self.now, len(self.record.iterations) - 1, plan.placement, box.box_in_robot,
                                  release_tcp, result.ok and not jammed, jammed or result.cause, bool(jammed),
-                                 plan.expected_xy_b, slides[-1].bounded_axes if slides else ()))
+                                 plan.expected_xy_b, slides[-1].bounded_axes if slides else (), plan.layer,
+                                 plan.layer_surface_m))
         if self.reorganizing:
             final = iteration.release_xy if iteration.release_xy is not None else plan.placement.goal_xy
             self.record.reorganized_xy.append((float(final[0]), float(final[1])))

@@ -70,6 +70,10 @@ class PlacedEvent:
     """Where the plan expects the item's centre in B [m] (None: the goal subgrid's centre)."""
     bounded_axes: tuple[str, ...] = ()
     """Axes of the slide that stopped at its travel bound, not on a contact (``additions.slide_bound``)."""
+    layer: int = 0
+    """The layer it was placed on (0: the floor)."""
+    layer_surface_m: float = 0.0
+    """That layer's surface above the floor as the height map showed it [m]."""
 
 
 __all__ = ["PerceptionEvent", "PlacedEvent", "PlanEvent", "ReflexEvent"]

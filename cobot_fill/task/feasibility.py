@@ -74,7 +74,7 @@ def _farthest(points: np.ndarray) -> tuple[float, np.ndarray]:
 
 
 def _depth(config: ScenarioConfig, kind: ItemKind) -> float:
-    return grasp_depth_m(kind.height, config.gripper.grasp_depth_m, config.scene.box.wall_height_m)
+    return grasp_depth_m(kind.height, config.gripper.grasp_depth_m, config.fingertips_clear_m)
 
 
 def _box_problems(config: ScenarioConfig, key: str, center_xy, yaw: float, camera: CameraModel) -> list[str]:
@@ -89,7 +89,8 @@ def _box_problems(config: ScenarioConfig, key: str, center_xy, yaw: float, camer
     heights = []
     for kind in items.item_kinds:
         grasp_z = box.floor_thickness_m + tcp_height_above_item_bottom(kind.height, _depth(config, kind))
-        heights += [grasp_z, grasp_z + items.max_height_m + config.task.clearance_m + APPROACH_M]
+        over = max(config.stack_height_m, box.wall_height_m)  # the held item passes over this
+        heights += [grasp_z, grasp_z + over + config.task.clearance_m + APPROACH_M]
     tcp = np.vstack([np.column_stack([corners, np.full(4, z)]) for z in heights])
     distance, point = _farthest(tcp)
     if distance > PANDA_REACH_M:

@@ -76,7 +76,7 @@ class HeldItem:
         return Footprint.circle(self.length_m)
 
     def grasp_depth_m(self, config: ScenarioConfig) -> float:
-        return grasp_depth_m(self.height_m, config.gripper.grasp_depth_m, config.scene.box.wall_height_m)
+        return grasp_depth_m(self.height_m, config.gripper.grasp_depth_m, config.fingertips_clear_m)
 
     def finger_axis(self, yaw_rad: float) -> NDArray[np.float64]:
         """The finger axis (unit 2-vector) that holds a carton whose length lies at ``yaw_rad``: across it."""

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.strategy import Placement, PlacementTargets, placement_in_robot_frame, plan_item_placement
 from cobot_fill.strategy.grid_geometry import (
+    STANDS_ABOVE_M,
     close_single_cell_gaps,
     expected_center_in_box,
     expected_center_on_heights,
@@ -31,6 +32,8 @@ from cobot_fill.strategy.grid_geometry import (
     surface_under,
     surface_under_plates,
 )
+from cobot_fill.strategy.layers import Layering, plan_on_layers
+from cobot_fill.strategy.support import SupportRule
 from cobot_fill.task.held_item import FINGER_HALF_WIDTH_M, FINGER_PLATE_M, HeldItem
 from cobot_fill.task.poses import hand_rotation
 
@@ -51,6 +54,10 @@ class PlacePlan:
     expected_xy_b: tuple[float, float]
     start_surface_m: float = 0.0
     expected_tcp: NDArray[np.float64] | None = None
+    layer: int = 0
+    """The layer the item goes on (0: the floor; ``task.max_layers``)."""
+    layer_surface_m: float = 0.0
+    """The height of that layer's surface above the floor [m], as the height map shows it."""
 
 
 def grid_without_goals(grid: NDArray[np.float64], goals: Sequence[tuple[tuple[int, int], tuple[int, int]]]
@@ -68,23 +75,34 @@ def grid_without_goals(grid: NDArray[np.float64], goals: Sequence[tuple[tuple[in
 def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem, *,
                box_in_robot: NDArray[np.float64], camera_in_robot: NDArray[np.float64],
                excluded_goals: Sequence[tuple[tuple[int, int], tuple[int, int]]] = (),
-               contact_map: tuple[NDArray[np.float64], float] | None = None
-               ) -> tuple[NDArray[np.float64], PlacePlan | None]:
+               contact_map: tuple[NDArray[np.float64], float] | None = None,
+               heights: NDArray[np.float64] | None = None) -> tuple[NDArray[np.float64], PlacePlan | None]:
     """(the grid planned on, the plan) for the ``held`` item; the plan is None when no subgrid is free
     for it in any orientation. ``contact_map``: (heights [m], their cells' size [m]) over the inner floor,
     finer than the grid (the box's height map, :func:`cobot_fill.perception.heightmap.contact_heights`):
     where the slide should leave the item is found on it (the grid's cells place a neighbour's side only
     to half a cell, and know nothing of its height, which says whether the finger plates meet it), else
-    on the grid."""
+    on the grid. ``heights``: the box's fused height map on the grid's cells [m] (a box filled in layers,
+    ``task.max_layers`` > 1): the item goes on the lowest layer with a supported goal
+    (:func:`~cobot_fill.strategy.layers.plan_on_layers`), planned on that layer's grid."""
     res = config.perception.grid_resolution_m
     additions = config.additions
     grid = grid_without_goals(grid, excluded_goals)
     if additions.close_gaps:
         grid = close_single_cell_gaps(grid)
-    placement = plan_item_placement(grid, res, held.footprint(res), goal_policy=config.strategy.goal_policy,
-                                    start_offset_m=config.strategy.start_offset_m, clear_sweep=additions.clear_sweep,
-                                    push_back_cells=config.strategy.push_back_cells if additions.push_back else 0,
-                                    near_start=additions.near_start)
+    options = dict(goal_policy=config.strategy.goal_policy, start_offset_m=config.strategy.start_offset_m,
+                   clear_sweep=additions.clear_sweep,
+                   push_back_cells=config.strategy.push_back_cells if additions.push_back else 0,
+                   near_start=additions.near_start)
+    layer, layer_m = 0, 0.0
+    if heights is not None and config.layered:
+        on_layer = plan_on_layers(grid, heights, res, held.footprint(res), held.height_m, layering_of(config),
+                                  **options)
+        placement = None if on_layer is None else on_layer.placement
+        if on_layer is not None:
+            grid, layer, layer_m = on_layer.grid, on_layer.layer, on_layer.surface_m
+    else:
+        placement = plan_item_placement(grid, res, held.footprint(res), **options)
     if placement is None:
         return grid, None
     peg = config.strategy.method == "peg_in_hole"
@@ -115,29 +133,40 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
     seat_travel = config.planning.seat_max_travel_m  # the seating move's own bound
     surface = 0.0
     if contact_map is not None:
-        heights, cell = contact_map
+        contact, cell = contact_map
         fingertips_up = held.height_m - held.grasp_depth_m(config)  # the plates' bottom edge over the item's
+        plates_clear_walls = layer_m + fingertips_up > box.wall_height_m
         # A carton with its plates, against what stands unshrunk (flat sides meet square); a cylinder alone
         # (its plates stand into the gaps along a diagonal), brushing past a corner it overlaps by a cell.
         shape = (dict(finger_axis=axis_b, plate_m=FINGER_PLATE_M, plate_half_width_m=FINGER_HALF_WIDTH_M,
-                      plate_bottom_m=fingertips_up, graze_cells=0) if held.is_carton
-                 else dict(circle=True, graze_cells=1))
-        expected = expected_center_on_heights(heights, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
-                                              step_m=cell / 2, seat_max_travel_m=seat_travel, **shape)
+                      plate_bottom_m=layer_m + fingertips_up, graze_cells=0, plates_clear_walls=plates_clear_walls)
+                 if held.is_carton else dict(circle=True, graze_cells=1))
+        # On a layer the item meets what stands above the layer's surface.
+        floor_above = layer_m + (config.strategy.support.tolerance_m if layer else STANDS_ABOVE_M)
+        expected = expected_center_on_heights(contact, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
+                                              step_m=cell / 2, seat_max_travel_m=seat_travel,
+                                              floor_above_m=floor_above, **shape)
         # What the item, or a finger plate, would land on: a plate's bottom edge meets a neighbour's top
         # when the item is that much lower. The plates are taken a map cell larger all round: a
         # neighbour's edge cells hold its side's points, lower than its top.
         plates = plate_points(axis_b, plate_reach_m(axis_b, extent, circle=not held.is_carton), FINGER_PLATE_M + cell,
                               FINGER_HALF_WIDTH_M + cell, cell / 2)
-        surface = max(surface_under(heights, cell, put_down.start_xy, extent, circle=not held.is_carton),
-                      surface_under_plates(heights, cell, put_down.start_xy, plates) - fingertips_up)
+        surface = max(surface_under(contact, cell, put_down.start_xy, extent, circle=not held.is_carton),
+                      surface_under_plates(contact, cell, put_down.start_xy, plates) - fingertips_up)
     else:
         plates = dict(plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M) if held.is_carton else {}
         expected = expected_center_in_box(grid, put_down, res, extent, seat_b=seat, box_size_m=box_size,
                                           circle=not held.is_carton, seat_max_travel_m=seat_travel, **plates)
     to_expected = np.array([expected[0] - put_down.start_xy[0], expected[1] - put_down.start_xy[1], 0.0])
     expected_tcp = targets.start_position + box_in_robot[:3, :3] @ to_expected
-    return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface, expected_tcp)
+    return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface, expected_tcp, layer, layer_m)
+
+
+def layering_of(config: ScenarioConfig) -> Layering:
+    """How the scenario's box is filled in layers (:class:`~cobot_fill.strategy.layers.Layering`)."""
+    support = config.strategy.support
+    return Layering(config.fill_height_m, config.task.max_layers, config.scene.items.min_height_m,
+                    SupportRule(support.min_share, support.tolerance_m, support.com_margin_m))
 
 
 def _swept(placement: Placement) -> Placement:
@@ -162,4 +191,4 @@ def pick_in_box(item_xy: tuple[float, float], others_xy: Sequence[tuple[float, f
     return position, hand_rotation(rotation_b[:2, :2] @ axis_b)
 
 
-__all__ = ["PlacePlan", "grid_without_goals", "pick_in_box", "plan_place"]
+__all__ = ["PlacePlan", "grid_without_goals", "layering_of", "pick_in_box", "plan_place"]

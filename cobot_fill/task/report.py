@@ -21,6 +21,7 @@ from cobot_fill.strategy import item_cells
 from cobot_fill.strategy.reference_packer import PackResult, fill_vs_ideal, reference_pack
 from cobot_fill.task.events import PlacedEvent
 from cobot_fill.task.held_item import HeldItem
+from cobot_fill.task.place_plan import layering_of
 from cobot_fill.task.report_models import ReportModel, TorqueDemandReport, torque_demand_of
 from cobot_fill.task.safety_judge import SafetyReport, safety_report
 
@@ -49,7 +50,9 @@ class PlacementResult(ReportModel):
     settled_xy_m: tuple[float, float] | None = Field(description="the item's centre in B once the arm had left [m]")
     position_error_m: float | None = Field(description="|settled - goal| in B's plane [m]")
     tilt_deg: float | None = Field(description="the item's axis from the box's vertical [deg]")
-    on_floor: bool
+    on_floor: bool = Field(description="the item stands on the surface it was planned on: the floor, or its "
+                                       "layer's (within the support tolerance)")
+    layer: int = Field(default=0, description="the layer it was planned on (0: the floor; task.max_layers)")
     in_goal_footprint: bool = Field(description="the settled centre lies inside the goal subgrid's square")
     slide_ok: bool = Field(description="the place primitive ended in contact (or at its travel bound: "
                                        "additions.slide_bound)")
@@ -65,7 +68,21 @@ class PlacementResult(ReportModel):
                                             "not on the floor, turned")
     cause: str = Field(description="every reason it is not a success, in words ('' when it is)")
     final_xy_m: tuple[float, float] | None = Field(description="the item's centre in B at the end of the run [m]")
+    final_tilt_deg: float | None = Field(default=None, description="its tilt from the box's vertical at the end of "
+                                                                  "the run [deg]")
     moved_after_m: float | None = Field(description="how far it moved between settling and the end of the run [m]")
+
+
+class LayerReport(ReportModel):
+    """One layer of a box filled in layers (``task.max_layers``)."""
+
+    layer: int = Field(description="0: the floor")
+    placements: int = Field(description="placements planned on it")
+    placement_success: int
+    items_in_box: int = Field(description="ground truth at the end: items inside the box whose bottom is on this "
+                                          "layer (its height / the lowest item's, rounded)")
+    ideal_items: int = Field(description="items the reference packer puts on it")
+    fill_vs_ideal: float | None = Field(description="items_in_box / ideal_items (None: no ideal)")
 
 
 class CycleTimes(ReportModel):
@@ -139,6 +156,8 @@ class RunReport(ReportModel):
     placement_success_ratio: float | None = Field(description="placement_success / placements (None: none)")
     slides_bounded: int = Field(default=0, description="placements whose slide stopped at its travel bound on "
                                                        "some axis (PlacementResult.slide_bounded_axes)")
+    layers: list[LayerReport] = Field(default=[], description="fill and placement success per layer (a box filled "
+                                                              "in layers; empty on one layer)")
     placements: list[PlacementResult]
     placement_failures: dict[str, int] = Field(description="failed placements by kind of cause")
     failures: dict[str, int] = Field(description="every failure the FSM met, by cause, recovered ones included")
@@ -231,11 +250,13 @@ class PlacementJudge:
         item = None
         if event.release_tcp is not None:
             names = self.world.item_names()
-            xy = np.array([self.world.body_pose(n)[0][:2] for n in names])
-            distances = np.linalg.norm(xy - event.release_tcp[:2], axis=1)
-            nearest = int(np.argmin(distances))
-            if distances[nearest] <= self.kinds[nearest].width_m / 2:
-                item = names[nearest]
+            centres = np.array([self.world.body_pose(n)[0] for n in names])
+            distances = np.linalg.norm(centres[:, :2] - event.release_tcp[:2], axis=1)
+            # Of the items under the hand, the highest below it (in a stack, the one just let go).
+            under = [k for k in range(len(names)) if distances[k] <= self.kinds[k].width_m / 2
+                     and centres[k, 2] < event.release_tcp[2]]
+            if under:
+                item = names[max(under, key=lambda k: centres[k, 2])]
         kind = None if item is None else self.kinds[self.world.item_names().index(item)]
         carton = kind is not None and kind.shape == "carton"
         common = dict(iteration=event.iteration, time_s=event.time_s, item=item,
@@ -243,7 +264,7 @@ class PlacementJudge:
                       planned_yaw_deg=math.degrees(placement.yaw_rad) if carton else None,
                       start_cell=placement.start_cell, direction=placement.direction, goal_xy_m=tuple(goal),
                       slide_ok=event.slide_ok, slide_bounded_axes=event.bounded_axes, final_xy_m=None,
-                      moved_after_m=None)
+                      moved_after_m=None, layer=event.layer)
         if item is None:
             return PlacementResult(**common, settled_xy_m=None, position_error_m=None, tilt_deg=None, on_floor=False,
                                    in_goal_footprint=False, success=False,
@@ -255,7 +276,8 @@ class PlacementJudge:
         subgrid_center = goal if event.expected_xy is None else self._goal_in_true_box(replace(event, expected_xy=None))
         half_subgrid = 0.5 * np.array(placement.size_rc[::-1]) * config.perception.grid_resolution_m  # (x, y)
         in_footprint = bool(np.all(np.abs(local[:2] - subgrid_center) <= half_subgrid))
-        on_floor = abs(float(local[2]) - kind.height / 2) <= ON_FLOOR_TOLERANCE_M
+        on_floor = abs(float(local[2]) - kind.height / 2 - event.layer_surface_m) <= (
+            config.strategy.support.tolerance_m if event.layer else ON_FLOOR_TOLERANCE_M)
         yaw_error = None
         if carton:
             _, rotation = self.world.site_pose("box_frame")
@@ -280,9 +302,9 @@ class PlacementJudge:
         finished = []
         for result in self.results:
             if result.item is not None and result.settled_xy_m is not None:
-                local, _ = self._in_box(result.item)
+                local, tilt = self._in_box(result.item)
                 final = (float(local[0]), float(local[1]))
-                result = result.model_copy(update={"final_xy_m": final,
+                result = result.model_copy(update={"final_xy_m": final, "final_tilt_deg": tilt,
                                                    "moved_after_m": math.dist(final, result.settled_xy_m)})
             finished.append(result)
         return finished
@@ -295,6 +317,10 @@ def capacity(config: ScenarioConfig) -> int:
                             else HeldItem.of_kind(first, 0).footprint(config.perception.grid_resolution_m)
                             .extent_in_box(0.0),
                             config.perception.grid_resolution_m)
+    if config.layered:  # as many layers of them as fit under the walls
+        first_height = config.scene.items.item_kinds[0].height
+        layers = int((config.fill_height_m + config.strategy.support.tolerance_m) // first_height)
+        return rows * cols * max(1, min(config.task.max_layers, layers))
     return rows * cols
 
 
@@ -305,31 +331,64 @@ def body_kinds_of(world, config: ScenarioConfig) -> list[ItemKind]:
 
 
 def items_in_box(world, config: ScenarioConfig) -> tuple[int, int, float]:
-    """Ground truth: (items inside the box's inner rectangle, of which upright on the floor, the area
-    fraction of the inner floor their footprints cover)."""
-    origin, rotation = world.site_pose("box_frame")
-    box = config.scene.box
+    """Ground truth: (items inside the box's inner rectangle, of which upright on the floor — in a layered
+    box, upright on any layer —, the area fraction of the inner floor their footprints cover)."""
     inside = upright = 0
     area = 0.0
+    box = config.scene.box
+    for kind, _, bottom, tilt in _items_inside(world, config):
+        inside += 1
+        area += kind.area_m2
+        on_surface = config.layered or abs(bottom) <= ON_FLOOR_TOLERANCE_M
+        upright += int(tilt < config.task.placement_max_tilt_deg and on_surface)
+    return int(inside), int(upright), area / (box.inner_length_m * box.inner_width_m)
+
+
+def _items_inside(world, config: ScenarioConfig) -> list[tuple[ItemKind, np.ndarray, float, float]]:
+    """Ground truth: (kind, centre in B, its bottom's height over the floor [m], tilt [deg]) of each item
+    inside the box's inner rectangle, below the highest the items may reach."""
+    origin, rotation = world.site_pose("box_frame")
+    box = config.scene.box
+    found = []
     for name, kind in zip(world.item_names(), body_kinds_of(world, config), strict=True):
         position, item_rotation = world.body_pose(name)
         local = rotation.T @ (position - origin)
         h = kind.height
-        if 0 <= local[0] <= box.inner_length_m and 0 <= local[1] <= box.inner_width_m and local[2] < h:
-            inside += 1
-            area += kind.area_m2
-            upright += int(_tilt_deg(rotation, item_rotation) < config.task.placement_max_tilt_deg
-                           and abs(local[2] - h / 2) <= ON_FLOOR_TOLERANCE_M)
-    return int(inside), int(upright), area / (box.inner_length_m * box.inner_width_m)
+        top = config.stack_height_m if config.layered else h
+        if 0 <= local[0] <= box.inner_length_m and 0 <= local[1] <= box.inner_width_m and local[2] < top:
+            found.append((kind, local, float(local[2]) - h / 2, _tilt_deg(rotation, item_rotation)))
+    return found
+
+
+def layer_reports(world, config: ScenarioConfig, placements: list[PlacementResult], ideal: PackResult
+                  ) -> list[LayerReport]:
+    """Fill and placement success per layer (empty on one layer): an item in the box is on the layer its
+    bottom's height over the floor, in lowest items' heights, rounds to."""
+    if not config.layered:
+        return []
+    step = config.scene.items.min_height_m
+    in_box = Counter(max(0, round(bottom / step)) for _, _, bottom, _ in _items_inside(world, config))
+    ideal_on = Counter(ideal.layers)
+    reports = []
+    for layer in range(config.task.max_layers):
+        planned = [p for p in placements if p.layer == layer]
+        inside, wanted = in_box.get(layer, 0), ideal_on.get(layer, 0)
+        reports.append(LayerReport(layer=layer, placements=len(planned),
+                                   placement_success=sum(p.success for p in planned), items_in_box=inside,
+                                   ideal_items=wanted, fill_vs_ideal=inside / wanted if wanted else None))
+    return reports
 
 
 def ideal_pack(config: ScenarioConfig) -> PackResult:
     """The reference packer's fill of the conveyor's stream in the box (the strategy's footprints)."""
     catalogue, box = config.scene.items.item_kinds, config.scene.box
     res = config.perception.grid_resolution_m
-    stream = [HeldItem.of_kind(catalogue[k], k).footprint(res) for k in config.scene.items.stream(config.seed)]
+    kinds = config.scene.items.stream(config.seed)
+    stream = [HeldItem.of_kind(catalogue[k], k).footprint(res) for k in kinds]
+    layered = dict(layering=layering_of(config), item_heights_m=[catalogue[k].height for k in kinds]) \
+        if config.layered else {}
     return reference_pack(stream, inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m,
-                          resolution=res)
+                          resolution=res, **layered)
 
 
 def wall_time_split(task) -> WallTimeSplit:
@@ -369,6 +428,7 @@ def build_report(task) -> RunReport:
         fill_vs_ideal=fill_vs_ideal(inside, ideal) if ideal.placed else None,
         placement_success=succeeded, placement_success_ratio=succeeded / len(placements) if placements else None,
         slides_bounded=sum(bool(p.slide_bounded_axes) for p in placements),
+        layers=layer_reports(world, config, placements, ideal),
         placements=placements, placement_failures=dict(sorted(placement_failures.items())),
         failures=dict(sorted(record.failures.items())),
         cycle_time_s=CycleTimes(mean=float(np.mean(cycle_times)) if cycle_times else None,

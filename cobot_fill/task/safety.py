@@ -60,7 +60,7 @@ class PresenceMonitor:
         self._last_seen_s = -1e9
         box = config.scene.box
         self._inner = (box.inner_length_m, box.inner_width_m)
-        self._min_height = config.scene.items.max_height_m + ABOVE_ITEMS_M
+        self._min_height = config.stack_height_m + ABOVE_ITEMS_M
 
     def __call__(self) -> float:
         now = self.world.time_s

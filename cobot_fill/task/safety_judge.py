@@ -104,7 +104,7 @@ class SafetyJudge:
         safety = config.safety
         box = config.scene.box
         self._inner = (box.inner_length_m, box.inner_width_m)
-        self._min_height = config.scene.items.max_height_m + ABOVE_ITEMS_M
+        self._min_height = config.stack_height_m + ABOVE_ITEMS_M
         self._radii = np.repeat([region.radius_m for region in REGIONS], 3)
         self._stop_band = safety.ssm_stop_m + safety.ssm_robot_radius_m if safety.ssm else -math.inf
         self._margin = safety.monitor_margin_m
@@ -163,7 +163,7 @@ def items_lost(world, config) -> int:
     """Items neither in the box, nor still in the feeder, on the belt or at the station, nor in the robot's
     hand, nor on the human's side of the bench (his supply, where he sets items aside)."""
     origin, rotation = world.site_pose("box_frame")
-    box, h = config.scene.box, config.scene.items.max_height_m
+    box, h = config.scene.box, config.stack_height_m
     conveyor = world.conveyor
     human_y = config.human.supply_xy_m[1] - 0.05 if config.human.enabled else math.inf
     held = world.gripper.state().is_grasped

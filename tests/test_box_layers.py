@@ -1,0 +1,174 @@
+"""Filling in layers, without the simulator: the support rule, Alg. 1 on each surface, the layered
+reference packer and the fused height map (docs/strategy.md, "Layers"; docs/perception.md, "Height map")."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import random_occupancy
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cobot_fill.perception.heightmap import FusedHeightmap
+from cobot_fill.strategy import Footprint, plan_placement, plan_placement_reference
+from cobot_fill.strategy.layers import Layering, layer_grid, plan_on_layers, surfaces
+from cobot_fill.strategy.reference_packer import reference_pack
+from cobot_fill.strategy.support import SupportRule, centre_over_support, support_share, supported_subgrids
+
+RES = 0.01
+CARTON = (0.10, 0.06)  # 10 x 6 cells
+
+
+def one_carton_top(shape=(24, 30), rows=slice(0, 6), cols=slice(0, 10), height=0.05):
+    heights = np.zeros(shape)
+    heights[rows, cols] = height
+    return heights
+
+
+def test_the_support_rule_refuses_an_overhanging_goal():
+    heights = one_carton_top()
+    rule = SupportRule()
+    ok = supported_subgrids(heights, 0.05, CARTON, RES, rule, circle=False)
+    assert ok[0, 0]  # right on top of the carton below
+    assert not ok[0, 3]  # 3 of its 10 columns over the floor: 70 % supported, under the 75 % share
+    assert ok[0, 2]  # 80 %
+    # A low share allowed, the centre of mass still has to lie over the support polygon.
+    lenient = SupportRule(min_share=0.3)
+    assert support_share(heights, 0.05, CARTON, RES, circle=False, tolerance_m=0.008)[0, 6] == pytest.approx(0.4)
+    assert not centre_over_support(heights, 0.05, (0, 6), CARTON, RES, circle=False, tolerance_m=0.008)
+    assert not supported_subgrids(heights, 0.05, CARTON, RES, lenient, circle=False)[0, 6]
+    assert supported_subgrids(heights, 0.05, CARTON, RES, lenient, circle=False)[0, 4]  # 60 %, centre at its edge
+    # The floor supports everywhere.
+    assert supported_subgrids(heights, 0.0, CARTON, RES, rule, circle=False).all()
+
+
+def test_a_broken_support_rule_would_let_the_overhang_through():
+    """The check of the check: with the share test and the centre test both off (share 0+, no hull),
+    the overhanging positions come back admissible."""
+    heights = one_carton_top()
+    share = support_share(heights, 0.05, CARTON, RES, circle=False, tolerance_m=0.008)
+    assert (share[0, 3] > 0) and (share[0, 6] > 0)  # what a share-only rule at any threshold would pass
+    ok = supported_subgrids(heights, 0.05, CARTON, RES, SupportRule(min_share=1e-6), circle=False)
+    assert ok[0, 3]  # centre over the support: only the share stopped it above
+    assert not ok[0, 6]  # the centre test stops this one on its own
+
+
+def test_a_mixed_height_first_layer_gives_the_second_layer_only_its_supported_regions():
+    # Floor: cartons 5 cm high over the left half, 6 cm over the right half, a 3-cell gap between.
+    heights = np.zeros((24, 30))
+    heights[:, :13] = 0.05
+    heights[:, 16:] = 0.06
+    floor = (heights > 0).astype(float)  # the floor is full
+    layering = Layering(fill_height_m=0.12, max_layers=2, layer_step_m=0.05)
+    assert surfaces(heights, 0.008) == pytest.approx([0.0, 0.05, 0.06])
+    plans = []
+    for _ in range(8):
+        planned = plan_on_layers(floor, heights, RES, Footprint.rectangle(*CARTON), 0.05, layering)
+        assert planned is not None and planned.layer == 1
+        (r, c), (rows, cols) = planned.placement.goal_cell, planned.placement.size_rc
+        under = heights[r:r + rows, c:c + cols]
+        assert np.mean(np.abs(under - planned.surface_m) <= 0.008) >= 0.75  # supported on its own surface
+        assert not np.any(under > planned.surface_m + 0.008)  # nothing stands above it
+        heights[r:r + rows, c:c + cols] = planned.surface_m + 0.05
+        plans.append((planned.surface_m, c))
+    # The 5 cm tops take cartons first (the lower surface); one reaching into the gap (columns 13-15)
+    # stands at most a fifth over it, none on both surfaces.
+    assert [surface for surface, _ in plans] == pytest.approx([0.05] * 4 + [0.06] * 4)
+    assert all(c + 10 <= 15 and c + 10 - 13 <= 2 for surface, c in plans if surface < 0.055)
+    assert all(c >= 14 for surface, c in plans if surface > 0.055)
+
+
+def test_layers_stop_at_the_wall_tops_and_at_max_layers():
+    full = np.ones((24, 30))
+    heights = np.full((24, 30), 0.05)
+    item = Footprint.rectangle(*CARTON)
+    assert plan_on_layers(full, heights, RES, item, 0.05, Layering(0.10, 2, 0.05)) is not None
+    assert plan_on_layers(full, heights, RES, item, 0.05, Layering(0.09, 2, 0.05)) is None  # would pass the fill height
+    assert plan_on_layers(full, heights, RES, item, 0.05, Layering(0.20, 1, 0.05)) is None  # one layer only
+
+
+def test_the_layer_grid_marks_what_stands_above_the_surface():
+    heights = np.zeros((4, 4))
+    heights[0, 0], heights[1, 1], heights[2, 2] = 0.05, 0.057, 0.10
+    grid = layer_grid(heights, 0.05, 0.008)
+    assert grid[2, 2] == 1.0 and grid[0, 0] == 0.0 and grid[1, 1] == 0.0 and grid[3, 3] == 0.0
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), fill=st.floats(0.0, 0.6), rows=st.integers(6, 14), cols=st.integers(6, 16),
+       size=st.sampled_from([0.03, 0.04, (0.05, 0.03), (0.03, 0.05)]))
+def test_admissible_positions_fast_equals_reference(seed, fill, rows, cols, size):
+    grid = random_occupancy(seed, (rows, cols), fill)
+    dy, dx = (3, 3) if size == 0.03 else (4, 4) if size == 0.04 else (round(size[1] / RES), round(size[0] / RES))
+    admissible = np.random.default_rng(seed + 1).random((rows - dy + 1, cols - dx + 1)) < 0.7
+    fast = plan_placement(grid, RES, size, admissible=admissible)
+    assert fast == plan_placement_reference(grid, RES, size, admissible=admissible)
+    if fast is not None:
+        assert admissible[fast.goal_cell] and admissible[fast.start_cell]
+    with pytest.raises(ValueError, match="admissible"):
+        plan_placement(grid, RES, size, admissible=admissible[:-1])
+
+
+def test_the_layered_reference_packer_fills_two_layers_of_cylinders():
+    stream = [Footprint.circle(0.06)] * 50
+    one = reference_pack(stream, inner_length_m=0.305, inner_width_m=0.245, resolution=RES)
+    two = reference_pack(stream, inner_length_m=0.305, inner_width_m=0.245, resolution=RES,
+                         layering=Layering(0.125, 2, 0.06), item_heights_m=[0.06] * 50)
+    assert one.placed == 20
+    assert two.placed == 40 and two.layers == (0,) * 20 + (1,) * 20
+    # Each cylinder of layer 1 stands right on one of layer 0.
+    assert [p.goal_cell for p in two.placements[20:]] == [p.goal_cell for p in two.placements[:20]]
+    with pytest.raises(ValueError, match="item_heights_m"):
+        reference_pack(stream, inner_length_m=0.305, inner_width_m=0.245, resolution=RES,
+                       layering=Layering(0.125, 2, 0.06))
+
+
+class ScriptedHeights(FusedHeightmap):
+    """A fused height map fed per-frame heights directly (the deprojection is tested on rendered frames)."""
+
+    def __init__(self, frames, **kwargs):
+        super().__init__(inner_length_m=0.04, inner_width_m=0.02, max_height_m=0.15, **kwargs)
+        self._frames = iter(frames)
+
+    def frame_heights(self, frame, box_in_robot):
+        heights, high = next(self._frames)
+        return np.array(heights, dtype=float), np.array(high, dtype=bool)
+
+
+def test_the_fused_height_map_follows_changes_and_rejects_transients():
+    nope = [[False] * 4] * 2
+    floor = [[0.0] * 4] * 2
+    item = [[0.0, 0.05, 0.05, np.nan]] * 2
+    flat = [[0.05] * 4] * 2
+    fused = ScriptedHeights([(floor, nope)] * 3 + [(item, nope)] * 3 + [(flat, nope), (floor, nope)]
+                            + [(item, [[True, False, False, False]] * 2)] + [(item, nope)])
+    assert fused.update([None] * 3, None).static
+    assert np.all(fused.heights == 0.0) and np.all(fused.confidence == 3)
+    fused.update([None] * 3, None)  # an item came: three frames take the confidence down and replace it
+    assert fused.heights[0, 1] == pytest.approx(0.05) and fused.confidence[0, 1] == 1
+    assert fused.heights[0, 3] == 0.0 and fused.confidence[0, 3] == 3  # unseen: kept
+    # Everything 5 cm up in one frame, down again in the next: transient, not fused.
+    update = fused.update([None] * 2, None)
+    assert not update.static and update.transient.all()
+    assert fused.heights[0, 1] == pytest.approx(0.05) and fused.confidence[0, 1] == 1
+    update = fused.update([None], None)  # an arm over cell (0, 0)
+    assert not update.static and update.transient[0, 0] and not update.transient[0, 1]
+    assert fused.confidence[0, 1] == 2
+    # The occupancy grid's transient cells are left out too.
+    given = np.zeros((2, 4), dtype=bool)
+    given[1, 2] = True
+    update = fused.update([None], None, given)
+    assert not update.static and update.transient[1, 2] and fused.confidence[1, 2] == 2 and fused.confidence[0, 2] == 3
+
+
+def test_a_cell_on_an_items_side_is_not_a_change():
+    """One cell whose highest point jumps between frames (an item's side seen edge-on) is not transient;
+    the check of the check: the same jump over a 3 x 3 patch is."""
+    nope = [[False] * 4] * 2
+    one = np.zeros((2, 4))
+    one[0, 1] = 0.04
+    fused = ScriptedHeights([(np.zeros((2, 4)), nope), (one, nope)])
+    assert fused.update([None] * 2, None).static
+    patch = np.full((2, 4), 0.04)
+    fused = ScriptedHeights([(np.zeros((2, 4)), nope), (patch, nope)])
+    assert not fused.update([None] * 2, None).static
