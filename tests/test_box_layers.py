@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from cobot_fill.perception.heightmap import FusedHeightmap
 from cobot_fill.strategy import Footprint, plan_placement, plan_placement_reference
+from cobot_fill.strategy.grid_geometry import plates_inside_walls
 from cobot_fill.strategy.layers import Layering, layer_grid, plan_on_layers, surfaces
 from cobot_fill.strategy.reference_packer import reference_pack
 from cobot_fill.strategy.support import SupportRule, centre_over_support, support_share, supported_subgrids
@@ -172,3 +173,16 @@ def test_a_cell_on_an_items_side_is_not_a_change():
     patch = np.full((2, 4), 0.04)
     fused = ScriptedHeights([(np.zeros((2, 4)), nope), (patch, nope)])
     assert not fused.update([None] * 2, None).static
+
+
+def test_finger_plates_below_the_wall_tops_are_put_down_inside_the_walls():
+    diagonal = np.array([1.0, 1.0]) / np.sqrt(2.0)
+    # A 6 cm cylinder 2 mm off the +y wall: the diagonal plates' far corners reach 1.8 mm past its rim,
+    # and 2 mm off the wall it goes back 1.8 mm.
+    shift = plates_inside_walls(np.array([0.10, 0.245 - 0.032]), diagonal, 0.03, 0.005, 0.010, (0.305, 0.245), 0.002)
+    assert shift == pytest.approx([0.0, (0.245 - 0.0318198 - 0.002) - (0.245 - 0.032)], abs=1e-6)
+    # Far enough already: no shift. Plates across a carton along y, its length along x: the y walls only.
+    assert plates_inside_walls(np.array([0.10, 0.12]), diagonal, 0.03, 0.005, 0.010, (0.305, 0.245), 0.002) is None
+    across = plates_inside_walls(np.array([0.051, 0.026]), np.array([0.0, 1.0]), 0.025, 0.005, 0.010,
+                                 (0.305, 0.245), 0.002)
+    assert across == pytest.approx([0.0, 0.032 - 0.026])

@@ -60,6 +60,17 @@ def test_defaults_and_shipped_scenarios_load():
         ({"scene": {"items": {"kinds": [{"shape": "cylinder", "diameter_m": 0.06, "height_m": 0.06,
                                          "weight": 0}]}}}, "scene.items.kinds.0.weight", "greater than 0"),
         ({"scene": {"items": {"order": "sorted"}}}, "scene.items.order", "'random' or 'cycle'"),
+        ({"task": {"max_layers": 5}}, "task.max_layers", "less than or equal to 4"),
+        ({"task": {"max_layers": 0}}, "task.max_layers", "greater than or equal to 1"),
+        ({"scene": {"box": {"wall_height_m": 0.25}}}, "scene.box.wall_height_m", "less than or equal to 0.2"),
+        ({"strategy": {"support": {"min_share": 1.5}}}, "strategy.support.min_share", "less than or equal to 1"),
+        ({"strategy": {"support": {"tolerance_m": float("nan")}}}, "strategy.support.tolerance_m", "finite"),
+        ({"task": {"max_layers": 2}}, "task.max_layers", "a second layer never fits"),
+        ({"task": {"max_layers": 2}, "scene": {"box": {"wall_height_m": 0.10, "fill_height_m": 0.12}}},
+         "scene.box.wall_height_m", "lower the walls to 0.092 m"),
+        ({"task": {"max_layers": 2, "mode": "reorganize"}, "scene": {"box": {"wall_height_m": 0.09,
+                                                                             "fill_height_m": 0.12}}},
+         "task.max_layers", "from the conveyor alone"),
     ],
 )
 def test_bad_values_name_the_key_and_the_reason(data, key, reason):
@@ -159,6 +170,17 @@ def test_bad_includes_name_the_file_and_the_reason(tmp_path, text, message):
     with pytest.raises(ConfigError) as error:
         load_scenario(tmp_path / "s.toml")
     assert str(error.value).startswith(str(tmp_path / "s.toml")) and message in str(error.value)
+
+
+def test_a_layered_box_holds_its_items_deeper_and_its_stacks_higher():
+    one = parse_scenario({})
+    layered = parse_scenario({"task": {"max_layers": 2}, "scene": {"box": {"wall_height_m": 0.09,
+                                                                           "fill_height_m": 0.12}}})
+    assert one.fingertips_clear_m == 0.04 and one.stack_height_m == 0.06 and one.fill_height_m == 0.04
+    assert layered.fingertips_clear_m == 0.0 and layered.stack_height_m == pytest.approx(0.12)
+    # The fingers may go below the wall tops now: a 5 cm item in 9 cm walls is held.
+    assert parse_scenario({"task": {"max_layers": 2}, "scene": {"items": {"height_m": 0.05}, "box": {
+        "wall_height_m": 0.08, "fill_height_m": 0.10}}}).scene.items.height_m == 0.05
 
 
 def test_without_kinds_the_single_kind_keys_are_one_cylinder():

@@ -90,6 +90,9 @@ class StiffnessAdapter:
         self._stiffness6 = base_k
         self._damping6 = base_d
         self.direction: NDArray[np.float64] | None = None
+        self.stiff_vertical = False
+        """Keep k_high along z in the ellipsoid of a horizontal motion (a held item slid on the items of a
+        lower layer: soft along z, it sags into the gaps between them and catches on their rims)."""
         self.desired_stiffness = self._base_k.copy()
         self.desired_damping = self._base_d.copy()
         self.stiffness = self._base_k.copy()
@@ -107,7 +110,8 @@ class StiffnessAdapter:
         """Adapt to motion along ``direction`` (a 3-vector in R), or go back to the base stiffness (None).
 
         ``adaptive``: the eq. 8 ellipsoid (k_high along u, k_low across); ``stiff``: k_high everywhere;
-        ``compliant``: k_low everywhere. With None every mode uses the configured base stiffness.
+        ``compliant``: k_low everywhere. With None every mode uses the configured base stiffness. With
+        :attr:`stiff_vertical` set and u horizontal, ``adaptive`` keeps k_high along z too.
         """
         c = self.config
         self._ticks_to_converge = self._converge_ticks
@@ -120,6 +124,8 @@ class StiffnessAdapter:
         self.direction = basis[:, 0]
         if self.mode is StiffnessMode.ADAPTIVE:
             values = np.array([c.k_high_n_per_m, c.k_low_n_per_m, c.k_low_n_per_m])
+            if self.stiff_vertical and abs(float(basis[2, 2])) > 0.99:  # w is vertical when u is horizontal
+                values[2] = c.k_high_n_per_m
         elif self.mode is StiffnessMode.STIFF:
             values = np.full(3, c.k_high_n_per_m)
         else:

@@ -109,6 +109,10 @@ def plan_runs(vary: Sequence[tuple[str, Sequence[str]]], seeds: Iterable[int]) -
 
 # ----- what a run gives back -----
 
+#: A placed item whose bottom ends this much lower than it settled was pushed off its surface [m].
+DROP_M = 0.008
+
+
 class RunSummary(BaseModel):
     """A scenario run's headline figures, from its :class:`~cobot_fill.task.report.RunReport`."""
 
@@ -147,6 +151,11 @@ class RunSummary(BaseModel):
     carton_max_yaw_error_deg: float | None = None
     slides_bounded: int | None = Field(default=None, description="placements whose slide stopped at its travel "
                                                                  "bound on some axis (additions.slide_bound)")
+    layers: list[dict[str, Any]] | None = Field(default=None, description="the report's per-layer figures (a box "
+                                                                          "filled in layers)")
+    max_final_tilt_deg: float | None = Field(default=None, description="the largest tilt of a placed item at the end")
+    dropped: int | None = Field(default=None, description="placed items whose bottom was more than 8 mm lower at "
+                                                          "the end than when they settled (pushed off their surface)")
 
     @classmethod
     def of(cls, report) -> RunSummary:
@@ -170,7 +179,12 @@ class RunSummary(BaseModel):
                    fill_vs_ideal=report.fill_vs_ideal, compactness=report.compactness,
                    carton_max_position_error_m=max((p.position_error_m for p in cartons), default=None),
                    carton_max_yaw_error_deg=max((p.yaw_error_deg for p in cartons), default=None),
-                   slides_bounded=report.slides_bounded)
+                   slides_bounded=report.slides_bounded,
+                   layers=[layer.model_dump(mode="json") for layer in report.layers] or None,
+                   max_final_tilt_deg=max((p.final_tilt_deg for p in report.placements
+                                           if p.final_tilt_deg is not None), default=None),
+                   dropped=sum(p.final_bottom_m < p.settled_bottom_m - DROP_M for p in report.placements
+                               if p.final_bottom_m is not None and p.settled_bottom_m is not None))
 
 
 def _safety_headline(report) -> dict[str, Any]:

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy import ndimage
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from cobot_fill.perception.camera import RGBDFrame, box_image_region
 
@@ -156,15 +156,16 @@ class FusedHeightmap:
                       ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """(each cell's height in this frame, NaN where no point fell; the cells ``min_votes`` of whose points
         stand above ``max_height_m``)."""
-        reach = self.max_height + 0.5  # the image region: the box up to well above the tallest surface
+        # The image region of the box up to max_height_m, as the occupancy grid's: the arm waiting out of
+        # the camera's view of the box may still stand higher in the image.
         points = box_points(frame, box_in_robot, inner_length_m=self.length, inner_width_m=self.width,
-                            max_height_m=reach)
+                            max_height_m=self.max_height)
         high = points[:, 2] > self.max_height
         heights = cell_maxima(points[~high], self.shape, self.resolution, inner_length_m=self.length,
                               inner_width_m=self.width, margin_m=self.wall_margin, skip_highest=True)
         votes = np.zeros(self.shape, dtype=np.int64)
-        over = points[high]
-        inside = ((over[:, 0] >= 0) & (over[:, 0] < self.length) & (over[:, 1] >= 0) & (over[:, 1] < self.width))
+        over, m = points[high], self.wall_margin
+        inside = (over[:, 0] > m) & (over[:, 0] < self.length - m) & (over[:, 1] > m) & (over[:, 1] < self.width - m)
         col = np.minimum((over[inside, 0] / self.resolution).astype(np.int64), self.shape[1] - 1)
         row = np.minimum((over[inside, 1] / self.resolution).astype(np.int64), self.shape[0] - 1)
         np.add.at(votes, (row, col), 1)

@@ -240,6 +240,9 @@ class ContactDetectionMotion(Motion):
         self.keep_line = False
         """Started again after a collision reflex, first go back onto the line the motion began on (a
         descent in free air onto a target below: a push must not make it miss)."""
+        self.stiff_vertical = False
+        """With ``adapt_stiffness``, the ellipsoid stays stiff along z (a slide on a layer above the floor:
+        :attr:`cobot_fill.control.stiffness.StiffnessController.stiff_vertical`)."""
         self.keep_height = False
         """Started again after a collision reflex, first go back down to the height the motion began at (a
         slide of a held item on the box's floor: pushed up, it would slide on with the item's bottom over
@@ -438,12 +441,13 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
                                axes: NDArray[np.float64] | None = None,
                                speed_m_per_s: float | None = None,
                                keep_line: bool = False, keep_height: bool = False,
-                               approach_m: float = 0.0,
+                               stiff_vertical: bool = False, approach_m: float = 0.0,
                                approach_speed_m_per_s: float | None = None,
                                bound_point: NDArray[np.float64] | None = None,
                                bound_overrun_m: float = 0.0) -> ContactDetectionMotion:
     """A contact-detection motion with the configured speed (or ``speed_m_per_s``), bounds and per-axis
-    behaviour (``keep_line``, ``keep_height``: :attr:`ContactDetectionMotion.keep_line`, ``keep_height``);
+    behaviour (``keep_line``, ``keep_height``, ``stiff_vertical``: :attr:`ContactDetectionMotion.keep_line`,
+    ``keep_height``, ``stiff_vertical``);
     ``approach_m`` > 0: a guarded approach over that much of the travel at ``approach_speed_m_per_s``
     (the configured one when None), accelerating at ``max_acceleration_m_per_s2``; ``bound_point``,
     ``bound_overrun_m``: the travel bound (:class:`ContactDetectionMotion`)."""
@@ -460,7 +464,7 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
                                   approach_speed_m_per_s=max(approach_speed, speed),
                                   approach_acceleration_m_per_s2=config.max_acceleration_m_per_s2,
                                   bound_point=bound_point, bound_overrun_m=bound_overrun_m)
-    motion.keep_line, motion.keep_height = keep_line, keep_height
+    motion.keep_line, motion.keep_height, motion.stiff_vertical = keep_line, keep_height, stiff_vertical
     return motion
 
 

@@ -268,6 +268,23 @@ def plate_points(finger_axis: np.ndarray, reach_m: float, plate_m: float, half_w
     return np.vstack([one, -one])
 
 
+def plates_inside_walls(center_xy: np.ndarray, finger_axis: np.ndarray, reach_m: float, plate_m: float,
+                        half_width_m: float, box_size_m: tuple[float, float], margin_m: float) -> np.ndarray | None:
+    """The shift (x, y) [m] that brings the finger plates (:func:`plate_points`'s outline) of an item at
+    ``center_xy`` at least ``margin_m`` inside the walls of a box of ``box_size_m``; None when they already
+    are. On an axis where both plates cannot fit, the item is centred."""
+    axis = np.asarray(finger_axis, dtype=float) / np.linalg.norm(finger_axis)
+    across = np.array([-axis[1], axis[0]])
+    # The plates' extent about the item's centre, per box axis: the far corners of either plate.
+    extent = np.abs(axis) * (reach_m + plate_m) + np.abs(across) * half_width_m
+    shift = np.zeros(2)
+    for k in range(2):
+        low, high = extent[k] + margin_m, box_size_m[k] - extent[k] - margin_m
+        target = box_size_m[k] / 2 if low > high else min(max(float(center_xy[k]), low), high)
+        shift[k] = target - float(center_xy[k])
+    return None if not np.any(np.abs(shift) > 1e-9) else shift
+
+
 def surface_under_plates(heights: np.ndarray, resolution: float, center_xy: tuple[float, float],
                          points: np.ndarray) -> float:
     """The highest point [m] of the height map under the plates' ``points`` (:func:`plate_points`) about

@@ -29,7 +29,7 @@ from cobot_fill.task.fsm import STATES, TRANSITIONS
 from cobot_fill.task.held_item import HeldItem, held_item_for
 from cobot_fill.task.place_plan import PlacePlan, pick_in_box, plan_place
 from cobot_fill.task.poses import DOWN, box_under_arm, hand_rotation, observe_position
-from cobot_fill.task.primitives import pick, put_down, slide_and_release, tcp_height_above_item_bottom
+from cobot_fill.task.primitives import CLEAR_PADS_M, pick, put_down, slide_and_release, tcp_height_above_item_bottom
 from cobot_fill.task.record import Iteration, TaskRecord
 from cobot_fill.task.report import PlacementJudge
 from cobot_fill.task.runner import CellRunner
@@ -38,6 +38,8 @@ from cobot_fill.task.safety_judge import SafetyJudge
 
 #: How far the open hand rises after a release on one layer [m].
 RETREAT_M = 0.10
+#: In a layered box, the open hand rises slowly until its pads are this far over the wall tops [m].
+PADS_OVER_WALL_M = 0.005
 
 
 class BoxFillingTask:
@@ -401,14 +403,18 @@ class BoxFillingTask:
         shown = float(np.max(contact_map[0], initial=0.0)) if contact_map is not None else cfg.stack_height_m
         return max(shown, cfg.scene.items.max_height_m, cfg.scene.box.wall_height_m)
 
-    def _retreat_m(self) -> float:
-        """How far the open hand rises after a release: 10 cm, or, in a layered box, until the fingertips
-        are ``task.clearance_m`` over the walls and the tallest stack the box may hold."""
+    def _retreat_m(self) -> tuple[float, float]:
+        """How far the open hand rises after a release, and how much of that slowly: 10 cm, the first
+        ``CLEAR_PADS_M`` slowly; in a layered box until the fingertips are ``task.clearance_m`` over the
+        walls and the tallest stack the box may hold, slowly until they are over the walls (a pad lifted
+        fast along a wall sticks and slips on it: a torque step over Franka's rate limit)."""
         cfg, plan, held = self.config, self._plan, self._held
         if not cfg.layered:
-            return RETREAT_M
+            return RETREAT_M, CLEAR_PADS_M
         fingertips = plan.layer_surface_m + held.height_m - held.grasp_depth_m(cfg)
-        return max(RETREAT_M, max(cfg.stack_height_m, cfg.scene.box.wall_height_m) + cfg.task.clearance_m - fingertips)
+        wall = cfg.scene.box.wall_height_m
+        retreat = max(RETREAT_M, max(cfg.stack_height_m, wall) + cfg.task.clearance_m - fingertips)
+        return retreat, min(retreat, max(CLEAR_PADS_M, wall - fingertips + PADS_OVER_WALL_M))
 
     def _start_blocked(self, plan: PlacePlan) -> None:
         """Something is under the start: look again (bounded); with ``additions.give_up_blocked_goals``
@@ -484,11 +490,13 @@ class BoxFillingTask:
             return len(runner.stops) > stops or len(runner.reflexes) > reflexes
 
         may_replan = self._retries["replan"] < self.config.task.max_retries
+        retreat, slowly = self._retreat_m()
         result = slide_and_release(runner, plan.targets.direction,
                                    axes=rotation if additions.slide_axes_in_box_frame else None, seat=seat,
                                    second_pass=additions.second_slide_pass,
                                    bound=plan.expected_tcp if additions.slide_bound else None,
-                                   disturbed=disturbed if may_replan else None, retreat_height_m=self._retreat_m())
+                                   disturbed=disturbed if may_replan else None, retreat_height_m=retreat,
+                                   clear_pads_m=slowly, stiff_vertical=plan.layer > 0)
         self.runner.tick_hooks.remove(remember_release)
         self._placing = False
         if result.cause == "disturbed":

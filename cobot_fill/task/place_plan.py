@@ -27,6 +27,7 @@ from cobot_fill.strategy.grid_geometry import (
     pick_finger_axis,
     plate_points,
     plate_reach_m,
+    plates_inside_walls,
     seat_direction_in_box,
     start_clearance_shift,
     surface_under,
@@ -36,6 +37,9 @@ from cobot_fill.strategy.layers import Layering, plan_on_layers
 from cobot_fill.strategy.support import SupportRule
 from cobot_fill.task.held_item import FINGER_HALF_WIDTH_M, FINGER_PLATE_M, HeldItem
 from cobot_fill.task.poses import hand_rotation
+
+#: Below the wall tops, the finger plates are put down at least this far inside the walls [m].
+PLATES_OFF_WALLS_M = 0.002
 
 
 @dataclass(frozen=True)
@@ -120,22 +124,31 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
             shift_b = shift_b - float(shift_b @ u) * u
         targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ shift_b)
     axis_b = held.finger_axis(placement.yaw_rad) if held.is_carton else finger_axis_in_box(grid, res, placement)
+    extent = (held.length_m, held.length_m)
+    if held.is_carton:
+        extent = (held.length_m, held.width_m) if placement.yaw_rad == 0.0 else (held.width_m, held.length_m)
+    fingertips_up = held.height_m - held.grasp_depth_m(config)  # the plates' bottom edge over the item's
+    plates_clear_walls = layer_m + fingertips_up > box.wall_height_m
+    if not plates_clear_walls:
+        # Below the wall tops the finger plates must be put down inside the box, not on a wall's top.
+        inside = plates_inside_walls(np.array([placement.start_xy[0] + shift_b[0], placement.start_xy[1] + shift_b[1]]),
+                                     axis_b, plate_reach_m(axis_b, extent, circle=not held.is_carton),
+                                     FINGER_PLATE_M, FINGER_HALF_WIDTH_M, (box.inner_length_m, box.inner_width_m),
+                                     PLATES_OFF_WALLS_M)
+        if inside is not None:
+            targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ [*inside, 0.0])
+            shift_b = shift_b + [*inside, 0.0]
     seat = seat_direction_in_box(grid, placement) if additions.seat and not peg else None
     # The place is where the item's sides meet what it is slid against, not its subgrid's centre (in a
     # mixed box a goal subgrid is seldom blocked on the sides u points to).
     put_down = replace(placement, start_xy=(placement.start_xy[0] + float(shift_b[0]),
                                             placement.start_xy[1] + float(shift_b[1])))
     box_size = (box.inner_length_m, box.inner_width_m)
-    extent = (held.length_m, held.length_m)
-    if held.is_carton:
-        extent = (held.length_m, held.width_m) if placement.yaw_rad == 0.0 else (held.width_m, held.length_m)
     rotation = hand_rotation(box_in_robot[:2, :2] @ axis_b)
     seat_travel = config.planning.seat_max_travel_m  # the seating move's own bound
     surface = 0.0
     if contact_map is not None:
         contact, cell = contact_map
-        fingertips_up = held.height_m - held.grasp_depth_m(config)  # the plates' bottom edge over the item's
-        plates_clear_walls = layer_m + fingertips_up > box.wall_height_m
         # A carton with its plates, against what stands unshrunk (flat sides meet square); a cylinder alone
         # (its plates stand into the gaps along a diagonal), brushing past a corner it overlaps by a cell.
         shape = (dict(finger_axis=axis_b, plate_m=FINGER_PLATE_M, plate_half_width_m=FINGER_HALF_WIDTH_M,

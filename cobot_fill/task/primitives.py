@@ -274,7 +274,8 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
                       max_travel_m: float | None = None, axes: NDArray[np.float64] | None = None,
                       seat: NDArray[np.float64] | None = None, second_pass: bool = True,
                       bound: NDArray[np.float64] | None = None,
-                      disturbed: Callable[[], bool] | None = None) -> PrimitiveResult:
+                      disturbed: Callable[[], bool] | None = None,
+                      clear_pads_m: float = CLEAR_PADS_M, stiff_vertical: bool = False) -> PrimitiveResult:
     """Slide along ``direction`` (a unit vector in R's xy-plane; None: just release) until contact,
     stiff along the motion and soft across it, then release and retreat (after a collision reflex each
     contact motion here first goes back down to its height: ``keep_height``). ``axes``: the frame whose axes
@@ -287,7 +288,9 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     expected (in R); no axis of the slide, nor the seat, goes on more than ``planning.slide_overrun_m``
     past it (an axis stopped there is not a failure). ``disturbed``: asked before the release; True keeps
     the item, backs it :data:`BACK_OFF_M` off its contacts, lifts it ``retreat_height_m`` and fails with
-    the cause ``disturbed`` (the caller re-plans)."""
+    the cause ``disturbed`` (the caller re-plans). ``clear_pads_m``: how far the open hand rises slowly
+    before the rest of the retreat (the pads off the neighbours, or, below the wall tops, off the walls).
+    ``stiff_vertical``: the slides' ellipsoid stays stiff along z (on a layer above the floor)."""
     result = PrimitiveResult("slide_and_release")
     cfg = runner.config
     bounded = dict(bound_point=bound, bound_overrun_m=cfg.planning.slide_overrun_m)
@@ -296,7 +299,7 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
         slide = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
                                            threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
                                            name="slide", max_travel_m=max_travel_m, axes=axes, keep_height=True,
-                                           **bounded)
+                                           stiff_vertical=stiff_vertical, **bounded)
         event = runner.execute(slide)
         result.events.append(event)
         if event.outcome not in (MotionOutcome.CONTACT, MotionOutcome.BOUNDED):
@@ -308,7 +311,7 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
             again = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
                                                threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
                                                name="slide_again", max_travel_m=max_travel_m, axes=axes,
-                                               keep_height=True, **bounded)
+                                               keep_height=True, stiff_vertical=stiff_vertical, **bounded)
             relax(runner)
             runner.hold(SETTLE_BEFORE_CONTACT_S)
             result.events.append(runner.execute(again))
@@ -353,7 +356,7 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     # that the pads slide off them instead of sticking and slipping (impacts the law would answer with a
     # torque step over Franka's rate limit).
     top = runner.controller.dynamics.tcp_position + [0.0, 0.0, retreat_height_m]
-    result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, CLEAR_PADS_M],
+    result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, clear_pads_m],
                                  max_speed_m_per_s=runner.config.planning.contact_speed_m_per_s))
     result.events.append(move_to(runner, top))
     return result

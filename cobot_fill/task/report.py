@@ -70,6 +70,10 @@ class PlacementResult(ReportModel):
     final_xy_m: tuple[float, float] | None = Field(description="the item's centre in B at the end of the run [m]")
     final_tilt_deg: float | None = Field(default=None, description="its tilt from the box's vertical at the end of "
                                                                   "the run [deg]")
+    settled_bottom_m: float | None = Field(default=None, description="its bottom's height over the floor once the "
+                                                                    "arm had left [m]")
+    final_bottom_m: float | None = Field(default=None, description="... and at the end of the run [m]: a drop means "
+                                                                  "it was pushed off the surface it stood on")
     moved_after_m: float | None = Field(description="how far it moved between settling and the end of the run [m]")
 
 
@@ -292,6 +296,7 @@ class PlacementJudge:
             ("turned", f"turned {yaw_error or 0.0:.1f} deg from the planned yaw",
              yaw_error is not None and yaw_error > task.placement_max_yaw_deg)) if failed]
         return PlacementResult(**common, settled_xy_m=(float(local[0]), float(local[1])), position_error_m=error,
+                               settled_bottom_m=float(local[2]) - kind.height / 2,
                                yaw_error_deg=yaw_error, tilt_deg=tilt, on_floor=on_floor,
                                in_goal_footprint=in_footprint,
                                success=not failures, failure=failures[0][0] if failures else None,
@@ -304,7 +309,9 @@ class PlacementJudge:
             if result.item is not None and result.settled_xy_m is not None:
                 local, tilt = self._in_box(result.item)
                 final = (float(local[0]), float(local[1]))
+                height = self.kinds[self.world.item_names().index(result.item)].height
                 result = result.model_copy(update={"final_xy_m": final, "final_tilt_deg": tilt,
+                                                   "final_bottom_m": float(local[2]) - height / 2,
                                                    "moved_after_m": math.dist(final, result.settled_xy_m)})
             finished.append(result)
         return finished

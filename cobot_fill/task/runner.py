@@ -210,6 +210,7 @@ class CellRunner:
 
     def start_motion(self, motion: Motion) -> None:
         self.motion = motion
+        self.controller.stiffness.stiff_vertical = bool(getattr(motion, "stiff_vertical", False))
         motion.start(self.feedback())
         self._apply_stiffness_direction(motion.stiffness_direction)
 

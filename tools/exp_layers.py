@@ -1,0 +1,107 @@
+#!/usr/bin/env python3
+"""Filling in layers: the issue's runs of two layers of cartons and of 6 cm cylinders two high, 3 seeds each.
+
+    python tools/exp_layers.py [--seeds 3] [--workers 2] [--out runs/layers] [--json]
+
+Each run is ``scenes/two_layers.toml`` or ``scenes/stacked_cylinders.toml`` at seed 0.., run to the end
+(the box full for the next item of the stream). Runs on ``cobot-fill sweep``'s engine (Ray, one fresh
+worker per run, resumable in ``--out``).
+
+Printed per run: items in the box against the layered reference packer's fill of the same stream
+(``fill_vs_ideal``), per layer (placements, successes, items, ideal), the largest tilt of a placed item at
+the end, items pushed off their surface, the torque demand; then each acceptance check with its verdict:
+cartons fill_vs_ideal >= 0.95, stacked cylinders >= 90 % of two full layers (the reference packer's two
+layers), every item settled with tilt < 5 deg and none toppled or pushed off its layer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from cobot_fill.experiments.runs import ResultStore, RunSpec  # noqa: E402
+from cobot_fill.experiments.sweep import check_manifest, import_ray, run_scenario_summary, run_specs  # noqa: E402
+
+SCENARIOS = {"cartons": ROOT / "scenes" / "two_layers.toml", "cylinders": ROOT / "scenes" / "stacked_cylinders.toml"}
+MAX_SIM_S = 2400.0
+MAX_TILT_DEG = 5.0
+
+
+def acceptance(runs: dict[str, list[dict]]) -> dict[str, bool]:
+    """The issue's checks over the runs' summaries (a missing or failed run fails them)."""
+    def summaries(name: str) -> list[dict] | None:
+        records = runs.get(name, [])
+        if not records or not all(r.get("ok") and r.get("summary") for r in records):
+            return None
+        return [r["summary"] for r in records]
+
+    cartons, cylinders = summaries("cartons"), summaries("cylinders")
+    both = (cartons or []) + (cylinders or [])
+    return {
+        "two layers of cartons: fill_vs_ideal >= 0.95 in every run": cartons is not None and all(
+            (s["fill_vs_ideal"] or 0.0) >= 0.95 for s in cartons),
+        "stacked cylinders: >= 90 % of two full layers in every run": cylinders is not None and all(
+            s["items_in_box"] >= 0.9 * s["ideal_items"] for s in cylinders),
+        "every item settled upright (tilt < 5 deg), none toppled or pushed off its layer": (
+            cartons is not None and cylinders is not None and all(
+                s["items_in_box"] == s["items_upright"] == s["items_placed_robot"] and s["dropped"] == 0
+                and (s["max_final_tilt_deg"] or 0.0) < MAX_TILT_DEG for s in both)),
+    }
+
+
+def _row(name: str, record) -> dict:
+    s = record.summary or {}
+    return {"scenario": name, "seed": record.seed, "ok": record.ok, "error": record.error,
+            "in_box": s.get("items_in_box"), "ideal": s.get("ideal_items"), "fill_vs_ideal": s.get("fill_vs_ideal"),
+            "upright": s.get("items_upright"), "placements": f"{s.get('placement_success')}/{s.get('placements')}",
+            "layers": s.get("layers"), "max_tilt_deg": s.get("max_final_tilt_deg"), "dropped": s.get("dropped"),
+            "torque_ok": s.get("torque_within_limits"), "end": s.get("end_reason"), "failures": s.get("failures"),
+            "wall_s": s.get("wall_time_s")}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "layers")
+    parser.add_argument("--address", default=None)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    import_ray()
+    runs: dict[str, list[dict]] = {}
+    rows = []
+    for name, scenario in SCENARIOS.items():
+        out = args.out / name
+        out.mkdir(parents=True, exist_ok=True)
+        check_manifest(out, {"scenario": str(scenario), "tool": "exp_layers", "max_sim_s": MAX_SIM_S})
+        specs = [RunSpec((("seed", str(seed)),), seed) for seed in range(args.seeds)]
+        records = run_specs(specs, ResultStore(out / "runs.jsonl"), fn=run_scenario_summary,
+                            args=(str(scenario), MAX_SIM_S), workers=args.workers, address=args.address,
+                            quiet=args.json)
+        runs[name] = [r.model_dump() for r in records]
+        rows += [_row(name, r) for r in records]
+    checks = acceptance(runs)
+    if args.json:
+        print(json.dumps({"runs": rows, "acceptance": checks}, indent=1, default=str))
+    else:
+        for r in rows:
+            layers = "; ".join(f"layer {x['layer']}: {x['items_in_box']}/{x['ideal_items']}, placements "
+                               f"{x['placement_success']}/{x['placements']}" for x in r["layers"] or [])
+            tilt = "n/a" if r["max_tilt_deg"] is None else f"{r['max_tilt_deg']:.2f}"
+            print(f"{r['scenario']:>9} seed {r['seed']}: {r['in_box']}/{r['ideal']} of the ideal (fill_vs_ideal "
+                  f"{r['fill_vs_ideal']}), upright {r['upright']}, placements {r['placements']} ({layers}), "
+                  f"largest tilt {tilt} deg, pushed off {r['dropped']}, torque ok {r['torque_ok']}, {r['end']}, "
+                  f"failures {r['failures']}, {r['wall_s'] or 0:.0f} s"
+                  + (f", ERROR {r['error']}" if r["error"] else ""))
+        for name, verdict in checks.items():
+            print(f"  {'PASS' if verdict else 'FAIL'}  {name}")
+    return 0 if all(checks.values()) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
