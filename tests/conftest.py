@@ -30,6 +30,21 @@ def random_arm_configurations(rng: np.random.Generator, n: int, margin: float = 
     return rng.uniform(franka.Q_MIN + margin, franka.Q_MAX - margin, size=(n, 7))
 
 
+def load_tool(name: str):
+    """The module of ``tools/<name>.py`` (skips the test outside a source checkout)."""
+    import importlib.util
+
+    from cobot_fill.paths import scenes_dir
+
+    tool = scenes_dir().parents[0] / "tools" / f"{name}.py"
+    if not tool.exists():
+        pytest.skip("tools/ is in a source checkout only")
+    spec = importlib.util.spec_from_file_location(name, tool)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def random_occupancy(seed: int, shape: tuple[int, int], fill: float) -> np.ndarray:
     """An occupancy grid of ``shape`` for Alg. 1's property tests: about ``fill`` of its cells drawn from
     a mix of beliefs around the 0.2 free threshold (0.1999, 0.2, occupied, unknown), the rest free."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_occupancy
+from conftest import load_tool, random_occupancy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -186,3 +186,20 @@ def test_finger_plates_below_the_wall_tops_are_put_down_inside_the_walls():
     across = plates_inside_walls(np.array([0.051, 0.026]), np.array([0.0, 1.0]), 0.025, 0.005, 0.010,
                                  (0.305, 0.245), 0.002)
     assert across == pytest.approx([0.0, 0.032 - 0.026])
+
+
+def test_exp_layers_checks_pass_good_runs_and_fail_broken_ones():
+    tool = load_tool("exp_layers")
+    good = {"items_in_box": 38, "items_upright": 38, "items_placed_robot": 38, "ideal_items": 40,
+            "fill_vs_ideal": 0.95, "dropped": 0, "max_final_tilt_deg": 0.1}
+    runs = {"cartons": [{"ok": True, "summary": good}], "cylinders": [{"ok": True, "summary": good}]}
+    assert all(tool.acceptance(runs).values())
+    low = {**good, "items_in_box": 35, "items_upright": 35, "items_placed_robot": 35, "fill_vs_ideal": 0.875}
+    checks = tool.acceptance({"cartons": [{"ok": True, "summary": low}], "cylinders": [{"ok": True, "summary": low}]})
+    assert not checks["two layers of cartons: fill_vs_ideal >= 0.95 in every run"]
+    assert not checks["stacked cylinders: >= 90 % of two full layers in every run"]
+    for broken in ({**good, "dropped": 1}, {**good, "max_final_tilt_deg": 6.0}, {**good, "items_upright": 37}):
+        checks = tool.acceptance({"cartons": [{"ok": True, "summary": good}],
+                                  "cylinders": [{"ok": True, "summary": broken}]})
+        assert not checks["every item settled upright (tilt < 5 deg), none toppled or pushed off its layer"]
+    assert not any(tool.acceptance({"cartons": [{"ok": False, "summary": None}], "cylinders": []}).values())

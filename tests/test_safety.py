@@ -9,6 +9,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from conftest import load_tool
 
 from cobot_fill.config import ConfigError, parse_scenario
 from cobot_fill.planning import MotionOutcome, PointToPointMotion, contact_motion_from_config
@@ -297,24 +298,10 @@ def test_a_push_on_the_paused_arm_does_not_deadlock():
     assert task.human.done
 
 
-def _exp_safety():
-    import importlib.util
-
-    from cobot_fill.paths import scenes_dir
-
-    tool = scenes_dir().parents[0] / "tools" / "exp_safety.py"
-    if not tool.exists():
-        pytest.skip("tools/ is in a source checkout only")
-    spec = importlib.util.spec_from_file_location("exp_safety", tool)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_exp_safety_draws_valid_timelines_and_its_checks_fail_a_broken_run():
     from cobot_fill.config import load_scenario
 
-    tool = _exp_safety()
+    tool = load_tool("exp_safety")
     first, again, other = tool.randomized_actions(3), tool.randomized_actions(3), tool.randomized_actions(4)
     assert first == again and first != other
     config = load_scenario(tool.SCENARIO, [f"human.actions={tool.actions_override(first)}"])

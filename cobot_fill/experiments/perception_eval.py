@@ -587,12 +587,13 @@ def eval_contact_map(seeds, *, packed: bool = False) -> tuple[float, float]:
 
 #: The cartons of scenes/two_layers.toml, in the height map's scenes.
 LAYER_KINDS = ({"shape": "carton", "size_m": [0.090, 0.050, 0.050]},
-               {"shape": "carton", "size_m": [0.140, 0.050, 0.050]})
+               {"shape": "carton", "size_m": [0.090, 0.060, 0.050]})
 LAYER_KIND_BODIES = 8
 
 
 def stacked_box_world(seed: int):
-    """A random box pose with cartons of :data:`LAYER_KINDS` in two layers, settled: a
+    """A random box pose with cartons of :data:`LAYER_KINDS` in two layers (the camera of
+    scenes/two_layers.toml, over the box), settled: a
     :func:`packed_layout` on the floor, and on the first of them (as many as the seed says: a part-filled
     second layer) a carton of the same kind each; returns (config, world, perception, bodies placed)."""
     rng = np.random.default_rng(seed)
@@ -600,7 +601,8 @@ def stacked_box_world(seed: int):
                              "safety": {"monitor": False}, "scene": {
         "items": {"count": len(LAYER_KINDS) * LAYER_KIND_BODIES, "order": "cycle", "kinds": list(LAYER_KINDS)},
         "box": {"yaw_rad": float(rng.uniform(-math.pi, math.pi)), "center_x_m": float(rng.uniform(0.4, 0.6)),
-                "center_y_m": float(rng.uniform(0.0, 0.15)), "wall_height_m": 0.08, "fill_height_m": 0.10}}})
+                "center_y_m": float(rng.uniform(0.0, 0.15)), "wall_height_m": 0.08, "fill_height_m": 0.10},
+        "camera": {"x_m": 0.50, "y_m": 0.05}}})  # over the box, as in scenes/two_layers.toml
     world = World(config)
     world.conveyor.enabled = False
     kinds = config.scene.items.item_kinds

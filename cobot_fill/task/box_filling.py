@@ -38,6 +38,9 @@ from cobot_fill.task.safety_judge import SafetyJudge
 
 #: How far the open hand rises after a release on one layer [m].
 RETREAT_M = 0.10
+#: On a layer above the floor the held item slides this far above the tops it was put down on [m]: slid
+#: on them, a cylinder's bottom edge caught on the rim of the next one below across the gap between them.
+LAYER_HOVER_M = 0.003
 #: In a layered box, the open hand rises slowly until its pads are this far over the wall tops [m].
 PADS_OVER_WALL_M = 0.005
 
@@ -496,7 +499,8 @@ class BoxFillingTask:
                                    second_pass=additions.second_slide_pass,
                                    bound=plan.expected_tcp if additions.slide_bound else None,
                                    disturbed=disturbed if may_replan else None, retreat_height_m=retreat,
-                                   clear_pads_m=slowly, stiff_vertical=plan.layer > 0)
+                                   clear_pads_m=slowly, stiff_vertical=plan.layer > 0,
+                                   hover_m=LAYER_HOVER_M if plan.layer > 0 else 0.0)
         self.runner.tick_hooks.remove(remember_release)
         self._placing = False
         if result.cause == "disturbed":

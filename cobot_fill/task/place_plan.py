@@ -10,6 +10,7 @@ Pure: grids, poses and the config in, a :class:`PlacePlan` out.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -40,6 +41,10 @@ from cobot_fill.task.poses import hand_rotation
 
 #: Below the wall tops, the finger plates are put down at least this far inside the walls [m].
 PLATES_OFF_WALLS_M = 0.002
+#: In a layered box, a cylinder's put-down point may move this far across u [m] ...
+ACROSS_OFFSETS_M = (0.002, -0.002, 0.004, -0.004)
+#: ... when its slide then ends at least this much nearer its goal subgrid's centre [m].
+ACROSS_GAIN_M = 0.002
 
 
 @dataclass(frozen=True)
@@ -156,9 +161,30 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
                  if held.is_carton else dict(circle=True, graze_cells=1))
         # On a layer the item meets what stands above the layer's surface.
         floor_above = layer_m + (config.strategy.support.tolerance_m if layer else STANDS_ABOVE_M)
-        expected = expected_center_on_heights(contact, cell, put_down, extent, seat_b=seat, box_size_m=box_size,
+        def expected_from(start: Placement) -> tuple[float, float]:
+            return expected_center_on_heights(contact, cell, start, extent, seat_b=seat, box_size_m=box_size,
                                               step_m=cell / 2, seat_max_travel_m=seat_travel,
                                               floor_above_m=floor_above, **shape)
+
+        expected = expected_from(put_down)
+        if config.layered and not held.is_carton and put_down.direction is not None:
+            # Below the wall tops a cylinder's diagonal plates keep it 2 mm off a wall, and the next one slid
+            # past it along its row's 6-cell pitch rides up its side. Put it down a little to either side
+            # across u where that brings it nearer its goal subgrid's centre.
+            across = np.array([-put_down.direction[1], put_down.direction[0]])
+            best = (math.dist(expected, placement.goal_xy), 0.0)
+            for offset in ACROSS_OFFSETS_M:
+                xy = np.asarray(put_down.start_xy) + offset * across
+                if surface_under(contact, cell, tuple(xy), extent, circle=True) > floor_above:
+                    continue  # it would land on something there
+                moved = expected_from(replace(put_down, start_xy=(float(xy[0]), float(xy[1]))))
+                if math.dist(moved, placement.goal_xy) < best[0] - ACROSS_GAIN_M:
+                    best, expected = (math.dist(moved, placement.goal_xy), offset), moved
+            if best[1]:
+                step = best[1] * np.array([*across, 0.0])
+                targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ step)
+                put_down = replace(put_down, start_xy=(put_down.start_xy[0] + float(step[0]),
+                                                       put_down.start_xy[1] + float(step[1])))
         # What the item, or a finger plate, would land on: a plate's bottom edge meets a neighbour's top
         # when the item is that much lower. The plates are taken a map cell larger all round: a
         # neighbour's edge cells hold its side's points, lower than its top.

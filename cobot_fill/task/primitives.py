@@ -275,7 +275,8 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
                       seat: NDArray[np.float64] | None = None, second_pass: bool = True,
                       bound: NDArray[np.float64] | None = None,
                       disturbed: Callable[[], bool] | None = None,
-                      clear_pads_m: float = CLEAR_PADS_M, stiff_vertical: bool = False) -> PrimitiveResult:
+                      clear_pads_m: float = CLEAR_PADS_M, stiff_vertical: bool = False,
+                      hover_m: float = 0.0) -> PrimitiveResult:
     """Slide along ``direction`` (a unit vector in R's xy-plane; None: just release) until contact,
     stiff along the motion and soft across it, then release and retreat (after a collision reflex each
     contact motion here first goes back down to its height: ``keep_height``). ``axes``: the frame whose axes
@@ -290,11 +291,16 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     the item, backs it :data:`BACK_OFF_M` off its contacts, lifts it ``retreat_height_m`` and fails with
     the cause ``disturbed`` (the caller re-plans). ``clear_pads_m``: how far the open hand rises slowly
     before the rest of the retreat (the pads off the neighbours, or, below the wall tops, off the walls).
-    ``stiff_vertical``: the slides' ellipsoid stays stiff along z (on a layer above the floor)."""
+    ``stiff_vertical``: the slides' ellipsoid stays stiff along z (on a layer above the floor). ``hover_m``:
+    lift the item this far off the surface it stands on before the slide, and let it down there (on the
+    items of a lower layer, whose rims across the gaps between them catch an item's edge slid on them)."""
     result = PrimitiveResult("slide_and_release")
     cfg = runner.config
     bounded = dict(bound_point=bound, bound_overrun_m=cfg.planning.slide_overrun_m)
     if direction is not None:
+        if hover_m > 0.0:
+            result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, hover_m],
+                                         max_speed_m_per_s=cfg.planning.contact_speed_m_per_s))
         runner.hold(SETTLE_BEFORE_CONTACT_S)
         slide = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
                                            threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
