@@ -124,6 +124,9 @@ class TaskRecording:
                 # and is logged once there.
                 self._frames.append((event.time_s, self.task.world.camera.rgb_for(event.frame), event.frame.depth))
             self.recorder.log_box(event.time_s, event.box.box_in_robot, self._inner, self._wall)
+            fused = self.task.perception.heights
+            if fused is not None:
+                self.recorder.log_heightmap(event.time_s, fused.heights, fused.confidence, fused.resolution)
             if not event.static:
                 self.recorder.log_text(event.time_s, "fsm/state", "scene not static: waiting", level="WARN")
         elif isinstance(event, PlanEvent):
@@ -139,7 +142,9 @@ class TaskRecording:
         overlay = {} if placement is None else {"goal_cell": placement.goal_cell, "start_cell": placement.start_cell,
                                                 "size_rc": placement.size_rc}
         reorganizing = self.task.reorganizing
-        recorder.log_grid(t, event.occupancy, **({} if reorganizing else overlay))
+        # In a layered box, the grid the plan was made on (the layer's); else the fused OG.
+        recorder.log_grid(t, event.grid if self.task.config.layered else event.occupancy,
+                          **({} if reorganizing else overlay))
         if reorganizing:
             recorder.log_grid(t, event.grid, root="grid_star", **overlay)
         if self._camera is None:
@@ -180,7 +185,8 @@ def _moved(new: np.ndarray | None, old: np.ndarray | None, tolerance_m: float = 
 def record_task(task, *, path=None, spawn: bool = False) -> TaskRecording:
     """Start recording ``task`` to ``path`` (.rrd) and/or a spawned viewer."""
     recorder = RunRecorder(path=path, spawn=spawn, application_id="cobot_fill",
-                           recording_id=f"{task.config.name}-seed{task.config.seed}", reorganize=task.reorganizing)
+                           recording_id=f"{task.config.name}-seed{task.config.seed}", reorganize=task.reorganizing,
+                           layered=task.config.layered)
     return TaskRecording(task, recorder)
 
 

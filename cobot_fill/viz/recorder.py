@@ -16,7 +16,11 @@ Entities (timeline ``sim``, sim time):
   ``camera/items``: the items detected when reorganizing (green: already reorganized).
 - ``grid/occupancy`` (OG: image, a pixel per cell, row 0 at the top), ``grid/goal``, ``grid/start``
   (boxes, in cells) and ``grid/u`` (arrow from the start's centre to the goal's); when reorganizing
-  also ``grid_star/occupancy`` (OG*, the grid Alg. 2 planned on) with the same overlays.
+  also ``grid_star/occupancy`` (OG*, the grid Alg. 2 planned on) with the same overlays; in a box filled
+  in layers the grid is the one the plan was made on: the layer's (``docs/strategy.md``, "Layers").
+- ``heightmap/heights`` (a box filled in layers: the fused height map as a depth image, a pixel per grid
+  cell, millimetres above the floor) and ``heightmap/confidence``; ``world/box/heightmap``: the same
+  heights in 3D, a point per cell over the box's floor.
 - ``world/box`` (transform of B and the inner floor), ``world/robot`` (the arm's skeleton),
   ``world/items`` (the cylinders' centres), ``world/cartons`` (the cartons' poses), ``world/human`` (the
   hand), at a decimated rate.
@@ -71,7 +75,7 @@ def _rerun():
     return rr
 
 
-def blueprint(*, reorganize: bool = False):
+def blueprint(*, reorganize: bool = False, layered: bool = False):
     """The layout a recording opens with: the Fig. 9 panels (FSM state, TCP position, F_ext with the
     contact thresholds, stiffness) over sim time on the left; the camera with the plan, the grid (and OG*
     when reorganizing) and the 3D cell on the right."""
@@ -80,6 +84,9 @@ def blueprint(*, reorganize: bool = False):
     grids = [rrb.Spatial2DView(origin="/grid", name="occupancy grid OG: goal, start, u")]
     if reorganize:
         grids.append(rrb.Spatial2DView(origin="/grid_star", name="OG* (Alg. 2)"))
+    if layered:
+        grids.append(rrb.Spatial2DView(origin="/heightmap", contents=["$origin/heights"],
+                                       name="height map [mm above the floor]"))
     # The four panels show the whole run, like the paper's figure (zoom in on any of them).
     whole_run = rrb.TimeRange(start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
 
@@ -115,13 +122,13 @@ class RunRecorder:
     """Writes one run to ``path`` (an .rrd file) and/or a spawned viewer, with :func:`blueprint`."""
 
     def __init__(self, *, path: str | Path | None = None, spawn: bool = False, application_id: str = "cobot_fill",
-                 recording_id: str | None = None, reorganize: bool = False) -> None:
+                 recording_id: str | None = None, reorganize: bool = False, layered: bool = False) -> None:
         rr = _rerun()
         if path is None and not spawn:
             raise ValueError("a recording needs a path or spawn=True")
         self.rr = rr
         self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
-        layout = blueprint(reorganize=reorganize)
+        layout = blueprint(reorganize=reorganize, layered=layered)
         if path is not None and spawn:
             self.rec.spawn(connect=False)  # start a viewer, then stream to it and to the file
             self.rec.set_sinks(rr.FileSink(str(path)), rr.GrpcSink())
@@ -226,6 +233,20 @@ class RunRecorder:
                                                  colors=[[220, 0, 0]], labels=["start"]))
         self.rec.log(f"{root}/u", rr.Arrows2D(origins=[[sc + size_c / 2, sr + size_r / 2]],
                                               vectors=[[gc - sc, gr - sr]], colors=[[0, 0, 0]]))
+
+    def log_heightmap(self, time_s: float, heights: NDArray[np.float64], confidence: NDArray[np.int64],
+                      resolution_m: float) -> None:
+        """The fused height map (heights [m] above the floor per grid cell, NaN unseen) as a depth image and
+        its confidence, and in 3D over the box's floor (under ``world/box``: in B)."""
+        rr = self.rr
+        self._at(time_s)
+        seen = np.isfinite(heights)
+        millimetres = np.clip(np.where(seen, heights, 0.0) * 1000.0, 0, 65535).astype(np.uint16)
+        self.rec.log("heightmap/heights", rr.DepthImage(millimetres, meter=1000.0))
+        self.rec.log("heightmap/confidence", rr.Image(np.asarray(confidence, dtype=np.uint8)))
+        rows, cols = np.nonzero(seen)
+        points = np.column_stack([(cols + 0.5) * resolution_m, (rows + 0.5) * resolution_m, heights[rows, cols]])
+        self.rec.log("world/box/heightmap", rr.Points3D(points, radii=resolution_m / 3))
 
     def log_camera_plan(self, time_s: float, goal_px: NDArray[np.float64] | None, start_px: NDArray[np.float64] | None
                         ) -> None:
