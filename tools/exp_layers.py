@@ -24,8 +24,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cobot_fill.experiments.runs import ResultStore, RunSpec  # noqa: E402
-from cobot_fill.experiments.sweep import check_manifest, import_ray, run_scenario_summary, run_specs  # noqa: E402
+from cobot_fill.experiments.runs import RunSpec  # noqa: E402
+from cobot_fill.experiments.sweep import import_ray, run_tool_specs  # noqa: E402
 
 SCENARIOS = {"cartons": ROOT / "scenes" / "two_layers.toml", "cylinders": ROOT / "scenes" / "stacked_cylinders.toml"}
 MAX_SIM_S = 2400.0
@@ -76,13 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     runs: dict[str, list[dict]] = {}
     rows = []
     for name, scenario in SCENARIOS.items():
-        out = args.out / name
-        out.mkdir(parents=True, exist_ok=True)
-        check_manifest(out, {"scenario": str(scenario), "tool": "exp_layers", "max_sim_s": MAX_SIM_S})
         specs = [RunSpec((("seed", str(seed)),), seed) for seed in range(args.seeds)]
-        records = run_specs(specs, ResultStore(out / "runs.jsonl"), fn=run_scenario_summary,
-                            args=(str(scenario), MAX_SIM_S), workers=args.workers, address=args.address,
-                            quiet=args.json)
+        records = run_tool_specs(specs, out=args.out / name, scenario=scenario, tool="exp_layers",
+                                 max_sim_s=MAX_SIM_S, workers=args.workers, address=args.address, quiet=args.json)
         runs[name] = [r.model_dump() for r in records]
         rows += [_row(name, r) for r in records]
     checks = acceptance(runs)

@@ -27,8 +27,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cobot_fill.experiments.runs import ResultStore, RunSpec  # noqa: E402
-from cobot_fill.experiments.sweep import check_manifest, import_ray, run_scenario_summary, run_specs  # noqa: E402
+from cobot_fill.experiments.runs import RunSpec  # noqa: E402
+from cobot_fill.experiments.sweep import import_ray, run_tool_specs  # noqa: E402
 
 MIXES = {"mixed": ROOT / "scenes" / "mixed.toml", "cartons": ROOT / "scenes" / "cartons.toml"}
 #: Inner (length, width) of the boxes [m]: the default box and one smaller and one larger, no side a
@@ -87,22 +87,15 @@ def main(argv: list[str] | None = None) -> int:
     runs: dict[str, list[dict]] = {}
     rows = []
     for mix, scenario in MIXES.items():
-        out = args.out / mix
-        out.mkdir(parents=True, exist_ok=True)
-        check_manifest(out, {"scenario": str(scenario), "tool": "exp_mixed", "max_sim_s": MAX_SIM_S})
         specs = [RunSpec((("scene.box.inner_length_m", str(length)), ("scene.box.inner_width_m", str(width)),
                           ("seed", str(seed))), seed) for length, width in BOXES for seed in range(args.seeds)]
-        records = run_specs(specs, ResultStore(out / "runs.jsonl"), fn=run_scenario_summary,
-                            args=(str(scenario), MAX_SIM_S), workers=args.workers, address=args.address,
-                            quiet=args.json)
+        records = run_tool_specs(specs, out=args.out / mix, scenario=scenario, tool="exp_mixed", max_sim_s=MAX_SIM_S,
+                                 workers=args.workers, address=args.address, quiet=args.json)
         runs[mix] = [r.model_dump() for r in records]
         rows += [_row(mix, r) for r in records]
-    out = args.out / "small_cylinders"
-    out.mkdir(parents=True, exist_ok=True)
-    check_manifest(out, {"scenario": str(SMALL_CYLINDERS), "tool": "exp_mixed", "max_sim_s": MAX_SIM_S})
-    (small,) = run_specs([RunSpec(SMALL_CYLINDER_KEYS, 0)], ResultStore(out / "runs.jsonl"), fn=run_scenario_summary,
-                         args=(str(SMALL_CYLINDERS), MAX_SIM_S), workers=args.workers, address=args.address,
-                         quiet=args.json)
+    (small,) = run_tool_specs([RunSpec(SMALL_CYLINDER_KEYS, 0)], out=args.out / "small_cylinders",
+                              scenario=SMALL_CYLINDERS, tool="exp_mixed", max_sim_s=MAX_SIM_S, workers=args.workers,
+                              address=args.address, quiet=args.json)
     checks = acceptance(runs, small.model_dump())
     small_row = _row("5 cm cylinders", small)
     result = {"runs": rows, "small_cylinders": small_row, "acceptance": checks}

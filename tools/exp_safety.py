@@ -29,8 +29,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cobot_fill.experiments.runs import ResultStore, RunSpec  # noqa: E402
-from cobot_fill.experiments.sweep import check_manifest, import_ray, run_scenario_summary, run_specs  # noqa: E402
+from cobot_fill.experiments.runs import RunSpec  # noqa: E402
+from cobot_fill.experiments.sweep import import_ray, run_tool_specs  # noqa: E402
 
 SCENARIO = ROOT / "scenes" / "busy_human.toml"
 SPEEDS = (0.25, 0.5, 1.0)
@@ -104,12 +104,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     specs = [RunSpec((("human.actions", actions_override(randomized_actions(seed))), ("seed", str(seed))), seed)
              for seed in (args.only if args.only else range(args.seeds))]
-    args.out.mkdir(parents=True, exist_ok=True)
-    check_manifest(args.out, {"scenario": str(SCENARIO), "tool": "exp_safety", "max_sim_s": MAX_SIM_S})
     import_ray()
-    store = ResultStore(args.out / "runs.jsonl")
-    records = run_specs(specs, store, fn=run_scenario_summary, args=(str(SCENARIO), MAX_SIM_S),
-                        workers=args.workers, address=args.address, quiet=args.json)
+    records = run_tool_specs(specs, out=args.out, scenario=SCENARIO, tool="exp_safety", max_sim_s=MAX_SIM_S,
+                             workers=args.workers, address=args.address, quiet=args.json)
     runs = [r.model_dump() for r in records]
     rows = []
     for record in records:

@@ -174,6 +174,18 @@ def run_specs(specs: Sequence[RunSpec], store: ResultStore, *, fn: Callable[...,
 MANIFESTS = ("sweep.json", "tune.json")
 
 
+def run_tool_specs(specs: Sequence[RunSpec], *, out: Path, scenario: str | Path, tool: str, max_sim_s: float,
+                   workers: int = 1, address: str | None = None, quiet: bool = False) -> list[RunRecord]:
+    """A tool's runs of ``scenario`` (``tools/exp_*.py``): the folder ``out`` made, its manifest (the tool,
+    the scenario, the time limit) checked, then :func:`run_specs` with :func:`run_scenario_summary` into
+    ``out/runs.jsonl`` (resumed)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    check_manifest(out, {"scenario": str(scenario), "tool": tool, "max_sim_s": max_sim_s})
+    return run_specs(specs, ResultStore(out / "runs.jsonl"), fn=run_scenario_summary,
+                     args=(str(scenario), max_sim_s), workers=workers, address=address, quiet=quiet)
+
+
 def check_manifest(out: Path, manifest: dict[str, Any], name: str = "sweep.json") -> None:
     """Write the manifest ``name`` in a new folder; in an old one, refuse another sweep's (or study's)."""
     path = out / name
@@ -230,5 +242,5 @@ def sweep(scenario: str | None, *, seeds: Iterable[int], vary: Sequence[tuple[st
 
 
 __all__ = ["INSTALL_HINT", "ResultStore", "RunRecord", "RunSpec", "RunSummary", "SweepError", "check_manifest",
-           "import_ray", "parse_seeds", "parse_vary", "plan_runs", "run_scenario_summary", "run_specs", "start_ray",
-           "summarize", "sweep", "write_summary_csv", "write_summary_png"]
+           "import_ray", "parse_seeds", "parse_vary", "plan_runs", "run_scenario_summary", "run_specs",
+           "run_tool_specs", "start_ray", "summarize", "sweep", "write_summary_csv", "write_summary_png"]

@@ -59,6 +59,20 @@ def box_points(frame: RGBDFrame, box_in_robot: NDArray[np.float64], *, inner_len
     return points
 
 
+def cell_indices(points: NDArray[np.float64], shape: tuple[int, int], resolution_m: float, *,
+                 inner_length_m: float, inner_width_m: float, margin_m: float = 0.0
+                 ) -> tuple[NDArray[np.bool_], NDArray[np.int64]]:
+    """(which of the ``points`` (in B) lie at least ``margin_m`` inside the inner floor's rectangle, the flat
+    index ``row * cols + col`` of the cell of ``shape`` each of those falls in; cells past the last whole
+    one fold into it)."""
+    rows, cols = shape
+    x, y = points[:, 0], points[:, 1]
+    inside = (x >= margin_m) & (x < inner_length_m - margin_m) & (y >= margin_m) & (y < inner_width_m - margin_m)
+    col = np.minimum((x[inside] / resolution_m).astype(np.int64), cols - 1)
+    row = np.minimum((y[inside] / resolution_m).astype(np.int64), rows - 1)
+    return inside, row * cols + col
+
+
 def cell_maxima(points: NDArray[np.float64], shape: tuple[int, int], resolution_m: float, *,
                 inner_length_m: float, inner_width_m: float, margin_m: float = 0.0,
                 skip_highest: bool = False) -> NDArray[np.float64]:
@@ -67,11 +81,9 @@ def cell_maxima(points: NDArray[np.float64], shape: tuple[int, int], resolution_
     NaN where none fell. ``skip_highest``: the second largest in a cell of three points or more (one
     noisy pixel does not lift a cell)."""
     rows, cols = shape
-    x, y, z = points[:, 0], points[:, 1], points[:, 2]
-    inside = (x >= margin_m) & (x < inner_length_m - margin_m) & (y >= margin_m) & (y < inner_width_m - margin_m)
-    col = np.minimum((x[inside] / resolution_m).astype(np.int64), cols - 1)
-    row = np.minimum((y[inside] / resolution_m).astype(np.int64), rows - 1)
-    flat, z = row * cols + col, z[inside]
+    inside, flat = cell_indices(points, shape, resolution_m, inner_length_m=inner_length_m,
+                                inner_width_m=inner_width_m, margin_m=margin_m)
+    z = points[inside, 2]
     heights = np.full(rows * cols, np.nan)
     if not skip_highest:
         heights[:] = -np.inf
@@ -163,12 +175,9 @@ class FusedHeightmap:
         high = points[:, 2] > self.max_height
         heights = cell_maxima(points[~high], self.shape, self.resolution, inner_length_m=self.length,
                               inner_width_m=self.width, margin_m=self.wall_margin, skip_highest=True)
-        votes = np.zeros(self.shape, dtype=np.int64)
-        over, m = points[high], self.wall_margin
-        inside = (over[:, 0] > m) & (over[:, 0] < self.length - m) & (over[:, 1] > m) & (over[:, 1] < self.width - m)
-        col = np.minimum((over[inside, 0] / self.resolution).astype(np.int64), self.shape[1] - 1)
-        row = np.minimum((over[inside, 1] / self.resolution).astype(np.int64), self.shape[0] - 1)
-        np.add.at(votes, (row, col), 1)
+        _, flat = cell_indices(points[high], self.shape, self.resolution, inner_length_m=self.length,
+                               inner_width_m=self.width, margin_m=self.wall_margin)
+        votes = np.bincount(flat, minlength=self.shape[0] * self.shape[1]).reshape(self.shape)
         return heights, votes >= self.min_votes
 
     def update(self, frames, box_in_robot: NDArray[np.float64],
@@ -243,5 +252,5 @@ def filled(heights: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-__all__ = ["FusedHeightmap", "HeightUpdate", "Heightmap", "box_heightmap", "box_points", "cell_maxima",
-           "contact_heights", "filled"]
+__all__ = ["FusedHeightmap", "HeightUpdate", "Heightmap", "box_heightmap", "box_points", "cell_indices",
+           "cell_maxima", "contact_heights", "filled"]

@@ -77,9 +77,12 @@ def support_share(heights: NDArray[np.float64], layer_m: float, item_size: float
                   resolution: float, *, circle: bool, tolerance_m: float) -> NDArray[np.float64]:
     """For every subgrid position (its top-left cell), the share of the footprint's outline cells that
     support at ``layer_m``; shape (rows - Dy + 1, cols - Dx + 1)."""
-    outline = outline_mask(item_size, resolution, circle=circle)
-    support = supporting(heights, layer_m, tolerance_m).astype(np.float64)
-    windows = np.lib.stride_tricks.sliding_window_view(support, outline.shape)
+    return _shares(supporting(heights, layer_m, tolerance_m), outline_mask(item_size, resolution, circle=circle))
+
+
+def _shares(support: NDArray[np.bool_], outline: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """:func:`support_share` on the map's support mask and the footprint's outline cells."""
+    windows = np.lib.stride_tricks.sliding_window_view(support.astype(np.float64), outline.shape)
     return np.tensordot(windows, outline.astype(np.float64), axes=((2, 3), (0, 1))) / outline.sum()
 
 
@@ -89,9 +92,14 @@ def centre_over_support(heights: NDArray[np.float64], layer_m: float, cell: tupl
     """Whether the centre of the footprint in the subgrid at ``cell`` lies at least ``margin_m`` inside the
     convex hull of the squares of its outline cells that support at ``layer_m``."""
     outline = outline_mask(item_size, resolution, circle=circle)
+    return _centre_over(supporting(heights, layer_m, tolerance_m), outline, cell, resolution, margin_m)
+
+
+def _centre_over(support: NDArray[np.bool_], outline: NDArray[np.bool_], cell: tuple[int, int], resolution: float,
+                 margin_m: float) -> bool:
+    """:func:`centre_over_support` on the map's support mask and the footprint's outline cells."""
     r, c = cell
-    window = supporting(heights[r:r + outline.shape[0], c:c + outline.shape[1]], layer_m, tolerance_m) & outline
-    rows, cols = np.nonzero(window)
+    rows, cols = np.nonzero(support[r:r + outline.shape[0], c:c + outline.shape[1]] & outline)
     if not len(rows):
         return False
     corners = np.array([(cc + dx, rr + dy) for rr, cc in zip(rows, cols, strict=True)
@@ -108,19 +116,18 @@ def supported_subgrids(heights: NDArray[np.float64], layer_m: float, item_size: 
     ``layer_m`` (the module docstring); all of them on the floor (``layer_m`` within the tolerance of 0).
     ``candidates`` (same shape): test only these (the centre test costs a convex hull each)."""
     heights = np.asarray(heights, dtype=float)
-    size = subgrid_shape(item_size, resolution)
-    shape = (heights.shape[0] - size[0] + 1, heights.shape[1] - size[1] + 1)
+    outline = outline_mask(item_size, resolution, circle=circle)
+    shape = (heights.shape[0] - outline.shape[0] + 1, heights.shape[1] - outline.shape[1] + 1)
     if shape[0] <= 0 or shape[1] <= 0:
         return np.zeros((max(shape[0], 0), max(shape[1], 0)), dtype=bool)
     if layer_m <= rule.tolerance_m:
         return np.ones(shape, dtype=bool)
-    ok = support_share(heights, layer_m, item_size, resolution, circle=circle,
-                       tolerance_m=rule.tolerance_m) >= rule.min_share - 1e-12
+    support = supporting(heights, layer_m, rule.tolerance_m)
+    ok = _shares(support, outline) >= rule.min_share - 1e-12
     if candidates is not None:
         ok &= candidates
     for r, c in np.argwhere(ok):
-        ok[r, c] = centre_over_support(heights, layer_m, (int(r), int(c)), item_size, resolution, circle=circle,
-                                       tolerance_m=rule.tolerance_m, margin_m=rule.com_margin_m)
+        ok[r, c] = _centre_over(support, outline, (int(r), int(c)), resolution, rule.com_margin_m)
     return ok
 
 

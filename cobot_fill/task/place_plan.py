@@ -127,7 +127,6 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
         if held.is_carton and placement.direction is not None:  # only across u: the slide goes along it
             u = np.array([*placement.direction, 0.0])
             shift_b = shift_b - float(shift_b @ u) * u
-        targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ shift_b)
     axis_b = held.finger_axis(placement.yaw_rad) if held.is_carton else finger_axis_in_box(grid, res, placement)
     extent = (held.length_m, held.length_m)
     if held.is_carton:
@@ -141,7 +140,6 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
                                      FINGER_PLATE_M, FINGER_HALF_WIDTH_M, (box.inner_length_m, box.inner_width_m),
                                      PLATES_OFF_WALLS_M)
         if inside is not None:
-            targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ [*inside, 0.0])
             shift_b = shift_b + [*inside, 0.0]
     seat = seat_direction_in_box(grid, placement) if additions.seat and not peg else None
     # The place is where the item's sides meet what it is slid against, not its subgrid's centre (in a
@@ -181,10 +179,9 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
                 if math.dist(moved, placement.goal_xy) < best[0] - ACROSS_GAIN_M:
                     best, expected = (math.dist(moved, placement.goal_xy), offset), moved
             if best[1]:
-                step = best[1] * np.array([*across, 0.0])
-                targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ step)
-                put_down = replace(put_down, start_xy=(put_down.start_xy[0] + float(step[0]),
-                                                       put_down.start_xy[1] + float(step[1])))
+                shift_b = shift_b + best[1] * np.array([*across, 0.0])
+                put_down = replace(placement, start_xy=(placement.start_xy[0] + float(shift_b[0]),
+                                                        placement.start_xy[1] + float(shift_b[1])))
         # What the item, or a finger plate, would land on: a plate's bottom edge meets a neighbour's top
         # when the item is that much lower. The plates are taken a map cell larger all round: a
         # neighbour's edge cells hold its side's points, lower than its top.
@@ -196,6 +193,8 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
         plates = dict(plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M) if held.is_carton else {}
         expected = expected_center_in_box(grid, put_down, res, extent, seat_b=seat, box_size_m=box_size,
                                           circle=not held.is_carton, seat_max_travel_m=seat_travel, **plates)
+    # The start target moved as the put-down point was: the clearance, the plates inside the walls, across u.
+    targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ shift_b)
     to_expected = np.array([expected[0] - put_down.start_xy[0], expected[1] - put_down.start_xy[1], 0.0])
     expected_tcp = targets.start_position + box_in_robot[:3, :3] @ to_expected
     return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface, expected_tcp, layer, layer_m)
