@@ -9,9 +9,10 @@ robot (:mod:`cobot_fill.sim`) can use it.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
+
+from cobot_fill.jit import njit
 
 N_JOINTS = 7
 
@@ -102,7 +103,7 @@ def saturate_torque(
     return np.minimum(np.maximum(saturate_torque_rate(tau, tau_previous, max_delta), -TAU_MAX), TAU_MAX)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def limit_torque(tau_law, tau_previous, has_previous, max_delta, tau_max, ratios, command):
     """:func:`saturate_torque` compiled for the 1 kHz loop, with the ratios it takes: ``ratios`` (2n) gets
     |tau_law| / tau_max, then |tau_law - tau_previous| / max_delta (zeros when not ``has_previous``),

@@ -6,21 +6,21 @@ with NumPy the same maths costs ten times more, nearly all of it the overhead of
 operations (``docs/performance.md``). The kernels write into arrays the caller owns and allocate nothing
 but a few 6x6 scratch arrays. ``tests/test_kernels.py`` checks each against the NumPy formula it replaces.
 
-Compiled on first use and cached next to this file (``cache=True``): the first run after an install
-spends about 2 s compiling.
+Compiled on first use (:func:`cobot_fill.jit.njit`) and cached next to this file, the cache keyed by the
+contents of all the package's files with kernels: the first run after an install, or after an edit of any
+of those files, spends about 2.5 s compiling the controller's kernels (``docs/performance.md``).
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-_jit = numba.njit(cache=True, nogil=True)
+from cobot_fill.jit import njit
 
 
-@_jit
+@njit
 def _cholesky_solve_jjt(jacobian, lambda2, rhs, out):
     """out = (J J^T + lambda2 I)^-1 rhs for the 6x7 ``jacobian`` (Cholesky; lambda2 > 0 keeps it SPD)."""
     lower = np.zeros((6, 6))
@@ -51,7 +51,7 @@ def _cholesky_solve_jjt(jacobian, lambda2, rhs, out):
     return True
 
 
-@_jit
+@njit
 def damped_pinv_transpose_solve(jacobian, lambda2, vector, out):
     """out = (J J^T + lambda2 I)^-1 J v (6), for the 6x7 J and a joint vector v (7); False if not SPD."""
     rhs = np.empty(6)
@@ -63,7 +63,7 @@ def damped_pinv_transpose_solve(jacobian, lambda2, vector, out):
     return _cholesky_solve_jjt(jacobian, lambda2, rhs, out)
 
 
-@_jit
+@njit
 def impedance_law(jacobian, dq, q, error, twist, stiffness, damping, k_nullspace, d_nullspace, q_nullspace,
                   lambda2, nonlinear, wrench, tau):
     """The impedance law's torque (paper eqs. 4-7) into ``tau`` (7) and F_c into ``wrench`` (6):
@@ -99,7 +99,7 @@ def impedance_law(jacobian, dq, q, error, twist, stiffness, damping, k_nullspace
     return finite
 
 
-@_jit
+@njit
 def orientation_error(rotation_desired, rotation_measured, out):
     """out = log(R_d R_m^T) (3), the rotation vector from R_m to R_d in R, |out| in [0, pi]
     (:func:`cobot_fill.control.rotations.orientation_error`, Pinocchio's log3)."""
@@ -138,7 +138,7 @@ def orientation_error(rotation_desired, rotation_measured, out):
         out[i] = sign * angle * n[i] / norm
 
 
-@_jit
+@njit
 def filter_toward(current, desired, factor, block_of):
     """current += factor (desired - current) (3x3, in place; eq. 9's step), and the result into the top-left
     3x3 block of ``block_of`` (6x6)."""
@@ -149,7 +149,7 @@ def filter_toward(current, desired, factor, block_of):
             block_of[i, j] = value
 
 
-@_jit
+@njit
 def reflex_level(jacobian, lambda2, residual, inverse_torque, inverse_force, directions, bound):
     """:meth:`cobot_fill.control.loop.ControlLoop.reflex_level` for the observer's ``residual`` (7): the
     largest of |tau_i| / threshold_i (``inverse_torque``: 1 / thresholds) and |f| / threshold
@@ -178,7 +178,7 @@ def reflex_level(jacobian, lambda2, residual, inverse_torque, inverse_force, dir
     return max(max(torque, math.sqrt(f0 * f0 + f1 * f1 + f2 * f2) * inverse_force), level)
 
 
-@_jit
+@njit
 def observer_terms(mass_matrix, coriolis, gravity, joint_damping, dq, momentum, beta):
     """The momentum observer's terms of a tick: p = M dq into ``momentum``, g - C^T dq + D_j dq into
     ``beta`` (7 each)."""
@@ -192,7 +192,7 @@ def observer_terms(mass_matrix, coriolis, gravity, joint_damping, dq, momentum, 
         beta[i] = gravity[i] - c + joint_damping[i] * dq[i]
 
 
-@_jit
+@njit
 def observer_step(momentum, beta, tau_measured, p0, integral, residual, gain, dt):
     """One step of r = K_o (p - p0 - integral(tau - beta + r)), in place on ``integral`` and
     ``residual``."""

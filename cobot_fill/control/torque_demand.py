@@ -14,11 +14,11 @@ controller works within the robot's limits is the law's own torque tau_law, befo
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.franka import limit_torque
+from cobot_fill.jit import njit
 
 #: Ratios within this of 1 count as at the limit, not over it (float round-off of the saturation).
 _OVER = 1.0 + 1e-9
@@ -128,7 +128,7 @@ class TorqueDemand:
         self._tallies[:] = 0
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _commit(ratios, peaks, tallies):
     """Count one tick's ratios (magnitudes, then rates) into the peaks and the tallies."""
     n = ratios.shape[0] // 2
@@ -145,7 +145,7 @@ def _commit(ratios, peaks, tallies):
     tallies[2] += over_rate
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _account(tau_law, tau_previous, has_previous, max_delta, tau_max, rows, deferred, ring, peaks, tallies,
              command):
     """One tick: the command and its ratios (:func:`cobot_fill.franka.limit_torque`), into the ring of

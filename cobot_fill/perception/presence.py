@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from cobot_fill.jit import njit
 from cobot_fill.perception.camera import RGBDFrame
 
 
@@ -57,7 +57,7 @@ def skeleton_distance(points: NDArray[np.float64], skeleton: NDArray[np.float64]
     return distance
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _skeleton_distance(points, skeleton, out):
     for n in range(points.shape[0]):
         px, py, pz = points[n, 0], points[n, 1], points[n, 2]

@@ -11,19 +11,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
 from cobot_fill.control.impedance import CartesianTarget
+from cobot_fill.jit import njit
 
 #: Peak of ds/dtau and of d2s/dtau2 for the quintic scaling.
 QUINTIC_PEAK_VELOCITY = 1.875
 QUINTIC_PEAK_ACCELERATION = 5.773502691896258  # 10 / sqrt(3)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def quintic_time_scaling(tau: float) -> tuple[float, float, float]:
     """(s, ds/dtau, d2s/dtau2) of the rest-to-rest quintic at normalized time tau (clamped to [0, 1])."""
     tau = min(max(tau, 0.0), 1.0)
@@ -74,7 +74,7 @@ class PointToPoint:
         return CartesianTarget(position, rotation, twist)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _sample(t_s, duration_s, start_position, start_rotation, delta_p, delta_r, position, rotation, twist):
     """:meth:`PointToPoint.sample` compiled (it runs every tick of a motion): p0 + s dp, exp(s dr) R0 (the
     exponential by Rodrigues' formula, its series below 1e-4 rad) and the twist ds/dt (dp, dr)."""

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from enum import Enum
 
 import mujoco
-import numba
 
 from cobot_fill import franka
+from cobot_fill.jit import njit
 from cobot_fill.sim.exceptions import SimError
 
 
@@ -143,7 +143,7 @@ class Gripper:
                       self.SERVO_DAMPING_N_S_PER_M)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _finger_servo(qpos, qvel, ctrl, q0, v0, a0, q1, v1, a1, half_reference, limit, stiffness, damping):
     """Each finger's servo force [N], stiffness (half the width reference - q) - damping dq, within the
     force limit, into ``ctrl`` (run every physics tick, so compiled: the Python loop cost 2-3 us)."""

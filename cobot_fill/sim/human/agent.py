@@ -20,11 +20,11 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import mujoco
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.config.models import HumanActionConfig, ScenarioConfig
+from cobot_fill.jit import njit
 from cobot_fill.planning.point_to_point import QUINTIC_PEAK_VELOCITY, quintic_time_scaling
 from cobot_fill.sim import items as items_mod
 from cobot_fill.sim import scene as scene_mod
@@ -83,7 +83,7 @@ _HAND_HALF_LENGTH_M, _WRIST_ABOVE_GRIP_M = HAND.half_length_m, HAND_GRIP_GAP_M +
 _FOREARM_HALF_LENGTH_M = FOREARM.half_length_m
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _forearm_pose(hand, yaw, shoulder, position, quat):
     """The forearm capsule's centre (``position``) and orientation (``quat``, its z axis from the wrist to
     the shoulder) for the hand's grip point at ``hand`` with the hand at ``yaw``: the wrist is above the
@@ -103,7 +103,7 @@ def _forearm_pose(hand, yaw, shoulder, position, quat):
     _quat_z_to(dx, dy, dz, quat)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _quat_z_to(vx, vy, vz, quat):
     """mju_quatZ2Vec: the quaternion turning the z axis onto (vx, vy, vz) (none for a zero vector)."""
     quat[0], quat[1], quat[2], quat[3] = 1.0, 0.0, 0.0, 0.0

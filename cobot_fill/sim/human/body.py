@@ -30,11 +30,11 @@ import math
 from dataclasses import dataclass, field
 
 import mujoco
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.config.models import HumanConfig
+from cobot_fill.jit import njit
 
 
 @dataclass(frozen=True)
@@ -312,7 +312,7 @@ class ContactMeter:
                    float(np.linalg.norm(wrench[:3])) / self.force_threshold_n)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _any_listed(pairs, listed):
     """Whether any geom of the contact pairs (ncon x 2) is ``listed`` (a lookup per geom)."""
     for i in range(pairs.shape[0]):
@@ -329,7 +329,7 @@ def _is_below(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
     return False
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _servo_wrench(qpos, qvel, q, v, reference, previous, reference_quat, mass, inertia, push_force_n, load_kg, dt,
                   out):
     """The servo's wrench on a free body (position at ``qpos[q:q+3]``, quaternion after it; velocity at
