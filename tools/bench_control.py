@@ -11,6 +11,12 @@ and the closed-loop real-time factor of a slide with contact: an item picked fro
 in the box and slid against its wall with the adaptive stiffness (10 N threshold).
 
     python tools/bench_control.py [--json] [--seconds 10]
+
+Targets (printed with their verdicts, PASS, FAIL or NOT MEASURED, and in ``--json`` as ``targets``: true,
+false, null): the controller tick's p99 <= 3 x its median and its median <= 6 x a bare
+``pin.computeAllTerms``'s; the closed-loop real-time factor >= 20; the stiffness adaptation's update
+(eq. 9) median <= 10 us; the slide with contact's real-time factor >= 15 (NOT MEASURED when its setup, the
+pick, fails). The exit code is 0 only when every target passes, 1 on a miss or a target not measured.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import sys
 import time
 import timeit
 
@@ -27,6 +34,7 @@ import pinocchio as pin
 
 from cobot_fill.config import parse_scenario
 from cobot_fill.control.stiffness import StiffnessAdapter
+from cobot_fill.experiments.verdicts import Verdict, at_least, at_most, report_verdicts
 from cobot_fill.planning import PointToPoint, contact_motion_from_config
 from cobot_fill.task import CellRunner
 from cobot_fill.task.primitives import lower_to_surface, move_to, pick, tcp_height_above_item_bottom
@@ -65,8 +73,9 @@ def adaptation_cost(ticks: int = 20_000) -> tuple[float, float, float]:
     return 1e6 * float(np.median(updates)), 1e6 * float(np.percentile(updates, 99)), 1e6 * float(np.median(changes))
 
 
-def slide_real_time_factor() -> tuple[float, float, str]:
-    """(real-time factor, sim seconds) of the slide phase, and how the slide ended."""
+def slide_real_time_factor() -> tuple[float | None, float, str]:
+    """(real-time factor, sim seconds) of the slide phase, and how the slide ended; (None, 0, why) when the
+    setup's pick fails."""
     config = parse_scenario({"scene": {"items": {"count": 1}}})
     runner = CellRunner(config)
     world = runner.world
@@ -74,7 +83,7 @@ def slide_real_time_factor() -> tuple[float, float, str]:
     world.set_free_body_pose("item_0", [*PRESS_XY, h / 2])
     picked = pick(runner, np.array([*PRESS_XY, h / 2]), runner.target.rotation, item_width_m=0.06, item_height_m=h)
     if not picked.ok:
-        raise SystemExit(f"benchmark setup failed: {picked.cause}")
+        return None, 0.0, f"not measured: the setup's pick failed ({picked.cause})"
     origin, rotation = world.site_pose("box_frame")
     above = 0.05 + tcp_height_above_item_bottom(h, config.gripper.grasp_depth_m)
     move_to(runner, origin + rotation @ [0.15, 0.12, above])
@@ -136,18 +145,14 @@ def tick_breakdown(runner: CellRunner, number: int = 20_000) -> dict[str, float]
     return out
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--json", action="store_true", help="print JSON")
-    parser.add_argument("--seconds", type=float, default=10.0, help="sim seconds of pressing to time (default 10)")
-    args = parser.parse_args()
-
+def measure(seconds: float) -> dict:
+    """The benchmark's figures (the keys of ``--json``) over ``seconds`` of sim time pressing on the bench."""
     config = parse_scenario({})  # the default cell, items on the belt included
     runner = CellRunner(config)
     press_on_bench(runner)
     world, controller, target = runner.world, runner.controller, runner.target
     robot, model, data = world.robot, world.model, world.data
-    n = int(round(args.seconds / world.timestep_s))
+    n = int(round(seconds / world.timestep_s))
     tick_us = np.empty(n)
     command_us = np.empty(n)
     step_us = np.empty(n)
@@ -172,7 +177,7 @@ def main() -> None:
     breakdown = tick_breakdown(runner)
     adapt_median, adapt_p99, adapt_change = adaptation_cost()
     slide_rtf, slide_sim, slide_end = slide_real_time_factor()
-    result = {
+    return {
         "ticks": n,
         "controller_tick_median_us": float(np.median(tick_us)),
         "controller_tick_p99_us": float(np.percentile(tick_us, 99)),
@@ -195,9 +200,41 @@ def main() -> None:
         "tick_breakdown_us": breakdown,
         "machine": f"{platform.machine()}, {platform.python_implementation()} {platform.python_version()}",
     }
+
+
+def targets(result: dict) -> dict[str, Verdict]:
+    """The control issue's checks over :func:`measure`'s figures: True PASS, False FAIL, None NOT MEASURED (a
+    figure missing or NaN)."""
+    return {
+        "controller tick: p99 <= 3 x its median": at_most(result.get("tick_p99_over_median"), 3.0),
+        "controller tick: median <= 6 x a bare computeAllTerms": at_most(result.get("tick_over_compute_all_terms"),
+                                                                         6.0),
+        "closed-loop real-time factor >= 20": at_least(result.get("closed_loop_real_time_factor"), 20.0),
+        "stiffness adaptation update (eq. 9): median <= 10 us": at_most(result.get("adaptation_update_median_us"),
+                                                                        10.0),
+        "slide with contact: real-time factor >= 15": at_least(result.get("slide_real_time_factor"), 15.0),
+    }
+
+
+def _f(value: float | None, fmt: str) -> str:
+    return "n/a" if value is None else format(value, fmt)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    parser.add_argument("--seconds", type=float, default=10.0, help="sim seconds of pressing to time (default 10)")
+    args = parser.parse_args(argv)
+    result = measure(args.seconds)
+    result["targets"] = targets(result)
     if args.json:
         print(json.dumps(result, indent=2))
-        return
+        return report_verdicts(result["targets"], json_mode=True)
+    n, breakdown = result["ticks"], result["tick_breakdown_us"]
+    terms_median, terms_p99 = result["compute_all_terms_median_us"], result["compute_all_terms_p99_us"]
+    adapt_median, adapt_p99 = result["adaptation_update_median_us"], result["adaptation_update_p99_us"]
+    adapt_change = result["adaptation_direction_change_median_us"]
+    slide_rtf, slide_sim, slide_end = result["slide_real_time_factor"], result["slide_sim_s"], result["slide_outcome"]
     print(f"control loop benchmark: {n} ticks, fingertips pressing on the bench "
           f"(F_z = {result['pressing_force_z_n']:.1f} N, {result['contacts_mean']:.1f} contacts)")
     print(f"  controller tick (read state -> torque)  median {result['controller_tick_median_us']:6.1f} us   "
@@ -213,9 +250,10 @@ def main() -> None:
     print(f"  stiffness adaptation update (eq. 9)     median {adapt_median:6.1f} us   p99 {adapt_p99:6.1f} us"
           f"   (target 10)")
     print(f"  stiffness direction change (eq. 8)      median {adapt_change:6.1f} us   (once per change)")
-    print(f"  slide with contact: real-time factor    {slide_rtf:6.1f}        over {slide_sim:.1f} s of sim, "
+    print(f"  slide with contact: real-time factor    {_f(slide_rtf, '6.1f')}        over {slide_sim:.1f} s of sim, "
           f"{slide_end} (target 15)")
+    return report_verdicts(result["targets"], json_mode=False)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -16,19 +16,26 @@ a random pose (the tests' ranges), whether each meets the acceptance, and the me
 
 Targets (printed with their verdicts): real-time factor >= 12 autonomous, >= 8 collaborative and
 reorganize; the recording costs at most 10 %; fill >= 95 % and 20/20 placements on the default box; a
-mean cycle time <= 20 s per item with fill >= 95 % at every random pose.
+mean cycle time <= 20 s per item with fill >= 95 % at every random pose run. Every target of the list is
+printed, PASS, FAIL or NOT MEASURED (``cobot_fill.experiments.verdicts``), and in ``--json`` as
+``targets`` (true, false, null); a scenario measured beyond the three adds its recording's checks. The
+exit code is 0 only when every target passes: a miss, or a target whose runs were not made, gives 1. So
+``--scenarios autonomous`` leaves collaborative's and reorganize's targets NOT MEASURED, and ``--seeds 0``
+the random poses', and exits 1: the full list is the default run.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 from cobot_fill.config import load_scenario
 from cobot_fill.experiments.scenario_runs import run_scenario, with_random_box_pose
+from cobot_fill.experiments.verdicts import Verdict, at_least, at_most, over_runs, report_verdicts
 from cobot_fill.paths import scenes_dir
 from cobot_fill.task.box_filling import BoxFillingTask
 from cobot_fill.task.recording import record_task
@@ -100,13 +107,23 @@ def summary(outcome) -> dict:
             "cycle_time_mean_s": r.cycle_time_s.mean}
 
 
-def main() -> None:
+def _seconds(value: float | None, fmt: str = ".1f") -> str:
+    return "n/a" if value is None else f"{value:{fmt}} s"
+
+
+def random_pose_run(seed: int) -> dict:
+    """The :func:`summary` of the autonomous scenario with the box at the random pose of ``seed``."""
+    config = load_scenario(scenes_dir() / "autonomous.toml")
+    return summary(run_scenario(with_random_box_pose(config, seed)))
+
+
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--seeds", type=int, default=5, help="random box poses of the autonomous scenario")
     parser.add_argument("--repeats", type=int, default=2, help="runs of each scenario, plain and recorded")
     parser.add_argument("--scenarios", nargs="*", default=["autonomous", "collaborative", "reorganize"])
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     result = {"scenarios": [], "random_poses": []}
     with tempfile.TemporaryDirectory() as workdir:
         for name in args.scenarios:
@@ -128,14 +145,13 @@ def main() -> None:
                 print(f"  recorded: {rec['wall_time_s']:.1f} s wall (runs: {walls}; RTF "
                       f"{rec['real_time_factor']:.2f}), logging cost {rec['logging_cost']:+.1%} (target <= 10 %), "
                       f"{rec['rrd_mb']:.1f} MB, same outcome {rec['same_outcome']}", flush=True)
-    config = load_scenario(scenes_dir() / "autonomous.toml")
     for seed in range(args.seeds):
-        result["random_poses"].append(summary(run_scenario(with_random_box_pose(config, seed))))
+        result["random_poses"].append(random_pose_run(seed))
         if not args.json:
             s = result["random_poses"][-1]
             print(f"  autonomous, random box pose, seed {seed}: {s['items_placed']}/{s['capacity']} fill "
                   f"{s['fill_ratio']:.2f} placements {s['placement_success']}/{s['items_placed']} "
-                  f"failures {s['failures']}, cycle {s['cycle_time_mean_s']:.1f} s -> "
+                  f"failures {s['failures']}, cycle {_seconds(s['cycle_time_mean_s'])} -> "
                   f"{'ok' if s['acceptable'] else 'NOT ACCEPTABLE'} (RTF {s['real_time_factor']:.1f})", flush=True)
     poses = result["random_poses"]
     result["random_poses_acceptable"] = sum(p["acceptable"] for p in poses)
@@ -144,36 +160,39 @@ def main() -> None:
     result["targets"] = targets(result)
     if args.json:
         print(json.dumps(result, indent=2))
-        return
-    if poses:
+    elif poses:
         print(f"random box poses: {result['random_poses_acceptable']}/{len(poses)} acceptable, mean cycle time "
-              f"{result['random_poses_cycle_time_mean_s']:.2f} s per item")
-    for name, verdict in result["targets"].items():
-        print(f"  {'PASS' if verdict else 'FAIL'}  {name}")
+              f"{_seconds(result['random_poses_cycle_time_mean_s'], '.2f')} per item")
+    return report_verdicts(result["targets"], json_mode=args.json)
 
 
 #: Real-time factor targets per scenario.
 RTF_TARGETS = {"autonomous": 12.0, "collaborative": 8.0, "reorganize": 8.0}
 
 
-def targets(result: dict) -> dict[str, bool]:
-    """The speed issue's checks over what this run measured (a check whose runs were not made is left out)."""
-    checks = {}
-    for c in result["scenarios"]:
-        name = c["scenario"]
+def targets(result: dict) -> dict[str, Verdict]:
+    """The speed issue's checks, every one whatever this run measured: True PASS, False FAIL, None NOT
+    MEASURED (the scenario was not run, or no random pose); a scenario beyond :data:`RTF_TARGETS` adds its
+    recording's checks."""
+    costs = {c["scenario"]: c for c in result["scenarios"]}
+    checks: dict[str, Verdict] = {}
+    for name in [*RTF_TARGETS, *(n for n in costs if n not in RTF_TARGETS)]:
+        c = costs.get(name)
         if name in RTF_TARGETS:
-            checks[f"{name}: real-time factor >= {RTF_TARGETS[name]:g}"] = c["real_time_factor"] >= RTF_TARGETS[name]
-        checks[f"{name}: recording costs <= 10 %"] = c["recorded"]["logging_cost"] <= 0.10
-        checks[f"{name}: every run's report the same, recorded or not"] = c["recorded"]["same_outcome"]
+            target = RTF_TARGETS[name]
+            checks[f"{name}: real-time factor >= {target:g}"] = None if c is None else at_least(
+                c["real_time_factor"], target)
+        checks[f"{name}: recording costs <= 10 %"] = None if c is None else at_most(c["recorded"]["logging_cost"], 0.10)
+        checks[f"{name}: every run's report the same, recorded or not"] = (
+            None if c is None else bool(c["recorded"]["same_outcome"]))
         if name == "autonomous":
-            checks["autonomous: fill >= 95 %, 20/20 placements"] = (
+            checks["autonomous: fill >= 95 %, 20/20 placements"] = None if c is None else (
                 c["fill_ratio"] >= 0.95 and c["placement_success"] == c["placements"] == 20)
     poses = result["random_poses"]
-    if poses:
-        checks[f"random poses: fill >= 95 % in all {len(poses)}"] = all(p["fill_ratio"] >= 0.95 for p in poses)
-        checks["random poses: mean cycle time <= 20 s"] = result["random_poses_cycle_time_mean_s"] <= 20.0
+    checks["random poses: fill >= 95 % at every pose"] = over_runs(poses, lambda p: p["fill_ratio"] >= 0.95)
+    checks["random poses: mean cycle time <= 20 s"] = at_most(result["random_poses_cycle_time_mean_s"], 20.0)
     return checks
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

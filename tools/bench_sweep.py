@@ -7,8 +7,10 @@ The runs: ``scenes/autonomous.toml`` with ``--items`` items (the run ends when t
 0..runs-1, so every run does the same work (same box, same items; the seed changes only the camera's
 noise). Each pass starts its own local Ray with that many CPUs in a fresh folder and is timed from
 ``ray.init`` to the last record written. Prints each pass's wall time, the mean run time inside the
-workers, and the ratio of the last pass's wall time to the first's (the acceptance: 2 workers within
-0.6x of 1 worker on 2 cores).
+workers, and the ratio of the last pass's wall time to the first's; then the acceptance with its verdict,
+PASS, FAIL or NOT MEASURED (in ``--json`` as ``targets``: true, false, null): 2 workers within 0.6x of 1
+worker's wall time. It is NOT MEASURED when ``--workers`` leaves out 1 or 2. The exit code is 0 only when
+it passes, 1 on a miss, when it was not measured, or when a run failed (the bench stops there).
 """
 
 from __future__ import annotations
@@ -25,6 +27,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from cobot_fill.experiments.sweep import ResultStore, import_ray, plan_runs, run_scenario_summary, run_specs  # noqa: E402,E501
+from cobot_fill.experiments.verdicts import Verdict, at_most, report_verdicts  # noqa: E402
+
+#: The acceptance: the wall time with 2 workers at most this fraction of the wall time with 1.
+MAX_RATIO_2_TO_1 = 0.6
 
 
 def one_pass(workers: int, runs: int, items: int) -> dict:
@@ -50,6 +56,14 @@ def one_pass(workers: int, runs: int, items: int) -> dict:
             "placements": sum(r.summary["placements"] for r in records)}
 
 
+def targets(passes: list[dict]) -> dict[str, Verdict]:
+    """The acceptance over the passes: True PASS, False FAIL, None NOT MEASURED (no pass with 1 or with 2
+    workers)."""
+    walls = {p["workers"]: p["wall_s"] for p in passes}
+    ratio = walls[2] / walls[1] if 1 in walls and 2 in walls else None
+    return {f"wall time with 2 workers <= {MAX_RATIO_2_TO_1:g} x with 1": at_most(ratio, MAX_RATIO_2_TO_1)}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=int, default=8)
@@ -60,14 +74,15 @@ def main(argv: list[str] | None = None) -> int:
     counts = [int(w) for w in args.workers.split(",")]
     passes = [one_pass(w, args.runs, args.items) for w in counts]
     ratio = passes[-1]["wall_s"] / passes[0]["wall_s"]
+    checks = targets(passes)
     if args.json:
-        print(json.dumps({"passes": passes, "wall_ratio_last_to_first": ratio}, indent=2))
-        return 0
+        print(json.dumps({"passes": passes, "wall_ratio_last_to_first": ratio, "targets": checks}, indent=2))
+        return report_verdicts(checks, json_mode=True)
     for p in passes:
         print(f"{p['workers']} worker(s): {p['runs']} runs in {p['wall_s']:.1f} s wall "
               f"(a run {p['run_wall_s_mean']:.1f} s on average in its worker, {p['run_wall_s_max']:.1f} s at most)")
     print(f"wall time with {counts[-1]} workers / with {counts[0]}: {ratio:.2f}")
-    return 0
+    return report_verdicts(checks, json_mode=False)
 
 
 if __name__ == "__main__":

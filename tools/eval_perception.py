@@ -11,26 +11,35 @@ station (shape, size, height, centre, a carton's yaw, its kind named) per kind o
 the box (scenes/mixed.toml's cylinders and cartons, found, named, centre and a carton's yaw), packed in
 touching rows and scattered at any yaw; the contact map's outlines against the items'; the fused
 height map of a box of cartons in two layers (cells within 5 mm of the surface).
+
+Targets (``docs/perception.md``'s table), printed with their verdicts, PASS, FAIL or NOT MEASURED, and in
+``--json`` as ``targets`` (true, false, null): the ArUco pick pose within 3 mm and 2 deg and the box pose
+within 5 mm and 1 deg, with and without noise, none missed; the marker not found when covered or out of
+view, the box not found half out of view; >= 95 % of the grid's cells correct in every scene; a removed
+item's cells below p 0.2 after one request; the arm over the box transient (not static, the free cells
+under it at most p 0.5); every item in the box found, no false positive, centres within 5 mm; the item at
+the pick station (each kind, with and without noise) within 3 mm (size, height, centre) and 2 deg (a
+carton's yaw), none missed, every kind named; >= 95 % of the fused height map's cells within 5 mm in
+every scene. The exit code is 0 only when every target passes, 1 on a miss or a target not measured.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 
 import numpy as np
 
 from cobot_fill.experiments import perception_eval as ev
+from cobot_fill.experiments.verdicts import Verdict, at_least, at_most, every, report_verdicts
+
+NOISE_KEYS = ("no_noise", "noise")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--json", action="store_true")
-    parser.add_argument("--trials", type=int, default=40)
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args()
-    n, seed = args.trials, args.seed
+def measure(n: int, seed: int) -> dict:
+    """Every figure of the evaluation (the keys of ``--json``), ``n`` scenes per case from ``seed``."""
     start = time.perf_counter()
     result: dict = {}
     for noise in (False, True):
@@ -80,9 +89,66 @@ def main() -> None:
                            "mean_unseen": float(np.mean([h.unseen for h in heights])),
                            "all_static": all(h.static for h in heights), "scenes": len(heights)}
     result["wall_time_s"] = time.perf_counter() - start
+    return result
+
+
+def _pose_within(pose: dict | None, mm: float, deg: float) -> Verdict:
+    if pose is None:
+        return None
+    return every([at_most(pose["max_position_mm"], mm), at_most(pose["max_angle_deg"], deg), pose["missed"] == 0])
+
+
+def _belt_item_within(row: dict) -> Verdict:
+    return every([*(at_most(row[k], 3.0) for k in ("max_size_mm", "max_height_mm", "max_center_mm")),
+                  at_most(row["max_yaw_deg"], 2.0), row["missed"] == 0, row["wrong_kind"] == 0])
+
+
+def targets(result: dict) -> dict[str, Verdict]:
+    """The perception issue's checks over :func:`measure`'s figures: True PASS, False FAIL, None NOT MEASURED
+    (a figure missing or NaN)."""
+    checks: dict[str, Verdict] = {}
+    for key in NOISE_KEYS:
+        checks[f"ArUco pick pose ({key}): within 3 mm and 2 deg, none missed"] = _pose_within(
+            result.get(f"aruco_{key}"), 3.0, 2.0)
+        checks[f"box pose ({key}): within 5 mm and 1 deg, none missed"] = _pose_within(
+            result.get(f"box_{key}"), 5.0, 1.0)
+    cases = result.get("aruco_not_found_cases")
+    checks["marker not found when covered or out of view"] = None if cases is None else not any(cases.values())
+    half = result.get("box_half_out_of_view_found")
+    checks["box not found when half out of view"] = None if half is None else not half
+    grid = result.get("grid") or {}
+    checks["occupancy grid: >= 95 % of cells correct in every scene"] = at_least(grid.get("min_correct"), 0.95)
+    after = (result.get("grid_removal") or {}).get("max_after")
+    checks["removed item: its cells below p 0.2 after one request"] = None if after is None else after < 0.2
+    arm = result.get("grid_arm")
+    checks["arm over the box: transient (not static, free cells under it at most p 0.5)"] = None if arm is None else (
+        every([not arm["static"], at_most(arm.get("max_p_free_cells_under_arm"), 0.5)]))
+    items = result.get("items")
+    checks["items in the box: all found, no false positive, centres within 5 mm"] = None if items is None else every(
+        [items["found"] == items["expected"], items["false_positives"] == 0, at_most(items.get("max_error_mm"), 5.0)])
+    belt = result.get("belt_items") or {}
+    for key in NOISE_KEYS:
+        rows = belt.get(key)
+        checks[f"item at the pick station ({key}): within 3 mm and 2 deg, none missed, every kind named"] = (
+            None if rows is None else every(_belt_item_within(r) for r in rows))
+    heights = result.get("heightmap") or {}
+    checks["fused height map: >= 95 % of cells within 5 mm in every scene"] = at_least(
+        heights.get("min_within_5mm"), 0.95)
+    return checks
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--trials", type=int, default=40)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    n, seed = args.trials, args.seed
+    result = measure(n, seed)
+    result["targets"] = targets(result)
     if args.json:
         print(json.dumps(result, indent=2))
-        return
+        return report_verdicts(result["targets"], json_mode=True)
     print(f"perception accuracy, {n} scenes per case (seed {seed}), {result['wall_time_s']:.0f} s")
     for key in ("no_noise", "noise"):
         a, b = result[f"aruco_{key}"], result[f"box_{key}"]
@@ -117,7 +183,8 @@ def main() -> None:
     print(f"  fused height map, {h['scenes']} two-layer carton scenes: cells within 5 mm min"
           f" {100 * h['min_within_5mm']:.1f} %, mean {100 * h['mean_within_5mm']:.1f} %, unseen"
           f" {100 * h['mean_unseen']:.1f} %, all static {h['all_static']}  (target 95 %)")
+    return report_verdicts(result["targets"], json_mode=False)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -11,7 +11,9 @@ Printed per run: items in the box against the layered reference packer's fill of
 (``fill_vs_ideal``), per layer (placements, successes, items, ideal), the largest tilt of a placed item at
 the end, items pushed off their surface, the torque demand; then each acceptance check with its verdict:
 cartons fill_vs_ideal >= 0.95, stacked cylinders >= 90 % of two full layers (the reference packer's two
-layers), every item settled with tilt < 5 deg and none toppled or pushed off its layer.
+layers), every item settled with tilt < 5 deg and none toppled or pushed off its layer. A verdict is PASS,
+FAIL (a run missed it) or NOT MEASURED (none missed it, but a run it needs failed or is missing), in
+``--json`` as ``acceptance`` (true, false, null); the exit code is 0 only when every check passes.
 """
 
 from __future__ import annotations
@@ -26,31 +28,37 @@ sys.path.insert(0, str(ROOT))
 
 from cobot_fill.experiments.runs import RunSpec  # noqa: E402
 from cobot_fill.experiments.sweep import import_ray, run_tool_specs  # noqa: E402
+from cobot_fill.experiments.verdicts import Verdict, over_runs, report_verdicts  # noqa: E402
 
 SCENARIOS = {"cartons": ROOT / "scenes" / "two_layers.toml", "cylinders": ROOT / "scenes" / "stacked_cylinders.toml"}
 MAX_SIM_S = 2400.0
 MAX_TILT_DEG = 5.0
 
 
-def acceptance(runs: dict[str, list[dict]]) -> dict[str, bool]:
-    """The issue's checks over the runs' summaries (a missing or failed run fails them)."""
-    def summaries(name: str) -> list[dict] | None:
-        records = runs.get(name, [])
-        if not records or not all(r.get("ok") and r.get("summary") for r in records):
-            return None
-        return [r["summary"] for r in records]
+def measured_summaries(records: list[dict]) -> tuple[list[dict], bool]:
+    """The summaries of the runs that finished, and whether every run did (there are runs, none failed)."""
+    done = [r["summary"] for r in records if r.get("ok") and r.get("summary")]
+    return done, bool(records) and len(done) == len(records)
 
-    cartons, cylinders = summaries("cartons"), summaries("cylinders")
-    both = (cartons or []) + (cylinders or [])
+
+def settled(s: dict) -> bool:
+    """Every item of the run in the box upright (tilt < 5 deg), none pushed off its layer."""
+    return (s["items_in_box"] == s["items_upright"] == s["items_placed_robot"] and s["dropped"] == 0
+            and (s["max_final_tilt_deg"] or 0.0) < MAX_TILT_DEG)
+
+
+def acceptance(runs: dict[str, list[dict]]) -> dict[str, Verdict]:
+    """The issue's checks over the runs' summaries: False when a finished run misses, else None (not
+    measured) when a run failed or is missing, else True."""
+    cartons, cartons_all = measured_summaries(runs.get("cartons", []))
+    cylinders, cylinders_all = measured_summaries(runs.get("cylinders", []))
     return {
-        "two layers of cartons: fill_vs_ideal >= 0.95 in every run": cartons is not None and all(
-            (s["fill_vs_ideal"] or 0.0) >= 0.95 for s in cartons),
-        "stacked cylinders: >= 90 % of two full layers in every run": cylinders is not None and all(
-            s["items_in_box"] >= 0.9 * s["ideal_items"] for s in cylinders),
-        "every item settled upright (tilt < 5 deg), none toppled or pushed off its layer": (
-            cartons is not None and cylinders is not None and all(
-                s["items_in_box"] == s["items_upright"] == s["items_placed_robot"] and s["dropped"] == 0
-                and (s["max_final_tilt_deg"] or 0.0) < MAX_TILT_DEG for s in both)),
+        "two layers of cartons: fill_vs_ideal >= 0.95 in every run": over_runs(
+            cartons, lambda s: (s["fill_vs_ideal"] or 0.0) >= 0.95, complete=cartons_all),
+        "stacked cylinders: >= 90 % of two full layers in every run": over_runs(
+            cylinders, lambda s: s["items_in_box"] >= 0.9 * s["ideal_items"], complete=cylinders_all),
+        "every item settled upright (tilt < 5 deg), none toppled or pushed off its layer": over_runs(
+            cartons + cylinders, settled, complete=cartons_all and cylinders_all),
     }
 
 
@@ -94,9 +102,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"largest tilt {tilt} deg, pushed off {r['dropped']}, torque ok {r['torque_ok']}, {r['end']}, "
                   f"failures {r['failures']}, {r['wall_s'] or 0:.0f} s"
                   + (f", ERROR {r['error']}" if r["error"] else ""))
-        for name, verdict in checks.items():
-            print(f"  {'PASS' if verdict else 'FAIL'}  {name}")
-    return 0 if all(checks.values()) else 1
+    return report_verdicts(checks, json_mode=args.json)
 
 
 if __name__ == "__main__":

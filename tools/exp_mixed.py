@@ -14,7 +14,9 @@ Printed per run: items in the box against the reference packer's fill of the sam
 largest distance and yaw from their planned pose, and the torque demand; then each acceptance check with
 its verdict: fill_vs_ideal >= 0.95, every item inside and upright, placement success >= 95 %, no torque
 demand over the limits, cartons within 5 mm and 3 deg of their plan, the 5 cm cylinders filling what the
-reference packer fills.
+reference packer fills. A verdict is PASS, FAIL (a run missed it) or NOT MEASURED (none missed it, but a run
+it needs failed or is missing), in ``--json`` as ``acceptance`` (true, false, null); the exit code is 0 only
+when every check passes.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ sys.path.insert(0, str(ROOT))
 
 from cobot_fill.experiments.runs import RunSpec  # noqa: E402
 from cobot_fill.experiments.sweep import import_ray, run_tool_specs  # noqa: E402
+from cobot_fill.experiments.verdicts import Verdict, over_runs, report_verdicts  # noqa: E402
 
 MIXES = {"mixed": ROOT / "scenes" / "mixed.toml", "cartons": ROOT / "scenes" / "cartons.toml"}
 #: Inner (length, width) of the boxes [m]: the default box and one smaller and one larger, no side a
@@ -39,24 +42,29 @@ SMALL_CYLINDER_KEYS = (("scene.items.diameter_m", "0.05"), ("scene.items.count",
 MAX_SIM_S = 1200.0
 
 
-def acceptance(runs: dict[str, list[dict]], small: dict | None) -> dict[str, bool]:
-    """The issue's checks over the runs' summaries (a missing or failed run fails them)."""
-    records = [r for rows in runs.values() for r in rows]
-    ok = bool(records) and all(r.get("ok") and r.get("summary") for r in records)
-    summaries = [r["summary"] for r in records if r.get("summary")]
+def acceptance(runs: dict[str, list[dict]], small: dict | None) -> dict[str, Verdict]:
+    """The issue's checks over the runs' summaries (``runs``: each mix's records, ``small``: the 5 cm
+    cylinders' record): False when a finished run misses, else None (not measured) when a run failed or is
+    missing, else True. The pooled placement success is measured only when every run finished."""
+    records = [r for mix in MIXES for r in runs.get(mix, [])]
+    summaries = [r["summary"] for r in records if r.get("ok") and r.get("summary")]
+    complete = all(runs.get(mix) for mix in MIXES) and len(summaries) == len(records)
     placed = sum(s["placements"] for s in summaries)
     succeeded = sum(s["placement_success"] for s in summaries)
     cartons = [s for s in summaries if s.get("carton_max_position_error_m") is not None]
-    small_summary = (small or {}).get("summary")
+    small_summary = (small or {}).get("summary") if (small or {}).get("ok") else None
     return {
-        "fill_vs_ideal >= 0.95 in every run": ok and all((s["fill_vs_ideal"] or 0.0) >= 0.95 for s in summaries),
-        "every item inside and upright": ok and all(
-            s["items_in_box"] == s["items_upright"] == s["items_placed_robot"] for s in summaries),
-        "placement success >= 95 %": ok and placed > 0 and succeeded >= 0.95 * placed,
-        "no torque demand over the limits": ok and all(s["torque_within_limits"] for s in summaries),
-        "cartons within 5 mm and 3 deg of their planned pose": ok and bool(cartons) and all(
-            s["carton_max_position_error_m"] <= 0.005 and s["carton_max_yaw_error_deg"] <= 3.0 for s in cartons),
-        "5 cm cylinders fill what the reference packer fills": bool(small_summary) and (
+        "fill_vs_ideal >= 0.95 in every run": over_runs(
+            summaries, lambda s: (s["fill_vs_ideal"] or 0.0) >= 0.95, complete=complete),
+        "every item inside and upright": over_runs(
+            summaries, lambda s: s["items_in_box"] == s["items_upright"] == s["items_placed_robot"], complete=complete),
+        "placement success >= 95 %": (placed > 0 and succeeded >= 0.95 * placed) if complete else None,
+        "no torque demand over the limits": over_runs(
+            summaries, lambda s: bool(s["torque_within_limits"]), complete=complete),
+        "cartons within 5 mm and 3 deg of their planned pose": over_runs(
+            cartons, lambda s: s["carton_max_position_error_m"] <= 0.005 and s["carton_max_yaw_error_deg"] <= 3.0,
+            complete=complete),
+        "5 cm cylinders fill what the reference packer fills": None if not small_summary else (
             small_summary["items_in_box"] >= small_summary["ideal_items"]),
     }
 
@@ -110,9 +118,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{carton}, slides at the bound {r['slides_bounded']}, torque ok {r['torque_ok']}, {r['end']}, "
                   f"failures {r['failures']}, "
                   f"{r['wall_s'] or 0:.0f} s" + (f", ERROR {r['error']}" if r["error"] else ""))
-        for name, verdict in checks.items():
-            print(f"  {'PASS' if verdict else 'FAIL'}  {name}")
-    return 0 if all(checks.values()) else 1
+    return report_verdicts(checks, json_mode=args.json)
 
 
 if __name__ == "__main__":

@@ -10,6 +10,11 @@ compactness = item footprint area / box floor area. Two starts: an empty box, an
 which is where goal policies differ.
 
     python tools/exp_packing.py [--json]
+
+Targets (``docs/strategy.md``), printed with their verdicts, PASS, FAIL or NOT MEASURED, and in ``--json``
+as ``targets`` (true, false, null, beside the ``rows``): the paper's scan fills every empty box of
+:data:`BOXES` to its D-grid capacity. The exit code is 0 only when every target passes, 1 on a miss or a
+target not measured.
 """
 
 from __future__ import annotations
@@ -17,9 +22,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 
 import numpy as np
 
+from cobot_fill.experiments.verdicts import Verdict, report_verdicts
 from cobot_fill.strategy import footprint_cells, plan_placement, subgrid_size
 from cobot_fill.strategy.ideal import slide_until_contact
 
@@ -74,10 +81,9 @@ def fill(length: float, width: float, item: float, options: dict, *, scattered: 
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
+def measure() -> list[dict]:
+    """One row per box, item size and policy: the empty box's :func:`fill` and the means over 20 seeds of the
+    box with 3 items scattered first."""
     results = []
     for length, width, item in BOXES:
         for name, options in POLICIES.items():
@@ -86,9 +92,34 @@ def main() -> None:
             results.append({"box_m": [length, width], "item_m": item, "policy": name, **empty,
                             "scattered3_items_mean": float(np.mean([r["items"] for r in runs])),
                             "scattered3_compactness_mean": float(np.mean([r["compactness"] for r in runs]))})
+    return results
+
+
+#: The policy whose empty-box fill is a target.
+PAPER = "paper (scan)"
+
+
+def targets(results: list[dict]) -> dict[str, Verdict]:
+    """Per box of :data:`BOXES`: the paper's scan filled the empty box to its D-grid capacity (True PASS,
+    False FAIL, None NOT MEASURED: no row)."""
+    checks: dict[str, Verdict] = {}
+    for length, width, item in BOXES:
+        row = next((r for r in results if r["policy"] == PAPER and r["box_m"] == [length, width]
+                    and r["item_m"] == item), None)
+        checks[f"{PAPER}: the empty {length:.2f}x{width:.2f} m box filled to its D-grid capacity, {item:g} m items"] = (
+            None if row is None else row["items"] >= row["capacity"])
+    return checks
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    results = measure()
+    checks = targets(results)
     if args.json:
-        print(json.dumps(results, indent=2))
-        return
+        print(json.dumps({"rows": results, "targets": checks}, indent=2))
+        return report_verdicts(checks, json_mode=True)
     print("packing with idealized placement (grid 1 cm)")
     print(f"  {'':41}{'empty box':^26}  {'3 items scattered first (20 seeds)':^30}")
     print(f"  {'box [m]':>11} {'item':>6}  {'policy':<22} {'items':>5} {'capacity':>8} {'compactness':>11}"
@@ -97,7 +128,8 @@ def main() -> None:
         box = f"{r['box_m'][0]:.2f}x{r['box_m'][1]:.2f}"
         print(f"  {box:>11} {r['item_m']:6.3f}  {r['policy']:<22} {r['items']:5d} {r['capacity']:8d} "
               f"{r['compactness']:11.3f}   {r['scattered3_items_mean']:12.2f} {r['scattered3_compactness_mean']:12.3f}")
+    return report_verdicts(checks, json_mode=False)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -13,7 +13,9 @@ Printed per run and over all: the peak transient and quasi-static contact force 
 ISO/TS 15066 (hand 140 N, forearm 160 N; transient twice that), the longest contact, the slowest reflex
 after a contact crossed its threshold, the longest a stopped motion went on waiting after the human had
 left the monitored volume, fill against capacity, items lost, and the impedance law's torque demand
-outside reflexes; then each acceptance check of the issue with its verdict.
+outside reflexes; then each acceptance check of the issue with its verdict: PASS, FAIL (a run missed it)
+or NOT MEASURED (none missed it, but a run failed or is missing), in ``--json`` as ``acceptance`` (true,
+false, null). The exit code is 0 only when every check passes.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ sys.path.insert(0, str(ROOT))
 
 from cobot_fill.experiments.runs import RunSpec  # noqa: E402
 from cobot_fill.experiments.sweep import import_ray, run_tool_specs  # noqa: E402
+from cobot_fill.experiments.verdicts import Verdict, over_runs, report_verdicts  # noqa: E402
 
 SCENARIO = ROOT / "scenes" / "busy_human.toml"
 SPEEDS = (0.25, 0.5, 1.0)
@@ -71,24 +74,28 @@ def actions_override(actions: list[dict]) -> str:
     return "[" + ", ".join(tables) + "]"
 
 
-def acceptance(runs: list[dict]) -> dict[str, bool]:
-    """The issue's checks over every run's summary (a missing or failed run fails them all)."""
-    ok = bool(runs) and all(r.get("ok") and r.get("summary") for r in runs)
-    summaries = [r["summary"] for r in runs if r.get("summary")]
-    safety = [s["safety"] for s in summaries if s.get("safety")]
-    ok = ok and len(safety) == len(runs)
+def acceptance(runs: list[dict]) -> dict[str, Verdict]:
+    """The issue's checks over every run's summary: False when a finished run misses, else None (not
+    measured) when a run failed, lacks its safety figures or there is none, else True."""
+    summaries = [r["summary"] for r in runs if r.get("ok") and r.get("summary") and r["summary"].get("safety")]
+    safety = [s["safety"] for s in summaries]
+    complete = bool(runs) and len(summaries) == len(runs)
+
+    def over(values, passes):
+        return over_runs(values, passes, complete=complete)
+
     return {
-        "quasi-static < 140 N hand, < 160 N forearm": ok and all(
-            s["peak_quasi_static_n"][k] < v for s in safety for k, v in LIMITS.items()),
-        "transient < twice those": ok and all(
-            s["peak_transient_n"][k] < 2 * v for s in safety for k, v in LIMITS.items()),
-        "every crossing answered by a reflex within 10 ms": ok and all(s["unanswered_contacts"] == 0 for s in safety),
-        "no contact over 5 s": ok and all(s["longest_contact_s"] <= 5.0 for s in safety),
-        "no stopped motion waits over 1.5 s after the human left": ok and all(
-            (s["max_stop_after_human_left_s"] or 0.0) <= 1.5 and s["timed_out_stops"] == 0 for s in safety),
-        "fill >= 95 % of capacity": ok and all(s["items_in_box"] >= 0.95 * s["capacity"] for s in summaries),
-        "no item lost": ok and all(s["items_lost"] == 0 for s in safety),
-        "torque demand within limits outside reflexes": ok and all(s["torque_within_limits"] for s in summaries),
+        "quasi-static < 140 N hand, < 160 N forearm": over(
+            safety, lambda s: all(s["peak_quasi_static_n"][k] < v for k, v in LIMITS.items())),
+        "transient < twice those": over(safety, lambda s: all(s["peak_transient_n"][k] < 2 * v
+                                                              for k, v in LIMITS.items())),
+        "every crossing answered by a reflex within 10 ms": over(safety, lambda s: s["unanswered_contacts"] == 0),
+        "no contact over 5 s": over(safety, lambda s: s["longest_contact_s"] <= 5.0),
+        "no stopped motion waits over 1.5 s after the human left": over(
+            safety, lambda s: (s["max_stop_after_human_left_s"] or 0.0) <= 1.5 and s["timed_out_stops"] == 0),
+        "fill >= 95 % of capacity": over(summaries, lambda s: s["items_in_box"] >= 0.95 * s["capacity"]),
+        "no item lost": over(safety, lambda s: s["items_lost"] == 0),
+        "torque demand within limits outside reflexes": over(summaries, lambda s: bool(s["torque_within_limits"])),
     }
 
 
@@ -141,9 +148,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"contacts {r.get('contacts')} ({r.get('contacts_by_activity')}), torque ok "
                   f"{r['torque_within_limits']}" + (f", ERROR {r['error']}" if r["error"] else ""))
         print("over all:", json.dumps(over, default=str))
-        for name, verdict in checks.items():
-            print(f"  {'PASS' if verdict else 'FAIL'}  {name}")
-    return 0 if all(checks.values()) else 1
+    return report_verdicts(checks, json_mode=args.json)
 
 
 if __name__ == "__main__":
