@@ -3,11 +3,23 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+#: The checkout these tests belong to. ``pyproject.toml`` puts it first on ``sys.path`` (``pythonpath``), so
+#: that ``pytest`` and ``python -m pytest`` both test this checkout's ``cobot_fill``, never an installed copy;
+#: PYTHONPATH carries it to what the tests start (the CLI in a subprocess, Ray's workers).
+ROOT = Path(__file__).resolve().parents[1]
+os.environ["PYTHONPATH"] = os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+import cobot_fill  # noqa: E402
+
+if Path(cobot_fill.__file__).resolve().parent != ROOT / "cobot_fill":
+    raise pytest.UsageError(f"the tests import cobot_fill from {Path(cobot_fill.__file__).parent}, not from the "
+                            f"checkout {ROOT}: run them from the checkout (pyproject.toml's pythonpath)")
 
 from cobot_fill import franka  # noqa: E402
 from cobot_fill.config import ScenarioConfig, parse_scenario  # noqa: E402
@@ -30,15 +42,19 @@ def random_arm_configurations(rng: np.random.Generator, n: int, margin: float = 
     return rng.uniform(franka.Q_MIN + margin, franka.Q_MAX - margin, size=(n, 7))
 
 
+def tool_path(name: str) -> Path:
+    """``tools/<name>.py`` of the checkout (the test fails, never skips, when it is not there)."""
+    tool = ROOT / "tools" / f"{name}.py"
+    if not tool.is_file():
+        pytest.fail(f"{tool} does not exist: the tools' tests need the checkout's tools/")
+    return tool
+
+
 def load_tool(name: str):
-    """The module of ``tools/<name>.py`` (skips the test outside a source checkout)."""
+    """The module of ``tools/<name>.py`` (fails the test when it cannot be loaded)."""
     import importlib.util
 
-    from cobot_fill.paths import scenes_dir
-
-    tool = scenes_dir().parents[0] / "tools" / f"{name}.py"
-    if not tool.exists():
-        pytest.skip("tools/ is in a source checkout only")
+    tool = tool_path(name)
     spec = importlib.util.spec_from_file_location(name, tool)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -60,6 +76,11 @@ def random_occupancy(seed: int, shape: tuple[int, int], fill: float) -> np.ndarr
 #: module on one worker, so its fixture runs once).
 SLOW_FIRST = ("test_scenarios.py", "test_collaboration.py", "test_sweep.py", "test_exp_stiffness_modes.py",
               "test_mixed.py", "test_report.py", "test_perception.py", "test_layer_run.py")
+
+
+def pytest_addoption(parser):
+    parser.addoption("--layer-conditions", default="suite",
+                     help="tests/test_layer_run.py's conditions: suite (three), all, or names separated by commas")
 
 
 def pytest_collection_modifyitems(session, config, items):

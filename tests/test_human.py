@@ -191,16 +191,13 @@ def test_the_recording_opens_laid_out_like_fig_9(one_item_recording):
 
 
 def test_plot_run_draws_fig_9_with_the_states_shaded_and_the_thresholds(one_item_recording, tmp_path):
-    pytest.importorskip("matplotlib", reason="the optional plot extra: pip install '.[plot]'")
     import json
     import subprocess
     import sys
 
-    from cobot_fill.paths import scenes_dir
+    from conftest import tool_path
 
-    tool = scenes_dir().parents[0] / "tools" / "plot_run.py"
-    if not tool.exists():
-        pytest.skip("tools/ is in a source checkout only")
+    tool = tool_path("plot_run")
     png = tmp_path / "traces.png"
     done = subprocess.run([sys.executable, str(tool), str(one_item_recording), "-o", str(png), "--json"],
                           check=True, capture_output=True, text=True)

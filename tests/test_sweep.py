@@ -118,7 +118,7 @@ def test_a_bad_varied_value_fails_before_anything_runs(capsys, tmp_path):
 
 @pytest.fixture(scope="module")
 def ray_local():
-    ray = pytest.importorskip("ray")
+    import ray
     yield ray
     ray.shutdown()
 
@@ -178,7 +178,8 @@ def test_a_failing_run_is_recorded_and_the_sweep_goes_on(ray_local, tmp_path):
 
 
 def test_tune_resumes_after_a_kill_and_writes_the_best_overlay(ray_local, tmp_path):
-    optuna = pytest.importorskip("optuna")
+    import optuna
+
     out = tmp_path / "t"
     argv = ["tune", AUTONOMOUS, "--param", "controller.k_low_n_per_m=100:400:log",
             "--param", "planning.slide_threshold_n=8:12", "--trials", "2", "--seeds", "0:1",
