@@ -203,3 +203,123 @@ def test_exp_layers_checks_pass_good_runs_and_fail_broken_ones():
                                   "cylinders": [{"ok": True, "summary": broken}]})
         assert not checks["every item settled upright (tilt < 5 deg), none toppled or pushed off its layer"]
     assert not any(tool.acceptance({"cartons": [{"ok": False, "summary": None}], "cylinders": []}).values())
+
+
+# ----- the support along the slide, and the hand's body over what stands -----
+
+#: The height map [mm] a planner saw before a carton slid off the tops below it (tests/test_layer_run.py's
+#: small box, seed 0, mujoco 4.2.0): layer 0 holds three cartons, layer 1 two; a 6 cm carton comes next.
+#: Row 6 reads 14-15 mm where a carton's edge covers 0.3 mm of it, and the floor shows at rows 7-11 of
+#: columns 0-6, between the cartons of layer 0.
+SLID_OFF_MM = [
+    [102, 102, 102, 101, 101, 102, 101, 101, 102, 102, 101, 103, 102, 101, 102, 102, 102, 102, 0, 2],
+    [101, 101, 101, 102, 102, 102, 102, 102, 102, 102, 102, 102, 101, 101, 103, 102, 101, 101, 0, 2],
+    [102, 102, 102, 102, 102, 102, 102, 101, 102, 102, 102, 102, 102, 101, 102, 102, 102, 102, 1, 2],
+    [102, 102, 102, 102, 102, 102, 102, 102, 102, 102, 102, 102, 102, 101, 102, 102, 103, 102, 1, 3],
+    [102, 102, 102, 102, 102, 102, 102, 102, 102, 103, 101, 102, 102, 101, 102, 102, 101, 103, 0, 2],
+    [102, 102, 102, 102, 102, 102, 102, 102, 102, 51, 51, 52, 51, 51, 51, 51, 52, 51, 1, 2],
+    [51, 51, 51, 51, 51, 51, 51, 51, 51, 40, 15, 14, 15, 15, 14, 15, 3, 2, 2, 3],
+    [2, 2, 2, 3, 2, 2, 3, 51, 52, 52, 52, 52, 52, 53, 52, 53, 52, 2, 2, 2],
+    [2, 2, 2, 2, 2, 2, 2, 51, 52, 52, 52, 52, 52, 52, 52, 52, 52, 2, 3, 3],
+    [2, 2, 2, 3, 2, 2, 2, 51, 52, 52, 52, 52, 52, 52, 52, 52, 52, 2, 3, 2],
+    [2, 2, 2, 2, 2, 2, 2, 50, 52, 52, 52, 52, 52, 52, 52, 52, 52, 2, 2, 2],
+    [2, 3, 2, 2, 2, 3, 3, 50, 52, 52, 52, 52, 52, 52, 52, 52, 52, 2, 3, 3],
+]
+#: The task's options of Alg. 1 (scenes/default.toml's additions).
+TASK_OPTIONS = dict(clear_sweep=True, near_start=True, push_back_cells=2)
+
+
+def area_share_supported(heights, surface_m, centre_xy, extent_xy, tolerance_m=0.008):
+    """The oracle: the share of a rectangle's area (centred at ``centre_xy``) over cells within the tolerance
+    of the surface, computed cell by cell from the overlap areas."""
+    x0, x1 = centre_xy[0] - extent_xy[0] / 2, centre_xy[0] + extent_xy[0] / 2
+    y0, y1 = centre_xy[1] - extent_xy[1] / 2, centre_xy[1] + extent_xy[1] / 2
+    rows, cols = heights.shape
+    edges_x, edges_y = np.arange(cols + 1) * RES, np.arange(rows + 1) * RES
+    over_x = np.clip(np.minimum(edges_x[1:], x1) - np.maximum(edges_x[:-1], x0), 0.0, None)
+    over_y = np.clip(np.minimum(edges_y[1:], y1) - np.maximum(edges_y[:-1], y0), 0.0, None)
+    area = np.outer(over_y, over_x)
+    return float(area[np.abs(heights - surface_m) <= tolerance_m].sum() / (extent_xy[0] * extent_xy[1]))
+
+
+def slide_samples(start, end, step_m=0.001):
+    n = max(1, int(np.ceil(np.hypot(end[0] - start[0], end[1] - start[1]) / step_m)))
+    return [(start[0] + (end[0] - start[0]) * k / n, start[1] + (end[1] - start[1]) * k / n) for k in range(n + 1)]
+
+
+def test_the_slide_on_a_layer_keeps_its_support_from_the_start_to_its_predicted_end():
+    heights = np.array(SLID_OFF_MM) / 1000.0
+    floor = (heights > 0.008).astype(float)
+    layering = Layering(fill_height_m=0.10, max_layers=2, layer_step_m=0.05)
+    planned = plan_on_layers(floor, heights, RES, Footprint.rectangle(*CARTON), 0.05, layering, **TASK_OPTIONS)
+    assert planned is not None and planned.layer == 1 and planned.surface_m == pytest.approx(0.052, abs=0.001)
+    placement, slide = planned.placement, planned.slide
+    extent = Footprint.rectangle(*CARTON).extent_in_box(placement.yaw_rad)
+    # The whole way, measured on the map's cells by area: at least three quarters on the layer's tops.
+    for xy in slide_samples(placement.start_xy, slide.end_xy):
+        assert area_share_supported(heights, planned.surface_m, xy, extent) >= 0.75 - 1e-9, xy
+    # Here the slide along -x meets nothing standing before it would leave the tops: it is bounded there,
+    # at the goal, short of where the carton would meet the wall (over the floor between the cartons below).
+    assert placement.direction == (-1.0, 0.0) and slide.bounded and slide.bounded_axes == (0,)
+    assert slide.end_xy == pytest.approx(placement.goal_xy)
+    assert slide.contact_end_xy[0] < slide.end_xy[0] - 0.05
+
+
+def test_the_unbounded_slide_of_that_plan_would_leave_the_support():
+    """The check of the check: the slide as planned before the support held along it went on to the
+    contact (the wall), with 40 % of the carton on the tops."""
+    heights = np.array(SLID_OFF_MM) / 1000.0
+    floor = (heights > 0.008).astype(float)
+    layering = Layering(fill_height_m=0.10, max_layers=2, layer_step_m=0.05)
+    planned = plan_on_layers(floor, heights, RES, Footprint.rectangle(*CARTON), 0.05, layering, **TASK_OPTIONS)
+    extent = Footprint.rectangle(*CARTON).extent_in_box(planned.placement.yaw_rad)
+    shares = [area_share_supported(heights, planned.surface_m, xy, extent)
+              for xy in slide_samples(planned.placement.start_xy, planned.slide.contact_end_xy)]
+    assert min(shares) == pytest.approx(0.40, abs=0.02)
+
+
+def test_a_slide_that_would_cross_a_gap_in_the_layer_is_not_made():
+    # Tops 5 cm high over 10 rows x 24 columns, a gap 3 columns wide at columns 8-10; a square 10 x 10 cm
+    # carton (one orientation).
+    heights = np.full((10, 24), 0.05)
+    heights[:, 8:11] = 0.0
+    floor = np.ones_like(heights)
+    layering = Layering(fill_height_m=0.12, max_layers=2, layer_step_m=0.05)
+    square = (0.10, 0.10)
+    ok = supported_subgrids(heights, 0.05, square, RES, SupportRule(), circle=False)
+    assert ok[0, 0] and ok[0, 10] and not ok[0, 8]  # the goal and its start stand; half-way they would not
+    options = dict(TASK_OPTIONS, clear_sweep=False)
+    # Alg. 1 alone, the support checked at the goal and the start only, slides from (0, 10) to (0, 0) ...
+    alone = plan_placement(layer_grid(heights, 0.05, 0.008), RES, square, admissible=ok, **options)
+    assert (alone.goal_cell, alone.start_cell) == ((0, 0), (0, 10))
+    shares = [area_share_supported(heights, 0.05, xy, square) for xy in slide_samples(alone.start_xy, alone.goal_xy)]
+    assert min(shares) == pytest.approx(0.70)  # ... 30 % over the gap half-way
+    # With the support along the slide, the carton goes down on its goal without that slide.
+    for these in (options, TASK_OPTIONS):
+        planned = plan_on_layers(floor, heights, RES, Footprint.rectangle(*square), 0.05, layering, **these)
+        assert planned.placement.goal_cell == planned.placement.start_cell == (0, 0)
+        assert planned.placement.direction is None and planned.slide.end_xy == planned.placement.goal_xy
+
+
+def test_the_hand_keeps_a_carton_off_the_floor_beside_a_stack_of_two():
+    from cobot_fill.strategy.hand import HandOutline, hand_clear_subgrids
+
+    # A small box (12 x 20 cells): two cartons stacked over rows 0-5 of columns 0-17 (10 cm high), the
+    # floor free over rows 6-11. A 5 cm carton held 17 mm below its top: the hand's body 88 mm up.
+    heights = np.zeros((12, 20))
+    heights[0:6, 0:18] = 0.10
+    floor = (heights > 0.008).astype(float)
+    hand = HandOutline(0.05 - 0.017 + 0.055)
+    layering = Layering(fill_height_m=0.10, max_layers=2, layer_step_m=0.05)
+    footprint = Footprint.rectangle(*CARTON)
+    clear = hand_clear_subgrids(heights, 0.0, CARTON, RES, hand, ((0.0, 1.0),))  # fingers along y
+    assert not clear[6].any()  # the body, 9 cm either side of the carton's centre along y, over the stack
+    assert plan_on_layers(floor, heights, RES, footprint, 0.05, layering, hand=hand, **TASK_OPTIONS) is None
+    # Without the hand's body the floor beside the stack takes the carton (the check of the check).
+    bare = plan_on_layers(floor, heights, RES, footprint, 0.05, layering, **TASK_OPTIONS)
+    assert bare is not None and bare.layer == 0 and bare.placement.goal_cell[0] == 6
+    # A stack of one (5 cm) leaves the hand 38 mm above it: the floor is fine.
+    heights[0:6, 0:18] = 0.05
+    low = plan_on_layers((heights > 0.008).astype(float), heights, RES, footprint, 0.05, layering, hand=hand,
+                         **TASK_OPTIONS)
+    assert low is not None and low.layer == 0 and low.placement.goal_cell[0] == 6

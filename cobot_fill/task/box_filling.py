@@ -497,7 +497,8 @@ class BoxFillingTask:
         result = slide_and_release(runner, plan.targets.direction,
                                    axes=rotation if additions.slide_axes_in_box_frame else None, seat=seat,
                                    second_pass=additions.second_slide_pass,
-                                   bound=plan.expected_tcp if additions.slide_bound else None,
+                                   bound=plan.expected_tcp if additions.slide_bound or plan.bounded_at_support
+                                   else None,
                                    disturbed=disturbed if may_replan else None, retreat_height_m=retreat,
                                    clear_pads_m=slowly, stiff_vertical=plan.layer > 0,
                                    hover_m=LAYER_HOVER_M if plan.layer > 0 else 0.0)

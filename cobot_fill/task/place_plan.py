@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from cobot_fill import franka
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.strategy import Placement, PlacementTargets, placement_in_robot_frame, plan_item_placement
 from cobot_fill.strategy.grid_geometry import (
@@ -34,7 +35,8 @@ from cobot_fill.strategy.grid_geometry import (
     surface_under,
     surface_under_plates,
 )
-from cobot_fill.strategy.layers import Layering, plan_on_layers
+from cobot_fill.strategy.hand import HandOutline
+from cobot_fill.strategy.layers import Layering, SupportedSlide, plan_on_layers
 from cobot_fill.strategy.support import SupportRule
 from cobot_fill.task.held_item import FINGER_HALF_WIDTH_M, FINGER_PLATE_M, HeldItem
 from cobot_fill.task.poses import hand_rotation
@@ -67,6 +69,10 @@ class PlacePlan:
     """The layer the item goes on (0: the floor; ``task.max_layers``)."""
     layer_surface_m: float = 0.0
     """The height of that layer's surface above the floor [m], as the height map shows it."""
+    bounded_at_support: bool = False
+    """On a layer above the floor: the slide is stopped where the item's footprint would leave the support
+    (:class:`~cobot_fill.strategy.layers.SupportedSlide`), at ``expected_tcp``, whether or not
+    ``additions.slide_bound`` is on."""
 
 
 def grid_without_goals(grid: NDArray[np.float64], goals: Sequence[tuple[tuple[int, int], tuple[int, int]]]
@@ -103,13 +109,14 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
                    clear_sweep=additions.clear_sweep,
                    push_back_cells=config.strategy.push_back_cells if additions.push_back else 0,
                    near_start=additions.near_start)
-    layer, layer_m = 0, 0.0
+    layer, layer_m, slide = 0, 0.0, None
     if heights is not None and config.layered:
+        hand = HandOutline(held.height_m - held.grasp_depth_m(config) + franka.HAND_OVER_FINGERTIPS_M)
         on_layer = plan_on_layers(grid, heights, res, held.footprint(res), held.height_m, layering_of(config),
-                                  **options)
+                                  hand=hand, **options)
         placement = None if on_layer is None else on_layer.placement
         if on_layer is not None:
-            grid, layer, layer_m = on_layer.grid, on_layer.layer, on_layer.surface_m
+            grid, layer, layer_m, slide = on_layer.grid, on_layer.layer, on_layer.surface_m, on_layer.slide
     else:
         placement = plan_item_placement(grid, res, held.footprint(res), **options)
     if placement is None:
@@ -193,11 +200,27 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
         plates = dict(plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M) if held.is_carton else {}
         expected = expected_center_in_box(grid, put_down, res, extent, seat_b=seat, box_size_m=box_size,
                                           circle=not held.is_carton, seat_max_travel_m=seat_travel, **plates)
+    bounded = slide is not None and slide.bounded and not peg
+    if bounded:  # on a layer the slide goes no further than the support's edge, however far the contact lies
+        expected = _within_support(expected, slide)
     # The start target moved as the put-down point was: the clearance, the plates inside the walls, across u.
     targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ shift_b)
     to_expected = np.array([expected[0] - put_down.start_xy[0], expected[1] - put_down.start_xy[1], 0.0])
     expected_tcp = targets.start_position + box_in_robot[:3, :3] @ to_expected
-    return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface, expected_tcp, layer, layer_m)
+    return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface, expected_tcp, layer, layer_m,
+                           bounded)
+
+
+def _within_support(expected: tuple[float, float], slide: SupportedSlide) -> tuple[float, float]:
+    """``expected`` (where the slide leaves the item's centre, in B [m]) with each axis on which the layer's
+    slide stops at the support's edge (:attr:`~cobot_fill.strategy.layers.SupportedSlide.bounded_axes`) moved
+    back to that edge, if it lies beyond it."""
+    result = list(expected)
+    for axis in slide.bounded_axes:
+        toward = slide.contact_end_xy[axis] - slide.end_xy[axis]  # the way the slide would go on
+        if (result[axis] - slide.end_xy[axis]) * toward > 0.0:
+            result[axis] = slide.end_xy[axis]
+    return (float(result[0]), float(result[1]))
 
 
 def layering_of(config: ScenarioConfig) -> Layering:
