@@ -1,6 +1,9 @@
-"""Command line: ``cobot-fill run SCENARIO.toml``, ``cobot-fill validate SCENARIO.toml``, ``cobot-fill demo``,
-and, with the ``sweep`` extra, ``cobot-fill sweep SCENARIO.toml`` and ``cobot-fill tune SCENARIO.toml``
-(``docs/experiments.md``).
+"""Command line: ``cobot-fill run SCENARIO.toml``, ``cobot-fill replay REPORT.json``, ``cobot-fill validate
+SCENARIO.toml``, ``cobot-fill demo``, and, with the ``sweep`` extra, ``cobot-fill sweep SCENARIO.toml`` and
+``cobot-fill tune SCENARIO.toml`` (``docs/experiments.md``).
+
+``replay`` runs a report's own config and seed again and prints ``identical`` (exit 0) or the first key
+that differs, with both values (exit 1; ``docs/report.md``).
 
 Every failure is one line on stderr that names the file, key or action and the reason, with exit code 2
 for what is wrong before anything is simulated (arguments, the scenario, output paths) and 3 for a run
@@ -21,6 +24,8 @@ from cobot_fill.config import ConfigError, load_scenario
 
 CONFIG_ERROR = 2
 RUN_FAILED = 3
+#: ``cobot-fill replay``: the replayed report differs from the one replayed.
+REPLAY_DIFFERS = 1
 
 
 class UsageError(Exception):
@@ -108,19 +113,17 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    config = _load(args, feasible=True)
-    report_path = _output_path(args.report, "--report")
-    rrd_path = _output_path(args.rrd, "--rrd")
+def _execute(config, args: argparse.Namespace, *, max_sim_s: float, rrd_path: Path | None = None):
+    """Run ``config``'s scenario with the progress display; (the report or None, the failure or None)."""
     from cobot_fill.task.box_filling import BoxFillingTask
     from cobot_fill.task.report import build_report
 
     task = BoxFillingTask(config)
     recording = None
-    if rrd_path is not None or args.spawn:
+    if rrd_path is not None or getattr(args, "spawn", False):
         from cobot_fill.task.recording import record_task
 
-        recording = record_task(task, path=rrd_path, spawn=args.spawn)
+        recording = record_task(task, path=rrd_path, spawn=getattr(args, "spawn", False))
     interactive = sys.stdout.isatty() and not args.quiet
     last = [-1.0]
 
@@ -133,7 +136,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     failure: str | None = None
     try:
-        task.run(max_sim_s=args.max_sim_s, progress=progress)
+        task.run(max_sim_s=max_sim_s, progress=progress)
     except KeyboardInterrupt:
         failure = "interrupted"
     except Exception as error:  # the run failed mid-way: say where, keep what it did
@@ -149,15 +152,60 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if failure is None:
             raise
         report, failure = None, f"{failure} (and no report: {type(error).__name__}: {error})"
+    if failure is not None:
+        failure = f"the run failed at t = {task.now:.2f} s in state {task.state}: {_one_line(failure)}"
+    return report, failure
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    config = _load(args, feasible=True)
+    report_path = _output_path(args.report, "--report")
+    rrd_path = _output_path(args.rrd, "--rrd")
+    report, failure = _execute(config, args, max_sim_s=args.max_sim_s, rrd_path=rrd_path)
     if report_path is not None and report is not None:
         report_path.write_text(report.model_dump_json(indent=2))
     if failure is not None:
         written = f"; partial report in {report_path}" if report_path is not None and report is not None else ""
-        print(f"cobot-fill: {args.scenario}: the run failed at t = {task.now:.2f} s in state {task.state}: "
-              f"{_one_line(failure)}{written}", file=sys.stderr)
+        print(f"cobot-fill: {args.scenario}: {failure}{written}", file=sys.stderr)
         return RUN_FAILED
     print(report.summary_text())
     return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from cobot_fill.experiments.replay import (
+        environment_changes,
+        first_difference,
+        max_sim_s_of,
+        read_report,
+        replay_config,
+    )
+    from cobot_fill.task.feasibility import check_scenario
+
+    old = read_report(Path(args.report_file))
+    try:
+        config = check_scenario(replay_config(old, args.overrides))
+    except ConfigError as error:
+        raise ConfigError(f"{args.report_file}: {error}") from None
+    report_path = _output_path(args.report, "--report")
+    report, failure = _execute(config, args, max_sim_s=max_sim_s_of(old))
+    if report is None:
+        print(f"cobot-fill: replay of {args.report_file}: {failure}", file=sys.stderr)
+        return RUN_FAILED
+    if report_path is not None:
+        report_path.write_text(report.model_dump_json(indent=2))
+    new = json.loads(report.model_dump_json())
+    if failure is not None:
+        print(f"cobot-fill: replay of {args.report_file}: {failure}", file=sys.stderr)
+    difference = first_difference(old, new)
+    changes = environment_changes(old.get("provenance"), new.get("provenance"))
+    if difference is None:
+        print("identical")
+        return 0
+    print(f"differs: {difference.text()}")
+    for change in changes:
+        print(f"  note: {change}")
+    return REPLAY_DIFFERS
 
 
 def _out_dir(text: str) -> Path:
@@ -268,6 +316,14 @@ def build_parser() -> argparse.ArgumentParser:
                       help="default (placement success, then peak place force, then cycle time), "
                            "success, fill, force or cycle")
     tune.set_defaults(func=_cmd_tune)
+    replay = sub.add_parser("replay", help="run a report's scenario again from its own config and seed; print "
+                                           "identical, or the first key that differs (exit 1)")
+    replay.add_argument("report_file", metavar="REPORT.json", help="a report of cobot-fill run --report")
+    replay.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="change a config key for the replay (repeatable)")
+    replay.add_argument("--report", metavar="NEW.json", help="write the replay's report here")
+    replay.add_argument("--quiet", action="store_true", help="no progress display")
+    replay.set_defaults(func=_cmd_replay)
     validate = sub.add_parser("validate", help="check a scenario file without running it")
     _add_config_arguments(validate, scenario_required=True)
     validate.set_defaults(func=_cmd_validate)

@@ -92,6 +92,7 @@ class BoxFillingTask:
             self.runner.tick_hooks.append(self.safety_judge)
         self.observers: list = [self.judge]
         self.wall_time_s = 0.0
+        self.max_sim_s: float | None = None  # the last run()'s limit (the report's provenance)
         self.perception_time_s = 0.0  # wall time in perception (frames already rendered) [s]
         self.strategy_time_s = 0.0  # wall time in the placing strategy [s]
 
@@ -237,6 +238,7 @@ class BoxFillingTask:
         """Run the FSM until ``done`` (or ``max_sim_s`` of sim time). Wall time counts even when a step
         raises (the report of a run that failed mid-way is still written)."""
         wall_start = time.perf_counter()
+        self.max_sim_s = max_sim_s
         try:
             while self.state != "done":
                 if self.now > max_sim_s:

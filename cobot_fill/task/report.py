@@ -16,6 +16,7 @@ import numpy as np
 from pydantic import Field
 
 from cobot_fill.config.models import ItemKind, ScenarioConfig
+from cobot_fill.provenance import Provenance, provenance
 from cobot_fill.sim.items import body_kinds
 from cobot_fill.strategy import item_cells
 from cobot_fill.strategy.reference_packer import PackResult, fill_vs_ideal, reference_pack
@@ -185,6 +186,9 @@ class RunReport(ReportModel):
     perception_errors: list[InjectedErrorReport] = Field(
         description="the errors injected into perception, per iteration (empty when perception.error is off)")
     config: ScenarioConfig
+    provenance: Provenance | None = Field(default=None, description="what made the run: versions, platform, git "
+                                                                    "commit, the config's hash (None in a report "
+                                                                    "from before provenance was recorded)")
 
     def summary(self) -> dict[str, object]:
         """The headline figures, for the CLI's summary."""
@@ -461,7 +465,7 @@ def build_report(task) -> RunReport:
             InjectedErrorReport(iteration=e.iteration, box_dxy_m=e.box_dxy_m, box_dyaw_rad=e.box_dyaw_rad,
                                 marker_dxy_m=e.marker_dxy_m, flipped_cells=e.flipped_cells)
             for e in task.perception.errors.drawn],
-        config=config)
+        config=config, provenance=provenance(config.model_dump(mode="json"), max_sim_s=task.max_sim_s))
 
 
 def report_json_schema() -> dict:

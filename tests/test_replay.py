@@ -1,0 +1,98 @@
+"""A report carries what made it (versions, platform, commit, the config's hash), and ``cobot-fill replay``
+re-runs it from its own config and seed: ``identical``, or the first key that differs with both values."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from cobot_fill.cli import main
+from cobot_fill.experiments.replay import NOT_COMPARED, environment_changes, first_difference
+from cobot_fill.paths import scenes_dir
+from cobot_fill.provenance import MAIN_DEPENDENCIES, config_sha256
+
+AUTONOMOUS = str(scenes_dir() / "autonomous.toml")
+ONE_ITEM = ["--set", "scene.items.count=1"]
+
+
+@pytest.fixture(scope="module")
+def one_item_report(tmp_path_factory):
+    path = tmp_path_factory.mktemp("replay") / "r.json"
+    assert main(["run", AUTONOMOUS, *ONE_ITEM, "--report", str(path), "--quiet"]) == 0
+    return path
+
+
+@pytest.fixture(scope="module")
+def replayed(one_item_report):
+    """(exit code, what it printed, the replay's report) of ``cobot-fill replay`` on the one-item report."""
+    import contextlib
+    import io
+
+    again = one_item_report.parent / "again.json"
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(["replay", str(one_item_report), "--report", str(again), "--quiet"])
+    return code, out.getvalue(), json.loads(again.read_text())
+
+
+def test_the_report_says_what_made_it(one_item_report):
+    report = json.loads(one_item_report.read_text())
+    made = report["provenance"]
+    assert made["project_version"] == "0.1.0" and made["max_sim_s"] == 3600.0
+    assert set(made["versions"]) == set(MAIN_DEPENDENCIES) and all(made["versions"].values())
+    assert made["python"].startswith("CPython 3.") and made["platform"]
+    assert made["config_sha256"] == config_sha256(report["config"])
+    assert report["config"]["scene"]["items"]["count"] == 1  # the resolved config, overrides applied
+    assert made["git_commit"] is None or len(made["git_commit"]) == 40
+
+
+def test_a_replay_is_identical_and_a_changed_gain_names_the_first_key_that_differs(one_item_report, replayed,
+                                                                                    capsys):
+    code, printed, again = replayed
+    assert code == 0 and printed.strip().splitlines()[-1] == "identical"
+    assert first_difference(json.loads(one_item_report.read_text()), again) is None
+    assert main(["replay", str(one_item_report), "--set", "controller.k_low_n_per_m=201", "--quiet"]) == 1
+    line = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("differs: "))
+    key = line.removeprefix("differs: ").split(":")[0]
+    assert key and not key.startswith(tuple(NOT_COMPARED)) and "in the report" in line and "replayed" in line
+
+
+def test_a_tampered_report_differs_from_its_replay_at_the_tampered_key(one_item_report, replayed):
+    report = json.loads(one_item_report.read_text())
+    report["placements"][0]["tilt_deg"] += 1e-9
+    report["wall_time_s"] = 1e6  # the machine's figures are not compared
+    difference = first_difference(report, replayed[2])
+    assert difference.key == "placements.0.tilt_deg" and difference.old == difference.new + 1e-9
+
+
+def test_a_replay_with_a_bad_value_or_of_a_file_that_is_no_report_fails_before_running(one_item_report, tmp_path,
+                                                                                         capsys):
+    assert main(["replay", str(one_item_report), "--set", "controller.k_low_n_per_m=-1"]) == 2
+    assert "controller.k_low_n_per_m" in capsys.readouterr().err
+    other = tmp_path / "x.json"
+    other.write_text('{"items": 3}')
+    assert main(["replay", str(other)]) == 2
+    assert "not a run report" in capsys.readouterr().err
+    assert main(["replay", str(tmp_path / "missing.json")]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+def test_the_first_difference_follows_the_reports_order_and_leaves_out_the_machine():
+    old = {"scenario": "a", "placements": [{"x": 1.0, "ok": True}, {"x": 2.0, "ok": True}], "wall_time_s": 3.0,
+           "provenance": {"git_commit": "abc"}, "config": {"seed": 0}}
+    assert first_difference(old, json.loads(json.dumps(old))) is None
+    new = json.loads(json.dumps(old)) | {"wall_time_s": 9.0, "provenance": {"git_commit": "def"}}
+    assert first_difference(old, new) is None
+    new["placements"][1]["x"] = 2.5
+    new["config"]["seed"] = 1
+    difference = first_difference(old, new)
+    assert (difference.key, difference.old, difference.new) == ("placements.1.x", 2.0, 2.5)
+    new = json.loads(json.dumps(old))
+    new["placements"][0]["ok"] = 1  # 1 is not True
+    assert first_difference(old, new).key == "placements.0.ok"
+    new = json.loads(json.dumps(old))
+    new["placements"].append({"x": 3.0, "ok": False})  # a key the old report lacks
+    assert first_difference(old, new).key == "placements.2.x"
+    assert environment_changes({"versions": {"mujoco": "4.1.0"}}, {"versions": {"mujoco": "4.2.0"}}) == [
+        "mujoco 4.1.0 -> 4.2.0"]
