@@ -75,7 +75,8 @@ def random_occupancy(seed: int, shape: tuple[int, int], fill: float) -> np.ndarr
 #: the parallel suite does not end waiting on one of them (``--dist loadscope`` in pyproject.toml keeps each
 #: module on one worker, so its fixture runs once).
 SLOW_FIRST = ("test_scenarios.py", "test_collaboration.py", "test_sweep.py", "test_exp_stiffness_modes.py",
-              "test_mixed.py", "test_report.py", "test_perception.py", "test_layer_run.py")
+              "test_mixed.py", "test_report.py", "test_perception.py", "test_layer_run.py", "test_numba_cache.py",
+              "test_replay.py")
 
 
 def pytest_addoption(parser):
