@@ -174,6 +174,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_replay(args: argparse.Namespace) -> int:
     from cobot_fill.experiments.replay import (
+        config_edited,
         environment_changes,
         first_difference,
         max_sim_s_of,
@@ -183,6 +184,9 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     from cobot_fill.task.feasibility import check_scenario
 
     old = read_report(Path(args.report_file))
+    if config_edited(old):
+        print(f"cobot-fill: replay of {args.report_file}: note: its config is not the one it was run with (the hash "
+              "in its provenance differs): replaying the config as it is now", file=sys.stderr)
     try:
         config = check_scenario(replay_config(old, args.overrides))
     except ConfigError as error:

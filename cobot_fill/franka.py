@@ -58,6 +58,12 @@ HAND_TCP_OFFSET = 0.1034
 HAND_OVER_FINGERTIPS_M = 0.055
 
 
+def hand_bottom_over_item_bottom_m(item_height_m: float, grasp_depth_m: float) -> float:
+    """How far the hand's body stands above the bottom of an item of ``item_height_m`` [m] held with the
+    fingertips ``grasp_depth_m`` [m] below its top."""
+    return item_height_m - grasp_depth_m + HAND_OVER_FINGERTIPS_M
+
+
 def dh_transform(a: float, d: float, alpha: float, theta: float) -> NDArray[np.float64]:
     """The modified-DH link transform ``Rx(alpha) Tx(a) Rz(theta) Tz(d)`` as a 4x4 matrix."""
     ca, sa = np.cos(alpha), np.sin(alpha)

@@ -27,8 +27,10 @@ class Provenance(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     project_version: str = Field(description="cobot-fill's version")
-    git_commit: str | None = Field(description="the checkout's commit (None: not run from a git checkout)")
-    git_dirty: bool | None = Field(description="whether the checkout had uncommitted changes to tracked files")
+    git_commit: str | None = Field(description="the commit of the checkout the code runs from, or for an installed "
+                                               "wheel the one it was built from (None: neither known)")
+    git_dirty: bool | None = Field(description="whether the code (cobot_fill/, models/, scenes/, pyproject.toml) "
+                                               "had changes that commit does not hold, new files included")
     versions: dict[str, str | None] = Field(description="the main dependencies' versions (None: not installed)")
     python: str = Field(description="the Python implementation and version")
     platform: str = Field(description="the operating system and machine")
@@ -50,20 +52,32 @@ def _version(name: str) -> str | None:
         return None
 
 
-def git_state(folder: Path | None = None) -> tuple[str | None, bool | None]:
-    """(commit, dirty) of the git checkout that holds ``folder`` (the package's), (None, None) outside one
-    or without git."""
-    folder = folder or Path(cobot_fill.__file__).resolve().parent
-    if not (folder.parent / ".git").exists():
-        return None, None
+#: What counts as the code: a change here makes the checkout "dirty" (tools/hatch_build.py: the same).
+CODE = ("cobot_fill", "models", "scenes", "pyproject.toml")
+#: Written into a wheel by its build (tools/hatch_build.py): the commit it was built from.
+BUILD_INFO = "_build_info.json"
+
+
+def git_state(package_dir: Path | None = None) -> tuple[str | None, bool | None]:
+    """(commit, dirty) of the code in ``package_dir`` (the package's folder): the git checkout that holds it
+    (dirty: a tracked or new file under :data:`CODE` changed), else, for an installed wheel, what its build
+    recorded (:data:`BUILD_INFO`); (None, None) when neither says."""
+    package_dir = package_dir or Path(cobot_fill.__file__).resolve().parent
+    if (package_dir.parent / ".git").exists():
+        try:
+            git = ["git", "--no-optional-locks"]
+            commit = subprocess.run([*git, "rev-parse", "HEAD"], cwd=package_dir.parent, capture_output=True,
+                                    text=True, timeout=10, check=True).stdout.strip()
+            changes = subprocess.run([*git, "status", "--porcelain", "--", *CODE], cwd=package_dir.parent,
+                                     capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+            return commit or None, bool(changes)
+        except (OSError, subprocess.SubprocessError):
+            return None, None
     try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=folder, capture_output=True, text=True,
-                                timeout=10, check=True).stdout.strip()
-        changes = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=folder,
-                                 capture_output=True, text=True, timeout=10, check=True).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
+        info = json.loads((package_dir / BUILD_INFO).read_text())
+        return info.get("git_commit"), info.get("git_dirty")
+    except (OSError, ValueError, AttributeError):
         return None, None
-    return commit or None, bool(changes)
 
 
 def provenance(config_json: dict, *, max_sim_s: float | None = None) -> Provenance:

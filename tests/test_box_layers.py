@@ -196,13 +196,15 @@ def test_exp_layers_checks_pass_good_runs_and_fail_broken_ones():
     assert all(tool.acceptance(runs).values())
     low = {**good, "items_in_box": 35, "items_upright": 35, "items_placed_robot": 35, "fill_vs_ideal": 0.875}
     checks = tool.acceptance({"cartons": [{"ok": True, "summary": low}], "cylinders": [{"ok": True, "summary": low}]})
-    assert not checks["two layers of cartons: fill_vs_ideal >= 0.95 in every run"]
-    assert not checks["stacked cylinders: >= 90 % of two full layers in every run"]
+    assert checks["two layers of cartons: fill_vs_ideal >= 0.95 in every run"] is False
+    assert checks["stacked cylinders: >= 90 % of two full layers in every run"] is False
     for broken in ({**good, "dropped": 1}, {**good, "max_final_tilt_deg": 6.0}, {**good, "items_upright": 37}):
         checks = tool.acceptance({"cartons": [{"ok": True, "summary": good}],
                                   "cylinders": [{"ok": True, "summary": broken}]})
-        assert not checks["every item settled upright (tilt < 5 deg), none toppled or pushed off its layer"]
-    assert not any(tool.acceptance({"cartons": [{"ok": False, "summary": None}], "cylinders": []}).values())
+        assert checks["every item settled upright (tilt < 5 deg), none toppled or pushed off its layer"] is False
+    # A failed run, or none, is not measured (which fails the tool as a miss does).
+    assert all(v is None for v in tool.acceptance({"cartons": [{"ok": False, "summary": None}],
+                                                   "cylinders": []}).values())
 
 
 # ----- the support along the slide, and the hand's body over what stands -----
@@ -323,3 +325,67 @@ def test_the_hand_keeps_a_carton_off_the_floor_beside_a_stack_of_two():
     low = plan_on_layers((heights > 0.008).astype(float), heights, RES, footprint, 0.05, layering, hand=hand,
                          **TASK_OPTIONS)
     assert low is not None and low.layer == 0 and low.placement.goal_cell[0] == 6
+
+
+def test_where_an_item_may_stand_between_positions_and_against_the_walls():
+    from cobot_fill.strategy.layers import supported_at
+
+    standing = np.ones((3, 11), dtype=bool)  # positions of a 6 x 10 subgrid on an 8 x 20 grid
+    standing[1, 4] = False
+    size = (6, 10)
+    assert supported_at(standing, size, RES, (0.05, 0.03))  # position (0, 0) itself
+    assert not supported_at(standing, size, RES, (0.09, 0.04))  # position (1, 4) itself
+    assert not supported_at(standing, size, RES, (0.095, 0.045))  # between (1, 4) and (2, 5): both needed
+    assert supported_at(standing, size, RES, (0.095, 0.045), nearest=True)  # nearest: (2, 5)
+    assert supported_at(standing, size, RES, (0.045, 0.03))  # a 9 cm carton against the -x wall: position (0, 0)
+    assert not supported_at(np.zeros((0, 0), dtype=bool), size, RES, (0.05, 0.03))
+
+
+def test_a_diagonal_slide_is_bounded_on_the_axis_that_leaves_the_support():
+    from cobot_fill.strategy import Placement
+    from cobot_fill.strategy.layers import supported_slide
+
+    grid = np.zeros((20, 20))
+    standing = np.ones((11, 11), dtype=bool)
+    standing[:, :3] = False  # the support ends 3 positions from the -x wall; along -y it reaches the wall
+    placement = Placement((5, 5), (8, 8), (0.10, 0.10), (0.13, 0.13), (-1 / np.sqrt(2), -1 / np.sqrt(2)), (10, 10))
+    slide = supported_slide(grid, standing, RES, placement, (0.10, 0.10), circle=False)
+    assert slide.bounded_axes == (0,)
+    assert slide.end_xy == pytest.approx((0.08, 0.05)) and slide.contact_end_xy == pytest.approx((0.05, 0.05))
+    # The task's end found on the finer map is moved back to the edge on that axis only.
+    from cobot_fill.task.place_plan import _within_standing
+
+    assert _within_standing((0.051, 0.052), placement.direction, slide) == pytest.approx((0.08, 0.052))
+    assert _within_standing((0.09, 0.06), placement.direction, slide) == pytest.approx((0.09, 0.06))  # short of it
+
+
+def test_the_hands_outline_covers_every_cell_it_overlaps():
+    """The offsets of the cells under the hand's body against the exact overlap of the rectangle with each
+    cell: nothing the outline covers by more than a quarter of a cell is missed, and nothing it does not
+    touch is taken, for odd and even subgrids and axis-aligned and diagonal finger axes."""
+    from cobot_fill.strategy.hand import HandOutline, body_offsets
+
+    hand = HandOutline(0.09)
+
+    import cv2
+
+    def overlap(cell_x0, cell_y0, centre, axis):
+        """The share of the cell's square inside the rectangle, exactly (OpenCV's convex intersection)."""
+        a, n = np.array(axis), np.array([-axis[1], axis[0]])
+        corners = [np.array(centre) + sa * hand.length_m / 2 * a + sn * hand.width_m / 2 * n
+                   for sa, sn in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
+        cell = [(cell_x0, cell_y0), (cell_x0 + RES, cell_y0), (cell_x0 + RES, cell_y0 + RES), (cell_x0, cell_y0 + RES)]
+        area, _ = cv2.intersectConvexConvex(np.array(corners, np.float32) * 1000, np.array(cell, np.float32) * 1000)
+        return area / (RES * 1000) ** 2
+
+    for axis in ((0.0, 1.0), (1.0, 0.0), (np.sqrt(0.5), -np.sqrt(0.5)), (np.sqrt(0.5), np.sqrt(0.5))):
+        for on_corner in ((False, False), (True, True), (True, False)):
+            offsets = {tuple(o) for o in body_offsets(RES, axis, hand, centre_on_corner=on_corner)}
+            centre = (0.0 if on_corner[0] else RES / 2, 0.0 if on_corner[1] else RES / 2)  # in cell (0, 0)
+            for dr in range(-12, 13):
+                for dc in range(-12, 13):
+                    covered = overlap(dc * RES, dr * RES, centre, axis)
+                    if covered > 0.25 * 0.25:  # more than a quarter-cell corner: taken
+                        assert (dr, dc) in offsets, (axis, on_corner, dr, dc, covered)
+                    if covered < 1e-9:  # outside, or touched along an edge only
+                        assert (dr, dc) not in offsets, (axis, on_corner, dr, dc)

@@ -4,13 +4,16 @@ re-runs it from its own config and seed: ``identical``, or the first key that di
 from __future__ import annotations
 
 import json
+import subprocess
+from pathlib import Path
 
 import pytest
 
+import cobot_fill
 from cobot_fill.cli import main
-from cobot_fill.experiments.replay import NOT_COMPARED, environment_changes, first_difference
+from cobot_fill.experiments.replay import NOT_COMPARED, config_edited, environment_changes, first_difference
 from cobot_fill.paths import scenes_dir
-from cobot_fill.provenance import MAIN_DEPENDENCIES, config_sha256
+from cobot_fill.provenance import BUILD_INFO, MAIN_DEPENDENCIES, config_sha256, git_state
 
 AUTONOMOUS = str(scenes_dir() / "autonomous.toml")
 ONE_ITEM = ["--set", "scene.items.count=1"]
@@ -39,12 +42,26 @@ def replayed(one_item_report):
 def test_the_report_says_what_made_it(one_item_report):
     report = json.loads(one_item_report.read_text())
     made = report["provenance"]
-    assert made["project_version"] == "0.1.0" and made["max_sim_s"] == 3600.0
+    assert made["project_version"] == cobot_fill.__version__ and made["max_sim_s"] == 3600.0
     assert set(made["versions"]) == set(MAIN_DEPENDENCIES) and all(made["versions"].values())
     assert made["python"].startswith("CPython 3.") and made["platform"]
     assert made["config_sha256"] == config_sha256(report["config"])
     assert report["config"]["scene"]["items"]["count"] == 1  # the resolved config, overrides applied
-    assert made["git_commit"] is None or len(made["git_commit"]) == 40
+    root = Path(cobot_fill.__file__).resolve().parents[1]
+    if (root / ".git").exists():  # the suite runs on the checkout: its commit
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True)
+        assert made["git_commit"] == head.stdout.strip() and isinstance(made["git_dirty"], bool)
+
+
+def test_an_installed_copy_names_the_commit_its_wheel_was_built_from(tmp_path):
+    """Outside a checkout the commit comes from what the wheel's build wrote (tools/hatch_build.py)."""
+    package = tmp_path / "site-packages" / "cobot_fill"
+    package.mkdir(parents=True)
+    assert git_state(package) == (None, None)  # no checkout, no build info: not known
+    (package / BUILD_INFO).write_text(json.dumps({"git_commit": "ab" * 20, "git_dirty": False}))
+    assert git_state(package) == ("ab" * 20, False)
+    (package / BUILD_INFO).write_text("not json")
+    assert git_state(package) == (None, None)
 
 
 def test_a_replay_is_identical_and_a_changed_gain_names_the_first_key_that_differs(one_item_report, replayed,
@@ -56,6 +73,7 @@ def test_a_replay_is_identical_and_a_changed_gain_names_the_first_key_that_diffe
     line = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("differs: "))
     key = line.removeprefix("differs: ").split(":")[0]
     assert key and not key.startswith(tuple(NOT_COMPARED)) and "in the report" in line and "replayed" in line
+    assert not key.startswith("config."), key  # the run changed, before the config key that changed it
 
 
 def test_a_tampered_report_differs_from_its_replay_at_the_tampered_key(one_item_report, replayed):
@@ -64,6 +82,13 @@ def test_a_tampered_report_differs_from_its_replay_at_the_tampered_key(one_item_
     report["wall_time_s"] = 1e6  # the machine's figures are not compared
     difference = first_difference(report, replayed[2])
     assert difference.key == "placements.0.tilt_deg" and difference.old == difference.new + 1e-9
+
+
+def test_a_report_whose_config_was_edited_is_told_apart(one_item_report):
+    report = json.loads(one_item_report.read_text())
+    assert not config_edited(report)
+    report["config"]["controller"]["k_low_n_per_m"] += 1.0
+    assert config_edited(report)
 
 
 def test_a_replay_with_a_bad_value_or_of_a_file_that_is_no_report_fails_before_running(one_item_report, tmp_path,
@@ -92,7 +117,11 @@ def test_the_first_difference_follows_the_reports_order_and_leaves_out_the_machi
     new["placements"][0]["ok"] = 1  # 1 is not True
     assert first_difference(old, new).key == "placements.0.ok"
     new = json.loads(json.dumps(old))
-    new["placements"].append({"x": 3.0, "ok": False})  # a key the old report lacks
-    assert first_difference(old, new).key == "placements.2.x"
+    new["placements"].append({"x": 3.0, "ok": False})  # an item the old report lacks: shown whole
+    difference = first_difference(old, new)
+    assert (difference.key, difference.old, difference.new) == ("placements.2", None, {"x": 3.0, "ok": False})
+    # Keys are paths, not dotted strings: a key with a dot in it does not stand for a nested one.
+    assert first_difference({"a": {"b.c": 1}}, {"a": {"b": {"c": 1}}}).key == "a.b.c"
+    assert (first_difference({"a": []}, {"a": [5]}).key, first_difference({"a": []}, {"a": [5]}).new) == ("a.0", 5)
     assert environment_changes({"versions": {"mujoco": "4.1.0"}}, {"versions": {"mujoco": "4.2.0"}}) == [
         "mujoco 4.1.0 -> 4.2.0"]

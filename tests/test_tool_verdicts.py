@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import load_tool
 
@@ -62,6 +63,11 @@ def test_the_verdicts_helper_is_three_valued_and_passes_only_when_every_check_pa
     assert report_verdicts({"x": True, "y": None}, json_mode=False) == 1
     assert capsys.readouterr().out == "  PASS  x\n  NOT MEASURED  y\n"
     assert report_verdicts({"x": True}, json_mode=True) == 0 and capsys.readouterr().out == ""
+    # numpy's figures and truths (np.bool_ is neither True nor False by identity) keep their verdicts.
+    assert at_most(np.float64(3.0), 2.0) is False and at_least(np.float32(3.0), 2.0) is True
+    assert at_most(np.float32("nan"), 2.0) is None
+    assert every([np.bool_(True), np.bool_(False)]) is False and every([np.bool_(True)]) is True
+    assert exit_code({"a": np.bool_(True)}) == 0 and exit_code({"a": np.bool_(False)}) == 1
 
 
 # ----- tools/bench_scenario.py -----

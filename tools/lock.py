@@ -12,7 +12,10 @@ oldest Python the project supports. The README's commands install through it wit
 A refresh lands only tested: the newest versions are resolved into a new lock, installed into a fresh
 virtual environment through it, and the README's test command runs there; only when it passes are
 ``requirements.lock`` and the README's list of versions replaced (exit 0). When it fails, both stay as
-they were and the exit code is 1. ``--no-test`` writes the new lock untested (for a look, not to land).
+they were and the exit code is 1. ``--no-test`` writes the new lock untested to ``requirements.lock.new``
+(for a look, not to land), and leaves the lock and the README alone. The suite runs on the Python that runs
+this tool, which must be the one the lock is resolved for (:data:`PYTHON`): on a newer one pip would take
+other releases (numpy and scipy have some for Python 3.12 and newer only) than the README then states.
 uv comes from PATH, or ``pip install uv``.
 """
 
@@ -165,7 +168,8 @@ def suite_passes(lock: Path) -> bool:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--check", action="store_true", help="check the lock and the README; change nothing")
-    parser.add_argument("--no-test", action="store_true", help="write the new lock without running the suite")
+    parser.add_argument("--no-test", action="store_true",
+                        help="write the new lock to requirements.lock.new without running the suite (not to land)")
     args = parser.parse_args()
     if args.check:
         found = problems(read_lock(), README.read_text())
@@ -174,11 +178,22 @@ def main() -> int:
         print("PASS  the lock pins every requirement of pyproject.toml; the README states its versions"
               if not found else f"{len(found)} problems")
         return 1 if found else 0
+    if args.no_test:
+        untested = LOCK.with_name(LOCK.name + ".new")
+        compile_lock(untested)
+        print(f"{untested.name} written, untested ({sum(len(v) for v in read_lock(untested).values())} pins); "
+              "requirements.lock and the README are unchanged")
+        return 0
+    running = f"{sys.version_info.major}.{sys.version_info.minor}"
+    if running != PYTHON:
+        print(f"FAIL  the lock is resolved for Python {PYTHON}, and its suite must run there: run this tool with "
+              f"Python {PYTHON}, not {running}")
+        return 1
     with tempfile.TemporaryDirectory() as folder:
         new = Path(folder) / "requirements.lock"
         compile_lock(new)
         pins = read_lock(new)
-        if not args.no_test and not suite_passes(new):
+        if not suite_passes(new):
             print("FAIL  the suite does not pass on the newest versions: requirements.lock is unchanged")
             return 1
         shutil.copyfile(new, LOCK)

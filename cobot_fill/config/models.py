@@ -882,8 +882,8 @@ class ScenarioConfig(StrictModel):
                              f"stand higher than the box is filled (scene.box.fill_height_m, else "
                              f"scene.box.wall_height_m: {self.fill_height_m} m): a second layer never fits")
         for k, kind in enumerate(self.scene.items.item_kinds):
-            hand = kind.height - grasp_depth_m(kind.height, self.gripper.grasp_depth_m, 0.0) \
-                + franka.HAND_OVER_FINGERTIPS_M
+            hand = franka.hand_bottom_over_item_bottom_m(kind.height,
+                                                          grasp_depth_m(kind.height, self.gripper.grasp_depth_m, 0.0))
             if hand < box.wall_height_m + HAND_OVER_WALL_M - 1e-12:
                 key = f"scene.items.kinds[{k}]" if self.scene.items.kinds else "scene.items"
                 raise ValueError(

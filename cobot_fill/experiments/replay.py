@@ -12,13 +12,14 @@ version of a dependency, another commit) are told apart and printed as the likel
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from cobot_fill.config import ConfigError, ScenarioConfig, parse_scenario
 from cobot_fill.config.loader import apply_overrides
+from cobot_fill.provenance import config_sha256
 
 #: Top-level report keys that are not compared: they measure the machine (wall times) or describe it.
 NOT_COMPARED = frozenset({"wall_time_s", "real_time_factor", "wall_time_split_s", "provenance"})
@@ -39,16 +40,33 @@ class Difference:
         return f"{self.key}: {json.dumps(self.old)} in the report, {json.dumps(self.new)} replayed"
 
 
-def _leaves(value: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
-    """(dotted key, value) of every leaf of a JSON value, in its order; an empty list or dict is a leaf."""
-    if isinstance(value, dict) and value:
-        for key, child in value.items():
-            yield from _leaves(child, f"{prefix}.{key}" if prefix else str(key))
-    elif isinstance(value, list) and value:
-        for index, child in enumerate(value):
-            yield from _leaves(child, f"{prefix}.{index}")
-    else:
-        yield prefix, value
+_MISSING = object()
+
+
+def _key(path: tuple) -> str:
+    return ".".join(str(part) for part in path)
+
+
+def _first(old: Any, new: Any, path: tuple) -> Difference | None:
+    """The first place, depth first in ``old``'s order (then the keys or items only ``new`` has), where two
+    JSON values differ."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        for key, value in old.items():
+            found = _first(value, new.get(key, _MISSING), (*path, key))
+            if found is not None:
+                return found
+        extra = next((key for key in new if key not in old), None)
+        return None if extra is None else Difference(_key((*path, extra)), None, new[extra])
+    if isinstance(old, list) and isinstance(new, list):
+        for index in range(max(len(old), len(new))):
+            found = _first(old[index] if index < len(old) else _MISSING,
+                           new[index] if index < len(new) else _MISSING, (*path, index))
+            if found is not None:
+                return found
+        return None
+    if old is _MISSING or new is _MISSING or not _same(old, new):
+        return Difference(_key(path), None if old is _MISSING else old, None if new is _MISSING else new)
+    return None
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -59,19 +77,19 @@ def _same(a: Any, b: Any) -> bool:
 
 
 def first_difference(old: dict, new: dict, *, ignore: Iterable[str] = NOT_COMPARED) -> Difference | None:
-    """The first leaf, in ``old``'s order (then ``new``'s keys ``old`` lacks), whose value differs between two
-    reports as JSON (``model_dump(mode="json")`` or the file's content); None when none does. Top-level
-    keys in ``ignore`` are left out."""
+    """The first leaf, depth first in ``old``'s order (then what only ``new`` has), whose value differs
+    between two reports as JSON (``model_dump(mode="json")`` or the file's content); None when none does.
+    Top-level keys in ``ignore`` are left out. A key's path is its keys and list indices joined by dots."""
     ignore = set(ignore)
-    old_leaves = dict(_leaves({k: v for k, v in old.items() if k not in ignore}))
-    new_leaves = dict(_leaves({k: v for k, v in new.items() if k not in ignore}))
-    for key, value in old_leaves.items():
-        if key not in new_leaves or not _same(value, new_leaves[key]):
-            return Difference(key, value, new_leaves.get(key))
-    for key, value in new_leaves.items():
-        if key not in old_leaves:
-            return Difference(key, None, value)
-    return None
+    return _first({k: v for k, v in old.items() if k not in ignore}, {k: v for k, v in new.items() if k not in ignore},
+                  ())
+
+
+def config_edited(report: dict) -> bool:
+    """Whether a report's config is not the one it was run with (its provenance's hash differs from the
+    config's): edited since. False when the report holds no hash."""
+    made = report.get("provenance") or {}
+    return bool(made.get("config_sha256")) and made["config_sha256"] != config_sha256(report.get("config", {}))
 
 
 def environment_changes(old: dict | None, new: dict | None) -> list[str]:
@@ -121,5 +139,5 @@ def max_sim_s_of(report: dict) -> float:
     return float(value) if value is not None else DEFAULT_MAX_SIM_S
 
 
-__all__ = ["DEFAULT_MAX_SIM_S", "Difference", "NOT_COMPARED", "environment_changes", "first_difference",
-           "max_sim_s_of", "read_report", "replay_config"]
+__all__ = ["DEFAULT_MAX_SIM_S", "Difference", "NOT_COMPARED", "config_edited", "environment_changes",
+           "first_difference", "max_sim_s_of", "read_report", "replay_config"]

@@ -19,6 +19,12 @@ T = TypeVar("T")
 Verdict = bool | None
 
 
+def verdict_of(value: object) -> Verdict:
+    """A check's result as a verdict: None stays None (NOT MEASURED), anything else is its truth
+    (``numpy.bool_`` included, which ``is True`` would not see)."""
+    return None if value is None else bool(value)
+
+
 def label(verdict: Verdict) -> str:
     """PASS, FAIL or NOT MEASURED."""
     return "NOT MEASURED" if verdict is None else ("PASS" if verdict else "FAIL")
@@ -26,7 +32,7 @@ def label(verdict: Verdict) -> str:
 
 def exit_code(checks: Mapping[str, Verdict]) -> int:
     """0 when there are checks and every one is PASS, else 1."""
-    return 0 if checks and all(v is True for v in checks.values()) else 1
+    return 0 if checks and all(verdict_of(v) is True for v in checks.values()) else 1
 
 
 def report_verdicts(checks: Mapping[str, Verdict], *, json_mode: bool, file: IO[str] | None = None) -> int:
@@ -40,23 +46,23 @@ def report_verdicts(checks: Mapping[str, Verdict], *, json_mode: bool, file: IO[
 
 def measured(value: float | None) -> bool:
     """Whether a figure was measured: not None and not NaN (an infinity is measured: nothing found)."""
-    return value is not None and not (isinstance(value, float) and math.isnan(value))
+    return value is not None and not math.isnan(float(value))
 
 
 def at_most(value: float | None, limit: float) -> Verdict:
     """value <= limit, NOT MEASURED when the value is missing or NaN."""
-    return value <= limit if measured(value) else None
+    return bool(value <= limit) if measured(value) else None
 
 
 def at_least(value: float | None, limit: float) -> Verdict:
     """value >= limit, NOT MEASURED when the value is missing or NaN."""
-    return value >= limit if measured(value) else None
+    return bool(value >= limit) if measured(value) else None
 
 
 def every(verdicts: Iterable[Verdict]) -> Verdict:
     """All of them (three-valued): FAIL when any fails, else NOT MEASURED when any is, else PASS; an empty
     list is NOT MEASURED."""
-    verdicts = list(verdicts)
+    verdicts = [verdict_of(v) for v in verdicts]
     if any(v is False for v in verdicts):
         return False
     if not verdicts or any(v is None for v in verdicts):

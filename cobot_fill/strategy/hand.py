@@ -66,7 +66,9 @@ def body_offsets(resolution: float, axis: tuple[float, float], hand: HandOutline
                  centre_on_corner: tuple[bool, bool]) -> NDArray[np.int64]:
     """The (row, column) offsets of the cells the body's outline covers, from the cell at the item's
     centre (when the centre is on a cell corner along an axis, ``centre_on_corner``: from the cell after
-    it): every cell whose square meets the outline, sampled at a quarter of a cell."""
+    it): the cells of points sampled over the outline a quarter of a cell apart, its edges included (a
+    cell the outline only clips, by less than a quarter of a cell at a corner of a turned outline, may be
+    left out)."""
     ax, ay = axis
     # A micrometre inside the outline: a cell it only touches along an edge is not under it.
     half_l, half_w = hand.length_m / 2 - 1e-6, hand.width_m / 2 - 1e-6

@@ -28,7 +28,9 @@ meets what stands above the surface, and a gap between the items below is free o
 
 On every surface, the floor's included, the hand's body must pass over what stands beside the item, at
 every one of those positions (:mod:`cobot_fill.strategy.hand`: beside a stack of two, a carton cannot be
-put down on the floor). The positions where the item may stand are those where both hold.
+put down on the floor). The positions where the item may stand are those where both hold, and the slide
+is checked, and bounded, against them on every surface: on the floor it stops where the hand's body would
+meet a stack beside the item's way.
 
 The layer rises when no surface below has an admissible goal for the item. A surface is not tried when
 its layer is ``max_layers`` or more, or when the item standing on it would pass the fill height (the
@@ -39,7 +41,7 @@ that item.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -87,30 +89,38 @@ class LayerPlacement:
     layer: int
     grid: NDArray[np.float64]
     slide: SupportedSlide | None = None
-    """None when nothing is checked along it (the floor, without the hand's body)."""
+    """None when nothing is checked along it (the floor without the hand's body: the paper's Alg. 1)."""
 
 
 @dataclass(frozen=True)
 class SupportedSlide:
-    """The slide of a placement on a surface above the floor, on the layer's grid: where the item's centre
-    is predicted to stop (``end_xy``, in B = the grid's frame [m]) and where it would stop on what stands
-    alone (``contact_end_xy``); they differ on the axes where the support's edge comes first: there the
-    slide is bounded."""
+    """The slide of a placement checked along its way (the module docstring), on the surface's grid: where
+    the item's centre is predicted to stop (``end_xy``, in B = the grid's frame [m]) and where it would stop
+    on what stands alone (``contact_end_xy``); they differ on the axes where the edge of the positions the
+    item may stand at (supported, the hand's body clear) comes first: there the slide is bounded.
+    ``standing``: those positions (top-left cells of subgrids of ``size_rc`` cells), for :meth:`stands_at`."""
 
     end_xy: tuple[float, float]
     contact_end_xy: tuple[float, float]
-    passed: tuple[tuple[float, float], ...] = field(default=(), repr=False)
-    """The centres sampled from the start to the end (every half cell), all supported."""
+    standing: NDArray[np.bool_] = field(repr=False)
+    size_rc: tuple[int, int]
+    resolution: float
 
     @property
     def bounded_axes(self) -> tuple[int, ...]:
-        """The axes of B (0: x, 1: y) on which the slide stops at the support's edge."""
+        """The axes of B (0: x, 1: y) on which the slide stops at that edge."""
         return tuple(axis for axis in (0, 1) if abs(self.end_xy[axis] - self.contact_end_xy[axis]) > 1e-6)
 
     @property
     def bounded(self) -> bool:
-        """Whether the slide stops at the support's edge on some axis, before it meets what stands."""
+        """Whether the slide stops at that edge on some axis, before it meets what stands."""
         return bool(self.bounded_axes)
+
+    def stands_at(self, center_xy: tuple[float, float], *, nearest: bool = False) -> bool:
+        """Whether the item may stand with its centre at ``center_xy`` (in B [m]): :func:`supported_at`
+        (``nearest``: at the subgrid position nearest to it, for a put-down point moved by less than the
+        grid's cells, its subgrid's own)."""
+        return supported_at(self.standing, self.size_rc, self.resolution, center_xy, nearest=nearest)
 
 
 def surfaces(heights: NDArray[np.float64], tolerance_m: float) -> list[float]:
@@ -169,8 +179,7 @@ def _plan_on_surface(grid: NDArray[np.float64], heights: NDArray[np.float64], su
 
     def admissible_for(size: ItemSize) -> NDArray[np.bool_]:
         if size not in standing:
-            ok = (supported_subgrids(heights, surface_m, size, resolution, rule, circle=circle) if layer > 0
-                  else np.ones(_positions(grid.shape, size, resolution), dtype=bool))
+            ok = supported_subgrids(heights, surface_m, size, resolution, rule, circle=circle)  # the floor: all
             if hand is not None:
                 ok &= hand_clear_subgrids(heights, surface_m, size, resolution, hand,
                                           finger_axes(circle=circle, yaw_rad=yaw_of[size]))
@@ -182,67 +191,65 @@ def _plan_on_surface(grid: NDArray[np.float64], heights: NDArray[np.float64], su
         return None
     size = footprint.item_size(placement.yaw_rad)
     slide = supported_slide(grid, admissible_for(size), resolution, placement, size, circle=circle)
-    if slide is None:  # the way from the start leaves the support: down at the goal, the paper's drop
-        placement = replace(placement, start_cell=placement.goal_cell, start_xy=placement.goal_xy, direction=None)
-        slide = SupportedSlide(placement.goal_xy, placement.goal_xy, (placement.goal_xy,))
+    if slide is None:  # the way from the start leaves where the item may stand: down at the goal, no slide
+        placement = placement.dropped_at_goal()
+        slide = supported_slide(grid, admissible_for(size), resolution, placement, size, circle=circle)
     return placement, slide
 
 
-def _positions(shape: tuple[int, int], size: ItemSize, resolution: float) -> tuple[int, int]:
-    """The number of subgrid positions (rows, columns) of an item of ``size`` on a grid of ``shape``."""
-    size_r, size_c = subgrid_shape(size, resolution)
-    return (shape[0] - size_r + 1, shape[1] - size_c + 1)
-
-
 def supported_at(supported: NDArray[np.bool_], size_rc: tuple[int, int], resolution: float,
-                 center_xy: tuple[float, float]) -> bool:
+                 center_xy: tuple[float, float], *, nearest: bool = False) -> bool:
     """Whether an item whose subgrid is ``size_rc`` (Dy, Dx) cells, its centre at ``center_xy`` (in B [m]),
-    is supported: every subgrid position (top-left cell) next to it is inside the grid and supported
-    (``supported``: :func:`~cobot_fill.strategy.support.supported_subgrids`); at a subgrid's own position,
-    that one."""
+    may stand there: every subgrid position (top-left cell) next to it is (``supported``, e.g.
+    :func:`~cobot_fill.strategy.support.supported_subgrids`); at a subgrid's own position, that one. A
+    centre nearer a wall than the subgrid's half (an item smaller than its subgrid, against the wall) takes
+    the subgrid against that wall. ``nearest``: only the subgrid position nearest to the centre."""
     eps = 1e-6
-    r = center_xy[1] / resolution - size_rc[0] / 2
-    c = center_xy[0] / resolution - size_rc[1] / 2
-    rows = {math.floor(r + eps), math.ceil(r - eps)}
-    cols = {math.floor(c + eps), math.ceil(c - eps)}
     n_r, n_c = supported.shape
-    return all(0 <= rr < n_r and 0 <= cc < n_c and bool(supported[rr, cc]) for rr in rows for cc in cols)
+    if n_r == 0 or n_c == 0:
+        return False
+    r = min(max(center_xy[1] / resolution - size_rc[0] / 2, 0.0), n_r - 1.0)
+    c = min(max(center_xy[0] / resolution - size_rc[1] / 2, 0.0), n_c - 1.0)
+    if nearest:
+        rows, cols = {math.floor(r + 0.5)}, {math.floor(c + 0.5)}
+    else:
+        rows = {math.floor(r + eps), math.ceil(r - eps)}
+        cols = {math.floor(c + eps), math.ceil(c - eps)}
+    return all(bool(supported[rr, cc]) for rr in rows for cc in cols)
 
 
-def supported_slide(grid: NDArray[np.float64], supported: NDArray[np.bool_], resolution: float,
+def supported_slide(grid: NDArray[np.float64], standing: NDArray[np.bool_], resolution: float,
                     placement: Placement, item_size: ItemSize, *, circle: bool) -> SupportedSlide | None:
-    """The slide of ``placement`` on a layer's ``grid`` (1.0 where something stands above the surface)
-    with the support rule along it (the module docstring): None when a position between the start and
-    the goal is not supported (the goal is not admissible); else where the item stops beyond the goal, on
-    what stands or at the support's edge. ``supported``: the supported subgrid positions for
-    ``item_size`` (:func:`~cobot_fill.strategy.support.supported_subgrids`)."""
+    """The slide of ``placement`` on the surface's ``grid`` (a layer's: 1.0 where something stands above the
+    surface; the floor's occupancy probabilities) with ``standing``, the subgrid positions where the item
+    may stand for ``item_size`` (the support rule, the hand's body clear), checked along it (the module
+    docstring): None when a position between the start and the goal is not one of them (that slide is not
+    admissible); else where the item stops beyond the goal, on what stands or at their edge. What stands
+    is what the task's own prediction of a slide's end meets: cells at 0.5 and over
+    (:func:`~cobot_fill.strategy.grid_geometry.expected_center_in_box`)."""
     size_rc = subgrid_shape(item_size, resolution)
     shape = "circle" if circle else "rectangle"
     start, goal = placement.start_xy, placement.goal_xy
+
+    def on_standing(xy: tuple[float, float]) -> bool:
+        return supported_at(standing, size_rc, resolution, xy)
+
     steps = max(1, math.ceil(math.dist(start, goal) / (resolution / 2) - 1e-9))
-    passed = [(start[0] + (goal[0] - start[0]) * k / steps, start[1] + (goal[1] - start[1]) * k / steps)
-              for k in range(steps + 1)]
-    if not all(supported_at(supported, size_rc, resolution, xy) for xy in passed):
+    if not all(on_standing((start[0] + (goal[0] - start[0]) * k / steps, start[1] + (goal[1] - start[1]) * k / steps))
+               for k in range(steps + 1)):
         return None
     if placement.direction is None:
-        return SupportedSlide(goal, goal, tuple(passed[-1:]))
+        return SupportedSlide(goal, goal, standing, size_rc, resolution)
 
     def stands(xy: tuple[float, float]) -> bool:
         return footprint_is_free(grid, resolution, xy, item_size, free_below=0.5, shape=shape)
-
-    def on_support(xy: tuple[float, float]) -> bool:
-        return supported_at(supported, size_rc, resolution, xy)
 
     def slide(is_free) -> tuple[float, float]:
         return slide_until_contact(grid, resolution, goal, placement.direction, item_size, shape=shape,
                                    step_m=resolution / 2, is_free=lambda x, y: is_free((x, y)))
 
-    contact_end = slide(stands)
-    end = slide(lambda xy: stands(xy) and on_support(xy))
-    beyond = max(1, math.ceil(math.dist(goal, end) / (resolution / 2) - 1e-9))
-    passed += [(goal[0] + (end[0] - goal[0]) * k / beyond, goal[1] + (end[1] - goal[1]) * k / beyond)
-               for k in range(1, beyond + 1)]
-    return SupportedSlide(end, contact_end, tuple(passed))
+    end = slide(lambda xy: stands(xy) and on_standing(xy))
+    return SupportedSlide(end, slide(stands), standing, size_rc, resolution)
 
 
 __all__ = ["LayerPlacement", "Layering", "SupportedSlide", "layer_grid", "plan_on_layers", "supported_at",

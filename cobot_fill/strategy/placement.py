@@ -93,6 +93,11 @@ class Placement:
     """(Dy, Dx): rows and columns of both subgrids."""
     yaw_rad: float = 0.0
 
+    def dropped_at_goal(self) -> Placement:
+        """This placement without its slide: start = goal, no direction (the paper's drop when it has no
+        start; the peg-in-hole baseline)."""
+        return replace(self, start_cell=self.goal_cell, start_xy=self.goal_xy, direction=None)
+
     @property
     def size_cells(self) -> int:
         """D, the side of a square subgrid (ValueError for a rectangular one: use :attr:`size_rc`)."""

@@ -499,7 +499,7 @@ class BoxFillingTask:
         result = slide_and_release(runner, plan.targets.direction,
                                    axes=rotation if additions.slide_axes_in_box_frame else None, seat=seat,
                                    second_pass=additions.second_slide_pass,
-                                   bound=plan.expected_tcp if additions.slide_bound or plan.bounded_at_support
+                                   bound=plan.expected_tcp if additions.slide_bound or plan.bounded_at_edge
                                    else None,
                                    disturbed=disturbed if may_replan else None, retreat_height_m=retreat,
                                    clear_pads_m=slowly, stiff_vertical=plan.layer > 0,

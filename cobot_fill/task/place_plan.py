@@ -69,10 +69,10 @@ class PlacePlan:
     """The layer the item goes on (0: the floor; ``task.max_layers``)."""
     layer_surface_m: float = 0.0
     """The height of that layer's surface above the floor [m], as the height map shows it."""
-    bounded_at_support: bool = False
-    """On a layer above the floor: the slide is stopped where the item's footprint would leave the support
-    (:class:`~cobot_fill.strategy.layers.SupportedSlide`), at ``expected_tcp``, whether or not
-    ``additions.slide_bound`` is on."""
+    bounded_at_edge: bool = False
+    """In a box filled in layers: the slide is stopped at ``expected_tcp``, where the item would leave the
+    positions it may stand at (a layer's support, the hand's body clear of the stacks;
+    :class:`~cobot_fill.strategy.layers.SupportedSlide`), whether or not ``additions.slide_bound`` is on."""
 
 
 def grid_without_goals(grid: NDArray[np.float64], goals: Sequence[tuple[tuple[int, int], tuple[int, int]]]
@@ -111,7 +111,7 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
                    near_start=additions.near_start)
     layer, layer_m, slide = 0, 0.0, None
     if heights is not None and config.layered:
-        hand = HandOutline(held.height_m - held.grasp_depth_m(config) + franka.HAND_OVER_FINGERTIPS_M)
+        hand = HandOutline(franka.hand_bottom_over_item_bottom_m(held.height_m, held.grasp_depth_m(config)))
         on_layer = plan_on_layers(grid, heights, res, held.footprint(res), held.height_m, layering_of(config),
                                   hand=hand, **options)
         placement = None if on_layer is None else on_layer.placement
@@ -122,8 +122,8 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
     if placement is None:
         return grid, None
     peg = config.strategy.method == "peg_in_hole"
-    if peg:  # the baseline: straight down at the goal
-        placement = replace(placement, start_cell=placement.goal_cell, start_xy=placement.goal_xy, direction=None)
+    if peg:  # the baseline: straight down at the goal (where the item may stand: no slide to check)
+        placement, slide = placement.dropped_at_goal(), None
     box_in_camera = np.linalg.inv(camera_in_robot) @ box_in_robot
     targets = placement_in_robot_frame(placement, box_in_camera=box_in_camera, camera_in_robot=camera_in_robot)
     box = config.scene.box
@@ -134,6 +134,8 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
         if held.is_carton and placement.direction is not None:  # only across u: the slide goes along it
             u = np.array([*placement.direction, 0.0])
             shift_b = shift_b - float(shift_b @ u) * u
+        if slide is not None and not _stands_shifted(slide, placement, shift_b):
+            shift_b = np.zeros(3)  # it would take the item off where it may stand (a layer's gap, a stack's side)
     axis_b = held.finger_axis(placement.yaw_rad) if held.is_carton else finger_axis_in_box(grid, res, placement)
     extent = (held.length_m, held.length_m)
     if held.is_carton:
@@ -182,6 +184,8 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
                 xy = np.asarray(put_down.start_xy) + offset * across
                 if surface_under(contact, cell, tuple(xy), extent, circle=True) > floor_above:
                     continue  # it would land on something there
+                if slide is not None and not _stands_shifted(slide, placement, shift_b + [*(offset * across), 0.0]):
+                    continue  # or off where it may stand
                 moved = expected_from(replace(put_down, start_xy=(float(xy[0]), float(xy[1]))))
                 if math.dist(moved, placement.goal_xy) < best[0] - ACROSS_GAIN_M:
                     best, expected = (math.dist(moved, placement.goal_xy), offset), moved
@@ -200,9 +204,12 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
         plates = dict(plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M) if held.is_carton else {}
         expected = expected_center_in_box(grid, put_down, res, extent, seat_b=seat, box_size_m=box_size,
                                           circle=not held.is_carton, seat_max_travel_m=seat_travel, **plates)
-    bounded = slide is not None and slide.bounded and not peg
-    if bounded:  # on a layer the slide goes no further than the support's edge, however far the contact lies
-        expected = _within_support(expected, slide)
+    bounded = False
+    if slide is not None and put_down.direction is not None:
+        # The slide goes no further than where the item may stand (a layer's support, the hand's body clear),
+        # however far the contact lies; the task bounds it there.
+        kept = _within_standing(expected, put_down.direction, slide)
+        bounded, expected = slide.bounded or kept != expected, kept
     # The start target moved as the put-down point was: the clearance, the plates inside the walls, across u.
     targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ shift_b)
     to_expected = np.array([expected[0] - put_down.start_xy[0], expected[1] - put_down.start_xy[1], 0.0])
@@ -211,14 +218,24 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
                            bounded)
 
 
-def _within_support(expected: tuple[float, float], slide: SupportedSlide) -> tuple[float, float]:
-    """``expected`` (where the slide leaves the item's centre, in B [m]) with each axis on which the layer's
-    slide stops at the support's edge (:attr:`~cobot_fill.strategy.layers.SupportedSlide.bounded_axes`) moved
-    back to that edge, if it lies beyond it."""
+def _stands_shifted(slide: SupportedSlide, placement: Placement, shift_b: NDArray[np.float64]) -> bool:
+    """Whether the put-down point and the slide's end, both moved by ``shift_b`` (in B [m]: the start
+    clearance, a cylinder's offset across u), are still where the item may stand, at the grid's own
+    precision (the subgrid position nearest to each: a shift under half a cell keeps the subgrid planned,
+    and a carton's subgrid is half a cell larger than the carton all round)."""
+    dx, dy = float(shift_b[0]), float(shift_b[1])
+    return all(slide.stands_at((x + dx, y + dy), nearest=True) for x, y in (placement.start_xy, slide.end_xy))
+
+
+def _within_standing(expected: tuple[float, float], direction: tuple[float, float], slide: SupportedSlide
+                     ) -> tuple[float, float]:
+    """``expected`` (where the slide leaves the item's centre, in B [m], found on the finer height map) not
+    past the slide's end on each axis where the slide is bounded at the edge of the positions the item may
+    stand at (:attr:`~cobot_fill.strategy.layers.SupportedSlide.bounded_axes`). On the other axes the slide
+    ends on what stands, and the finer map places that contact within a cell of the grid's: it is kept."""
     result = list(expected)
     for axis in slide.bounded_axes:
-        toward = slide.contact_end_xy[axis] - slide.end_xy[axis]  # the way the slide would go on
-        if (result[axis] - slide.end_xy[axis]) * toward > 0.0:
+        if abs(direction[axis]) > 1e-9 and (result[axis] - slide.end_xy[axis]) * direction[axis] > 0.0:
             result[axis] = slide.end_xy[axis]
     return (float(result[0]), float(result[1]))
 
