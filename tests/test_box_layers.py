@@ -355,8 +355,8 @@ def test_a_diagonal_slide_is_bounded_on_the_axis_that_leaves_the_support():
     # The task's end found on the finer map is moved back to the edge on that axis only.
     from cobot_fill.task.place_plan import _within_standing
 
-    assert _within_standing((0.051, 0.052), placement.direction, slide) == pytest.approx((0.08, 0.052))
-    assert _within_standing((0.09, 0.06), placement.direction, slide) == pytest.approx((0.09, 0.06))  # short of it
+    assert _within_standing((0.051, 0.052), placement.direction, slide)[0] == pytest.approx((0.08, 0.052))
+    assert _within_standing((0.09, 0.06), placement.direction, slide)[0] == pytest.approx((0.09, 0.06))  # short of it
 
 
 def test_the_hands_outline_covers_every_cell_it_overlaps():

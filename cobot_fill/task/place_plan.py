@@ -102,23 +102,7 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
     (:func:`~cobot_fill.strategy.layers.plan_on_layers`), planned on that layer's grid."""
     res = config.perception.grid_resolution_m
     additions = config.additions
-    grid = grid_without_goals(grid, excluded_goals)
-    if additions.close_gaps:
-        grid = close_single_cell_gaps(grid)
-    options = dict(goal_policy=config.strategy.goal_policy, start_offset_m=config.strategy.start_offset_m,
-                   clear_sweep=additions.clear_sweep,
-                   push_back_cells=config.strategy.push_back_cells if additions.push_back else 0,
-                   near_start=additions.near_start)
-    layer, layer_m, slide = 0, 0.0, None
-    if heights is not None and config.layered:
-        hand = HandOutline(franka.hand_bottom_over_item_bottom_m(held.height_m, held.grasp_depth_m(config)))
-        on_layer = plan_on_layers(grid, heights, res, held.footprint(res), held.height_m, layering_of(config),
-                                  hand=hand, **options)
-        placement = None if on_layer is None else on_layer.placement
-        if on_layer is not None:
-            grid, layer, layer_m, slide = on_layer.grid, on_layer.layer, on_layer.surface_m, on_layer.slide
-    else:
-        placement = plan_item_placement(grid, res, held.footprint(res), **options)
+    grid, placement, layer, layer_m, slide = _alg1(grid, config, held, excluded_goals, heights)
     if placement is None:
         return grid, None
     peg = config.strategy.method == "peg_in_hole"
@@ -204,12 +188,7 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem
         plates = dict(plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M) if held.is_carton else {}
         expected = expected_center_in_box(grid, put_down, res, extent, seat_b=seat, box_size_m=box_size,
                                           circle=not held.is_carton, seat_max_travel_m=seat_travel, **plates)
-    bounded = False
-    if slide is not None and put_down.direction is not None:
-        # The slide goes no further than where the item may stand (a layer's support, the hand's body clear),
-        # however far the contact lies; the task bounds it there.
-        kept = _within_standing(expected, put_down.direction, slide)
-        bounded, expected = slide.bounded or kept != expected, kept
+    expected, bounded = _within_standing(expected, put_down.direction, slide)
     # The start target moved as the put-down point was: the clearance, the plates inside the walls, across u.
     targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ shift_b)
     to_expected = np.array([expected[0] - put_down.start_xy[0], expected[1] - put_down.start_xy[1], 0.0])
@@ -227,17 +206,47 @@ def _stands_shifted(slide: SupportedSlide, placement: Placement, shift_b: NDArra
     return all(slide.stands_at((x + dx, y + dy), nearest=True) for x, y in (placement.start_xy, slide.end_xy))
 
 
-def _within_standing(expected: tuple[float, float], direction: tuple[float, float], slide: SupportedSlide
-                     ) -> tuple[float, float]:
-    """``expected`` (where the slide leaves the item's centre, in B [m], found on the finer height map) not
-    past the slide's end on each axis where the slide is bounded at the edge of the positions the item may
-    stand at (:attr:`~cobot_fill.strategy.layers.SupportedSlide.bounded_axes`). On the other axes the slide
-    ends on what stands, and the finer map places that contact within a cell of the grid's: it is kept."""
+def _alg1(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem,
+          excluded_goals: Sequence[tuple[tuple[int, int], tuple[int, int]]], heights: NDArray[np.float64] | None
+          ) -> tuple[NDArray[np.float64], Placement | None, int, float, SupportedSlide | None]:
+    """Alg. 1 for :func:`plan_place`: (the grid planned on, the placement or None, its layer, the layer's
+    surface [m], its checked slide or None), on the occupancy grid (goals given up occupied, one-cell gaps
+    closed) or, in a box filled in layers, on the lowest surface with an admissible goal, the hand's body
+    clear of the stacks (:func:`~cobot_fill.strategy.layers.plan_on_layers`)."""
+    res, additions = config.perception.grid_resolution_m, config.additions
+    grid = grid_without_goals(grid, excluded_goals)
+    if additions.close_gaps:
+        grid = close_single_cell_gaps(grid)
+    options = dict(goal_policy=config.strategy.goal_policy, start_offset_m=config.strategy.start_offset_m,
+                   clear_sweep=additions.clear_sweep,
+                   push_back_cells=config.strategy.push_back_cells if additions.push_back else 0,
+                   near_start=additions.near_start)
+    if heights is None or not config.layered:
+        return grid, plan_item_placement(grid, res, held.footprint(res), **options), 0, 0.0, None
+    hand = HandOutline(franka.hand_bottom_over_item_bottom_m(held.height_m, held.grasp_depth_m(config)))
+    on_layer = plan_on_layers(grid, heights, res, held.footprint(res), held.height_m, layering_of(config),
+                              hand=hand, **options)
+    if on_layer is None:
+        return grid, None, 0, 0.0, None
+    return on_layer.grid, on_layer.placement, on_layer.layer, on_layer.surface_m, on_layer.slide
+
+
+def _within_standing(expected: tuple[float, float], direction: tuple[float, float] | None,
+                     slide: SupportedSlide | None) -> tuple[tuple[float, float], bool]:
+    """(``expected``, whether the task must bound the slide there): where the slide leaves the item's centre
+    (in B [m], found on the finer height map), not past the slide's end on each axis where the slide is
+    bounded at the edge of the positions the item may stand at (a layer's support, the hand's body clear:
+    :attr:`~cobot_fill.strategy.layers.SupportedSlide.bounded_axes`), however far the contact lies. On the
+    other axes the slide ends on what stands, and the finer map places that contact within a cell of the
+    grid's: it is kept. No slide, or none checked: unchanged, not bounded."""
+    if slide is None or direction is None:
+        return expected, False
     result = list(expected)
     for axis in slide.bounded_axes:
         if abs(direction[axis]) > 1e-9 and (result[axis] - slide.end_xy[axis]) * direction[axis] > 0.0:
             result[axis] = slide.end_xy[axis]
-    return (float(result[0]), float(result[1]))
+    kept = (float(result[0]), float(result[1]))
+    return kept, slide.bounded or kept != expected
 
 
 def layering_of(config: ScenarioConfig) -> Layering:
