@@ -21,11 +21,11 @@ def test_ci_runs_exactly_the_readme_test_command():
     test_command = next(c for c in commands if "pytest" in c)
     ci_lines = [line for line in (ROOT / ".ci" / "run").read_text().splitlines() if line and not line.startswith("#")]
     assert test_command in ci_lines
-    main_job = [c for c in commands if "cobot-fill run" in c and "pip install -c requirements.lock ." in c]
+    main_job = [c for c in commands if "cobot-fill run" in c and "pip install -c constraints.txt ." in c]
     assert main_job, "README lacks the main-job command"
     # Both install through the lock, from a fresh virtual environment, and stay one line each.
     for command in (main_job[0], test_command):
-        assert command.startswith("python3 -m venv .venv && . .venv/bin/activate && pip install -c requirements.lock ")
+        assert command.startswith("python3 -m venv .venv && . .venv/bin/activate && pip install -c constraints.txt ")
 
 
 def test_the_lock_pins_every_requirement_and_the_readme_states_its_versions(tmp_path):
@@ -43,7 +43,7 @@ def test_the_lock_pins_every_requirement_and_the_readme_states_its_versions(tmp_
     assert any("ruckig" in p and "not in the lock" in p for p in found)
     assert any("pydantic==1.10.0" in p for p in found)
     assert any("the README states mujoco 0" in p for p in found)
-    bad = tmp_path / "requirements.lock"
+    bad = tmp_path / "constraints.txt"
     bad.write_text("numpy>=2\n")
     with pytest.raises(ValueError, match="not an exact pin"):
         lock.read_lock(bad)

@@ -3,7 +3,7 @@
 It writes the git commit of the checkout the wheel is built from, and whether its tracked or new files
 under ``cobot_fill/``, ``models/``, ``scenes/`` and ``pyproject.toml`` had changes, into the wheel as
 ``cobot_fill/_build_info.json``, so that a report made by an installed copy (the README's
-``pip install -c requirements.lock .``) still names the code that made it (``cobot_fill/provenance.py``).
+``pip install -c constraints.txt .``) still names the code that made it (``cobot_fill/provenance.py``).
 Outside a git checkout, or without git, it writes nulls. An editable install needs none: it runs from the
 checkout, whose own git the report reads.
 """

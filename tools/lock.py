@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The lock of every dependency and extra, `requirements.lock` (docs/install.md).
+"""The lock of every dependency and extra, `constraints.txt` (docs/install.md).
 
     python tools/lock.py            # resolve the newest versions, run the suite on them, then write the lock
     python tools/lock.py --check    # the lock pins what pyproject.toml asks, and the README states its versions
@@ -7,12 +7,12 @@
 The lock is a pip constraints file: every package the project and its extras (test, plot, sweep, dev) need,
 at one exact version each, resolved for every platform by uv (``uv pip compile --universal``) for the
 oldest Python the project supports. The README's commands install through it with plain pip
-(``pip install -c requirements.lock ...``), so a fresh machine needs nothing but Python to install.
+(``pip install -c constraints.txt ...``), so a fresh machine needs nothing but Python to install.
 
 A refresh lands only tested: the newest versions are resolved into a new lock, installed into a fresh
 virtual environment through it, and the README's test command runs there; only when it passes are
-``requirements.lock`` and the README's list of versions replaced (exit 0). When it fails, both stay as
-they were and the exit code is 1. ``--no-test`` writes the new lock untested to ``requirements.lock.new``
+``constraints.txt`` and the README's list of versions replaced (exit 0). When it fails, both stay as
+they were and the exit code is 1. ``--no-test`` writes the new lock untested to ``constraints.txt.new``
 (for a look, not to land), and leaves the lock and the README alone. The suite runs on the Python that runs
 this tool, which must be the one the lock is resolved for (:data:`PYTHON`): on a newer one pip would take
 other releases (numpy and scipy have some for Python 3.12 and newer only) than the README then states.
@@ -31,7 +31,7 @@ import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-LOCK = ROOT / "requirements.lock"
+LOCK = ROOT / "constraints.txt"
 README = ROOT / "README.md"
 #: The Python the lock is resolved for: the oldest the project supports (pyproject's requires-python).
 PYTHON = "3.11"
@@ -116,7 +116,7 @@ def stated_versions(readme: str) -> dict[str, str] | None:
 def versions_block(pins: dict[str, list[tuple[str, str | None]]], width: int = 110) -> str:
     """The README's lines of tested versions, wrapped at ``width`` between two versions."""
     words = [f"Tested with Python {PYTHON} and"] + [f"`{name} {version_for(pins, name)}`," for name in STATED]
-    words[-1] = words[-1].rstrip(",") + " (`requirements.lock` has every package)."
+    words[-1] = words[-1].rstrip(",") + " (`constraints.txt` has every package)."
     lines = [""]
     for word in words:
         if lines[-1] and len(lines[-1]) + 1 + len(word) > width:
@@ -159,7 +159,7 @@ def suite_passes(lock: Path) -> bool:
     with tempfile.TemporaryDirectory(prefix="cobot-fill-lock-") as folder:
         venv = Path(folder) / "venv"
         subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-        command = test_command().replace("requirements.lock", str(lock))
+        command = test_command().replace("constraints.txt", str(lock))
         print(f"testing the new lock: {command}", flush=True)
         done = subprocess.run(f". {venv}/bin/activate && {command}", shell=True, cwd=ROOT, executable="/bin/bash")
         return done.returncode == 0
@@ -169,7 +169,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--check", action="store_true", help="check the lock and the README; change nothing")
     parser.add_argument("--no-test", action="store_true",
-                        help="write the new lock to requirements.lock.new without running the suite (not to land)")
+                        help="write the new lock to constraints.txt.new without running the suite (not to land)")
     args = parser.parse_args()
     if args.check:
         found = problems(read_lock(), README.read_text())
@@ -182,7 +182,7 @@ def main() -> int:
         untested = LOCK.with_name(LOCK.name + ".new")
         compile_lock(untested)
         print(f"{untested.name} written, untested ({sum(len(v) for v in read_lock(untested).values())} pins); "
-              "requirements.lock and the README are unchanged")
+              "constraints.txt and the README are unchanged")
         return 0
     running = f"{sys.version_info.major}.{sys.version_info.minor}"
     if running != PYTHON:
@@ -190,15 +190,15 @@ def main() -> int:
               f"Python {PYTHON}, not {running}")
         return 1
     with tempfile.TemporaryDirectory() as folder:
-        new = Path(folder) / "requirements.lock"
+        new = Path(folder) / "constraints.txt"
         compile_lock(new)
         pins = read_lock(new)
         if not suite_passes(new):
-            print("FAIL  the suite does not pass on the newest versions: requirements.lock is unchanged")
+            print("FAIL  the suite does not pass on the newest versions: constraints.txt is unchanged")
             return 1
         shutil.copyfile(new, LOCK)
         README.write_text(with_versions(README.read_text(), pins))
-    print(f"requirements.lock written ({sum(len(v) for v in pins.values())} pins); the README's versions updated")
+    print(f"constraints.txt written ({sum(len(v) for v in pins.values())} pins); the README's versions updated")
     return 0
 
 
