@@ -115,15 +115,16 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _execute(config, args: argparse.Namespace, *, max_sim_s: float, rrd_path: Path | None = None):
     """Run ``config``'s scenario with the progress display; (the report or None, the failure or None)."""
-    from cobot_fill.task.box_filling import BoxFillingTask
+    from cobot_fill.cell import Cell, freeze_allocations
     from cobot_fill.task.report import build_report
 
-    task = BoxFillingTask(config)
+    cell = Cell(config)
     recording = None
     if rrd_path is not None or getattr(args, "spawn", False):
         from cobot_fill.task.recording import record_task
 
-        recording = record_task(task, path=rrd_path, spawn=getattr(args, "spawn", False))
+        recording = record_task(cell, path=rrd_path, spawn=getattr(args, "spawn", False))
+    freeze_allocations()  # the process's run starts here: what exists now stays for the whole run
     interactive = sys.stdout.isatty() and not args.quiet
     last = [-1.0]
 
@@ -136,7 +137,7 @@ def _execute(config, args: argparse.Namespace, *, max_sim_s: float, rrd_path: Pa
 
     failure: str | None = None
     try:
-        task.run(max_sim_s=max_sim_s, progress=progress)
+        cell.run(max_sim_s=max_sim_s, progress=progress)
     except KeyboardInterrupt:
         failure = "interrupted"
     except Exception as error:  # the run failed mid-way: say where, keep what it did
@@ -147,13 +148,13 @@ def _execute(config, args: argparse.Namespace, *, max_sim_s: float, rrd_path: Pa
     if interactive:
         print()
     try:
-        report = build_report(task)
+        report = build_report(cell)
     except Exception as error:  # a run that failed early may leave too little to report
         if failure is None:
             raise
         report, failure = None, f"{failure} (and no report: {type(error).__name__}: {error})"
     if failure is not None:
-        failure = f"the run failed at t = {task.now:.2f} s in state {task.state}: {_one_line(failure)}"
+        failure = f"the run failed at t = {cell.now:.2f} s in state {cell.state}: {_one_line(failure)}"
     return report, failure
 
 

@@ -9,9 +9,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import pinocchio as pin
 
+from cobot_fill.cell import new_runner
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.planning import PointToPoint
-from cobot_fill.task import CellRunner, TickRecord
+from cobot_fill.task import TickRecord
 
 #: Waypoints as (offset from the start TCP position [m], rotation about z of R from the start [rad]).
 DEFAULT_WAYPOINTS: tuple[tuple[tuple[float, float, float], float], ...] = (
@@ -47,7 +48,7 @@ class DemoResult:
 def run_demo(config: ScenarioConfig, *, speed_m_per_s: float = 0.25, settle_s: float = 0.5,
              waypoints=DEFAULT_WAYPOINTS) -> DemoResult:
     """Run the waypoint tour and measure it (sim time; wall time only for the timing figures)."""
-    runner = CellRunner(config)
+    runner = new_runner(config)
     start_position = runner.target.position.copy()
     start_rotation = runner.target.rotation.copy()
     record: list[TickRecord] = []

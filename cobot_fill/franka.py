@@ -4,7 +4,9 @@ Every number here is from Franka's documentation ("Robot and interface specifica
 parameters documentation"); ``models/panda/panda.xml`` carries the same numbers and
 ``tests/test_kinematics.py`` checks the two against each other. This module is NumPy (and one compiled
 kernel, :func:`limit_torque`) so that both the controller (:mod:`cobot_fill.control`) and the simulated
-robot (:mod:`cobot_fill.sim`) can use it.
+robot (:mod:`cobot_fill.sim`) can use it. The arrays are read-only: they are shared by every user, so
+one that needs to change a copy makes it (``TAU_MAX * 0.9``, ``TAU_MAX.copy()``). The cell's own rules on
+the hand (the widest item, how deep it grasps, what it must clear) are :mod:`cobot_fill.grasp`'s.
 """
 
 from __future__ import annotations
@@ -16,24 +18,32 @@ from cobot_fill.jit import njit
 
 N_JOINTS = 7
 
+
+def _read_only(values) -> NDArray[np.float64]:
+    """``values`` as a float array nobody can write into (a shared constant)."""
+    array = np.array(values, dtype=float)
+    array.setflags(write=False)
+    return array
+
+
 ARM_JOINT_NAMES = tuple(f"joint{i}" for i in range(1, N_JOINTS + 1))
 FINGER_JOINT_NAMES = ("finger_joint1", "finger_joint2")
 
 #: Joint torque limits [N m].
-TAU_MAX = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
+TAU_MAX = _read_only([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
 #: Limit of the rate of change of the commanded torque [N m / s] (franka_ros' kDeltaTauMax = 1 N m per
 #: 1 ms tick).
 TAU_RATE_MAX = 1000.0
 #: Joint position limits [rad].
-Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
-Q_MAX = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
+Q_MIN = _read_only([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
+Q_MAX = _read_only([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
 #: Joint velocity limits [rad / s].
-DQ_MAX = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
+DQ_MAX = _read_only([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
 #: Cartesian translational velocity limit of the end effector [m / s].
 CARTESIAN_SPEED_MAX = 1.7
 
 #: Franka's "ready" configuration [rad]: the arm above the bench, the hand pointing down.
-Q_READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+Q_READY = _read_only([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
 
 #: Modified (Craig) Denavit-Hartenberg parameters (a [m], d [m], alpha [rad]) of joints 1-7.
 DH_TABLE = (

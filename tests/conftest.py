@@ -79,6 +79,16 @@ SLOW_FIRST = ("test_scenarios.py", "test_collaboration.py", "test_sweep.py", "te
               "test_replay.py")
 
 
+@pytest.fixture(autouse=True)
+def _close_worlds():
+    """Every world a test built is closed after it: its renderers are freed on their render thread, not by
+    the collector at some later point (where mujoco's Renderer.__del__ fails off its GL thread)."""
+    yield
+    from cobot_fill.sim.world import World
+
+    World.close_all()
+
+
 def pytest_addoption(parser):
     parser.addoption("--layer-conditions", default="suite",
                      help="tests/test_layer_run.py's conditions: suite (three), all, or names separated by commas")

@@ -11,6 +11,7 @@ import pytest
 from cobot_fill.experiments import perception_eval as ev
 from cobot_fill.perception.heightmap import Heightmap, filled
 from cobot_fill.perception.items import CatalogueItemDetector, CatalogueKind
+from cobot_fill.strategy.box import BoxGeometry
 
 KINDS = [CatalogueKind("circle", 0.05, 0.05, 0.06), CatalogueKind("circle", 0.07, 0.07, 0.06),
          CatalogueKind("rectangle", 0.100, 0.055, 0.055), CatalogueKind("rectangle", 0.120, 0.065, 0.060)]
@@ -35,7 +36,7 @@ def _synthetic(items, length=0.305, width=0.245):
 
 
 def _explain(items):
-    detector = CatalogueItemDetector(KINDS, inner_length_m=0.305, inner_width_m=0.245)
+    detector = CatalogueItemDetector(KINDS, box=BoxGeometry(0.305, 0.245))
     return sorted(detector.explain(_synthetic(items)), key=lambda f: (f[1], f[2]))
 
 
@@ -63,7 +64,7 @@ def test_the_edge_term_is_what_splits_a_row():
     """The check of the score: without the ring's edge term (every placement that fits scores alike), the
     row of three cartons is not found where it stands."""
     truth = [(2, 0.0275, 0.05, math.pi / 2), (2, 0.0825, 0.05, math.pi / 2), (2, 0.1375, 0.05, math.pi / 2)]
-    detector = CatalogueItemDetector(KINDS, inner_length_m=0.305, inner_width_m=0.245)
+    detector = CatalogueItemDetector(KINDS, box=BoxGeometry(0.305, 0.245))
     original = detector._maps
 
     def no_edges(level, template, window=None):

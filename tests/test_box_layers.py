@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cobot_fill.perception.heightmap import FusedHeightmap
-from cobot_fill.strategy import Footprint, plan_placement, plan_placement_reference
+from cobot_fill.strategy import BoxGeometry, Footprint, plan_placement, plan_placement_reference
 from cobot_fill.strategy.grid_geometry import plates_inside_walls
 from cobot_fill.strategy.layers import Layering, layer_grid, plan_on_layers, surfaces
 from cobot_fill.strategy.reference_packer import reference_pack
@@ -112,15 +112,15 @@ def test_admissible_positions_fast_equals_reference(seed, fill, rows, cols, size
 
 def test_the_layered_reference_packer_fills_two_layers_of_cylinders():
     stream = [Footprint.circle(0.06)] * 50
-    one = reference_pack(stream, inner_length_m=0.305, inner_width_m=0.245, resolution=RES)
-    two = reference_pack(stream, inner_length_m=0.305, inner_width_m=0.245, resolution=RES,
+    one = reference_pack(stream, box=BoxGeometry(0.305, 0.245), resolution=RES)
+    two = reference_pack(stream, box=BoxGeometry(0.305, 0.245), resolution=RES,
                          layering=Layering(0.125, 2, 0.06), item_heights_m=[0.06] * 50)
     assert one.placed == 20
     assert two.placed == 40 and two.layers == (0,) * 20 + (1,) * 20
     # Each cylinder of layer 1 stands right on one of layer 0.
     assert [p.goal_cell for p in two.placements[20:]] == [p.goal_cell for p in two.placements[:20]]
     with pytest.raises(ValueError, match="item_heights_m"):
-        reference_pack(stream, inner_length_m=0.305, inner_width_m=0.245, resolution=RES,
+        reference_pack(stream, box=BoxGeometry(0.305, 0.245), resolution=RES,
                        layering=Layering(0.125, 2, 0.06))
 
 
@@ -128,7 +128,7 @@ class ScriptedHeights(FusedHeightmap):
     """A fused height map fed per-frame heights directly (the deprojection is tested on rendered frames)."""
 
     def __init__(self, frames, **kwargs):
-        super().__init__(inner_length_m=0.04, inner_width_m=0.02, max_height_m=0.15, **kwargs)
+        super().__init__(box=BoxGeometry(0.04, 0.02), max_height_m=0.15, **kwargs)
         self._frames = iter(frames)
 
     def frame_heights(self, frame, box_in_robot):

@@ -88,13 +88,13 @@ CASES = [
 @pytest.fixture
 def no_simulation(monkeypatch):
     """Nothing may be simulated for an input refused before the run."""
+    import cobot_fill.cell as cell
     import cobot_fill.demo as demo
-    import cobot_fill.task.box_filling as box_filling
 
     def must_not_run(*_args, **_kwargs):
         raise AssertionError("a simulation started despite a bad input")
 
-    monkeypatch.setattr(box_filling, "BoxFillingTask", must_not_run)
+    monkeypatch.setattr(cell, "World", must_not_run)
     monkeypatch.setattr(demo, "run_demo", must_not_run)
 
 

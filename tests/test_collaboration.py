@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
+from cobot_fill.cell import Cell
 from cobot_fill.config import load_scenario
 from cobot_fill.paths import scenes_dir
-from cobot_fill.task.box_filling import BoxFillingTask
 from cobot_fill.task.events import PerceptionEvent
 from cobot_fill.task.recording import record_task
 from cobot_fill.task.report import build_report, capacity, items_in_box
@@ -26,7 +26,7 @@ class Run:
 @pytest.fixture(scope="module")
 def collaborative(tmp_path_factory):
     config = load_scenario(scenes_dir() / "collaborative.toml")
-    task = BoxFillingTask(config)
+    task = Cell(config)
     world, human = task.world, task.human
     path = tmp_path_factory.mktemp("rrd") / "collaborative.rrd"
     recording = record_task(task, path=path)
@@ -144,7 +144,7 @@ def bounding_area(world, config, names):
 
 def test_reorganizing_compacts_the_items_while_the_human_changes_them(tmp_path):
     config = load_scenario(scenes_dir() / "reorganize.toml")
-    task = BoxFillingTask(config)
+    task = Cell(config)
     world = task.world
     path = tmp_path / "reorganize.rrd"
     recording = record_task(task, path=path)

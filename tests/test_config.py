@@ -125,12 +125,12 @@ def test_config_is_json_serializable():
 
 
 def test_cli_run_rejects_a_bad_set_before_simulating(monkeypatch, capsys):
-    import cobot_fill.task.box_filling as box_filling
+    import cobot_fill.cell as cell
 
     def must_not_run(*_args, **_kwargs):
         raise AssertionError("the simulation started despite an invalid --set")
 
-    monkeypatch.setattr(box_filling, "BoxFillingTask", must_not_run)
+    monkeypatch.setattr(cell, "World", must_not_run)
     code = main(["run", str(scenes_dir() / "autonomous.toml"), "--set", "controller.k_high_n_per_m=-5"])
     assert code == 2
     assert "controller.k_high_n_per_m" in capsys.readouterr().err
@@ -202,3 +202,92 @@ def test_a_mixed_stream_is_seeded_and_follows_the_weights():
     cyclic = parse_scenario({"scene": {"items": {"count": 5, "order": "cycle", "kinds": kinds},
                                        "box": {"wall_height_m": 0.03}}}).scene.items
     assert cyclic.stream(seed=1) == (0, 1, 0, 1, 0)
+
+
+def test_the_grasp_rules_are_the_validators_bounds():
+    """The rules of :mod:`cobot_fill.grasp` decide, each on its bound: the widest item, the shallowest grasp
+    over walls, the hand's body over a layered box's walls."""
+    from cobot_fill import grasp
+
+    assert grasp.GRASP_MAX_WIDTH_M == pytest.approx(0.075) and grasp.hand_grasps(grasp.GRASP_MAX_WIDTH_M)
+    assert not grasp.hand_grasps(grasp.GRASP_MAX_WIDTH_M + 1e-6)
+    cylinder = {"shape": "cylinder", "diameter_m": grasp.GRASP_MAX_WIDTH_M, "height_m": 0.06}
+    parse_scenario({"scene": {"items": {"kinds": [cylinder]}}})
+    with pytest.raises(ConfigError, match="wider than the Franka Hand grasps"):
+        parse_scenario({"scene": {"items": {"kinds": [{**cylinder, "diameter_m": 0.0755}]}}})
+    # 6 cm under 4 cm walls: the gripper's 18 mm; 4.8 cm: the 6 mm the fingertips leave, just enough.
+    assert grasp.grasp_depth_m(0.06, 0.018, 0.04) == pytest.approx(0.018)
+    assert grasp.grasp_depth_m(0.048, 0.018, 0.04) == pytest.approx(grasp.MIN_GRASP_DEPTH_M)
+    assert grasp.grasp_holds(grasp.MIN_GRASP_DEPTH_M) and not grasp.grasp_holds(0.005)
+    assert parse_scenario({"scene": {"items": {"height_m": 0.048}}}).scene.items.height_m == 0.048
+    with pytest.raises(ConfigError, match="less than the 6 mm a grasp needs"):
+        parse_scenario({"scene": {"items": {"height_m": 0.047}}})
+    # Layers: a 6 cm item held 18 mm deep brings the hand's body to 0.097 m; walls of 0.092 m are the most.
+    assert grasp.hand_over_floor_m(0.06, 0.018) == pytest.approx(0.097)
+    assert grasp.hand_clears_walls(0.097, 0.092) and not grasp.hand_clears_walls(0.097, 0.0925)
+    layered = {"task": {"max_layers": 2}, "scene": {"box": {"wall_height_m": 0.092, "fill_height_m": 0.12}}}
+    assert parse_scenario(layered).layered
+    with pytest.raises(ConfigError, match="lower the walls to 0.092 m"):
+        parse_scenario({**layered, "scene": {"box": {"wall_height_m": 0.0925, "fill_height_m": 0.12}}})
+
+
+def test_the_item_stream_is_the_seeded_draw_of_its_own_module():
+    """``scene.items.stream`` is :func:`~cobot_fill.config.item_stream.kind_stream` on the kinds' weights,
+    and draws the same kinds for the same seed as before the config was split (pinned)."""
+    from cobot_fill.config import kind_stream
+
+    kinds = [{"shape": "cylinder", "diameter_m": 0.05, "height_m": 0.06, "weight": 3.0},
+             {"shape": "carton", "size_m": [0.10, 0.06, 0.05], "mass_kg": 0.2, "weight": 1.0}]
+    items = parse_scenario({"scene": {"items": {"count": 12, "kinds": kinds}, "box": {"wall_height_m": 0.03}}}
+                           ).scene.items
+    assert items.stream(1) == kind_stream([3.0, 1.0], 12, "random", 1) == (0, 0, 1, 1, 0, 0, 0, 0, 0, 1, 0, 0)
+    assert items.stream(7) == (1, 0, 0, 1, 1, 0, 1, 0, 0, 0, 0, 0)
+    assert load_scenario(scenes_dir() / "mixed.toml").scene.items.stream(2) == (
+        0, 0, 0, 1, 1, 1, 0, 3, 2, 2, 2, 2, 1, 2, 1, 0)
+    assert kind_stream([1.0, 1.0, 1.0], 4, "cycle", 9) == (0, 1, 2, 0)
+    assert kind_stream([2.0], 3, "random", 9) == (0, 0, 0)
+    with pytest.raises(ValueError, match="order 'sorted'"):
+        kind_stream([1.0, 1.0], 3, "sorted", 0)
+    with pytest.raises(ValueError, match="no kinds"):
+        kind_stream([], 3, "random", 0)
+
+
+def test_franka_constants_are_read_only():
+    """The shared arrays of :mod:`cobot_fill.franka` (the config's defaults and bounds come from them) cannot
+    be written into; arithmetic on them gives new arrays."""
+    import numpy as np
+
+    from cobot_fill import franka
+
+    for name in ("TAU_MAX", "Q_MIN", "Q_MAX", "DQ_MAX", "Q_READY"):
+        array = getattr(franka, name)
+        assert array.dtype == np.float64 and array.shape == (7,) and not array.flags.writeable, name
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = 0.0
+    scaled = franka.TAU_MAX * 0.5
+    scaled[0] = 1.0
+    assert franka.TAU_MAX[0] == 87.0
+    assert parse_scenario({}).robot.initial_q_rad == tuple(float(v) for v in franka.Q_READY)
+
+
+def test_the_config_reaches_no_layer_and_its_old_module_names_the_same_objects():
+    """Importing the config (and its old ``models`` module) runs none of the simulator, the task, the
+    controller or mujoco; ``cobot_fill.config.models`` holds the very objects :mod:`cobot_fill.config`
+    exports; every section's module stays short (250 lines)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import cobot_fill.config as config
+    import cobot_fill.config.models as models
+
+    probe = ("import sys, cobot_fill.config, cobot_fill.config.models, cobot_fill.grasp\n"
+             "print(' '.join(m for m in sys.modules if m == 'mujoco' or m.startswith(('cobot_fill.sim', "
+             "'cobot_fill.task', 'cobot_fill.control', 'cobot_fill.planning', 'cobot_fill.strategy', "
+             "'cobot_fill.perception'))))")
+    reached = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert reached.strip() == ""
+    assert set(models.__all__) <= set(config.__all__)
+    assert all(getattr(models, name) is getattr(config, name) for name in models.__all__)
+    for path in Path(config.__file__).parent.glob("*.py"):
+        assert len(path.read_text().splitlines()) <= 250, path.name

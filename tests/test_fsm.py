@@ -9,9 +9,8 @@ from pathlib import Path
 import mujoco
 import pytest
 
+from cobot_fill.cell import Cell
 from cobot_fill.config import parse_scenario
-from cobot_fill.task import CellRunner
-from cobot_fill.task.box_filling import BoxFillingTask
 from cobot_fill.task.fsm import STATES, TRANSITIONS
 from cobot_fill.task.report import build_report, items_in_box
 
@@ -36,7 +35,7 @@ def small_scene(**overrides):
 class CycleWatch:
     """Where the arm was when the box was looked at, and whether it came home while holding an item."""
 
-    def __init__(self, task: BoxFillingTask) -> None:
+    def __init__(self, task: Cell) -> None:
         self.task = task
         self.looks: list[tuple[str, tuple[float, float]]] = []  # (FSM state, TCP xy)
         self.home_while_holding = False
@@ -55,8 +54,8 @@ class CycleWatch:
             self.home_while_holding = True
 
 
-def watched_run(config, max_sim_s: float) -> tuple[BoxFillingTask, CycleWatch]:
-    task = BoxFillingTask(config)
+def watched_run(config, max_sim_s: float) -> tuple[Cell, CycleWatch]:
+    task = Cell(config)
     watch = CycleWatch(task)
     task.run(max_sim_s=max_sim_s)
     return task, watch
@@ -124,7 +123,7 @@ def test_same_seed_same_report():
     errors = {"box_xy_std_m": 0.002, "box_yaw_std_rad": 0.005, "marker_xy_std_m": 0.001}
 
     def run():
-        task = BoxFillingTask(small_scene(scene={"items": {"count": 1}}, perception={"error": errors}))
+        task = Cell(small_scene(scene={"items": {"count": 1}}, perception={"error": errors}))
         task.run(max_sim_s=100.0)
         result = build_report(task).model_dump(mode="json")
         for key in ("wall_time_s", "real_time_factor", "wall_time_split_s"):
@@ -146,7 +145,7 @@ def test_hidden_marker_gives_bounded_retries_and_a_recorded_failure():
                                 pos=[conveyor.pick_x_m + conveyor.marker_offset_m, conveyor.pick_y_m,
                                      conveyor.height_m + 0.02], rgba=[0.3, 0.3, 0.3, 1], contype=0, conaffinity=0)
 
-    task = BoxFillingTask(config, runner=CellRunner(config, customize=cover_marker))
+    task = Cell(config, customize=cover_marker)
     task.run(max_sim_s=120.0)
     assert task.state == "done"
     assert task.record.failures["marker not found"] == 3  # the first try and 2 retries
@@ -177,7 +176,7 @@ def test_cli_run_writes_a_report(tmp_path, capsys):
 def test_an_item_pulled_out_of_the_gripper_is_recorded_as_lost_and_the_next_one_comes():
     """While the hand carries the first item towards the box, a 'human' yanks it out (200 N on the item
     for 0.2 s); the FSM records it lost and goes on with the next item."""
-    task = BoxFillingTask(small_scene())
+    task = Cell(small_scene())
     world = task.world
     item = world.model.body("item_0").id
     pulled = {"at": None}

@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from cobot_fill.cell import new_runner
 from cobot_fill.config import parse_scenario
 from cobot_fill.planning import PointToPoint
-from cobot_fill.task import CellRunner
 
 ITEM_XY = np.array([0.45, -0.18])
 
@@ -30,7 +30,7 @@ def finger_normal_forces(world, item_geom: str) -> list[float]:
 @pytest.fixture
 def runner_at_item():
     config = parse_scenario({"scene": {"items": {"count": 1}}})
-    runner = CellRunner(config)
+    runner = new_runner(config)
     world = runner.world
     height = config.scene.items.height_m
     # Stand the item on the bench in front of the robot.
@@ -75,7 +75,7 @@ def test_grasp_squeezes_with_the_set_force_and_lifts_the_item(runner_at_item):
 
 
 def test_grasping_nothing_is_not_a_grasp(empty_cell_config):
-    runner = CellRunner(empty_cell_config)
+    runner = new_runner(empty_cell_config)
     runner.world.gripper.grasp(0.06, 20.0)
     runner.hold(1.0)
     state = runner.world.gripper.state()
@@ -84,7 +84,7 @@ def test_grasping_nothing_is_not_a_grasp(empty_cell_config):
 
 
 def test_move_reaches_the_width_and_rejects_bad_arguments(empty_cell_config):
-    runner = CellRunner(empty_cell_config)
+    runner = new_runner(empty_cell_config)
     gripper = runner.world.gripper
     gripper.move(0.04, 0.1)
     runner.hold(0.6)
@@ -98,7 +98,7 @@ def test_move_reaches_the_width_and_rejects_bad_arguments(empty_cell_config):
 
 
 def test_release_opens_by_the_set_amount_and_settles(empty_cell_config):
-    runner = CellRunner(empty_cell_config)
+    runner = new_runner(empty_cell_config)
     gripper = runner.world.gripper
     gripper.move(0.05, 0.1)
     runner.hold(0.5)

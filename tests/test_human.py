@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
+from cobot_fill.cell import new_runner
 from cobot_fill.config import ConfigError, parse_scenario
 from cobot_fill.perception.presence import presence_pixels
 from cobot_fill.planning import MotionOutcome, PointToPointMotion
-from cobot_fill.task.runner import CellRunner
 
 
 def human_scene(actions, **human):
@@ -42,7 +42,7 @@ def test_the_human_adds_moves_and_removes_items_and_moves_the_box_at_human_speed
         {"action": "move_box", "to_xy_m": [0.53, 0.05], "to_yaw_rad": 0.3},
         {"action": "remove_item", "cell": [0, 0]},
     ])
-    runner = CellRunner(config)
+    runner = new_runner(config)
     world = runner.world
     human = world.human
     positions = []
@@ -73,7 +73,7 @@ def test_the_human_adds_moves_and_removes_items_and_moves_the_box_at_human_speed
 
 def test_presence_is_the_human_not_the_robot_over_the_box():
     config = human_scene([{"action": "reach_into_box", "stay_s": 1.0, "cell": [3, 4], "at_s": 5.0}])
-    runner = CellRunner(config)
+    runner = new_runner(config)
     world = runner.world
     box_in_robot = np.eye(4)
     origin, rotation = world.site_pose("box_frame")
@@ -99,7 +99,7 @@ def test_presence_is_the_human_not_the_robot_over_the_box():
 
 def test_a_paused_motion_comes_to_rest_and_resumes_on_its_own_time_law():
     config = parse_scenario({"scene": {"items": {"count": 0}}})
-    runner = CellRunner(config)
+    runner = new_runner(config)
     start = runner.controller.dynamics.tcp_position.copy()
     goal = start + [0.0, -0.2, 0.0]
     pause = (0.6, 1.6)
@@ -126,7 +126,7 @@ def test_a_push_on_the_arm_triggers_the_reflex_within_10_ms_and_the_motion_carri
                              "human": {"enabled": True, "actions": [
                                  {"action": "reach_to_robot", "robot_body": "hand", "at_s": 0.5, "push_m": 0.06,
                                   "speed_m_per_s": 0.25}]}})
-    runner = CellRunner(config)
+    runner = new_runner(config)
     human = runner.world.human
     over = []
     runner.tick_hooks.append(lambda: over.append(runner.world.time_s)
@@ -142,6 +142,25 @@ def test_a_push_on_the_arm_triggers_the_reflex_within_10_ms_and_the_motion_carri
     assert event.outcome is MotionOutcome.REACHED
     assert np.linalg.norm(dynamics.tcp_position - goal) < 0.003
     assert 0.0 < human.peak_contact_force_n < config.safety.human_contact_limit_n
+
+
+def test_his_timing_is_the_configs():
+    """``human.timing`` holds the numbers he moves by: a second more at the box's edge (``edge_pause_s``)
+    ends a reach into the box a second later, all else the same; a pause out of range is refused."""
+    from cobot_fill.cell import new_runner
+
+    def events(**timing):
+        config = parse_scenario({"scene": {"items": {"count": 0}}, "human": {
+            "enabled": True, "timing": timing, "actions": [{"action": "reach_into_box", "stay_s": 0.5}]}})
+        runner = new_runner(config)
+        run_until_done(runner, limit_s=20.0)
+        return [(e.detail, e.time_s) for e in runner.world.human.events]
+
+    usual, slow = events(), events(edge_pause_s=1.6)
+    assert [detail for detail, _ in usual] == [detail for detail, _ in slow] == ["start", "stayed 0.5 s"]
+    assert slow[-1][1] - usual[-1][1] == pytest.approx(1.0, abs=1e-6)
+    with pytest.raises(ConfigError, match="edge_pause_s"):
+        parse_scenario({"human": {"timing": {"edge_pause_s": -1.0}}})
 
 
 def test_human_actions_are_validated_before_the_run():
@@ -211,13 +230,13 @@ def test_plot_run_draws_fig_9_with_the_states_shaded_and_the_thresholds(one_item
 def test_the_fsm_records_a_reflex_and_carries_on():
     """A push on the hand while the robot carries an item to the box: the reflex stops the motion within
     10 ms of the contact force passing the threshold, the FSM records it and the item is still placed."""
-    from cobot_fill.task.box_filling import BoxFillingTask
+    from cobot_fill.cell import Cell
 
     config = parse_scenario({"scene": {"items": {"count": 1}}, "task": {"item_wait_s": 1.0},
                              "human": {"enabled": True, "actions": [
                                  {"action": "reach_to_robot", "robot_body": "hand", "at_s": 8.3,
                                   "during": "free_motion", "push_m": 0.05}]}})
-    task = BoxFillingTask(config)
+    task = Cell(config)
     human = task.human
     over = []
     task.runner.tick_hooks.append(lambda: over.append(task.now)
@@ -238,24 +257,24 @@ def test_the_compiled_servo_is_the_spring_damper_with_mujocos_quaternion_algebra
     random poses, speeds and references (the pull and the torque bounded, a load carried)."""
     import mujoco
 
-    from cobot_fill.sim.human import body as human_body
+    from cobot_fill.sim.human import hand as human_hand
 
-    omega, zeta = human_body.SERVO_OMEGA, human_body.SERVO_DAMPING_RATIO
+    omega, zeta = human_hand.SERVO_OMEGA, human_hand.SERVO_DAMPING_RATIO
 
     def reference_law(qpos, qvel, q, v, reference, previous, reference_quat, mass, inertia, push, load, dt):
         pull = (mass * omega**2 * (reference - qpos[q:q + 3])
                 + 2 * zeta * omega * mass * ((reference - previous) / dt - qvel[v:v + 3]))
         if np.linalg.norm(pull) > push:
             pull *= push / np.linalg.norm(pull)
-        pull[2] += load * human_body.GRAVITY
+        pull[2] += load * human_hand.GRAVITY
         inverse, error, rotvec, rotation = np.zeros(4), np.zeros(4), np.zeros(3), np.zeros(9)
         mujoco.mju_negQuat(inverse, qpos[q + 3:q + 7])
         mujoco.mju_mulQuat(error, reference_quat, inverse)
         mujoco.mju_quat2Vel(rotvec, error, 1.0)
         mujoco.mju_quat2Mat(rotation, qpos[q + 3:q + 7])
         torque = inertia * (omega**2 * rotvec - 2 * zeta * omega * rotation.reshape(3, 3) @ qvel[v + 3:v + 6])
-        if np.linalg.norm(torque) > human_body.SERVO_TORQUE_NM:
-            torque *= human_body.SERVO_TORQUE_NM / np.linalg.norm(torque)
+        if np.linalg.norm(torque) > human_hand.SERVO_TORQUE_NM:
+            torque *= human_hand.SERVO_TORQUE_NM / np.linalg.norm(torque)
         return np.concatenate([pull, torque])
 
     rng = np.random.default_rng(7)
@@ -267,32 +286,36 @@ def test_the_compiled_servo_is_the_spring_damper_with_mujocos_quaternion_algebra
         args = (qpos, qvel, 2, 3, reference, reference + 1e-4 * rng.normal(size=3), quat / np.linalg.norm(quat),
                 0.6, 0.002, 50.0, 0.2 * (k % 2), 0.001)
         out = np.zeros(6)
-        human_body._servo_wrench(*args, out)
+        human_hand._servo_wrench(*args, out)
         np.testing.assert_allclose(out, reference_law(*args), rtol=1e-12, atol=1e-12)
 
 
-def test_the_compiled_forearm_pose_is_the_wrist_to_shoulder_line_with_mujocos_quaternion():
-    """The forearm's reference pose (compiled) against the formula with NumPy and mju_quatZ2Vec, at random
-    hand poses; the quaternion alone equals MuJoCo's bit for bit, along z, against it and at zero too."""
+def test_the_forearm_pose_is_the_wrist_to_shoulder_line_with_its_z_axis_along_it():
+    """The forearm's reference pose (its centre compiled, its quaternion MuJoCo's mju_quatZ2Vec, which gives
+    the same numbers bit for bit as the compiled copy it replaced) against the formula with NumPy, at random
+    hand poses: the capsule's centre half a forearm from the wrist towards the shoulder, its z axis along
+    that line; a shoulder at the wrist leaves the capsule upright."""
     import mujoco
 
-    from cobot_fill.sim.human import agent
     from cobot_fill.sim.human.body import FOREARM, HAND, HAND_GRIP_GAP_M
+    from cobot_fill.sim.human.hand import forearm_pose
+
+    def wrist_of(hand, yaw):
+        wrist = hand + [0.0, 0.0, HAND_GRIP_GAP_M + HAND.radius_m]
+        return wrist - np.array([-math.sin(yaw), math.cos(yaw), 0.0]) * HAND.half_length_m
 
     rng = np.random.default_rng(11)
     for _ in range(500):
         hand, yaw, shoulder = rng.normal(size=3) * 0.5, rng.uniform(-4.0, 4.0), rng.normal(size=3)
-        wrist = hand + [0.0, 0.0, HAND_GRIP_GAP_M + HAND.radius_m]
-        wrist -= np.array([-math.sin(yaw), math.cos(yaw), 0.0]) * HAND.half_length_m
+        wrist = wrist_of(hand, yaw)
         axis = (shoulder - wrist) / np.linalg.norm(shoulder - wrist)
-        expected_quat = np.zeros(4)
-        mujoco.mju_quatZ2Vec(expected_quat, axis)
-        position, quat = np.empty(3), np.empty(4)
-        agent._forearm_pose(hand, yaw, shoulder, position, quat)
+        position, quat = forearm_pose(hand, yaw, shoulder)
         np.testing.assert_allclose(position, wrist + axis * FOREARM.half_length_m, rtol=0, atol=1e-15)
-        np.testing.assert_allclose(quat, expected_quat, rtol=0, atol=1e-15)
-    for vector in [*rng.normal(size=(200, 3)), (0.0, 0.0, 2.0), (0.0, 0.0, -0.5), (0.0, 0.0, 0.0), (1e-9, 0, 1)]:
-        expected, quat = np.zeros(4), np.empty(4)
-        mujoco.mju_quatZ2Vec(expected, np.asarray(vector, dtype=float))
-        agent._quat_z_to(*(float(v) for v in vector), quat)
-        assert np.array_equal(quat, expected), vector
+        z_axis = np.zeros(3)
+        mujoco.mju_rotVecQuat(z_axis, np.array([0.0, 0.0, 1.0]), quat)
+        np.testing.assert_allclose(z_axis, axis, rtol=0, atol=1e-12)
+        assert abs(np.linalg.norm(quat) - 1.0) < 1e-12
+    hand, yaw = np.array([0.5, 0.7, 0.3]), 0.4
+    position, quat = forearm_pose(hand, yaw, wrist_of(hand, yaw))
+    assert np.array_equal(quat, [1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(position, wrist_of(hand, yaw) + [0.0, 0.0, FOREARM.half_length_m], atol=1e-15)

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from cobot_fill import franka
+from cobot_fill.cell import new_runner
 from cobot_fill.config import parse_scenario
 from cobot_fill.control import CartesianTarget, GainError, damping_from_stiffness
-from cobot_fill.task import CellRunner
 
 
 def test_holds_a_pose_under_gravity_for_ten_seconds(empty_cell_config):
-    runner = CellRunner(empty_cell_config)
+    runner = new_runner(empty_cell_config)
     start, _ = runner.world.tcp_pose()
     drift = 0.0
     for _ in range(10_000):
@@ -25,7 +25,7 @@ def test_holds_a_pose_under_gravity_for_ten_seconds(empty_cell_config):
 @pytest.mark.parametrize("axis", [0, 1, 2])
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_five_centimetre_step_settles_fast_without_overshoot(empty_cell_config, axis, sign):
-    runner = CellRunner(empty_cell_config)
+    runner = new_runner(empty_cell_config)
     start = runner.target.position.copy()
     step = np.zeros(3)
     step[axis] = 0.05 * sign
@@ -49,7 +49,7 @@ def test_five_centimetre_step_settles_fast_without_overshoot(empty_cell_config, 
 def test_nullspace_spring_brings_the_elbow_back(empty_cell_config):
     """A push on the elbow moves the arm in the null space; the null-space spring (k_ns = 10 N m/rad)
     brings it back while the TCP barely moves."""
-    runner = CellRunner(empty_cell_config)
+    runner = new_runner(empty_cell_config)
     world = runner.world
     q0 = world.robot.read_state().q
     tcp0 = world.tcp_pose()[0]
@@ -80,9 +80,7 @@ def test_damping_from_ratio_and_gain_checks():
     with pytest.raises(GainError):
         damping_from_stiffness(-stiffness, 1.0, 8.0)
     config = parse_scenario({})
-    from cobot_fill.task import CellRunner as _Runner
-
-    runner = _Runner(parse_scenario({"scene": {"items": {"count": 0}}}))
+    runner = new_runner(parse_scenario({"scene": {"items": {"count": 0}}}))
     impedance = runner.controller.impedance
     with pytest.raises(GainError):
         impedance.set_impedance(np.diag([1.0, 1, 1, 1, 1, -1]), np.eye(6))

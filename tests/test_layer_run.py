@@ -17,9 +17,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cobot_fill.cell import Cell
 from cobot_fill.config import load_scenario
 from cobot_fill.paths import scenes_dir
-from cobot_fill.task.box_filling import BoxFillingTask
 from cobot_fill.task.recording import record_task
 from cobot_fill.task.report import build_report
 from cobot_fill.viz.reader import read_blueprint_views, read_rows
@@ -62,7 +62,7 @@ def small_two_layers_config(condition: str):
 def layer_run(condition, request):
     if condition == "seed0":  # recorded for the recording's test (a recording changes nothing of the run)
         return request.getfixturevalue("small_two_layers_recorded")[0]
-    task = BoxFillingTask(small_two_layers_config(condition))
+    task = Cell(small_two_layers_config(condition))
     task.run(max_sim_s=300.0)
     return build_report(task)
 
@@ -85,7 +85,7 @@ def test_every_carton_stands_upright_on_its_layer(layer_run):
 
 @pytest.fixture(scope="module")
 def small_two_layers_recorded(tmp_path_factory):
-    task = BoxFillingTask(small_two_layers_config("seed0"))
+    task = Cell(small_two_layers_config("seed0"))
     path = tmp_path_factory.mktemp("layers") / "run.rrd"
     recording = record_task(task, path=path)
     task.run(max_sim_s=300.0)

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import pytest
 
+from cobot_fill.cell import Cell
 from cobot_fill.config import parse_scenario
-from cobot_fill.task.box_filling import BoxFillingTask
 from cobot_fill.task.report import build_report
 
 CARTONS = [{"shape": "carton", "size_m": [0.100, 0.055, 0.055], "mass_kg": 0.2, "friction": 0.5},
@@ -21,7 +21,7 @@ def run(kinds, count, *, order="cycle", seed=0, max_sim_s=200.0):
         "items": {"count": count, "order": order, "kinds": kinds},
         "conveyor": {"lateral_jitter_m": 0.01, "yaw_jitter_deg": 10.0}},
         "task": {"item_wait_s": 20.0, "box_full_timeout_s": 0.0}})
-    task = BoxFillingTask(config)
+    task = Cell(config)
     task.run(max_sim_s=max_sim_s)
     return task, build_report(task)
 
@@ -67,7 +67,7 @@ def test_the_recording_draws_cartons_as_boxes_at_their_poses(tmp_path):
 
     config = parse_scenario({"scene": {"items": {"count": 2, "order": "cycle", "kinds": [CYLINDERS[0], CARTONS[0]]},
                                        "conveyor": {"yaw_jitter_deg": 10.0}}, "task": {"item_wait_s": 20.0}})
-    task = BoxFillingTask(config)
+    task = Cell(config)
     recording = record_task(task, path=tmp_path / "run.rrd")
     task.run(max_sim_s=60.0)
     recording.close()

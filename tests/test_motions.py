@@ -8,18 +8,19 @@ import pinocchio as pin
 import pytest
 
 from cobot_fill import franka
+from cobot_fill.cell import new_runner
 from cobot_fill.config import parse_scenario
 from cobot_fill.planning import (
     CartesianLimits,
     ContactDetectionMotion,
+    ContactSettings,
     MotionOutcome,
     PointToPoint,
     PointToPointMotion,
     RuckigPointToPoint,
     contact_motion_from_config,
+    quintic_time_scaling,
 )
-from cobot_fill.planning.point_to_point import quintic_time_scaling
-from cobot_fill.task import CellRunner
 
 PRESS_XY = (0.45, -0.18)
 
@@ -31,7 +32,7 @@ def empty_cell(**planning):
 @pytest.mark.parametrize("profile", ["quintic", "ruckig"])
 def test_point_to_point_reaches_a_target_30_cm_away_within_limits(profile):
     config = empty_cell(profile=profile)
-    runner = CellRunner(config)
+    runner = new_runner(config)
     start = runner.target
     goal = start.position + np.array([0.15, -0.2, -0.15]) * 0.3 / np.linalg.norm([0.15, -0.2, -0.15])
     world = runner.world
@@ -113,7 +114,7 @@ def _press_on_the_bench(approach_m: float = 0.0):
     log of (contact force on the bench [N], TCP height [m], TCP vertical speed [m/s]) per tick), all
     ground truth."""
     config = empty_cell()
-    runner = CellRunner(config)
+    runner = new_runner(config)
     start = runner.target
     runner.execute(PointToPointMotion(np.array([*PRESS_XY, 0.08]), start.rotation, config.planning))
     down = np.array([0.0, 0.0, -1.0])
@@ -172,9 +173,9 @@ def test_a_surface_met_during_the_guarded_approach_is_a_contact():
 
 def test_contact_detection_with_nothing_to_hit_fails_at_its_bound():
     config = empty_cell()
-    runner = CellRunner(config)
-    up = ContactDetectionMotion(np.array([0.0, 0.0, 1.0]), threshold_n=3.0, speed_m_per_s=0.05, max_travel_m=0.08,
-                                max_duration_s=10.0)
+    runner = new_runner(config)
+    up = ContactDetectionMotion(np.array([0.0, 0.0, 1.0]), ContactSettings(threshold_n=3.0, speed_m_per_s=0.05,
+                                                                          max_travel_m=0.08, max_duration_s=10.0))
     start_z = runner.world.tcp_pose()[0][2]
     event = runner.execute(up)
     assert event.outcome is MotionOutcome.FAILED
@@ -182,14 +183,43 @@ def test_contact_detection_with_nothing_to_hit_fails_at_its_bound():
     assert event.travel_m == pytest.approx(0.08, abs=0.001)
     runner.hold(0.5)
     assert runner.world.tcp_pose()[0][2] - start_z < 0.082  # it stopped: no endless push
-    slow = ContactDetectionMotion(np.array([0.0, 1.0, 0.0]), threshold_n=3.0, speed_m_per_s=0.01, max_travel_m=1.0,
-                                  max_duration_s=1.5)
+    slow = ContactDetectionMotion(np.array([0.0, 1.0, 0.0]), ContactSettings(threshold_n=3.0, speed_m_per_s=0.01,
+                                                                            max_travel_m=1.0, max_duration_s=1.5))
     event = runner.execute(slow)
     assert event.outcome is MotionOutcome.FAILED and "1.5 s" in event.reason
     assert event.duration_s == pytest.approx(1.5, abs=0.05)
     with pytest.raises(ValueError, match="threshold_n"):
-        ContactDetectionMotion(np.array([0, 0, 1.0]), threshold_n=0.0, speed_m_per_s=0.1, max_travel_m=1,
-                               max_duration_s=1)
+        ContactSettings(threshold_n=0.0, speed_m_per_s=0.1, max_travel_m=1, max_duration_s=1)
+
+
+def test_contact_settings_are_checked_and_the_config_fills_them():
+    """A field out of range is named when the settings are made; the guarded approach's speed and
+    acceleration default to the contact ones; ``contact_motion_from_config`` hands the planning config and
+    its keywords to the settings, the geometry to the motion."""
+    base = dict(threshold_n=10.0, speed_m_per_s=0.03, max_travel_m=0.1, max_duration_s=5.0)
+    for field, value in (("approach_m", -0.01), ("approach_speed_m_per_s", 0.01),
+                         ("approach_acceleration_m_per_s2", 0.0), ("bound_overrun_m", np.inf),
+                         ("stop_deceleration_m_per_s2", np.nan)):
+        with pytest.raises(ValueError, match=field):
+            ContactSettings(**base, **{field: value})
+    settings = ContactSettings(**base)
+    assert settings.approach_speed == 0.03 and settings.approach_acceleration == 0.5
+    with pytest.raises(AttributeError):
+        settings.threshold_n = 3.0  # frozen
+    config = empty_cell(contact_speed_m_per_s=0.02, per_axis_stop=False).planning
+    bound = np.array([0.1, 0.0, 0.0])
+    motion = contact_motion_from_config(np.array([2.0, 0.0, 0.0]), config, threshold_n=4.0, name="seat",
+                                        keep_height=True, approach_m=0.05, approach_speed_m_per_s=0.01,
+                                        bound_point=bound, bound_overrun_m=0.002)
+    assert motion.settings == ContactSettings(
+        threshold_n=4.0, speed_m_per_s=0.02, max_travel_m=config.contact_max_travel_m,
+        max_duration_s=config.contact_max_duration_s, acceleration_m_per_s2=config.contact_acceleration_m_per_s2,
+        stop_deceleration_m_per_s2=config.contact_stop_deceleration_m_per_s2, per_axis=False,
+        raise_threshold=config.raise_threshold_on_axis_stop, approach_m=0.05, approach_speed_m_per_s=0.02,
+        approach_acceleration_m_per_s2=config.max_acceleration_m_per_s2, bound_overrun_m=0.002, keep_height=True)
+    assert motion.name == "seat" and motion.keep_height and not motion.keep_line and motion.threshold_n == 4.0
+    np.testing.assert_array_equal(motion.direction, [1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(motion.bound_point, bound)
 
 
 def test_per_axis_stop_runs_in_the_given_frame():
@@ -200,8 +230,8 @@ def test_per_axis_stop_runs_in_the_given_frame():
     yaw = np.radians(30.0)
     box = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
     u = box @ np.array([-1.0, -1.0, 0.0]) / np.sqrt(2)
-    motion = ContactDetectionMotion(u, threshold_n=10.0, speed_m_per_s=0.03, max_travel_m=1.0, max_duration_s=10.0,
-                                    axes=box, adapt_stiffness=True)
+    motion = ContactDetectionMotion(u, ContactSettings(threshold_n=10.0, speed_m_per_s=0.03, max_travel_m=1.0,
+                                                       max_duration_s=10.0, adapt_stiffness=True), axes=box)
     position, rotation = np.zeros(3), np.eye(3)
     t, wrench = 0.0, np.zeros(6)
     motion.start(MotionFeedback(t, position, rotation, wrench))
@@ -228,7 +258,7 @@ def test_per_axis_stop_runs_in_the_given_frame():
     assert motion.event.contact_axes == ("x", "y")
     assert not target.twist.any()
     with pytest.raises(ValueError, match="rotation"):
-        ContactDetectionMotion(u, threshold_n=1.0, speed_m_per_s=0.1, max_travel_m=1, max_duration_s=1,
+        ContactDetectionMotion(u, ContactSettings(threshold_n=1.0, speed_m_per_s=0.1, max_travel_m=1, max_duration_s=1),
                                axes=2 * np.eye(3))
 
 
@@ -240,8 +270,8 @@ def test_the_remaining_axis_of_a_diagonal_slide_goes_on_at_the_full_threshold(ra
     from cobot_fill.planning import MotionFeedback
 
     u = np.array([-1.0, -1.0, 0.0]) / np.sqrt(2)
-    motion = ContactDetectionMotion(u, threshold_n=10.0, speed_m_per_s=0.03, max_travel_m=1.0, max_duration_s=10.0,
-                                    raise_threshold=raise_threshold)
+    motion = ContactDetectionMotion(u, ContactSettings(threshold_n=10.0, speed_m_per_s=0.03, max_travel_m=1.0,
+                                                       max_duration_s=10.0, raise_threshold=raise_threshold))
     position, rotation, t = np.zeros(3), np.eye(3), 0.0
 
     def run(force_xy, ticks):
@@ -266,7 +296,7 @@ def test_the_remaining_axis_of_a_diagonal_slide_goes_on_at_the_full_threshold(ra
     assert motion.event is not None and motion.event.outcome is MotionOutcome.CONTACT
     # The config switch reaches the motion.
     config = parse_scenario({"planning": {"raise_threshold_on_axis_stop": raise_threshold}})
-    assert contact_motion_from_config(u, config.planning, threshold_n=10.0).raise_threshold is raise_threshold
+    assert contact_motion_from_config(u, config.planning, threshold_n=10.0).settings.raise_threshold is raise_threshold
 
 
 @pytest.mark.parametrize("deceleration", [1.5, 3.0])
@@ -304,9 +334,9 @@ def test_a_slide_stops_at_its_travel_bound_and_an_axis_in_contact_keeps_its_cont
     bound = np.array([-0.010, -0.050, 0.0])
 
     def slide(bound_point, wall_y=-0.040):
-        motion = ContactDetectionMotion(u, threshold_n=10.0, speed_m_per_s=0.03, max_travel_m=0.1,
-                                        max_duration_s=10.0, per_axis=per_axis, bound_point=bound_point,
-                                        bound_overrun_m=0.002)
+        settings = ContactSettings(threshold_n=10.0, speed_m_per_s=0.03, max_travel_m=0.1, max_duration_s=10.0,
+                                   per_axis=per_axis, bound_overrun_m=0.002)
+        motion = ContactDetectionMotion(u, settings, bound_point=bound_point)
         position, rotation, t = np.zeros(3), np.eye(3), 0.0
         motion.start(MotionFeedback(t, position, rotation, np.zeros(6)))
         while motion.event is None and t < 10.0:
@@ -335,5 +365,5 @@ def test_a_slide_stops_at_its_travel_bound_and_an_axis_in_contact_keeps_its_cont
     assert unbounded.event.outcome is MotionOutcome.FAILED and not unbounded.event.bounded_axes
     assert float(position @ u) == pytest.approx(0.1, abs=0.001)
     with pytest.raises(ValueError, match="bound_point"):
-        ContactDetectionMotion(u, threshold_n=1.0, speed_m_per_s=0.1, max_travel_m=1, max_duration_s=1,
+        ContactDetectionMotion(u, ContactSettings(threshold_n=1.0, speed_m_per_s=0.1, max_travel_m=1, max_duration_s=1),
                                bound_point=np.array([np.nan, 0.0, 0.0]))

@@ -203,7 +203,7 @@ def test_what_a_kernel_reads_is_in_the_stamp():
                 assert source in stamped, (f"{dispatcher.py_func.__qualname__} ({path.name}) reads {name} from "
                                            f"{module}, which holds no kernel: pass it as an argument")
                 checked += 1
-    assert checked >= 3  # e.g. _account's limit_torque, agent's quintic_time_scaling and FOREARM
+    assert checked >= 2  # _account's limit_torque and perform's quintic_time_scaling
 
 
 def test_an_edited_callee_reaches_its_cached_caller_in_another_module(tmp_path):

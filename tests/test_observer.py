@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from cobot_fill.cell import new_runner
 from cobot_fill.planning import PointToPoint
-from cobot_fill.task import CellRunner
 
 PRESS_XY = np.array([0.45, -0.18])
 FINGERTIP_BELOW_TCP_M = 0.01  # the finger boxes end 1 cm below the TCP
@@ -46,7 +46,7 @@ def contact_force_on_robot(world) -> np.ndarray:
 def pressing_runner():
     from cobot_fill.config import parse_scenario
 
-    runner = CellRunner(parse_scenario({"scene": {"items": {"count": 0}}}))
+    runner = new_runner(parse_scenario({"scene": {"items": {"count": 0}}}))
     start = runner.target
     above = np.array([*PRESS_XY, 0.1])
     goal = np.array([*PRESS_XY, FINGERTIP_BELOW_TCP_M - DEPTH_M])
@@ -79,7 +79,7 @@ def test_pressing_down_reads_negative_z_of_the_expected_size(pressing_runner):
 
 
 def test_free_space_estimate_is_near_zero(empty_cell_config):
-    runner = CellRunner(empty_cell_config)
+    runner = new_runner(empty_cell_config)
     start = runner.target
     move = PointToPoint.between(start.position, start.rotation, start.position + [0.1, 0.1, -0.1], start.rotation,
                                 max_speed_m_per_s=0.2)

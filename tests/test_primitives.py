@@ -6,9 +6,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from cobot_fill.cell import new_runner
 from cobot_fill.config import parse_scenario
 from cobot_fill.planning import MotionOutcome, PointToPointMotion, contact_motion_from_config
-from cobot_fill.task import CellRunner
+from cobot_fill.task.causes import Cause
 from cobot_fill.task.primitives import (
     CLEAR_PADS_M,
     lower_to_surface,
@@ -17,6 +18,7 @@ from cobot_fill.task.primitives import (
     slide_and_release,
     tcp_height_above_item_bottom,
 )
+from cobot_fill.task.runner import CellRunner
 
 
 def hand_rotation_for_box(runner: CellRunner, box_yaw: float = 0.0) -> np.ndarray:
@@ -61,7 +63,7 @@ def put_down_in_box(runner: CellRunner, start_xy_b, rotation=None, neighbour_xy_
 def held():
     """A runner whose hand holds item_0, picked from the conveyor's pick station."""
     config = parse_scenario({"scene": {"items": {"count": 2}}})
-    runner = CellRunner(config)
+    runner = new_runner(config)
     result = pick_from_conveyor(runner)
     assert result.ok, result.cause
     runner.pick_result = result
@@ -125,7 +127,7 @@ def test_diagonal_slide_into_the_corner_stops_on_both_axes_at_the_walls():
     """The paper's iteration 1 and 6: the item put down at the diagonal start slides towards the corner;
     each axis stops at its wall and the item ends in the corner."""
     config = parse_scenario({"scene": {"items": {"count": 1}}})
-    runner = CellRunner(config)
+    runner = new_runner(config)
     world = runner.world
     box_frame, box_rotation = put_down_in_box(runner, (0.09, 0.09))  # the start subgrid's centre (D = 6)
     u = box_rotation @ (np.array([-1.0, -1.0, 0.0]) / np.sqrt(2))
@@ -148,11 +150,11 @@ def test_diagonal_slide_into_the_corner_stops_on_both_axes_at_the_walls():
 
 def test_picking_where_there_is_no_item_fails_with_a_cause():
     config = parse_scenario({"scene": {"items": {"count": 0}}})
-    runner = CellRunner(config)
+    runner = new_runner(config)
     result = pick(runner, np.array([0.45, -0.18, 0.03]), runner.target.rotation, item_width_m=0.06,
                   item_height_m=0.06)
     assert not result.ok
-    assert result.cause == "grasp failed"
+    assert result.cause is Cause.GRASP_FAILED and result.cause == "grasp failed"  # the report's string
 
 
 def test_an_item_slid_in_the_hand_is_told_from_a_start_that_is_blocked():
@@ -163,7 +165,7 @@ def test_an_item_slid_in_the_hand_is_told_from_a_start_that_is_blocked():
     from cobot_fill.task.primitives import put_down
 
     config = parse_scenario({"scene": {"items": {"count": 2}}})
-    runner = CellRunner(config)
+    runner = new_runner(config)
     world, items = runner.world, config.scene.items
     assert pick_from_conveyor(runner).ok
     floor_tcp_z = tcp_height_above_item_bottom(items.height_m, config.gripper.grasp_depth_m)  # the bench: z = 0
@@ -175,7 +177,7 @@ def test_an_item_slid_in_the_hand_is_told_from_a_start_that_is_blocked():
                         step_m=0.0015, tries=16, **kwargs)
 
     blocked = put_down_at((0.45, -0.18))
-    assert not blocked.ok and blocked.cause == "start pose blocked" and blocked.slip_m == 0.0
+    assert not blocked.ok and blocked.cause is Cause.START_POSE_BLOCKED and blocked.slip_m == 0.0
     move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, 0.05])
     slid = put_down_at((0.45, -0.18), max_slip_m=items.height_m / 2)
     # 14 mm more than the grasp's own few millimetres off its nominal depth: where the TCP stands, the item
@@ -187,7 +189,7 @@ def test_an_item_slid_in_the_hand_is_told_from_a_start_that_is_blocked():
     move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, 0.1])
     world.set_free_body_pose("item_1", [0.45, -0.05, items.height_m / 2])
     on_top = put_down_at((0.45, -0.05), max_slip_m=items.height_m / 2)
-    assert not on_top.ok and on_top.cause == "start pose blocked" and on_top.slip_m == 0.0
+    assert not on_top.ok and on_top.cause is Cause.START_POSE_BLOCKED and on_top.slip_m == 0.0
 
 
 @pytest.mark.parametrize("bounded", [True, False])
@@ -197,7 +199,7 @@ def test_a_light_neighbour_met_at_a_slant_is_pushed_no_further_than_the_slide_bo
     unbounded, it shoves the neighbour centimetres; bounded 5 mm past the expected contact, the slide
     stops there without a contact and the neighbour has moved millimetres."""
     config = parse_scenario({"scene": {"items": {"count": 2}}})
-    runner = CellRunner(config)
+    runner = new_runner(config)
     world, items = runner.world, config.scene.items
     neighbour = np.array([0.08, 0.15])
     box_frame, box_rotation = put_down_in_box(runner, (0.20, 0.12), neighbour_xy_b=neighbour)
@@ -233,7 +235,7 @@ def test_a_finger_that_cannot_open_is_told_by_the_hand_it_pushes_and_the_open_ha
     beside the finger (the check of the rule: slid to the wall, whose top the plate passes over) the hand
     is not pushed and not moved."""
     config = parse_scenario({"scene": {"items": {"count": 2}}})
-    runner = CellRunner(config)
+    runner = new_runner(config)
     world, items = runner.world, config.scene.items
     along_x = pin.exp3(np.array([0.0, 0.0, -np.pi / 4])) @ hand_rotation_for_box(runner)  # diagonal -> x
     box_frame, box_rotation = put_down_in_box(runner, (0.16, 0.12), along_x,

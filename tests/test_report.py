@@ -15,7 +15,8 @@ import pytest
 
 from cobot_fill.config import parse_scenario
 from cobot_fill.sim import World
-from cobot_fill.strategy import plan_placement
+from cobot_fill.strategy import BoxGeometry, plan_placement
+from cobot_fill.strategy.box import pose_matrix
 from cobot_fill.task.events import PlacedEvent
 from cobot_fill.task.report import PlacementJudge, RunReport, report_json_schema
 
@@ -87,8 +88,8 @@ def judged(world, config, *, offset_b=(0.0, 0.0), tilt_deg=0.0, slide_ok=True, f
     """Put item_0 at the first goal's centre of the box (plus ``offset_b``, tilted about B's x), and judge
     a placement event whose perceived box is the true one (or its 180 deg twin with ``flip``)."""
     res = config.perception.grid_resolution_m
-    box = config.scene.box
-    grid = np.zeros((int(box.inner_width_m / res + 1e-9), int(box.inner_length_m / res + 1e-9)))
+    box = BoxGeometry.from_config(config.scene.box)
+    grid = np.zeros(box.grid_shape(res))
     placement = plan_placement(grid, res, config.scene.items.diameter_m)
     origin, rotation = world.site_pose("box_frame")
     center_b = np.array([*placement.goal_xy, config.scene.items.height_m / 2]) + [*offset_b, 0.0]
@@ -98,17 +99,16 @@ def judged(world, config, *, offset_b=(0.0, 0.0), tilt_deg=0.0, slide_ok=True, f
     qw, qz = math.cos(yaw / 2), math.sin(yaw / 2)
     tw, tx = math.cos(half), math.sin(half)
     quat = (qw * tw, qw * tx, qz * tx, qz * tw)
-    world.set_free_body_pose("item_0", origin + rotation @ center_b, quat)
-    perceived = np.eye(4)
-    perceived[:3, :3], perceived[:3, 3] = rotation, origin
+    truth = pose_matrix(rotation, origin)
+    world.set_free_body_pose("item_0", BoxGeometry.to_robot(center_b, truth), quat)
+    perceived = truth.copy()
     goal = placement
     if flip:  # the same box seen from its opposite corner: x and y reversed, the goal mirrored
-        perceived[:3, :3] = rotation @ np.diag([-1.0, -1.0, 1.0])
-        perceived[:3, 3] = origin + rotation @ [box.inner_length_m, box.inner_width_m, 0.0]
+        perceived = pose_matrix(rotation @ np.diag([-1.0, -1.0, 1.0]), BoxGeometry.to_robot([*box.size_xy, 0.0], truth))
         mirrored = (box.inner_length_m - placement.goal_xy[0], box.inner_width_m - placement.goal_xy[1])
         goal = type(placement)(placement.goal_cell, placement.start_cell, mirrored, placement.start_xy,
                                placement.direction, placement.size_rc)
-    release = origin + rotation @ center_b + [release_offset, 0.0, 0.05]
+    release = BoxGeometry.to_robot(center_b, truth) + [release_offset, 0.0, 0.05]
     event = PlacedEvent(1.0, 0, goal, perceived, release, slide_ok, "" if slide_ok else "contact never found")
     return PlacementJudge(world, config).judge(event)
 
@@ -143,9 +143,9 @@ def test_a_recording_changes_nothing_of_the_run(tmp_path):
     same as without the recording, but for the wall time. The recording holds the looks' RGB and the 3D
     scene: the arm's skeleton at every sample, the items (as the world has them, to the half millimetre
     below which they are not logged again) when they moved."""
+    from cobot_fill.cell import Cell
     from cobot_fill.config import load_scenario
     from cobot_fill.paths import scenes_dir
-    from cobot_fill.task.box_filling import BoxFillingTask
     from cobot_fill.task.recording import record_task
     from cobot_fill.task.report import build_report
 
@@ -154,7 +154,7 @@ def test_a_recording_changes_nothing_of_the_run(tmp_path):
         update={"items": config.scene.items.model_copy(update={"count": 2})})})
     reports = []
     for path in (None, tmp_path / "run.rrd"):
-        task = BoxFillingTask(config)
+        task = Cell(config)
         recording = record_task(task, path=path) if path is not None else None
         task.run(max_sim_s=120.0)
         if recording is not None:

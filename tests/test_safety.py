@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from conftest import load_tool
 
+from cobot_fill.cell import new_runner
 from cobot_fill.config import ConfigError, parse_scenario
 from cobot_fill.planning import MotionOutcome, PointToPointMotion, contact_motion_from_config
 from cobot_fill.sim.human import FOREARM, HAND
 from cobot_fill.sim.human.body import ContactEpisode
-from cobot_fill.task.runner import CellRunner
 from cobot_fill.task.safety import PresenceMonitor, ssm_scale
 from cobot_fill.task.safety_judge import REFLEX_LATENCY_S, SafetyJudge, _latency
 
@@ -30,7 +30,7 @@ def push_scene(body="hand", speed=0.5, at_s=0.5, **safety):
 def test_the_body_regions_are_iso_ts_15066s():
     assert (HAND.mass_kg, HAND.spring_n_per_m, HAND.quasi_static_limit_n) == (0.6, 75_000.0, 140.0)
     assert (FOREARM.mass_kg, FOREARM.spring_n_per_m, FOREARM.quasi_static_limit_n) == (2.0, 40_000.0, 160.0)
-    runner = CellRunner(push_scene())
+    runner = new_runner(push_scene())
     model = runner.world.model
     for region in (HAND, FOREARM):
         body = model.body(f"human_{region.name}")
@@ -42,7 +42,7 @@ def test_the_body_regions_are_iso_ts_15066s():
 def test_a_push_is_bounded_by_the_persons_strength_not_a_displacement():
     """With the reflex off the arm stands stiff; the human pushes at 1 m/s, meaning to go 5 cm past first
     touch: the force is what he can push with (50 N) after the impact, not what a rigid hand would make."""
-    runner = CellRunner(push_scene(speed=1.0, reflex=False))
+    runner = new_runner(push_scene(speed=1.0, reflex=False))
     runner.hold(6.0)
     episodes = runner.world.human.meter.episodes
     assert episodes, "no contact"
@@ -56,7 +56,7 @@ def test_the_contact_meter_feels_what_the_robots_observer_feels(body):
     """The meter's J^T f (the ground truth the reflex's latency is judged against) agrees with the robot's
     own momentum observer during a steady push, signs included, whichever geom MuJoCo puts first (the
     hand's box comes after the human's capsule, link 4's capsule before it)."""
-    runner = CellRunner(push_scene(body=body, speed=0.25, reflex=False))
+    runner = new_runner(push_scene(body=body, speed=0.25, reflex=False))
     meter = runner.world.human.meter
     pairs = []
     runner.tick_hooks.append(lambda: pairs.append((meter.total_n, meter.joint_torque_nm.copy(),
@@ -73,7 +73,7 @@ def test_a_crossing_is_a_push_the_joints_feel(carried, monkeypatch):
     """A fast push on the hand crosses the reflex thresholds; the same push with the joints feeling
     nothing of it (as when the environment carries it: every arm contact's torque taken as zero) does not,
     though its force and its own J^T f are the same."""
-    runner = CellRunner(push_scene(speed=1.0, reflex=False))
+    runner = new_runner(push_scene(speed=1.0, reflex=False))
     if carried:  # no contact counts as the arm's for what the joints feel
         monkeypatch.setattr(runner.world.human.meter, "_arm_geom", np.zeros_like(runner.world.human.meter._arm_geom))
     runner.hold(6.0)
@@ -104,7 +104,7 @@ def _push_and_watch(runner, run):
 @pytest.mark.parametrize("state", ["free_motion", "contact", "paused", "hold"])
 def test_a_push_in_each_state_of_the_arm_trips_the_reflex_and_the_arm_gives_way(state):
     config = push_scene(speed=0.5)
-    runner = CellRunner(config)
+    runner = new_runner(config)
     dynamics = runner.controller.dynamics
     start = dynamics.tcp_position.copy()
     goal = start + [0.15, 0.0, 0.0]
@@ -143,7 +143,7 @@ def test_a_slide_lifted_in_a_reflex_goes_back_down_before_it_slides_on(keep_heig
     rises while it yields; started again, it first feels its way back down to the height it began at —
     else it slides on higher, as a held item would over its neighbour's rim."""
     config = push_scene(at_s=1e3)  # the human stays away: an upward 40 N on the Franka Hand lifts it
-    runner = CellRunner(config)
+    runner = new_runner(config)
     data, hand = runner.world.data, runner.world.model.body("hand").id
     runner.hold(0.2)
     z0 = float(runner.controller.dynamics.tcp_position[2])
@@ -168,7 +168,7 @@ def test_a_slide_lifted_in_a_reflex_goes_back_down_before_it_slides_on(keep_heig
 def test_a_slide_expects_its_own_contact_force_but_not_one_across_it():
     """The reflex's discrimination during a contact-detection motion: the force along u is expected up to
     the threshold plus the margin, a force across it is held to reflex_force_n."""
-    runner = CellRunner(push_scene())
+    runner = new_runner(push_scene())
     controller = runner.controller
     observer = controller.reflex_observer
     u = np.array([[1.0], [0.0], [0.0]])
@@ -203,7 +203,7 @@ def _monitor_with_hand_at(separation_m):
     by itself."""
     config = parse_scenario({"scene": {"items": {"count": 0}}, "safety": {"monitor_margin_m": 0.0},
                              "human": {"enabled": True}})
-    runner = CellRunner(config)
+    runner = new_runner(config)
     world, controller = runner.world, runner.controller
     tcp = controller.dynamics.tcp_position
     reach = separation_m + config.safety.ssm_robot_radius_m + HAND.radius_m + HAND.half_length_m
@@ -272,14 +272,14 @@ def test_a_push_on_the_paused_arm_does_not_deadlock():
     """The case that hung for 800 s: the robot is stopped because it sees the human over the box, he
     presses its hand and waits for the contact to clear. Now the arm yields to him, he takes his hand
     back, and the motion goes on within 1.5 s of his leaving; the item is placed."""
-    from cobot_fill.task.box_filling import BoxFillingTask
+    from cobot_fill.cell import Cell
     from cobot_fill.task.report import build_report
 
     config = parse_scenario({"scene": {"items": {"count": 1}}, "task": {"item_wait_s": 1.0},
                              "human": {"enabled": True, "actions": [
                                  {"action": "reach_to_robot", "robot_body": "hand", "during": "slide",
                                   "push_m": 0.10, "speed_m_per_s": 0.5}]}})
-    task = BoxFillingTask(config)
+    task = Cell(config)
     task.run(max_sim_s=200.0)
     report = build_report(task)
     safety = report.safety

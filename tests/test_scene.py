@@ -7,12 +7,12 @@ import mujoco
 import numpy as np
 import pytest
 
+from cobot_fill.cell import new_runner
 from cobot_fill.config import parse_scenario
 from cobot_fill.planning import PointToPoint
 from cobot_fill.sim import World
 from cobot_fill.sim.items import ITEM_SIDES
 from cobot_fill.sim.scene import CAMERA_NAME, MARKER_GEOM
-from cobot_fill.task import CellRunner
 
 
 def rz(yaw):
@@ -90,7 +90,7 @@ def test_top_camera_sees_the_marker_where_the_pinhole_model_puts_it(config):
 
 def test_same_seed_same_trajectory(config):
     def run(seed):
-        runner = CellRunner(config, seed=seed)
+        runner = new_runner(config, seed=seed)
         start = runner.target
         move = PointToPoint.between(start.position, start.rotation, start.position + [0.1, -0.1, -0.2], start.rotation)
         runner.run(move.sample, 0.6)

@@ -7,7 +7,14 @@ import math
 import numpy as np
 import pytest
 
+from cobot_fill.cell import new_runner
 from cobot_fill.config import parse_scenario
+from cobot_fill.control.gains import (
+    cartesian_gains_from_config,
+    damping_from_stiffness,
+    from_principal,
+    principal_damping,
+)
 from cobot_fill.control.stiffness import (
     StiffnessAdapter,
     filter_coefficient,
@@ -15,7 +22,6 @@ from cobot_fill.control.stiffness import (
     stiffness_ellipsoid,
 )
 from cobot_fill.planning import PointToPointMotion
-from cobot_fill.task import CellRunner
 
 K_HIGH, K_LOW = 1400.0, 200.0
 
@@ -51,6 +57,27 @@ def test_ellipsoid_is_stiff_along_u_and_soft_across():
         np.testing.assert_allclose(damping, damping.T, atol=1e-12)
     with pytest.raises(ValueError, match="direction"):
         motion_basis(np.zeros(3))
+
+
+def test_the_adapter_builds_its_gains_with_the_gains_module():
+    """The base gains are the configured ones (:func:`cartesian_gains_from_config`, as the impedance
+    controller's), and the ellipsoid's K and D are :func:`from_principal` and :func:`principal_damping` of
+    its principal stiffnesses — the same numbers to the bit, and D the damping of K by the ratio."""
+    config = parse_scenario({"controller": {"translational_stiffness_n_per_m": [1000.0, 1200.0, 900.0]}}).controller
+    adapter = StiffnessAdapter(config, dt_s=0.001)
+    base_k, base_d = cartesian_gains_from_config(config)
+    np.testing.assert_array_equal(adapter.desired_stiffness, base_k[:3, :3])
+    np.testing.assert_array_equal(adapter.desired_damping, base_d[:3, :3])
+    np.testing.assert_array_equal(adapter.update()[0], base_k)
+    u = np.array([0.3, -0.5, 0.2])
+    adapter.set_motion_direction(u)
+    basis, values = motion_basis(u), np.array([K_HIGH, K_LOW, K_LOW])
+    np.testing.assert_array_equal(adapter.desired_stiffness, from_principal(values, basis))
+    np.testing.assert_array_equal(adapter.desired_stiffness, stiffness_ellipsoid(u, K_HIGH, K_LOW))
+    np.testing.assert_array_equal(adapter.desired_damping,
+                                  principal_damping(values, basis, config.damping_ratio, config.apparent_mass_kg))
+    np.testing.assert_allclose(adapter.desired_damping, damping_from_stiffness(
+        adapter.desired_stiffness, config.damping_ratio, config.apparent_mass_kg), atol=1e-9)
 
 
 @pytest.mark.parametrize(("mode", "along", "across"), [("adaptive", K_HIGH, K_LOW), ("stiff", K_HIGH, K_HIGH),
@@ -97,7 +124,7 @@ def test_switching_stiffness_never_jumps_the_torque():
     unfiltered switch would jump it by ~10 N m. (The press is a point-to-point motion into the bench on
     purpose: the collision reflex is off.)"""
     config = parse_scenario({"scene": {"items": {"count": 0}}, "safety": {"reflex": False}})
-    runner = CellRunner(config)
+    runner = new_runner(config)
     start = runner.target
     above = np.array([0.45, -0.18, 0.1])
     runner.execute(PointToPointMotion(above, start.rotation, config.planning))

@@ -150,14 +150,14 @@ def test_rectangle_options_stay_on_free_cells(case, offset_m, clear):
 
 # ----- the reference packer -----
 
+from cobot_fill.strategy.box import BoxGeometry  # noqa: E402
 from cobot_fill.strategy.reference_packer import fill_vs_ideal, reference_pack  # noqa: E402
 
 
 def test_reference_packer_fills_the_default_box_with_its_grid_capacity():
     """Default box (0.305 x 0.245 m, 30 x 24 cells): 6 cm cylinders 5 x 4 = 20, 5 cm 6 x 4 = 24."""
     for diameter, expected in ((0.06, 20), (0.05, 24)):
-        result = reference_pack([Footprint.circle(diameter)] * 40, inner_length_m=0.305, inner_width_m=0.245,
-                                resolution=RES)
+        result = reference_pack([Footprint.circle(diameter)] * 40, box=BoxGeometry(0.305, 0.245), resolution=RES)
         assert result.placed == expected
         assert result.area_fraction == pytest.approx(expected * math.pi * diameter ** 2 / 4 / (0.305 * 0.245))
         covered = np.zeros((24, 30), dtype=int)
@@ -169,21 +169,21 @@ def test_reference_packer_fills_the_default_box_with_its_grid_capacity():
 
 def test_reference_packer_turns_cartons_and_stops_at_the_first_misfit():
     # 30 x 24 cells: lengthwise 10 x 6 cartons fill 3 x 4 = 12; the stream's 13th fits nowhere.
-    cartons = reference_pack([CARTON] * 20, inner_length_m=0.305, inner_width_m=0.245, resolution=RES)
+    cartons = reference_pack([CARTON] * 20, box=BoxGeometry(0.305, 0.245), resolution=RES)
     assert cartons.placed == 12
     assert {p.yaw_rad for p in cartons.placements} == {0.0}
     # A box 26 cells long: two lengthwise (20 columns), then the 6 columns left take turned cartons.
-    mixed = reference_pack([CARTON] * 20, inner_length_m=0.265, inner_width_m=0.245, resolution=RES)
+    mixed = reference_pack([CARTON] * 20, box=BoxGeometry(0.265, 0.245), resolution=RES)
     turned = [p for p in mixed.placements if p.yaw_rad == QUARTER_TURN]
     assert turned and all(p.size_rc == (10, 6) for p in turned)
     assert mixed.placed == 8 + 2
     # The run stops at a big item even when a small one after it would fit.
     stream = [Footprint.circle(0.06)] * 20 + [Footprint.rectangle(0.20, 0.07), Footprint.circle(0.02)]
-    assert reference_pack(stream, inner_length_m=0.305, inner_width_m=0.245, resolution=RES).placed == 20
+    assert reference_pack(stream, box=BoxGeometry(0.305, 0.245), resolution=RES).placed == 20
 
 
 def test_fill_vs_ideal():
-    result = reference_pack([Footprint.circle(0.06)] * 40, inner_length_m=0.305, inner_width_m=0.245, resolution=RES)
+    result = reference_pack([Footprint.circle(0.06)] * 40, box=BoxGeometry(0.305, 0.245), resolution=RES)
     assert fill_vs_ideal(19, result) == pytest.approx(0.95)
     assert fill_vs_ideal(20, result) == 1.0
     with pytest.raises(ValueError):

@@ -32,12 +32,13 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from cobot_fill.cell import freeze_allocations, new_runner
 from cobot_fill.config import parse_scenario
 from cobot_fill.control.stiffness import StiffnessAdapter
 from cobot_fill.experiments.verdicts import Verdict, at_least, at_most, report_verdicts
 from cobot_fill.planning import PointToPoint, contact_motion_from_config
-from cobot_fill.task import CellRunner
 from cobot_fill.task.primitives import lower_to_surface, move_to, pick, tcp_height_above_item_bottom
+from cobot_fill.task.runner import CellRunner
 
 PRESS_XY = (0.45, -0.18)
 
@@ -77,7 +78,8 @@ def slide_real_time_factor() -> tuple[float | None, float, str]:
     """(real-time factor, sim seconds) of the slide phase, and how the slide ended; (None, 0, why) when the
     setup's pick fails."""
     config = parse_scenario({"scene": {"items": {"count": 1}}})
-    runner = CellRunner(config)
+    runner = new_runner(config)
+    freeze_allocations()
     world = runner.world
     h = config.scene.items.height_m
     world.set_free_body_pose("item_0", [*PRESS_XY, h / 2])
@@ -148,7 +150,8 @@ def tick_breakdown(runner: CellRunner, number: int = 20_000) -> dict[str, float]
 def measure(seconds: float) -> dict:
     """The benchmark's figures (the keys of ``--json``) over ``seconds`` of sim time pressing on the bench."""
     config = parse_scenario({})  # the default cell, items on the belt included
-    runner = CellRunner(config)
+    runner = new_runner(config)
+    freeze_allocations()
     press_on_bench(runner)
     world, controller, target = runner.world, runner.controller, runner.target
     robot, model, data = world.robot, world.model, world.data

@@ -33,11 +33,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from cobot_fill.cell import Cell, freeze_allocations
 from cobot_fill.config import load_scenario
 from cobot_fill.experiments.scenario_runs import run_scenario, with_random_box_pose
 from cobot_fill.experiments.verdicts import Verdict, at_least, at_most, over_runs, report_verdicts
 from cobot_fill.paths import scenes_dir
-from cobot_fill.task.box_filling import BoxFillingTask
 from cobot_fill.task.recording import record_task
 from cobot_fill.task.report import RunReport, build_report
 
@@ -45,8 +45,9 @@ from cobot_fill.task.report import RunReport, build_report
 def timed_run(config, *, rrd: Path | None) -> tuple[RunReport, float]:
     """(report, wall time [s]) of one run, recorded to ``rrd`` when given (closing the recording counts)."""
     start = time.perf_counter()
-    task = BoxFillingTask(config)
+    task = Cell(config)
     recording = record_task(task, path=rrd) if rrd is not None else None
+    freeze_allocations()  # as the CLI does
     task.run(max_sim_s=1800.0)
     if recording is not None:
         recording.close()

@@ -19,12 +19,12 @@ import cv2
 import mujoco
 import numpy as np
 
+from cobot_fill.cell import Cell
 from cobot_fill.config import load_scenario
-from cobot_fill.task.box_filling import BoxFillingTask
 from cobot_fill.task.report import build_report
 
 
-def render_box(task: BoxFillingTask, *, width: int = 640, height: int = 480, distance_m: float = 0.6,
+def render_box(task: Cell, *, width: int = 640, height: int = 480, distance_m: float = 0.6,
                elevation_deg: float = -60.0, azimuth_deg: float = 200.0) -> np.ndarray:
     world = task.world
     center, _ = world.body_pose("box")
@@ -47,7 +47,7 @@ def main() -> None:
     parser.add_argument("-o", "--out", type=Path, default=Path("box.png"))
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
-    task = BoxFillingTask(load_scenario(args.scenario, args.overrides))
+    task = Cell(load_scenario(args.scenario, args.overrides))
     task.run(max_sim_s=1800.0)
     report = build_report(task)
     image = render_box(task)

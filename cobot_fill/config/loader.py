@@ -9,7 +9,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from cobot_fill.config.models import ScenarioConfig
+from cobot_fill.config.scenario import ScenarioConfig
 
 
 class ConfigError(ValueError):

@@ -25,11 +25,25 @@ def check_spd(matrix: NDArray[np.float64], name: str) -> None:
         raise GainError(f"{name} is not positive definite")
 
 
+def from_principal(values: NDArray[np.float64], basis: NDArray[np.float64]) -> NDArray[np.float64]:
+    """U diag(values) U^T: the symmetric matrix whose principal directions are the columns of the
+    orthonormal ``basis`` U (n x n, in R's axes) and whose principal values are ``values`` (n,)."""
+    return (basis * values) @ basis.T
+
+
+def principal_damping(values: NDArray[np.float64], basis: NDArray[np.float64], damping_ratio: float,
+                      mass: float) -> NDArray[np.float64]:
+    """D = U diag(2 zeta sqrt(k_i m)) U^T for K = U diag(k_i) U^T (``values`` k_i [N/m or N m/rad], U the
+    orthonormal ``basis``, ``mass`` m [kg or kg m^2]): the damping of ratio ``damping_ratio`` along each
+    principal direction of K."""
+    return from_principal(2.0 * damping_ratio * np.sqrt(values * mass), basis)
+
+
 def damping_from_stiffness(stiffness: NDArray[np.float64], damping_ratio: float, mass: float) -> NDArray[np.float64]:
     """D = 2 zeta sqrt(mass) K^(1/2) for a symmetric positive definite 3x3 (or n x n) K."""
     check_spd(stiffness, "stiffness")
     values, vectors = np.linalg.eigh(stiffness)
-    return (vectors * (2.0 * damping_ratio * np.sqrt(values * mass))) @ vectors.T
+    return principal_damping(values, vectors, damping_ratio, mass)
 
 
 def cartesian_gains_from_config(

@@ -27,17 +27,19 @@ class ControlLoop:
         self.impedance = CartesianImpedanceController(
             self.dynamics, config.controller, q_nullspace=np.array(config.robot.initial_q_rad), dt_s=dt_s)
         self.stiffness = StiffnessAdapter(config.controller, dt_s=dt_s, mode=config.controller.stiffness_mode)
-        self.observer = MomentumObserver(
-            gain_per_s=config.observer.gain_per_s, dt_s=dt_s, joint_damping=self.dynamics.joint_damping,
-            pinv_damping=config.controller.pinv_damping)
+        self.observer = self._observer(config.observer.gain_per_s, config)
         safety = config.safety
-        self.reflex_observer = MomentumObserver(
-            gain_per_s=safety.reflex_observer_gain_per_s, dt_s=dt_s, joint_damping=self.dynamics.joint_damping,
-            pinv_damping=config.controller.pinv_damping) if safety.reflex else None
+        self.reflex_observer = self._observer(safety.reflex_observer_gain_per_s, config) if safety.reflex else None
         """A second, faster observer for the collision reflex (None when ``safety.reflex`` is off)."""
         self._inverse_reflex_torque = 1.0 / np.array(safety.reflex_torque_nm)
         self._inverse_reflex_force = 1.0 / safety.reflex_force_n
         self._wrench: NDArray[np.float64] | None = None  # F_ext of this tick, once asked for
+
+    def _observer(self, gain_per_s: float, config: ScenarioConfig) -> MomentumObserver:
+        """A momentum observer of this arm at ``gain_per_s`` [1/s] (the joint damping of the model, the
+        controller's pseudo-inverse damping)."""
+        return MomentumObserver(gain_per_s=gain_per_s, dt_s=self.dt_s, joint_damping=self.dynamics.joint_damping,
+                                pinv_damping=config.controller.pinv_damping)
 
     def reset(self, q: NDArray[np.float64], dq: NDArray[np.float64], tau_measured: NDArray[np.float64]) -> None:
         """Initialise the observer and the torque-rate limiter from the measured state."""

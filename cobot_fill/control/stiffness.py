@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.config.models import ControllerConfig
-from cobot_fill.control.gains import cartesian_gains_from_config
+from cobot_fill.control.gains import cartesian_gains_from_config, from_principal, principal_damping
 from cobot_fill.control.kernels import filter_toward
 
 
@@ -60,8 +60,7 @@ def motion_basis(direction: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def stiffness_ellipsoid(direction: NDArray[np.float64], k_high: float, k_low: float) -> NDArray[np.float64]:
     """K_des = U diag(k_high, k_low, k_low) U^T [N/m] (eq. 8)."""
-    basis = motion_basis(direction)
-    return (basis * np.array([k_high, k_low, k_low])) @ basis.T
+    return from_principal(np.array([k_high, k_low, k_low]), motion_basis(direction))
 
 
 def filter_coefficient(dt_s: float, time_constant_s: float) -> float:
@@ -101,11 +100,6 @@ class StiffnessAdapter:
         self._ticks_to_converge = 0
         self._converge_ticks = max(1, math.ceil(25.0 * config.stiffness_filter_time_constant_s / dt_s))
 
-    def _damping_for(self, values: NDArray[np.float64], basis: NDArray[np.float64]) -> NDArray[np.float64]:
-        """D = U diag(2 zeta sqrt(k_i m)) U^T for K = U diag(values) U^T."""
-        c = self.config
-        return (basis * (2.0 * c.damping_ratio * np.sqrt(values * c.apparent_mass_kg))) @ basis.T
-
     def set_motion_direction(self, direction: NDArray[np.float64] | None) -> None:
         """Adapt to motion along ``direction`` (a 3-vector in R), or go back to the base stiffness (None).
 
@@ -130,8 +124,8 @@ class StiffnessAdapter:
             values = np.full(3, c.k_high_n_per_m)
         else:
             values = np.full(3, c.k_low_n_per_m)
-        self.desired_stiffness = (basis * values) @ basis.T  # eq. 8: U Sigma_k U^T
-        self.desired_damping = self._damping_for(values, basis)  # eq. 8: U Sigma_d U^T
+        self.desired_stiffness = from_principal(values, basis)  # eq. 8: U Sigma_k U^T
+        self.desired_damping = principal_damping(values, basis, c.damping_ratio, c.apparent_mass_kg)  # U Sigma_d U^T
 
     def snap(self) -> None:
         """Jump to the desired stiffness without smoothing (e.g. at reset)."""

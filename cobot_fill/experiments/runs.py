@@ -19,6 +19,8 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from cobot_fill.task.causes import PlacementFailure
+
 
 class SweepError(Exception):
     """A sweep cannot start or go on (bad arguments, a folder holding another sweep, Ray missing)."""
@@ -168,7 +170,8 @@ class RunSummary(BaseModel):
                    capacity=report.capacity, placements=len(report.placements),
                    placement_success=report.placement_success,
                    placement_success_ratio=report.placement_success_ratio,
-                   jams=report.placement_failures.get("jam", 0), placement_failures=report.placement_failures,
+                   jams=report.placement_failures.get(PlacementFailure.JAM, 0),
+                   placement_failures=report.placement_failures,
                    failures=report.failures, cycle_time_mean_s=report.cycle_time_s.mean,
                    peak_place_force_n=report.peak_place_force_n,
                    torque_within_limits=report.torque_demand.within_limits, sim_time_s=report.sim_time_s,

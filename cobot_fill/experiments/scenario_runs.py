@@ -8,8 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cobot_fill.cell import Cell
 from cobot_fill.config import ScenarioConfig, parse_scenario
-from cobot_fill.task.box_filling import BoxFillingTask
+from cobot_fill.task.causes import ended_normally
 from cobot_fill.task.report import RunReport, build_report
 
 #: Where a random box pose may put the box centre [m] (in R) — in reach, in the camera's view, clear of
@@ -56,8 +57,7 @@ class RunOutcome:
     @property
     def recovered(self) -> bool:
         """The run ended normally (no more items, box full, the requested count), not by giving up."""
-        reason = self.report.end_reason
-        return not reason.startswith("gave up") and reason != "sim time limit"
+        return ended_normally(self.report.end_reason)
 
     @property
     def within_limits(self) -> bool:
@@ -77,12 +77,12 @@ class RunOutcome:
 
 
 def run_scenario(config: ScenarioConfig, *, max_sim_s: float = 3600.0) -> RunOutcome:
-    task = BoxFillingTask(config)
+    cell = Cell(config)
     try:
-        task.run(max_sim_s=max_sim_s)
-        return RunOutcome(build_report(task))
+        cell.run(max_sim_s=max_sim_s)
+        return RunOutcome(build_report(cell))
     finally:
-        task.world.close()
+        cell.close()
 
 
 __all__ = ["RunOutcome", "run_scenario", "with_random_box_pose"]

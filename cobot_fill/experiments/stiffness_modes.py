@@ -17,8 +17,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from cobot_fill.cell import new_runner
 from cobot_fill.config import apply_overrides, parse_scenario
-from cobot_fill.task import CellRunner
 from cobot_fill.task.primitives import lower_to_surface, move_to, pick, slide_and_release, tcp_height_above_item_bottom
 
 SLOT_CLEARANCE_M = 0.005
@@ -57,7 +57,7 @@ def run_trial(mode: str, seed: int, *, misalignment_m: float | None = None,
     }, overrides))
     if config.controller.stiffness_mode != mode or config.seed != seed:
         raise ValueError("overrides: give the mode and the seed as arguments, not as overrides")
-    runner = CellRunner(config, seed=seed)
+    runner = new_runner(config, seed=seed)
     world = runner.world
     world.conveyor.enabled = False  # the scene is arranged by hand
     box_origin, box_rotation = world.site_pose("box_frame")

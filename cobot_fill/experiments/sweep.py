@@ -40,15 +40,16 @@ from cobot_fill.experiments.summary import INSTALL_HINT, summarize, write_summar
 
 def run_scenario_summary(scenario: str | None, max_sim_s: float, overrides: Sequence[str]) -> dict[str, Any]:
     """Run one scenario to its end in this process; its :class:`RunSummary` as a dict."""
-    from cobot_fill.task.box_filling import BoxFillingTask
+    from cobot_fill.cell import Cell, freeze_allocations
     from cobot_fill.task.report import build_report
 
-    task = BoxFillingTask(load_scenario(scenario, overrides))
+    cell = Cell(load_scenario(scenario, overrides))
+    freeze_allocations()  # a worker's run starts here
     try:
-        task.run(max_sim_s=max_sim_s)
-        return RunSummary.of(build_report(task)).model_dump(mode="json")
+        cell.run(max_sim_s=max_sim_s)
+        return RunSummary.of(build_report(cell)).model_dump(mode="json")
     finally:
-        task.world.close()
+        cell.close()
 
 
 def _short(exc: BaseException, limit: int = 300) -> str:

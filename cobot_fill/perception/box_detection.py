@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from cobot_fill.perception.camera import RGBDFrame
+from cobot_fill.strategy.box import BoxGeometry
 
 
 @dataclass(frozen=True)
@@ -48,21 +49,25 @@ def _wrap(angle: float) -> float:
 class BoxDetector:
     """Finds a box of known size standing on the bench (z = 0 of R)."""
 
-    def __init__(self, *, inner_length_m: float, inner_width_m: float, wall_thickness_m: float,
-                 wall_height_m: float, floor_thickness_m: float, bench_height_m: float = 0.0,
-                 band_below_m: float = 0.005, band_above_m: float = 0.005, corner_radius_m: float = 0.015,
-                 min_corner_points: int = 3, max_points: int = 800) -> None:
-        self.length = inner_length_m
-        self.width = inner_width_m
-        self.wall = wall_thickness_m
-        self.floor = floor_thickness_m
-        self.top_z = bench_height_m + floor_thickness_m + wall_height_m
+    def __init__(self, *, box: BoxGeometry, bench_height_m: float = 0.0, band_below_m: float = 0.005,
+                 band_above_m: float = 0.005, corner_radius_m: float = 0.015, min_corner_points: int = 3,
+                 max_points: int = 800) -> None:
+        """``box``: its inner floor, wall height and thickness and floor thickness (all needed)."""
+        missing = [name for name in ("wall_height_m", "wall_thickness_m", "floor_thickness_m")
+                   if getattr(box, name) is None]
+        if missing:
+            raise ValueError(f"the box detector needs the box's {', '.join(missing)}")
+        self.box = box
+        self.length, self.width = box.size_xy
+        self.wall = box.wall_thickness_m
+        self.floor = box.floor_thickness_m
+        self.top_z = bench_height_m + box.floor_thickness_m + box.wall_height_m
         self.bench_z = bench_height_m
         self.band = (self.top_z - band_below_m, self.top_z + band_above_m)
         self.corner_radius = corner_radius_m
         self.min_corner_points = min_corner_points
         self.max_points = max_points
-        self._symmetry = math.pi / 2 if abs(inner_length_m - inner_width_m) < 1e-9 else math.pi
+        self._symmetry = math.pi / 2 if box.is_square else math.pi
         self._rng = np.random.default_rng(0)  # subsampling only; fixed for determinism
 
     def detect(self, frame: RGBDFrame, previous: BoxDetection | None = None) -> BoxDetection | None:
@@ -144,11 +149,7 @@ class BoxDetector:
         rms = float(np.sqrt(np.mean(residual[inliers] ** 2)))
         if rms > 0.004:
             return None
-        box_in_robot = np.eye(4)
-        box_in_robot[:3, :3] = np.array([[rotation[0, 0], rotation[0, 1], 0.0], [rotation[1, 0], rotation[1, 1], 0.0],
-                                         [0.0, 0.0, 1.0]])
-        origin = np.array([cx, cy]) + rotation @ [-self.length / 2, -self.width / 2]
-        box_in_robot[:3, 3] = (origin[0], origin[1], self.bench_z + self.floor)
+        box_in_robot = self.box.pose_in_robot((cx, cy), yaw, self.bench_z + self.floor)
         return BoxDetection(box_in_robot, (float(cx), float(cy)), float(yaw), corners, int(xy.shape[0]), rms)
 
     def _canonical_yaw(self, yaw: float, previous: BoxDetection | None) -> float:

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from cobot_fill.strategy.box import BoxGeometry
+
 
 @dataclass(frozen=True)
 class CameraModel:
@@ -71,14 +73,14 @@ class CameraModel:
         return np.column_stack([k[0, 0] * points_c[:, 0] / z + k[0, 2], k[1, 1] * points_c[:, 1] / z + k[1, 2]])
 
 
-def box_image_region(camera: CameraModel, box_in_robot: NDArray[np.float64], inner_length_m: float,
-                     inner_width_m: float, height_m: float) -> tuple[slice, slice] | None:
-    """(rows, cols) of the image rectangle that holds the inner floor of a box at ``box_in_robot`` (T_B^R)
+def box_image_region(camera: CameraModel, box_in_robot: NDArray[np.float64], box: BoxGeometry,
+                     height_m: float) -> tuple[slice, slice] | None:
+    """(rows, cols) of the image rectangle that holds the inner floor of ``box`` at ``box_in_robot`` (T_B^R)
     up to ``height_m`` above it: the bounding rectangle of the projected corners; None when a corner is
     behind the camera."""
-    corners = np.array([[x, y, z, 1.0] for x in (0.0, inner_length_m) for y in (0.0, inner_width_m)
-                        for z in (0.0, height_m)]).T
-    pixels = camera.project((box_in_robot @ corners)[:3].T)
+    length, width = box.size_xy
+    corners = np.array([[x, y, z] for x in (0.0, length) for y in (0.0, width) for z in (0.0, height_m)])
+    pixels = camera.project(BoxGeometry.to_robot(corners, box_in_robot))
     if not np.all(np.isfinite(pixels)):
         return None
     u0, v0 = np.maximum(np.floor(pixels.min(axis=0)).astype(int), 0)

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from cobot_fill.perception.camera import RGBDFrame, box_image_region
+from cobot_fill.strategy.box import BoxGeometry
 
 
 @dataclass(frozen=True)
@@ -43,46 +44,41 @@ class Heightmap:
         return np.meshgrid(x, y)
 
 
-def box_points(frame: RGBDFrame, box_in_robot: NDArray[np.float64], *, inner_length_m: float,
-               inner_width_m: float, max_height_m: float) -> NDArray[np.float64]:
-    """The frame's valid depth pixels of the box's image region (up to ``max_height_m`` above its floor)
-    deprojected into B, (n, 3) [m]."""
+def box_points(frame: RGBDFrame, box_in_robot: NDArray[np.float64], box: BoxGeometry, *,
+               max_height_m: float) -> NDArray[np.float64]:
+    """The frame's valid depth pixels of the image region of ``box`` at ``box_in_robot`` (T_B^R; up to
+    ``max_height_m`` above its floor) deprojected into B, (n, 3) [m]."""
     camera = frame.camera
-    region = box_image_region(camera, box_in_robot, inner_length_m, inner_width_m, max_height_m)
+    region = box_image_region(camera, box_in_robot, box, max_height_m)
     if region is None:
         return np.zeros((0, 3))
     depth = frame.depth[region]
     valid = depth > 0
-    box_from_camera = np.linalg.inv(box_in_robot) @ camera.camera_in_robot
-    points = (camera.rays[region][valid] * depth[valid][:, None]) @ box_from_camera[:3, :3].T
-    points += box_from_camera[:3, 3]
-    return points
+    return BoxGeometry.from_frame(camera.rays[region][valid] * depth[valid][:, None], camera.camera_in_robot,
+                                  box_in_robot)
 
 
-def cell_indices(points: NDArray[np.float64], shape: tuple[int, int], resolution_m: float, *,
-                 inner_length_m: float, inner_width_m: float, margin_m: float = 0.0
-                 ) -> tuple[NDArray[np.bool_], NDArray[np.int64]]:
-    """(which of the ``points`` (in B) lie at least ``margin_m`` inside the inner floor's rectangle, the flat
-    index ``row * cols + col`` of the cell of ``shape`` each of those falls in; cells past the last whole
-    one fold into it)."""
+def cell_indices(points: NDArray[np.float64], shape: tuple[int, int], resolution_m: float, box: BoxGeometry, *,
+                 margin_m: float = 0.0) -> tuple[NDArray[np.bool_], NDArray[np.int64]]:
+    """(which of the ``points`` (in B) lie at least ``margin_m`` inside the inner floor's rectangle of
+    ``box`` (its far edges excluded), the flat index ``row * cols + col`` of the cell of ``shape`` each of
+    those falls in; cells past the last whole one fold into it)."""
     rows, cols = shape
     x, y = points[:, 0], points[:, 1]
-    inside = (x >= margin_m) & (x < inner_length_m - margin_m) & (y >= margin_m) & (y < inner_width_m - margin_m)
+    inside = box.contains(points, -margin_m, edges="half_open")
     col = np.minimum((x[inside] / resolution_m).astype(np.int64), cols - 1)
     row = np.minimum((y[inside] / resolution_m).astype(np.int64), rows - 1)
     return inside, row * cols + col
 
 
-def cell_maxima(points: NDArray[np.float64], shape: tuple[int, int], resolution_m: float, *,
-                inner_length_m: float, inner_width_m: float, margin_m: float = 0.0,
-                skip_highest: bool = False) -> NDArray[np.float64]:
-    """The largest z of the ``points`` (in B) over each cell of ``shape`` (rows along y), the points more
-    than ``margin_m`` inside the inner floor's rectangle (cells past the last whole one fold into it);
-    NaN where none fell. ``skip_highest``: the second largest in a cell of three points or more (one
-    noisy pixel does not lift a cell)."""
+def cell_maxima(points: NDArray[np.float64], shape: tuple[int, int], resolution_m: float, box: BoxGeometry, *,
+                margin_m: float = 0.0, skip_highest: bool = False) -> NDArray[np.float64]:
+    """The largest z of the ``points`` (in B) over each cell of ``shape`` (rows along y), the points at
+    least ``margin_m`` inside the inner floor's rectangle of ``box`` (:func:`cell_indices`; cells past the
+    last whole one fold into it); NaN where none fell. ``skip_highest``: the second largest in a cell of
+    three points or more (one noisy pixel does not lift a cell)."""
     rows, cols = shape
-    inside, flat = cell_indices(points, shape, resolution_m, inner_length_m=inner_length_m,
-                                inner_width_m=inner_width_m, margin_m=margin_m)
+    inside, flat = cell_indices(points, shape, resolution_m, box, margin_m=margin_m)
     z = points[inside, 2]
     heights = np.full(rows * cols, np.nan)
     if not skip_highest:
@@ -99,19 +95,15 @@ def cell_maxima(points: NDArray[np.float64], shape: tuple[int, int], resolution_
     return heights.reshape(rows, cols)
 
 
-def box_heightmap(frame: RGBDFrame, box_in_robot: NDArray[np.float64], *, inner_length_m: float,
-                  inner_width_m: float, max_height_m: float, resolution_m: float = 0.002,
-                  fill_holes: bool = True) -> Heightmap:
-    """The height map of the inner floor of the box at ``box_in_robot`` (T_B^R) seen in ``frame``, up to
-    ``max_height_m`` above the floor (the image region searched spans the box up to that height)."""
-    if not (resolution_m > 0 and math.isfinite(resolution_m)):
-        raise ValueError(f"resolution_m must be a positive finite number, got {resolution_m}")
-    cols = int(math.ceil(inner_length_m / resolution_m - 1e-9))
-    rows = int(math.ceil(inner_width_m / resolution_m - 1e-9))
-    points = box_points(frame, box_in_robot, inner_length_m=inner_length_m, inner_width_m=inner_width_m,
-                        max_height_m=max_height_m)
-    heights = cell_maxima(points[points[:, 2] <= max_height_m], (rows, cols), resolution_m,
-                          inner_length_m=inner_length_m, inner_width_m=inner_width_m)
+def box_heightmap(frame: RGBDFrame, box_in_robot: NDArray[np.float64], box: BoxGeometry, *, max_height_m: float,
+                  resolution_m: float = 0.002, fill_holes: bool = True) -> Heightmap:
+    """The height map of the inner floor of ``box`` at ``box_in_robot`` (T_B^R) seen in ``frame``, up to
+    ``max_height_m`` above the floor (the image region searched spans the box up to that height), on the
+    cells that cover the floor, a partial one along the far walls included
+    (:meth:`~cobot_fill.strategy.box.BoxGeometry.cover_shape`)."""
+    shape = box.cover_shape(resolution_m)
+    points = box_points(frame, box_in_robot, box, max_height_m=max_height_m)
+    heights = cell_maxima(points[points[:, 2] <= max_height_m], shape, resolution_m, box)
     if fill_holes:
         heights = filled(heights)
     return Heightmap(heights, resolution_m)
@@ -139,20 +131,19 @@ class FusedHeightmap:
     ``max_height_m`` (an arm over the box) or its frames' heights spread by more than ``change_m``.
     """
 
-    def __init__(self, *, inner_length_m: float, inner_width_m: float, max_height_m: float,
-                 resolution_m: float = 0.01, tolerance_m: float = 0.005, confidence_max: int = 3,
-                 change_m: float = 0.02, wall_margin_m: float = 0.003, min_votes: int = 4) -> None:
-        for name, value in (("inner_length_m", inner_length_m), ("inner_width_m", inner_width_m),
-                            ("max_height_m", max_height_m), ("resolution_m", resolution_m),
+    def __init__(self, *, box: BoxGeometry, max_height_m: float, resolution_m: float = 0.01,
+                 tolerance_m: float = 0.005, confidence_max: int = 3, change_m: float = 0.02,
+                 wall_margin_m: float = 0.003, min_votes: int = 4) -> None:
+        """A map of ``box``'s inner floor on its whole cells of ``resolution_m`` (the occupancy grid's)."""
+        for name, value in (("max_height_m", max_height_m), ("resolution_m", resolution_m),
                             ("tolerance_m", tolerance_m), ("change_m", change_m)):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive finite number, got {value}")
         if confidence_max < 1:
             raise ValueError(f"confidence_max must be >= 1, got {confidence_max}")
-        self.length, self.width, self.max_height = inner_length_m, inner_width_m, max_height_m
+        self.box, self.max_height = box, max_height_m
         self.resolution = resolution_m
-        self.shape = (int(math.floor(inner_width_m / resolution_m + 1e-9)),
-                      int(math.floor(inner_length_m / resolution_m + 1e-9)))
+        self.shape = box.grid_shape(resolution_m)
         self.tolerance, self.confidence_max, self.change = tolerance_m, confidence_max, change_m
         self.wall_margin, self.min_votes = wall_margin_m, min_votes
         self.heights = np.full(self.shape, np.nan)
@@ -170,13 +161,11 @@ class FusedHeightmap:
         stand above ``max_height_m``)."""
         # The image region of the box up to max_height_m, as the occupancy grid's: the arm waiting out of
         # the camera's view of the box may still stand higher in the image.
-        points = box_points(frame, box_in_robot, inner_length_m=self.length, inner_width_m=self.width,
-                            max_height_m=self.max_height)
+        points = box_points(frame, box_in_robot, self.box, max_height_m=self.max_height)
         high = points[:, 2] > self.max_height
-        heights = cell_maxima(points[~high], self.shape, self.resolution, inner_length_m=self.length,
-                              inner_width_m=self.width, margin_m=self.wall_margin, skip_highest=True)
-        _, flat = cell_indices(points[high], self.shape, self.resolution, inner_length_m=self.length,
-                               inner_width_m=self.width, margin_m=self.wall_margin)
+        heights = cell_maxima(points[~high], self.shape, self.resolution, self.box, margin_m=self.wall_margin,
+                              skip_highest=True)
+        _, flat = cell_indices(points[high], self.shape, self.resolution, self.box, margin_m=self.wall_margin)
         votes = np.bincount(flat, minlength=self.shape[0] * self.shape[1]).reshape(self.shape)
         return heights, votes >= self.min_votes
 

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from cobot_fill.perception.belt_item import wrap_half_turn
 from cobot_fill.perception.camera import RGBDFrame
 from cobot_fill.perception.heightmap import Heightmap, box_heightmap
+from cobot_fill.strategy.box import BoxGeometry
 
 
 @dataclass(frozen=True)
@@ -51,16 +52,14 @@ class ItemDetector(Protocol):
 
 
 class CircleDetector:
-    """Circular items of known diameter and height in a box of known inner size."""
+    """Circular items of known diameter and height in a box of known inner size (``box``)."""
 
-    def __init__(self, *, diameter_m: float, height_m: float, inner_length_m: float, inner_width_m: float,
-                 canny_low: int = 30, canny_high: int = 90, accumulator: int = 10, height_tolerance_m: float = 0.015,
-                 top_tolerance_m: float = 0.0035,
-                 radius_tolerance: float = 0.2) -> None:
+    def __init__(self, *, diameter_m: float, height_m: float, box: BoxGeometry, canny_low: int = 30,
+                 canny_high: int = 90, accumulator: int = 10, height_tolerance_m: float = 0.015,
+                 top_tolerance_m: float = 0.0035, radius_tolerance: float = 0.2) -> None:
         self.radius = diameter_m / 2
         self.height = height_m
-        self.length = inner_length_m
-        self.width = inner_width_m
+        self.box = box
         self.canny_low = canny_low
         self.canny_high = canny_high
         self.accumulator = accumulator
@@ -72,10 +71,8 @@ class CircleDetector:
 
     def region_mask(self, frame: RGBDFrame, box_in_robot: NDArray[np.float64]) -> NDArray[np.uint8]:
         """The inner floor rectangle projected at the items' top height, as an image mask."""
-        corners_b = np.array([[0, 0, self.height, 1], [self.length, 0, self.height, 1],
-                              [self.length, self.width, self.height, 1], [0, self.width, self.height, 1]]).T
-        corners_r = (box_in_robot @ corners_b)[:3].T
-        pixels = frame.camera.project(corners_r)
+        corners_b = np.column_stack([self.box.corners_xy(), np.full(4, self.height)])
+        pixels = frame.camera.project(BoxGeometry.to_robot(corners_b, box_in_robot))
         mask = np.zeros(frame.depth.shape, dtype=np.uint8)
         if np.all(np.isfinite(pixels)):
             cv2.fillConvexPoly(mask, np.round(pixels).astype(np.int32), 255)
@@ -92,17 +89,17 @@ class CircleDetector:
         gray = cv2.GaussianBlur(gray, (5, 5), 1.0)
         self.last_edges = cv2.Canny(gray, self.canny_low, self.canny_high)
         top_z_b = self.height
-        top_center_r = box_in_robot @ np.array([self.length / 2, self.width / 2, top_z_b, 1.0])
-        distance = float((np.linalg.inv(camera.camera_in_robot) @ top_center_r)[2])
+        top_center_r = BoxGeometry.to_robot([*self.box.center_xy, top_z_b], box_in_robot)
+        distance = float((np.linalg.inv(camera.camera_in_robot) @ np.append(top_center_r, 1.0))[2])
         radius_px = camera.intrinsics[0, 0] * self.radius / distance
         circles = cv2.HoughCircles(gray, cv2.HOUGH_GRADIENT, dp=1, minDist=1.6 * radius_px, param1=self.canny_high,
                                    param2=self.accumulator,
                                    minRadius=int(math.floor(radius_px * (1 - self.radius_tolerance))),
                                    maxRadius=int(math.ceil(radius_px * (1 + self.radius_tolerance))))
         # Which pixels of the region are item tops (at the item height above the floor, in B).
-        box_from_camera = np.linalg.inv(box_in_robot) @ camera.camera_in_robot
         depth = frame.depth[y0:y1, x0:x1]
-        local = (camera.rays[y0:y1, x0:x1] * depth[..., None]) @ box_from_camera[:3, :3].T + box_from_camera[:3, 3]
+        local = BoxGeometry.from_frame(camera.rays[y0:y1, x0:x1] * depth[..., None], camera.camera_in_robot,
+                                       box_in_robot)
         top = (depth > 0) & (mask[y0:y1, x0:x1] > 0) & (np.abs(local[..., 2] - self.height) < self.top_tolerance)
         top = cv2.morphologyEx(top.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
         # Distance to the nearest non-top pixel: the core (distance >= r/2) of each top disc is a smaller
@@ -132,9 +129,9 @@ class CircleDetector:
             if pixels.sum() < 5:
                 continue
             center = local[pixels][:, :2].mean(axis=0)
-            if not (0.0 <= center[0] <= self.length and 0.0 <= center[1] <= self.width):
+            if not self.box.contains(center):
                 continue
-            top_r = box_in_robot @ np.array([center[0], center[1], self.height, 1.0])
+            top_r = BoxGeometry.to_robot([center[0], center[1], self.height], box_in_robot)
             items.append(DetectedItem((float(center[0]), float(center[1])), float(r_px * self.radius / radius_px),
                                       (float(top_r[0]), float(top_r[1]), float(top_r[2])),
                                       (float(u_local + x0), float(v_local + y0))))
@@ -196,14 +193,13 @@ class CatalogueItemDetector:
       until no placement is admissible.
     """
 
-    def __init__(self, kinds: Sequence[CatalogueKind], *, inner_length_m: float, inner_width_m: float,
-                 resolution_m: float = 0.002, height_tolerance_m: float = 0.004, min_inside: float = 0.9,
-                 ring_m: float = 0.004, yaw_search_deg: int = 3) -> None:
+    def __init__(self, kinds: Sequence[CatalogueKind], *, box: BoxGeometry, resolution_m: float = 0.002,
+                 height_tolerance_m: float = 0.004, min_inside: float = 0.9, ring_m: float = 0.004,
+                 yaw_search_deg: int = 3) -> None:
         if not kinds:
             raise ValueError("the catalogue needs at least one kind")
         self.kinds = list(kinds)
-        self.length = inner_length_m
-        self.width = inner_width_m
+        self.box = box
         self.resolution = resolution_m
         self.max_height = max(k.height_m for k in self.kinds) + 0.03
         heights = sorted({round(k.height_m, 4) for k in self.kinds})
@@ -248,8 +244,8 @@ class CatalogueItemDetector:
 
     # -- detection --
     def heightmap(self, frame: RGBDFrame, box_in_robot: NDArray[np.float64]) -> Heightmap:
-        return box_heightmap(frame, box_in_robot, inner_length_m=self.length, inner_width_m=self.width,
-                             max_height_m=self.max_height, resolution_m=self.resolution)
+        return box_heightmap(frame, box_in_robot, self.box, max_height_m=self.max_height,
+                             resolution_m=self.resolution)
 
     def detect(self, frame: RGBDFrame, box_in_robot: NDArray[np.float64]) -> list[DetectedItem]:
         heightmap = self.heightmap(frame, box_in_robot)
@@ -257,7 +253,7 @@ class CatalogueItemDetector:
         items = []
         for kind, x, y, yaw in self.explain(heightmap):
             spec = self.kinds[kind]
-            top_r = box_in_robot @ np.array([x, y, spec.height_m, 1.0])
+            top_r = BoxGeometry.to_robot([x, y, spec.height_m], box_in_robot)
             pixel = frame.camera.project(top_r[:3])[0]
             circle = spec.shape == "circle"
             items.append(DetectedItem((x, y), spec.width_m / 2, (float(top_r[0]), float(top_r[1]), float(top_r[2])),

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.perception.camera import RGBDFrame, box_image_region
+from cobot_fill.strategy.box import BoxGeometry
 
 
 @dataclass(frozen=True)
@@ -52,20 +53,20 @@ def belief(log_odds_grid: NDArray[np.float64]) -> NDArray[np.float64]:
 class OccupancyGrid:
     """Log-odds occupancy grid over the inner floor of a box of known size."""
 
-    def __init__(self, *, inner_length_m: float, inner_width_m: float, item_height_m: float,
-                 resolution_m: float = 0.01, p_hit: float = 0.75, p_miss: float = 0.25, log_odds_max: float = 3.0,
-                 min_height_m: float = 0.012, top_band_m: float = 0.008, transient_margin_m: float = 0.03,
-                 wall_margin_m: float = 0.003, min_votes: int = 4, change_threshold: float = 0.6,
+    def __init__(self, *, box: BoxGeometry, item_height_m: float, resolution_m: float = 0.01, p_hit: float = 0.75,
+                 p_miss: float = 0.25, log_odds_max: float = 3.0, min_height_m: float = 0.012,
+                 top_band_m: float = 0.008, transient_margin_m: float = 0.03, wall_margin_m: float = 0.003,
+                 min_votes: int = 4, change_threshold: float = 0.6,
                  max_item_height_m: float | None = None) -> None:
-        """``item_height_m``: the lowest item's height (its top makes a cell content); ``max_item_height_m``
-        (default: the same) the tallest's (above it, plus ``transient_margin_m``, is transient)."""
+        """A grid over the inner floor of ``box`` on its whole cells of ``resolution_m``
+        (:meth:`~cobot_fill.strategy.box.BoxGeometry.grid_shape`). ``item_height_m``: the lowest item's
+        height (its top makes a cell content); ``max_item_height_m`` (default: the same) the tallest's
+        (above it, plus ``transient_margin_m``, is transient)."""
         if not (0.5 < p_hit < 1.0 and 0.0 < p_miss < 0.5):
             raise ValueError("need 0.5 < p_hit < 1 and 0 < p_miss < 0.5")
-        self.length = inner_length_m
-        self.width = inner_width_m
+        self.box = box
         self.resolution = resolution_m
-        self.cols = int(math.floor(inner_length_m / resolution_m + 1e-9))
-        self.rows = int(math.floor(inner_width_m / resolution_m + 1e-9))
+        self.rows, self.cols = box.grid_shape(resolution_m)
         self.l_hit = log_odds(p_hit)
         self.l_miss = log_odds(p_miss)
         self.l_max = log_odds_max
@@ -99,13 +100,13 @@ class OccupancyGrid:
         camera = frame.camera
         # Only the pixels of the box's image region: project the inner floor's corners (at the floor and
         # above it) and take their bounding rectangle.
-        region = box_image_region(camera, box_in_robot, self.length, self.width, self.transient_height)
+        region = box_image_region(camera, box_in_robot, self.box, self.transient_height)
         if region is None:
             return tuple(np.zeros(self.shape, dtype=np.int64) for _ in range(5))
         depth = frame.depth[region]
         valid = depth > 0
         # C -> B in one affine map: p_B = R_B^T R_C p_C + R_B^T (t_C - t_B).
-        box_from_camera = np.linalg.inv(box_in_robot) @ camera.camera_in_robot
+        box_from_camera = BoxGeometry.frame_in_box(camera.camera_in_robot, box_in_robot)
         directions = camera.rays[region][valid] @ box_from_camera[:3, :3].T
         measured = depth[valid]
         origin = box_from_camera[:3, 3]
@@ -116,7 +117,7 @@ class OccupancyGrid:
         passes_plane = (t_plane > 0) & (measured > t_plane + 0.004)
         x, y, z = local[:, 0], local[:, 1], local[:, 2]
         m = self.wall_margin
-        inside = (x > m) & (x < self.length - m) & (y > m) & (y < self.width - m)
+        inside = self.box.contains(local, -m, edges="open")  # a few millimetres off the walls
         x, y, z = x[inside], y[inside], z[inside]
         col = np.minimum((x / self.resolution).astype(np.int64), self.cols - 1)
         row = np.minimum((y / self.resolution).astype(np.int64), self.rows - 1)
@@ -128,8 +129,9 @@ class OccupancyGrid:
         side = ~(high | content | floor)
         counts = [np.bincount(flat[mask], minlength=size).reshape(self.rows, self.cols)
                   for mask in (floor, content, side, high)]
-        cx, cy = crossing[passes_plane, 0], crossing[passes_plane, 1]
-        inside_c = (cx > m) & (cx < self.length - m) & (cy > m) & (cy < self.width - m)
+        crossing = crossing[passes_plane]
+        cx, cy = crossing[:, 0], crossing[:, 1]
+        inside_c = self.box.contains(crossing, -m, edges="open")
         clear_flat = (np.minimum((cy[inside_c] / self.resolution).astype(np.int64), self.rows - 1) * self.cols
                       + np.minimum((cx[inside_c] / self.resolution).astype(np.int64), self.cols - 1))
         clear = np.bincount(clear_flat, minlength=size).reshape(self.rows, self.cols)
@@ -137,8 +139,8 @@ class OccupancyGrid:
 
     def pixels_per_cell(self, frame: RGBDFrame, box_in_robot: NDArray[np.float64], height_m: float) -> float:
         """How many pixels one cell spans at ``height_m`` above the floor (at the box's centre)."""
-        center = box_in_robot @ np.array([self.length / 2, self.width / 2, height_m, 1.0])
-        distance = float((np.linalg.inv(frame.camera.camera_in_robot) @ center)[2])
+        center = BoxGeometry.to_robot([*self.box.center_xy, height_m], box_in_robot)
+        distance = float((np.linalg.inv(frame.camera.camera_in_robot) @ np.append(center, 1.0))[2])
         return (self.resolution * frame.camera.intrinsics[0, 0] / distance) ** 2
 
     def update(self, frames: Sequence[RGBDFrame], box_in_robot: NDArray[np.float64]) -> GridUpdate:

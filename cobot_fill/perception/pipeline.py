@@ -21,6 +21,7 @@ from cobot_fill.perception.error_injection import InjectedError, PerceptionError
 from cobot_fill.perception.heightmap import FusedHeightmap, Heightmap, box_heightmap, contact_heights
 from cobot_fill.perception.items import CatalogueItemDetector, CatalogueKind, CircleDetector, DetectedItem, ItemDetector
 from cobot_fill.perception.occupancy import GridUpdate, OccupancyGrid
+from cobot_fill.strategy.box import BoxGeometry
 
 
 class Perception:
@@ -29,32 +30,31 @@ class Perception:
     def __init__(self, config: ScenarioConfig, *, seed: int | None = None) -> None:
         """``seed`` (default: the scenario's) seeds the injected errors (``perception.error``)."""
         scene, p = config.scene, config.perception
-        conveyor, box, items = scene.conveyor, scene.box, scene.items
+        conveyor, items = scene.conveyor, scene.items
+        self.box_geometry = BoxGeometry.from_config(scene.box)
+        """The box as known a priori (its sizes; ``scene.box``)."""
+        box = self.box_geometry
         self.aruco = ArucoLocalizer(dictionary=conveyor.marker_dictionary, marker_id=conveyor.marker_id,
                                     marker_size_m=conveyor.marker_size_m,
                                     pick_in_marker=pick_in_marker_from_offset(conveyor.marker_offset_m),
                                     refine_with_depth=p.marker_refine_with_depth)
-        self.box_detector = BoxDetector(inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m,
-                                        wall_thickness_m=box.wall_thickness_m, wall_height_m=box.wall_height_m,
-                                        floor_thickness_m=box.floor_thickness_m)
-        self.grid = OccupancyGrid(inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m,
-                                  item_height_m=items.min_height_m, max_item_height_m=config.stack_height_m,
+        self.box_detector = BoxDetector(box=box)
+        self.grid = OccupancyGrid(box=box, item_height_m=items.min_height_m, max_item_height_m=config.stack_height_m,
                                   resolution_m=p.grid_resolution_m, p_hit=p.p_hit, p_miss=p.p_miss,
                                   log_odds_max=p.log_odds_max)
         self.heights: FusedHeightmap | None = None
         """The box's fused height map on the grid's cells, in a box filled in layers (``task.max_layers``)."""
         if config.layered:
-            self.heights = FusedHeightmap(inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m,
-                                          max_height_m=self.grid.transient_height, resolution_m=p.grid_resolution_m)
+            self.heights = FusedHeightmap(box=box, max_height_m=self.grid.transient_height,
+                                          resolution_m=p.grid_resolution_m)
         first = items.item_kinds[0]
         self.item_detector: ItemDetector
         if len(items.item_kinds) == 1:  # one cylinder: the paper's circles (Hough, refined on depth)
-            self.item_detector = CircleDetector(diameter_m=first.width_m, height_m=first.height,
-                                                inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m)
+            self.item_detector = CircleDetector(diameter_m=first.width_m, height_m=first.height, box=box)
         else:  # a catalogue: every kind's outline on the box's height map
             self.item_detector = CatalogueItemDetector(
                 [CatalogueKind("circle" if k.shape == "cylinder" else "rectangle", k.length_m, k.width_m, k.height)
-                 for k in items.item_kinds], inner_length_m=box.inner_length_m, inner_width_m=box.inner_width_m)
+                 for k in items.item_kinds], box=box)
         self.belt_item_detector = BeltItemDetector()
         self.kinds = [KindSize("circle" if kind.shape == "cylinder" else "rectangle", kind.length_m, kind.width_m,
                                kind.height) for kind in items.item_kinds]
@@ -115,9 +115,8 @@ class Perception:
 
     def box_heightmap(self, frame: RGBDFrame, box: BoxDetection, *, fill_holes: bool = True) -> Heightmap:
         """The height map of the box's inner floor (:mod:`cobot_fill.perception.heightmap`, 2 mm cells)."""
-        return box_heightmap(frame, self._as_measured(box).box_in_robot, inner_length_m=self.grid.length,
-                             inner_width_m=self.grid.width, max_height_m=self.grid.transient_height,
-                             fill_holes=fill_holes)
+        return box_heightmap(frame, self._as_measured(box).box_in_robot, self.box_geometry,
+                             max_height_m=self.grid.transient_height, fill_holes=fill_holes)
 
     def contact_map(self, frame: RGBDFrame, box: BoxDetection) -> tuple[NDArray[np.float64], float]:
         """(heights [m], the cells' size [m]) over the box's inner floor, from its height map

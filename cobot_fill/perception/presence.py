@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from cobot_fill.jit import njit
 from cobot_fill.perception.camera import RGBDFrame
+from cobot_fill.strategy.box import BoxGeometry, as_box
 
 
 def segment_distance(points: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[
@@ -73,24 +74,24 @@ def _skeleton_distance(points, skeleton, out):
         out[n] = math.sqrt(best)
 
 
-def in_zone(points: NDArray[np.float64], box_in_robot: NDArray[np.float64], inner_size_m: tuple[float, float],
-            margin_m: float) -> NDArray[np.bool_]:
-    """Which points lie over the box's inner floor (T_B^R ``box_in_robot``) grown by ``margin_m``."""
-    local = (points - box_in_robot[:3, 3]) @ box_in_robot[:3, :3]
-    length, width = inner_size_m
-    return ((local[:, 0] > -margin_m) & (local[:, 0] < length + margin_m) & (local[:, 1] > -margin_m)
-            & (local[:, 1] < width + margin_m))
+def in_zone(points: NDArray[np.float64], box_in_robot: NDArray[np.float64],
+            box: BoxGeometry | tuple[float, float], margin_m: float | NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Which points (N x 3, in R) lie over the inner floor of ``box`` (a BoxGeometry, or its (inner length,
+    inner width) [m]) at ``box_in_robot`` (T_B^R), grown by ``margin_m`` (one for all, or one per point),
+    its edges excluded."""
+    return as_box(box).contains(BoxGeometry.to_box(points, box_in_robot), margin_m, edges="open")
 
 
-def presence_pixels(frame: RGBDFrame, box_in_robot: NDArray[np.float64], inner_size_m: tuple[float, float], *,
+def presence_pixels(frame: RGBDFrame, box_in_robot: NDArray[np.float64], box: BoxGeometry | tuple[float, float], *,
                     min_height_m: float, margin_m: float, robot_skeleton: NDArray[np.float64] | None = None,
                     robot_radius_m: float = 0.13) -> int:
     """Pixels of ``frame`` showing something that is not the robot over the box area: inside the inner
-    floor of the box at ``box_in_robot`` (T_B^R) grown by ``margin_m``, at least ``min_height_m`` above
-    the floor, and farther than ``robot_radius_m`` from the robot's skeleton (:func:`non_robot_points`)."""
+    floor of ``box`` (:func:`in_zone`) at ``box_in_robot`` (T_B^R) grown by ``margin_m``, at least
+    ``min_height_m`` above the floor, and farther than ``robot_radius_m`` from the robot's skeleton
+    (:func:`non_robot_points`)."""
     points = non_robot_points(frame, float(box_in_robot[2, 3]), min_height_m=min_height_m,
                               robot_skeleton=robot_skeleton, robot_radius_m=robot_radius_m)
-    return int(in_zone(points, box_in_robot, inner_size_m, margin_m).sum()) if len(points) else 0
+    return int(in_zone(points, box_in_robot, box, margin_m).sum()) if len(points) else 0
 
 
 def separation_m(points: NDArray[np.float64], skeleton: NDArray[np.float64], *, surface_radius_m: float,

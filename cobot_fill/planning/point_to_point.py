@@ -2,8 +2,8 @@
 
 Position: p(t) = p0 + s(t) (p1 - p0); orientation: R(t) = exp(s(t) log(R1 R0^T)) R0 (slerp); with the
 quintic time scaling s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5, tau = t / T, which starts and ends at rest
-with zero acceleration. The peak speed is 1.875 |p1 - p0| / T; :meth:`PointToPoint.between` picks T from
-speed limits.
+with zero acceleration (:mod:`cobot_fill.time_law`). The peak speed is 1.875 |p1 - p0| / T;
+:meth:`PointToPoint.between` picks T from speed limits.
 """
 
 from __future__ import annotations
@@ -17,22 +17,7 @@ from numpy.typing import NDArray
 
 from cobot_fill.control.impedance import CartesianTarget
 from cobot_fill.jit import njit
-
-#: Peak of ds/dtau and of d2s/dtau2 for the quintic scaling.
-QUINTIC_PEAK_VELOCITY = 1.875
-QUINTIC_PEAK_ACCELERATION = 5.773502691896258  # 10 / sqrt(3)
-
-
-@njit
-def quintic_time_scaling(tau: float) -> tuple[float, float, float]:
-    """(s, ds/dtau, d2s/dtau2) of the rest-to-rest quintic at normalized time tau (clamped to [0, 1])."""
-    tau = min(max(tau, 0.0), 1.0)
-    t2 = tau * tau
-    t3 = t2 * tau
-    s = t3 * (10.0 - 15.0 * tau + 6.0 * t2)
-    ds = 30.0 * t2 * (1.0 - 2.0 * tau + t2)
-    dds = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2)
-    return s, ds, dds
+from cobot_fill.time_law import QUINTIC_PEAK_ACCELERATION, QUINTIC_PEAK_VELOCITY, quintic_time_scaling
 
 
 @dataclass(frozen=True)
@@ -99,3 +84,6 @@ def _sample(t_s, duration_s, start_position, start_rotation, delta_p, delta_r, p
         for j in range(3):
             rotation[i, j] = e[i, 0] * start_rotation[0, j] + e[i, 1] * start_rotation[1, j] \
                 + e[i, 2] * start_rotation[2, j]
+
+
+__all__ = ["QUINTIC_PEAK_ACCELERATION", "QUINTIC_PEAK_VELOCITY", "PointToPoint", "quintic_time_scaling"]

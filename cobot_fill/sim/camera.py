@@ -337,9 +337,10 @@ class SimCamera:
         noisy += rgb  # in place: no more frame-sized arrays
         return np.clip(noisy, 0, 255, out=noisy).astype(np.uint8)
 
-    def close(self) -> None:
+    def close(self, *, wait: bool = True) -> None:
         """Free the renderers (on the render thread, where their contexts are current) and the thread; the
-        next frame starts both anew."""
+        next frame starts both anew. ``wait`` False: leave both to the render thread (the collector's
+        call, which must not block: it may run while any thread holds any lock)."""
         pool, self._pool = self._pool, None
         if pool is None:
             return
@@ -349,13 +350,17 @@ class SimCamera:
             self._close_renderers()
             pool.shutdown(wait=False)
             return
-        pool.submit(self._close_renderers).result()
-        pool.shutdown()
+        job = pool.submit(self._close_renderers)
+        if wait:
+            job.result()
+        pool.shutdown(wait=wait)
 
     def __del__(self) -> None:
-        # A World dropped without close(): its GL contexts are freed where they are current.
+        # A World dropped without close(): its GL contexts are freed where they are current, by the render
+        # thread. Never wait for it here: the collector runs this wherever an allocation triggers it, and a
+        # wait there deadlocks (seen when a test session's last collection found a World nobody closed).
         try:
-            self.close()
+            self.close(wait=False)
         except Exception:  # noqa: BLE001 -- the interpreter is shutting down: the process frees them
             pass
 

@@ -7,6 +7,7 @@ only; the controller and perception never read them.
 from __future__ import annotations
 
 import time
+import weakref
 from collections.abc import Callable
 
 import mujoco
@@ -25,6 +26,9 @@ from cobot_fill.sim.human import HumanAgent
 from cobot_fill.sim.robot import PandaInterface
 
 TIMESTEP_S = 0.001
+
+#: The worlds whose camera has not been closed (:meth:`World.close_all`).
+_OPEN: weakref.WeakSet = weakref.WeakSet()
 
 
 def forward_all(model: mujoco.MjModel, data: mujoco.MjData) -> None:
@@ -74,6 +78,7 @@ class World:
             self.human = HumanAgent(self.model, self.data, config, self.rng)
             forward_all(self.model, self.data)
         self.camera = SimCamera(self.model, self.data, config.scene.camera, noise_seed=self._seed)
+        _OPEN.add(self)
 
     @property
     def time_s(self) -> float:
@@ -129,6 +134,17 @@ class World:
         """Free the camera's renderers (their GL contexts and buffers: about 90 MB a scenario run that
         Python's collector does not give back). The world can still step; a new frame renders anew."""
         self.camera.close()
+        _OPEN.discard(self)
+
+    @staticmethod
+    def close_all() -> int:
+        """Close every world not closed yet (a test session after each test: a world left to the collector
+        has its GL contexts freed wherever the collection happens to run, not on their render thread);
+        how many there were."""
+        worlds = list(_OPEN)
+        for world in worlds:
+            world.close()
+        return len(worlds)
 
     # ----- ground truth (tests and metrics only) -----
 

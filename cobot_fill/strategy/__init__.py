@@ -5,6 +5,7 @@ row r (along the box's y) and column c (along its x), cell (0, 0) at B's origin 
 no perception here.
 """
 
+from cobot_fill.strategy.box import BoxGeometry
 from cobot_fill.strategy.footprint import Footprint, footprint_cells, item_cells, subgrid_shape, subgrid_size
 from cobot_fill.strategy.placement import (
     BORDER_ORDER,
@@ -20,6 +21,7 @@ from cobot_fill.strategy.transforms import PlacementTargets, placement_in_robot_
 
 __all__ = [
     "BORDER_ORDER",
+    "BoxGeometry",
     "Footprint",
     "GoalPolicy",
     "Placement",

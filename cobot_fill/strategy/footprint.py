@@ -20,6 +20,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from cobot_fill.strategy.box import BoxGeometry
+
 Shape = Literal["circle", "square", "rectangle"]
 Outline = Literal["circle", "rectangle"]
 _CEIL_TOLERANCE = 1e-9
@@ -113,11 +115,12 @@ class Footprint:
 def item_cells(inner_length_m: float, inner_width_m: float, item_size: float | tuple[float, float],
                resolution: float) -> tuple[int, int]:
     """(rows, cols) of item subgrids (D x D, or Dy x Dx for an (x, y) size) that fit a box floor of
-    ``inner_length_m`` (along x: columns) by ``inner_width_m`` (along y: rows) in a grid of ``resolution``
-    (the box's capacity is their product)."""
+    ``inner_length_m`` (along x: columns) by ``inner_width_m`` (along y: rows) in a grid of ``resolution``,
+    on its whole cells (:meth:`~cobot_fill.strategy.box.BoxGeometry.grid_shape`; the box's capacity is their
+    product)."""
     size_r, size_c = subgrid_shape(item_size, resolution)
-    return (int(math.floor(inner_width_m / resolution + 1e-9) // size_r),
-            int(math.floor(inner_length_m / resolution + 1e-9) // size_c))
+    rows, cols = BoxGeometry(inner_length_m, inner_width_m).grid_shape(resolution)
+    return (rows // size_r, cols // size_c)
 
 
 def footprint_cells(shape_rc: tuple[int, int], resolution: float, center_xy: tuple[float, float],

@@ -1,9 +1,9 @@
 """The offline reference packer behind ``fill_vs_ideal``: a bottom-left fill of the same item stream with
 perfect knowledge, on the strategy's own footprints.
 
-The box floor is the strategy's grid (``floor(inner / resolution)`` cells per side). Items come in stream
-order; each goes to the subgrid Alg. 1 would choose as its goal on a perfectly known grid (the first empty
-subgrid in scan order, over the footprint's orientations in their stated order:
+The box floor is the strategy's grid, its whole cells (:meth:`~cobot_fill.strategy.box.BoxGeometry.grid_shape`).
+Items come in stream order; each goes to the subgrid Alg. 1 would choose as its goal on a perfectly known
+grid (the first empty subgrid in scan order, over the footprint's orientations in their stated order:
 :func:`~cobot_fill.strategy.plan_item_placement`), and its whole Dy x Dx subgrid is marked occupied. There
 is no slide and no error: the items stand exactly on their subgrids. The fill stops at the first item that
 fits nowhere, as the robot's run does (the belt brings the items in order; the box is full for that item).
@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from cobot_fill.strategy.box import BoxGeometry
 from cobot_fill.strategy.footprint import Footprint, check_positive
 from cobot_fill.strategy.layers import Layering, plan_on_layers
 from cobot_fill.strategy.placement import Placement, plan_item_placement
@@ -48,19 +49,11 @@ class PackResult:
         return len(self.placements)
 
 
-def grid_shape(inner_length_m: float, inner_width_m: float, resolution: float) -> tuple[int, int]:
-    """(rows, cols) of the strategy's grid over a box floor (rows along B's y)."""
-    resolution = check_positive(resolution, "resolution")
-    return (int(np.floor(check_positive(inner_width_m, "inner_width_m") / resolution + 1e-9)),
-            int(np.floor(check_positive(inner_length_m, "inner_length_m") / resolution + 1e-9)))
-
-
-def reference_pack(stream: Sequence[Footprint], *, inner_length_m: float, inner_width_m: float,
-                   resolution: float, layering: Layering | None = None,
-                   item_heights_m: Sequence[float] | None = None) -> PackResult:
-    """Bottom-left fill of ``stream`` in an empty box (the module docstring); with ``layering``, in layers
-    (``item_heights_m``: each item's height [m])."""
-    grid = np.zeros(grid_shape(inner_length_m, inner_width_m, resolution))
+def reference_pack(stream: Sequence[Footprint], *, box: BoxGeometry, resolution: float,
+                   layering: Layering | None = None, item_heights_m: Sequence[float] | None = None) -> PackResult:
+    """Bottom-left fill of ``stream`` in the empty ``box`` (the module docstring), on its grid of whole cells
+    of ``resolution`` [m]; with ``layering``, in layers (``item_heights_m``: each item's height [m])."""
+    grid = np.zeros(box.grid_shape(check_positive(resolution, "resolution")))
     if layering is not None and (item_heights_m is None or len(item_heights_m) != len(stream)):
         raise ValueError("item_heights_m must give one height per item of the stream when packing in layers")
     heights = None if layering is None else np.zeros_like(grid)
@@ -88,7 +81,7 @@ def reference_pack(stream: Sequence[Footprint], *, inner_length_m: float, inner_
             layers.append(layer)
         placements.append(placement)
         area += footprint.area_m2
-    return PackResult(tuple(placements), grid, area / (inner_length_m * inner_width_m), tuple(layers), heights)
+    return PackResult(tuple(placements), grid, area / box.area_m2, tuple(layers), heights)
 
 
 def fill_vs_ideal(placed: int, reference: PackResult) -> float:
@@ -98,4 +91,4 @@ def fill_vs_ideal(placed: int, reference: PackResult) -> float:
     return 1.0 if reference.placed == 0 and placed == 0 else placed / max(reference.placed, 1)
 
 
-__all__ = ["PackResult", "fill_vs_ideal", "grid_shape", "reference_pack"]
+__all__ = ["PackResult", "fill_vs_ideal", "reference_pack"]

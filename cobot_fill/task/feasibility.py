@@ -30,7 +30,7 @@ from cobot_fill.config.models import ItemKind, ScenarioConfig, grasp_depth_m
 from cobot_fill.paths import panda_model_path
 from cobot_fill.perception.camera import CameraModel
 from cobot_fill.sim.aruco import quiet_zone_scale
-from cobot_fill.strategy import item_cells
+from cobot_fill.strategy import BoxGeometry, item_cells
 from cobot_fill.task.primitives import tcp_height_above_item_bottom
 
 #: The Panda's maximum reach, measured from joint 2 (Franka's datasheet: 855 mm) [m].
@@ -59,12 +59,6 @@ def top_camera(config: ScenarioConfig) -> CameraModel:
     return CameraModel.from_fovy(cam.fovy_deg, cam.width_px, cam.height_px, pose)
 
 
-def _box_frame(center_xy, yaw: float, inner: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """(B's origin in R (2,), B's rotation (2 x 2)) of a box centred at ``center_xy`` with ``yaw``."""
-    rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
-    return np.asarray(center_xy, dtype=float) - rotation @ (0.5 * np.array(inner)), rotation
-
-
 def _farthest(points: np.ndarray) -> tuple[float, np.ndarray]:
     """(distance from joint 2 of the farthest flange, its TCP point) for TCP points (N x 3), hand down."""
     flanges = points + [0.0, 0.0, franka.HAND_TCP_OFFSET]
@@ -79,13 +73,12 @@ def _depth(config: ScenarioConfig, kind: ItemKind) -> float:
 
 def _box_problems(config: ScenarioConfig, key: str, center_xy, yaw: float, camera: CameraModel) -> list[str]:
     box, items = config.scene.box, config.scene.items
-    inner = (box.inner_length_m, box.inner_width_m)
-    origin, rotation = _box_frame(center_xy, yaw, inner)
+    geometry = BoxGeometry.from_config(box)
+    box_in_robot = geometry.pose_in_robot(center_xy, yaw)
     problems = []
     # Where item centres can be: the inner floor inset by the narrowest item's half width.
     r = min(kind.width_m for kind in items.item_kinds) / 2
-    corners_b = np.array([[r, r], [inner[0] - r, r], [inner[0] - r, inner[1] - r], [r, inner[1] - r]])
-    corners = corners_b @ rotation.T + origin
+    corners = BoxGeometry.to_robot(geometry.corners_xy(-r), box_in_robot)
     heights = []
     for kind in items.item_kinds:
         grasp_z = box.floor_thickness_m + tcp_height_above_item_bottom(kind.height, _depth(config, kind))
@@ -97,9 +90,8 @@ def _box_problems(config: ScenarioConfig, key: str, center_xy, yaw: float, camer
         problems.append(f"{key}: the box's corner at ({point[0]:.3f}, {point[1]:.3f}) m is out of the arm's reach "
                         f"(the flange would be {distance:.3f} m from joint 2; the Panda reaches {PANDA_REACH_M} m)")
     # The rim's outer corners at the wall top must be in the image.
-    t = box.wall_thickness_m
-    rim_b = np.array([[-t, -t], [inner[0] + t, -t], [inner[0] + t, inner[1] + t], [-t, inner[1] + t]])
-    rim = np.column_stack([rim_b @ rotation.T + origin, np.full(4, box.floor_thickness_m + box.wall_height_m)])
+    rim_xy = BoxGeometry.to_robot(geometry.corners_xy(box.wall_thickness_m), box_in_robot)
+    rim = np.column_stack([rim_xy, np.full(4, box.floor_thickness_m + box.wall_height_m)])
     outside = _outside_image(camera, rim)
     if outside is not None:
         problems.append(f"{key}: the box's rim corner at ({outside[0]:.3f}, {outside[1]:.3f}) m is outside the "
@@ -145,7 +137,8 @@ def _human_problems(config: ScenarioConfig, camera: CameraModel) -> list[str]:
     human, box = config.human, config.scene.box
     if not human.enabled:
         return []
-    rows, cols = item_cells(box.inner_length_m, box.inner_width_m, config.scene.items.item_kinds[0].length_m,
+    geometry = BoxGeometry.from_config(box)
+    rows, cols = item_cells(*geometry.size_xy, config.scene.items.item_kinds[0].length_m,
                             config.perception.grid_resolution_m)
     problems = []
     bodies = robot_body_names()
@@ -156,8 +149,7 @@ def _human_problems(config: ScenarioConfig, camera: CameraModel) -> list[str]:
                             f"{rows} x {cols} item cells (row < {rows}, col < {cols})")
         for name in ("from_xy_m", "to_xy_m"):
             xy = getattr(action, name)
-            if action.action == "move_item" and xy is not None and not (
-                    0 <= xy[0] <= box.inner_length_m and 0 <= xy[1] <= box.inner_width_m):
+            if action.action == "move_item" and xy is not None and not geometry.contains(xy):
                 problems.append(f"{key}.{name}: ({xy[0]}, {xy[1]}) m is outside the box's inner floor "
                                 f"({box.inner_length_m} x {box.inner_width_m} m, in B)")
         if action.action == "move_box" and action.to_xy_m is not None:

@@ -5,7 +5,7 @@ keeps its goal and puts the start there), eq. 10 into R, and what shapes the mot
 clearance (``additions.start_clearance``), the seat direction (``additions.seat``), the hand's finger
 axis (a cylinder's along a box diagonal, a carton's across its width at the orientation chosen) and
 where the slide should leave the item (:func:`~cobot_fill.strategy.grid_geometry.expected_center_in_box`).
-Pure: grids, poses and the config in, a :class:`PlacePlan` out.
+Pure: grids, poses and the config (read once into a :class:`PlaceContext`) in, a :class:`PlacePlan` out.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill import franka
-from cobot_fill.config.models import ScenarioConfig
-from cobot_fill.strategy import Placement, PlacementTargets, placement_in_robot_frame, plan_item_placement
+from cobot_fill.config.models import ScenarioConfig, grasp_depth_m
+from cobot_fill.strategy import BoxGeometry, Placement, PlacementTargets, placement_in_robot_frame, plan_item_placement
 from cobot_fill.strategy.grid_geometry import (
     STANDS_ABOVE_M,
     close_single_cell_gaps,
@@ -75,8 +75,101 @@ class PlacePlan:
     :class:`~cobot_fill.strategy.layers.SupportedSlide`), whether or not ``additions.slide_bound`` is on."""
 
 
-def grid_without_goals(grid: NDArray[np.float64], goals: Sequence[tuple[tuple[int, int], tuple[int, int]]]
-                       ) -> NDArray[np.float64]:
+#: Subgrids given up as goals: (top-left cell, (rows, cols)) each.
+Goals = Sequence[tuple[tuple[int, int], tuple[int, int]]]
+
+
+@dataclass(frozen=True)
+class PlaceContext:
+    """What :func:`plan_place` needs of the scenario config, read once (:meth:`of`): the box, the grid's
+    cells, Alg. 1's options and the additions that shape the place."""
+
+    box: BoxGeometry
+    resolution_m: float
+    """The grid's cells [m] (``perception.grid_resolution_m``)."""
+    peg_in_hole: bool
+    """``strategy.method = "peg_in_hole"``: the item goes straight down at its goal (the baseline)."""
+    close_gaps: bool
+    """``additions.close_gaps``: one-cell gaps of the grid closed before Alg. 1."""
+    goal_policy: str
+    start_offset_m: float
+    clear_sweep: bool
+    push_back_cells: int
+    """``strategy.push_back_cells`` with ``additions.push_back``, else 0."""
+    near_start: bool
+    start_clearance_m: float | None
+    """``task.start_clearance_m`` [m] with ``additions.start_clearance``, else None."""
+    seat: bool
+    """``additions.seat``: the item is seated after its slide."""
+    seat_max_travel_m: float
+    """The seating move's own bound (``planning.seat_max_travel_m``) [m]."""
+    support_tolerance_m: float
+    """``strategy.support.tolerance_m`` [m]: on a layer, what stands higher than its surface by this."""
+    layering: Layering | None
+    """How the box is filled in layers (:func:`layering_of`); None on one layer."""
+    gripper_grasp_depth_m: float
+    """``gripper.grasp_depth_m`` [m]."""
+    fingertips_clear_m: float
+    """What the fingertips of a held item stay over [m] (``ScenarioConfig.fingertips_clear_m``)."""
+
+    @classmethod
+    def of(cls, config: ScenarioConfig) -> PlaceContext:
+        """The context of ``config`` (a scenario)."""
+        strategy, additions = config.strategy, config.additions
+        return cls(box=BoxGeometry.from_config(config.scene.box), resolution_m=config.perception.grid_resolution_m,
+                   peg_in_hole=strategy.method == "peg_in_hole", close_gaps=additions.close_gaps,
+                   goal_policy=strategy.goal_policy, start_offset_m=strategy.start_offset_m,
+                   clear_sweep=additions.clear_sweep,
+                   push_back_cells=strategy.push_back_cells if additions.push_back else 0,
+                   near_start=additions.near_start,
+                   start_clearance_m=config.task.start_clearance_m if additions.start_clearance else None,
+                   seat=additions.seat, seat_max_travel_m=config.planning.seat_max_travel_m,
+                   support_tolerance_m=strategy.support.tolerance_m,
+                   layering=layering_of(config) if config.layered else None,
+                   gripper_grasp_depth_m=config.gripper.grasp_depth_m, fingertips_clear_m=config.fingertips_clear_m)
+
+    def alg1_options(self) -> dict[str, object]:
+        """:func:`~cobot_fill.strategy.plan_item_placement`'s options."""
+        return dict(goal_policy=self.goal_policy, start_offset_m=self.start_offset_m, clear_sweep=self.clear_sweep,
+                    push_back_cells=self.push_back_cells, near_start=self.near_start)
+
+    def grasp_depth_m(self, held: HeldItem) -> float:
+        """How far below its top the fingertips hold ``held`` [m] (:meth:`HeldItem.grasp_depth_m`)."""
+        return grasp_depth_m(held.height_m, self.gripper_grasp_depth_m, self.fingertips_clear_m)
+
+
+@dataclass(frozen=True)
+class _Chosen:
+    """Alg. 1's choice: the placement, its layer (0: the floor), the layer's surface [m], the slide checked
+    along its way (None: nothing checked)."""
+
+    placement: Placement
+    layer: int = 0
+    layer_m: float = 0.0
+    slide: SupportedSlide | None = None
+
+
+@dataclass(frozen=True)
+class _Grip:
+    """The held item at its placement: a carton or a disc, its (x, y) extent in B [m], the finger axis in B
+    (unit 2-vector), its surface (layer, height [m]), how far the finger plates' bottom edge is over the
+    item's bottom [m], and whether that edge passes over the wall tops there."""
+
+    carton: bool
+    extent: tuple[float, float]
+    axis_b: NDArray[np.float64]
+    layer: int
+    layer_m: float
+    fingertips_up_m: float
+    plates_clear_walls: bool
+
+    @property
+    def reach_m(self) -> float:
+        """How far from the item's centre the plates begin along the finger axis [m]."""
+        return plate_reach_m(self.axis_b, self.extent, circle=not self.carton)
+
+
+def grid_without_goals(grid: NDArray[np.float64], goals: Goals) -> NDArray[np.float64]:
     """``grid`` with the subgrids ``goals`` ((top-left cell, (rows, cols)) each) marked occupied (a copy
     if any)."""
     if not goals:
@@ -87,114 +180,173 @@ def grid_without_goals(grid: NDArray[np.float64], goals: Sequence[tuple[tuple[in
     return grid
 
 
-def plan_place(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem, *,
-               box_in_robot: NDArray[np.float64], camera_in_robot: NDArray[np.float64],
-               excluded_goals: Sequence[tuple[tuple[int, int], tuple[int, int]]] = (),
+def plan_place(grid: NDArray[np.float64], config: ScenarioConfig | PlaceContext, held: HeldItem, *,
+               box_in_robot: NDArray[np.float64], camera_in_robot: NDArray[np.float64], excluded_goals: Goals = (),
                contact_map: tuple[NDArray[np.float64], float] | None = None,
                heights: NDArray[np.float64] | None = None) -> tuple[NDArray[np.float64], PlacePlan | None]:
     """(the grid planned on, the plan) for the ``held`` item; the plan is None when no subgrid is free
-    for it in any orientation. ``contact_map``: (heights [m], their cells' size [m]) over the inner floor,
-    finer than the grid (the box's height map, :func:`cobot_fill.perception.heightmap.contact_heights`):
-    where the slide should leave the item is found on it (the grid's cells place a neighbour's side only
-    to half a cell, and know nothing of its height, which says whether the finger plates meet it), else
-    on the grid. ``heights``: the box's fused height map on the grid's cells [m] (a box filled in layers,
-    ``task.max_layers`` > 1): the item goes on the lowest layer with a supported goal
-    (:func:`~cobot_fill.strategy.layers.plan_on_layers`), planned on that layer's grid."""
-    res = config.perception.grid_resolution_m
-    additions = config.additions
-    grid, placement, layer, layer_m, slide = _alg1(grid, config, held, excluded_goals, heights)
-    if placement is None:
+    for it in any orientation. ``config``: the scenario's, or its :class:`PlaceContext` built once.
+    ``contact_map``: (heights [m], their cells' size [m]) over the inner floor, finer than the grid (the
+    box's height map, :func:`cobot_fill.perception.heightmap.contact_heights`): where the slide should leave
+    the item is found on it (the grid's cells place a neighbour's side only to half a cell, and know
+    nothing of its height, which says whether the finger plates meet it), else on the grid. ``heights``:
+    the box's fused height map on the grid's cells [m] (a box filled in layers, ``task.max_layers`` > 1):
+    the item goes on the lowest layer with a supported goal (:func:`~cobot_fill.strategy.layers.plan_on_layers`)."""
+    context = config if isinstance(config, PlaceContext) else PlaceContext.of(config)
+    grid, chosen = _alg1(grid, context, held, excluded_goals, heights)
+    if chosen is None:
         return grid, None
-    peg = config.strategy.method == "peg_in_hole"
-    if peg:  # the baseline: straight down at the goal (where the item may stand: no slide to check)
-        placement, slide = placement.dropped_at_goal(), None
-    box_in_camera = np.linalg.inv(camera_in_robot) @ box_in_robot
-    targets = placement_in_robot_frame(placement, box_in_camera=box_in_camera, camera_in_robot=camera_in_robot)
-    box = config.scene.box
+    if context.peg_in_hole:  # the baseline: straight down at the goal (where the item may stand: no slide to check)
+        chosen = replace(chosen, placement=chosen.placement.dropped_at_goal(), slide=None)
+    placement = chosen.placement
+    targets = placement_in_robot_frame(placement, box_in_camera=BoxGeometry.box_in_frame(camera_in_robot, box_in_robot),
+                                       camera_in_robot=camera_in_robot)
+    grip = _grip_of(grid, context, held, chosen)
+    shift_b = _put_down_shift(grid, context, grip, chosen)
+    seat = seat_direction_in_box(grid, placement) if context.seat and not context.peg_in_hole else None
+    rotation = hand_rotation(BoxGeometry.rotate_to_robot(grip.axis_b, box_in_robot))
+    surface = 0.0
+    if contact_map is None:
+        expected = _expected_on_grid(grid, context, grip, _shifted(placement, shift_b), seat)
+    else:
+        shift_b, expected, surface = _expected_on_contacts(contact_map, context, grip, chosen, shift_b, seat)
+    put_down = _shifted(placement, shift_b)
+    expected, bounded = _within_standing(expected, put_down.direction, chosen.slide)
+    # The start target moved as the put-down point was: the clearance, the plates inside the walls, across u.
+    start = targets.start_position + BoxGeometry.rotate_to_robot(shift_b, box_in_robot)
+    targets = replace(targets, start_position=start)
+    to_expected = np.array([expected[0] - put_down.start_xy[0], expected[1] - put_down.start_xy[1], 0.0])
+    expected_tcp = targets.start_position + BoxGeometry.rotate_to_robot(to_expected, box_in_robot)
+    return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface, expected_tcp, chosen.layer,
+                           chosen.layer_m, bounded)
+
+
+def _shifted(placement: Placement, shift_b: NDArray[np.float64]) -> Placement:
+    """Where the item is put down: ``placement`` with its start moved by ``shift_b`` (in B [m])."""
+    return replace(placement, start_xy=(placement.start_xy[0] + float(shift_b[0]),
+                                        placement.start_xy[1] + float(shift_b[1])))
+
+
+def _grip_of(grid: NDArray[np.float64], context: PlaceContext, held: HeldItem, chosen: _Chosen) -> _Grip:
+    """The held item at the chosen placement: a carton's extent at its yaw and its fingers across its
+    width; a cylinder's fingers along a box diagonal (:func:`~cobot_fill.strategy.grid_geometry.finger_axis_in_box`)."""
+    placement = chosen.placement
+    axis_b = (held.finger_axis(placement.yaw_rad) if held.is_carton
+              else finger_axis_in_box(grid, context.resolution_m, placement))
+    extent = (held.length_m, held.length_m)
+    if held.is_carton:
+        extent = (held.length_m, held.width_m) if placement.yaw_rad == 0.0 else (held.width_m, held.length_m)
+    fingertips_up = held.height_m - context.grasp_depth_m(held)  # the plates' bottom edge over the item's
+    return _Grip(held.is_carton, extent, axis_b, chosen.layer, chosen.layer_m, fingertips_up,
+                 chosen.layer_m + fingertips_up > context.box.wall_height_m)
+
+
+def _put_down_shift(grid: NDArray[np.float64], context: PlaceContext, grip: _Grip, chosen: _Chosen
+                    ) -> NDArray[np.float64]:
+    """How far the put-down point moves from the start subgrid's centre (3-vector in B [m]): the start
+    clearance (``additions.start_clearance``; a carton's only across u, none that would take the item off
+    where it may stand), and below the wall tops the finger plates brought inside the walls."""
+    placement, slide = chosen.placement, chosen.slide
     shift_b = np.zeros(3)
-    if additions.start_clearance:  # peg-in-hole too: its put-down point keeps the same margin
-        shift_b = start_clearance_shift(grid, _swept(placement) if held.is_carton else placement, res,
-                                        config.task.start_clearance_m, (box.inner_length_m, box.inner_width_m))
-        if held.is_carton and placement.direction is not None:  # only across u: the slide goes along it
+    if context.start_clearance_m is not None:  # peg-in-hole too: its put-down point keeps the same margin
+        shift_b = start_clearance_shift(grid, _swept(placement) if grip.carton else placement, context.resolution_m,
+                                        context.start_clearance_m, context.box.size_xy)
+        if grip.carton and placement.direction is not None:  # only across u: the slide goes along it
             u = np.array([*placement.direction, 0.0])
             shift_b = shift_b - float(shift_b @ u) * u
         if slide is not None and not _stands_shifted(slide, placement, shift_b):
             shift_b = np.zeros(3)  # it would take the item off where it may stand (a layer's gap, a stack's side)
-    axis_b = held.finger_axis(placement.yaw_rad) if held.is_carton else finger_axis_in_box(grid, res, placement)
-    extent = (held.length_m, held.length_m)
-    if held.is_carton:
-        extent = (held.length_m, held.width_m) if placement.yaw_rad == 0.0 else (held.width_m, held.length_m)
-    fingertips_up = held.height_m - held.grasp_depth_m(config)  # the plates' bottom edge over the item's
-    plates_clear_walls = layer_m + fingertips_up > box.wall_height_m
-    if not plates_clear_walls:
+    if not grip.plates_clear_walls:
         # Below the wall tops the finger plates must be put down inside the box, not on a wall's top.
         inside = plates_inside_walls(np.array([placement.start_xy[0] + shift_b[0], placement.start_xy[1] + shift_b[1]]),
-                                     axis_b, plate_reach_m(axis_b, extent, circle=not held.is_carton),
-                                     FINGER_PLATE_M, FINGER_HALF_WIDTH_M, (box.inner_length_m, box.inner_width_m),
-                                     PLATES_OFF_WALLS_M)
+                                     grip.axis_b, grip.reach_m, FINGER_PLATE_M, FINGER_HALF_WIDTH_M,
+                                     context.box.size_xy, PLATES_OFF_WALLS_M)
         if inside is not None:
             shift_b = shift_b + [*inside, 0.0]
-    seat = seat_direction_in_box(grid, placement) if additions.seat and not peg else None
-    # The place is where the item's sides meet what it is slid against, not its subgrid's centre (in a
-    # mixed box a goal subgrid is seldom blocked on the sides u points to).
-    put_down = replace(placement, start_xy=(placement.start_xy[0] + float(shift_b[0]),
-                                            placement.start_xy[1] + float(shift_b[1])))
-    box_size = (box.inner_length_m, box.inner_width_m)
-    rotation = hand_rotation(box_in_robot[:2, :2] @ axis_b)
-    seat_travel = config.planning.seat_max_travel_m  # the seating move's own bound
-    surface = 0.0
-    if contact_map is not None:
-        contact, cell = contact_map
-        # A carton with its plates, against what stands unshrunk (flat sides meet square); a cylinder alone
-        # (its plates stand into the gaps along a diagonal), brushing past a corner it overlaps by a cell.
-        shape = (dict(finger_axis=axis_b, plate_m=FINGER_PLATE_M, plate_half_width_m=FINGER_HALF_WIDTH_M,
-                      plate_bottom_m=layer_m + fingertips_up, graze_cells=0, plates_clear_walls=plates_clear_walls)
-                 if held.is_carton else dict(circle=True, graze_cells=1))
-        # On a layer the item meets what stands above the layer's surface.
-        floor_above = layer_m + (config.strategy.support.tolerance_m if layer else STANDS_ABOVE_M)
-        def expected_from(start: Placement) -> tuple[float, float]:
-            return expected_center_on_heights(contact, cell, start, extent, seat_b=seat, box_size_m=box_size,
-                                              step_m=cell / 2, seat_max_travel_m=seat_travel,
-                                              floor_above_m=floor_above, **shape)
+    return shift_b
 
-        expected = expected_from(put_down)
-        if config.layered and not held.is_carton and put_down.direction is not None:
-            # Below the wall tops a cylinder's diagonal plates keep it 2 mm off a wall, and the next one slid
-            # past it along its row's 6-cell pitch rides up its side. Put it down a little to either side
-            # across u where that brings it nearer its goal subgrid's centre.
-            across = np.array([-put_down.direction[1], put_down.direction[0]])
-            best = (math.dist(expected, placement.goal_xy), 0.0)
-            for offset in ACROSS_OFFSETS_M:
-                xy = np.asarray(put_down.start_xy) + offset * across
-                if surface_under(contact, cell, tuple(xy), extent, circle=True) > floor_above:
-                    continue  # it would land on something there
-                if slide is not None and not _stands_shifted(slide, placement, shift_b + [*(offset * across), 0.0]):
-                    continue  # or off where it may stand
-                moved = expected_from(replace(put_down, start_xy=(float(xy[0]), float(xy[1]))))
-                if math.dist(moved, placement.goal_xy) < best[0] - ACROSS_GAIN_M:
-                    best, expected = (math.dist(moved, placement.goal_xy), offset), moved
-            if best[1]:
-                shift_b = shift_b + best[1] * np.array([*across, 0.0])
-                put_down = replace(placement, start_xy=(placement.start_xy[0] + float(shift_b[0]),
-                                                        placement.start_xy[1] + float(shift_b[1])))
-        # What the item, or a finger plate, would land on: a plate's bottom edge meets a neighbour's top
-        # when the item is that much lower. The plates are taken a map cell larger all round: a
-        # neighbour's edge cells hold its side's points, lower than its top.
-        plates = plate_points(axis_b, plate_reach_m(axis_b, extent, circle=not held.is_carton), FINGER_PLATE_M + cell,
-                              FINGER_HALF_WIDTH_M + cell, cell / 2)
-        surface = max(surface_under(contact, cell, put_down.start_xy, extent, circle=not held.is_carton),
-                      surface_under_plates(contact, cell, put_down.start_xy, plates) - fingertips_up)
-    else:
-        plates = dict(plate_axis=1 if placement.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M) if held.is_carton else {}
-        expected = expected_center_in_box(grid, put_down, res, extent, seat_b=seat, box_size_m=box_size,
-                                          circle=not held.is_carton, seat_max_travel_m=seat_travel, **plates)
-    expected, bounded = _within_standing(expected, put_down.direction, slide)
-    # The start target moved as the put-down point was: the clearance, the plates inside the walls, across u.
-    targets = replace(targets, start_position=targets.start_position + box_in_robot[:3, :3] @ shift_b)
-    to_expected = np.array([expected[0] - put_down.start_xy[0], expected[1] - put_down.start_xy[1], 0.0])
-    expected_tcp = targets.start_position + box_in_robot[:3, :3] @ to_expected
-    return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface, expected_tcp, layer, layer_m,
-                           bounded)
+
+def _expected_on_grid(grid: NDArray[np.float64], context: PlaceContext, grip: _Grip, put_down: Placement,
+                      seat: NDArray[np.float64] | None) -> tuple[float, float]:
+    """Where the slide (and the seat) should leave the item's centre, on the grid (in B [m])."""
+    plates = dict(plate_axis=1 if put_down.yaw_rad == 0.0 else 0, plate_m=FINGER_PLATE_M) if grip.carton else {}
+    return expected_center_in_box(grid, put_down, context.resolution_m, grip.extent, seat_b=seat,
+                                  box_size_m=context.box.size_xy, circle=not grip.carton,
+                                  seat_max_travel_m=context.seat_max_travel_m, **plates)
+
+
+@dataclass(frozen=True)
+class _Contacts:
+    """The contact map as a slide on it meets what stands: heights [m] on cells of ``cell_m`` [m], what
+    stands higher than ``floor_above_m`` [m], and the slide's other arguments
+    (:func:`~cobot_fill.strategy.grid_geometry.expected_center_on_heights`)."""
+
+    heights: NDArray[np.float64]
+    cell_m: float
+    floor_above_m: float
+    extent: tuple[float, float]
+    slide: dict[str, object]
+
+    def expected_from(self, start: Placement) -> tuple[float, float]:
+        """Where the slide from ``start`` (and the seat) leave the item's centre (in B [m])."""
+        return expected_center_on_heights(self.heights, self.cell_m, start, self.extent, step_m=self.cell_m / 2,
+                                          floor_above_m=self.floor_above_m, **self.slide)
+
+
+def _expected_on_contacts(contact_map: tuple[NDArray[np.float64], float], context: PlaceContext, grip: _Grip,
+                          chosen: _Chosen, shift_b: NDArray[np.float64], seat: NDArray[np.float64] | None
+                          ) -> tuple[NDArray[np.float64], tuple[float, float], float]:
+    """(the put-down shift, where the slide should leave the item's centre, the highest surface under the
+    item or its plates where it is put down [m]) on the contact map, finer than the grid."""
+    heights, cell = contact_map
+    # A carton with its plates, against what stands unshrunk (flat sides meet square); a cylinder alone
+    # (its plates stand into the gaps along a diagonal), brushing past a corner it overlaps by a cell.
+    shape = (dict(finger_axis=grip.axis_b, plate_m=FINGER_PLATE_M, plate_half_width_m=FINGER_HALF_WIDTH_M,
+                  plate_bottom_m=grip.layer_m + grip.fingertips_up_m, graze_cells=0,
+                  plates_clear_walls=grip.plates_clear_walls)
+             if grip.carton else dict(circle=True, graze_cells=1))
+    # On a layer the item meets what stands above the layer's surface.
+    floor_above = grip.layer_m + (context.support_tolerance_m if grip.layer else STANDS_ABOVE_M)
+    contacts = _Contacts(heights, cell, floor_above, grip.extent,
+                         dict(seat_b=seat, box_size_m=context.box.size_xy,
+                              seat_max_travel_m=context.seat_max_travel_m, **shape))
+    put_down = _shifted(chosen.placement, shift_b)
+    expected = contacts.expected_from(put_down)
+    if context.layering is not None and not grip.carton and put_down.direction is not None:
+        shift_b, expected = _across_u(contacts, chosen, shift_b, expected)
+        put_down = _shifted(chosen.placement, shift_b)
+    # What the item, or a finger plate, would land on: a plate's bottom edge meets a neighbour's top
+    # when the item is that much lower. The plates are taken a map cell larger all round: a
+    # neighbour's edge cells hold its side's points, lower than its top.
+    plates = plate_points(grip.axis_b, grip.reach_m, FINGER_PLATE_M + cell, FINGER_HALF_WIDTH_M + cell, cell / 2)
+    surface = max(surface_under(heights, cell, put_down.start_xy, grip.extent, circle=not grip.carton),
+                  surface_under_plates(heights, cell, put_down.start_xy, plates) - grip.fingertips_up_m)
+    return shift_b, expected, surface
+
+
+def _across_u(contacts: _Contacts, chosen: _Chosen, shift_b: NDArray[np.float64], expected: tuple[float, float]
+              ) -> tuple[NDArray[np.float64], tuple[float, float]]:
+    """(the shift, where the slide leaves the item) with a cylinder in a layered box put down a little to
+    either side across u where that brings it nearer its goal subgrid's centre: below the wall tops its
+    diagonal plates keep it 2 mm off a wall, and the next one slid past it along its row's 6-cell pitch
+    rides up its side."""
+    placement, slide = chosen.placement, chosen.slide
+    put_down = _shifted(placement, shift_b)
+    across = np.array([-put_down.direction[1], put_down.direction[0]])
+    best = (math.dist(expected, placement.goal_xy), 0.0)
+    for offset in ACROSS_OFFSETS_M:
+        xy = np.asarray(put_down.start_xy) + offset * across
+        if surface_under(contacts.heights, contacts.cell_m, tuple(xy), contacts.extent, circle=True) > (
+                contacts.floor_above_m):
+            continue  # it would land on something there
+        if slide is not None and not _stands_shifted(slide, placement, shift_b + [*(offset * across), 0.0]):
+            continue  # or off where it may stand
+        moved = contacts.expected_from(replace(put_down, start_xy=(float(xy[0]), float(xy[1]))))
+        if math.dist(moved, placement.goal_xy) < best[0] - ACROSS_GAIN_M:
+            best, expected = (math.dist(moved, placement.goal_xy), offset), moved
+    if best[1]:
+        shift_b = shift_b + best[1] * np.array([*across, 0.0])
+    return shift_b, expected
 
 
 def _stands_shifted(slide: SupportedSlide, placement: Placement, shift_b: NDArray[np.float64]) -> bool:
@@ -206,29 +358,26 @@ def _stands_shifted(slide: SupportedSlide, placement: Placement, shift_b: NDArra
     return all(slide.stands_at((x + dx, y + dy), nearest=True) for x, y in (placement.start_xy, slide.end_xy))
 
 
-def _alg1(grid: NDArray[np.float64], config: ScenarioConfig, held: HeldItem,
-          excluded_goals: Sequence[tuple[tuple[int, int], tuple[int, int]]], heights: NDArray[np.float64] | None
-          ) -> tuple[NDArray[np.float64], Placement | None, int, float, SupportedSlide | None]:
-    """Alg. 1 for :func:`plan_place`: (the grid planned on, the placement or None, its layer, the layer's
-    surface [m], its checked slide or None), on the occupancy grid (goals given up occupied, one-cell gaps
-    closed) or, in a box filled in layers, on the lowest surface with an admissible goal, the hand's body
-    clear of the stacks (:func:`~cobot_fill.strategy.layers.plan_on_layers`)."""
-    res, additions = config.perception.grid_resolution_m, config.additions
+def _alg1(grid: NDArray[np.float64], context: PlaceContext, held: HeldItem, excluded_goals: Goals,
+          heights: NDArray[np.float64] | None) -> tuple[NDArray[np.float64], _Chosen | None]:
+    """Alg. 1 for :func:`plan_place`: (the grid planned on, the choice or None), on the occupancy grid
+    (goals given up occupied, one-cell gaps closed) or, in a box filled in layers, on the lowest surface
+    with an admissible goal, the hand's body clear of the stacks
+    (:func:`~cobot_fill.strategy.layers.plan_on_layers`)."""
+    res = context.resolution_m
     grid = grid_without_goals(grid, excluded_goals)
-    if additions.close_gaps:
+    if context.close_gaps:
         grid = close_single_cell_gaps(grid)
-    options = dict(goal_policy=config.strategy.goal_policy, start_offset_m=config.strategy.start_offset_m,
-                   clear_sweep=additions.clear_sweep,
-                   push_back_cells=config.strategy.push_back_cells if additions.push_back else 0,
-                   near_start=additions.near_start)
-    if heights is None or not config.layered:
-        return grid, plan_item_placement(grid, res, held.footprint(res), **options), 0, 0.0, None
-    hand = HandOutline(franka.hand_bottom_over_item_bottom_m(held.height_m, held.grasp_depth_m(config)))
-    on_layer = plan_on_layers(grid, heights, res, held.footprint(res), held.height_m, layering_of(config),
+    options = context.alg1_options()
+    if heights is None or context.layering is None:
+        placement = plan_item_placement(grid, res, held.footprint(res), **options)
+        return grid, None if placement is None else _Chosen(placement)
+    hand = HandOutline(franka.hand_bottom_over_item_bottom_m(held.height_m, context.grasp_depth_m(held)))
+    on_layer = plan_on_layers(grid, heights, res, held.footprint(res), held.height_m, context.layering,
                               hand=hand, **options)
     if on_layer is None:
-        return grid, None, 0, 0.0, None
-    return on_layer.grid, on_layer.placement, on_layer.layer, on_layer.surface_m, on_layer.slide
+        return grid, None
+    return on_layer.grid, _Chosen(on_layer.placement, on_layer.layer, on_layer.surface_m, on_layer.slide)
 
 
 def _within_standing(expected: tuple[float, float], direction: tuple[float, float] | None,
@@ -252,8 +401,9 @@ def _within_standing(expected: tuple[float, float], direction: tuple[float, floa
 def layering_of(config: ScenarioConfig) -> Layering:
     """How the scenario's box is filled in layers (:class:`~cobot_fill.strategy.layers.Layering`)."""
     support = config.strategy.support
-    return Layering(config.fill_height_m, config.task.max_layers, config.scene.items.min_height_m,
-                    SupportRule(support.min_share, support.tolerance_m, support.com_margin_m))
+    return Layering(BoxGeometry.from_config(config.scene.box).fill_height_m, config.task.max_layers,
+                    config.scene.items.min_height_m, SupportRule(support.min_share, support.tolerance_m,
+                                                                 support.com_margin_m))
 
 
 def _swept(placement: Placement) -> Placement:
@@ -271,11 +421,10 @@ def pick_in_box(item_xy: tuple[float, float], others_xy: Sequence[tuple[float, f
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(item centre in R [m], hand rotation) to pick the item at ``item_xy`` in B out of the box, the
     fingers turned where they keep farthest from the other items (``others_xy``) and the walls."""
-    kind, box = config.scene.items.item_kinds[0], config.scene.box  # the box's items are of the first kind
-    axis_b = pick_finger_axis(item_xy, others_xy, kind.width_m / 2, (box.inner_length_m, box.inner_width_m))
-    rotation_b = box_in_robot[:3, :3]
-    position = rotation_b @ np.array([*item_xy, kind.height / 2]) + box_in_robot[:3, 3]
-    return position, hand_rotation(rotation_b[:2, :2] @ axis_b)
+    kind = config.scene.items.item_kinds[0]  # the box's items are of the first kind
+    axis_b = pick_finger_axis(item_xy, others_xy, kind.width_m / 2, BoxGeometry.from_config(config.scene.box).size_xy)
+    position = BoxGeometry.to_robot(np.array([*item_xy, kind.height / 2]), box_in_robot)
+    return position, hand_rotation(BoxGeometry.rotate_to_robot(axis_b, box_in_robot))
 
 
-__all__ = ["PlacePlan", "grid_without_goals", "layering_of", "pick_in_box", "plan_place"]
+__all__ = ["Goals", "PlaceContext", "PlacePlan", "grid_without_goals", "layering_of", "pick_in_box", "plan_place"]

@@ -23,7 +23,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill import franka
-from cobot_fill.planning import MotionEvent, MotionOutcome, PointToPointMotion, contact_motion_from_config
+from cobot_fill.planning import (
+    ContactDetectionMotion,
+    MotionEvent,
+    MotionOutcome,
+    PointToPointMotion,
+    contact_motion_from_config,
+)
+from cobot_fill.task.causes import Cause
 from cobot_fill.task.runner import CellRunner
 
 #: Fingertips below the TCP along the hand's z [m] (the finger pads end 1 cm past the Franka Hand's TCP).
@@ -61,7 +68,7 @@ def _down() -> NDArray[np.float64]:
 def move_to(runner: CellRunner, position: NDArray[np.float64], rotation: NDArray[np.float64] | None = None, *,
             max_speed_m_per_s: float | None = None) -> MotionEvent:
     """Point-to-point to a TCP pose (orientation kept when ``rotation`` is None)."""
-    rotation = runner.controller.dynamics.tcp_rotation.copy() if rotation is None else rotation
+    rotation = runner.tcp_rotation.copy() if rotation is None else rotation
     return runner.execute(PointToPointMotion(position, rotation, runner.config.planning,
                                              max_speed_m_per_s=max_speed_m_per_s))
 
@@ -90,10 +97,10 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
     # Open 1 cm wider than the item, or as wide as the hand opens (a 7 cm item: 5 mm either side).
     opened = min(item_width_m + 0.01, franka.HAND_MAX_WIDTH - 0.001)
     if not runner.wait_until(lambda: gripper.width_m > opened, cfg.gripper.timeout_s):
-        return result.fail("gripper did not open")
+        return result.fail(Cause.GRIPPER_DID_NOT_OPEN)
     runner.hold(SETTLE_BEFORE_CONTACT_S)
     surface_z = float(item_position[2]) - item_height_m / 2
-    fingertips_above = float(runner.controller.dynamics.tcp_position[2]) - FINGERTIP_BELOW_TCP_M - surface_z
+    fingertips_above = float(runner.tcp_position[2]) - FINGERTIP_BELOW_TCP_M - surface_z
     down = contact_motion_from_config(_down(), cfg.planning, threshold_n=cfg.planning.down_threshold_n,
                                       name="pick_down", max_travel_m=approach_height_m + item_height_m + 0.08,
                                       keep_line=True, approach_m=_approach_m(fingertips_above, guard_m),
@@ -102,12 +109,12 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
     event = runner.execute(down)
     result.events.append(event)
     if event.outcome is not MotionOutcome.CONTACT:
-        return result.fail(f"contact never found: {event.reason}")
+        return result.fail(Cause.CONTACT_NEVER_FOUND.detail(event.reason))
     # The fingertips touch the surface: rise until they are grasp_depth below the item's top.
     rise = item_height_m - (cfg.gripper.grasp_depth_m if grasp_depth_m is None else grasp_depth_m)
     if rise < 0:
-        return result.fail("grasp_depth_m exceeds the item height")
-    result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, rise],
+        return result.fail(Cause.GRASP_DEEPER_THAN_ITEM)
+    result.events.append(move_to(runner, runner.tcp_position + [0.0, 0.0, rise],
                                  max_speed_m_per_s=RISE_SPEED_M_PER_S))
     gripper.grasp(item_width_m, cfg.gripper.grasp_force_n, speed_m_per_s=cfg.gripper.speed_m_per_s,
                   epsilon_inner_m=cfg.gripper.epsilon_m, epsilon_outer_m=cfg.gripper.epsilon_m)
@@ -116,11 +123,11 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
     if not runner.wait_until(lambda: (state := gripper.state()).is_grasped and abs(state.speed_m_per_s) < 1e-3,
                              cfg.gripper.timeout_s):
         gripper.open(cfg.gripper.speed_m_per_s)
-        return result.fail("grasp failed")
-    lift = runner.controller.dynamics.tcp_position + [0.0, 0.0, lift_height_m]
+        return result.fail(Cause.GRASP_FAILED)
+    lift = runner.tcp_position + [0.0, 0.0, lift_height_m]
     result.events.append(move_to(runner, lift))
     if not gripper.state().is_grasped:
-        return result.fail("item lost")
+        return result.fail(Cause.ITEM_LOST)
     return result
 
 
@@ -148,7 +155,7 @@ def relax(runner: CellRunner) -> MotionEvent:
     """Bring the target back to the measured TCP position, smoothly (the orientation target kept): after a
     contact motion the target stands past the contact, pressing with the threshold force; the next motion
     should start from rest, and the hand must not lunge when it lets go."""
-    return move_to(runner, runner.controller.dynamics.tcp_position.copy(), runner.target.rotation,
+    return move_to(runner, runner.tcp_position.copy(), runner.target.rotation,
                    max_speed_m_per_s=RELAX_SPEED_M_PER_S)
 
 
@@ -167,7 +174,7 @@ def lower_to_surface(runner: CellRunner, *, max_travel_m: float | None = None,
                                                       approach_speed_m_per_s=cfg.box_approach_speed_m_per_s))
     result.events.append(event)
     if event.outcome is not MotionOutcome.CONTACT:
-        return result.fail(f"contact never found: {event.reason}")
+        return result.fail(Cause.CONTACT_NEVER_FOUND.detail(event.reason))
     return result
 
 
@@ -181,8 +188,7 @@ def feel_for_floor(runner: CellRunner, *, box_rotation: NDArray[np.float64], flo
     ``holding()`` says the item is gone. Returns each offset tried (in B [m]) with how far above
     ``floor_tcp_z`` the TCP stopped there [m] (None: no contact), the last one the one that found the
     floor if any."""
-    dynamics = runner.controller.dynamics
-    origin = dynamics.tcp_position.copy()
+    origin = runner.tcp_position.copy()
     # Rings of 8 directions at one and two steps: the lane's or pocket's free band is a millimetre or two.
     offsets = [(ring * step_m * math.cos(k * math.pi / 4), ring * step_m * math.sin(k * math.pi / 4))
                for ring in (1, 2) for k in (2, 6, 0, 4, 1, 5, 3, 7)][:tries]
@@ -196,8 +202,8 @@ def feel_for_floor(runner: CellRunner, *, box_rotation: NDArray[np.float64], flo
         # stiffest impact of the cell (at full speed the damping torque's jump passes the rate limit).
         lowered = lower_to_surface(runner, max_travel_m=0.03,
                                    speed_m_per_s=0.5 * runner.config.planning.contact_speed_m_per_s)
-        tried.append((dx, dy, float(dynamics.tcp_position[2] - floor_tcp_z) if lowered.ok else None))
-        if lowered.ok and dynamics.tcp_position[2] <= floor_tcp_z + tolerance_m:
+        tried.append((dx, dy, float(runner.tcp_position[2] - floor_tcp_z) if lowered.ok else None))
+        if lowered.ok and runner.tcp_position[2] <= floor_tcp_z + tolerance_m:
             break
     return tried
 
@@ -239,21 +245,20 @@ def put_down(runner: CellRunner, above: NDArray[np.float64], rotation: NDArray[n
     result = PrimitiveResult("put_down")
     result.events.append(move_to(runner, above, rotation))
     if not holding():
-        return result.fail("item lost")
-    height = float(runner.controller.dynamics.tcp_position[2]) - floor_tcp_z - max(surface_m, 0.0)
+        return result.fail(Cause.ITEM_LOST)
+    height = float(runner.tcp_position[2]) - floor_tcp_z - max(surface_m, 0.0)
     lowered = lower_to_surface(runner, max_travel_m=max_travel_m, approach_m=_approach_m(height, guard_m))
     result.events += lowered.events
     if not lowered.ok:
-        return result.fail("contact never found")
-    dynamics = runner.controller.dynamics
-    above_floor = float(dynamics.tcp_position[2] - floor_tcp_z)
+        return result.fail(Cause.CONTACT_NEVER_FOUND)
+    above_floor = float(runner.tcp_position[2] - floor_tcp_z)
     if above_floor > tolerance_m and tries > 0:
         result.notes.append((runner.world.time_s, f"the item stopped {above_floor * 1000:.0f} mm above the floor: "
                                                   "feeling for it around there"))
         first = above_floor
         tried = feel_for_floor(runner, box_rotation=box_rotation, floor_tcp_z=floor_tcp_z, step_m=step_m,
                                tries=tries, holding=holding, tolerance_m=tolerance_m)
-        above_floor = float(dynamics.tcp_position[2] - floor_tcp_z)
+        above_floor = float(runner.tcp_position[2] - floor_tcp_z)
         found = above_floor <= tolerance_m
         where = f"found it {tried[-1][0] * 1e3:+.1f}, {tried[-1][1] * 1e3:+.1f} mm off (in B)" if found else "not found"
         result.notes.append((runner.world.time_s, f"felt for the floor at {len(tried)} offsets: {where}"))
@@ -266,7 +271,7 @@ def put_down(runner: CellRunner, above: NDArray[np.float64], rotation: NDArray[n
             return result
     if above_floor > tolerance_m:
         result.notes.append((runner.world.time_s, f"the item stopped {above_floor * 1000:.0f} mm above the floor"))
-        return result.fail("start pose blocked")
+        return result.fail(Cause.START_POSE_BLOCKED)
     return result
 
 
@@ -295,74 +300,126 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     lift the item this far off the surface it stands on before the slide, and let it down there (on the
     items of a lower layer, whose rims across the gaps between them catch an item's edge slid on them)."""
     result = PrimitiveResult("slide_and_release")
-    cfg = runner.config
-    bounded = dict(bound_point=bound, bound_overrun_m=cfg.planning.slide_overrun_m)
     if direction is not None:
-        if hover_m > 0.0:
-            result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, hover_m],
-                                         max_speed_m_per_s=cfg.planning.contact_speed_m_per_s))
-        runner.hold(SETTLE_BEFORE_CONTACT_S)
-        slide = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
-                                           threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
-                                           name="slide", max_travel_m=max_travel_m, axes=axes, keep_height=True,
-                                           stiff_vertical=stiff_vertical, **bounded)
-        event = runner.execute(slide)
-        result.events.append(event)
-        if event.outcome not in (MotionOutcome.CONTACT, MotionOutcome.BOUNDED):
-            result.fail(f"contact never found: {event.reason}")
-        elif second_pass and event.contact_axes and len(event.contact_axes) + len(event.bounded_axes) > 1:
-            # Beyond the paper: an axis stops for good on its first contact, even when that obstacle was
-            # only passing (a neighbour's side during a diagonal slide). A second pass along u, from
-            # rest, lets a freed axis go on to its real contact; axes still pressing stop at once.
-            again = contact_motion_from_config(np.asarray(direction, dtype=float), cfg.planning,
-                                               threshold_n=cfg.planning.slide_threshold_n, adapt_stiffness=True,
-                                               name="slide_again", max_travel_m=max_travel_m, axes=axes,
-                                               keep_height=True, stiff_vertical=stiff_vertical, **bounded)
-            relax(runner)
-            runner.hold(SETTLE_BEFORE_CONTACT_S)
-            result.events.append(runner.execute(again))
+        slide = _SlideWay(np.asarray(direction, dtype=float), max_travel_m, axes, bound, stiff_vertical)
+        _slide(runner, slide, result, second_pass=second_pass, hover_m=hover_m)
     if seat is not None and result.ok:
-        relax(runner)
-        runner.hold(SETTLE_BEFORE_CONTACT_S)
-        event = runner.execute(contact_motion_from_config(
-            np.asarray(seat, dtype=float), cfg.planning, threshold_n=cfg.planning.seat_threshold_n,
-            adapt_stiffness=False, name="seat", max_travel_m=cfg.planning.seat_max_travel_m, axes=axes,
-            speed_m_per_s=cfg.planning.seat_speed_m_per_s,
-            keep_height=True, **bounded))
-        result.events.append(event)
+        _seat(runner, np.asarray(seat, dtype=float), result, axes=axes, bound=bound)
     # Release where the hand is: the slide's target ends past the contact (pressing with the threshold
     # force), and with the item let go the TCP would lunge there and shove the item and its neighbours
     # with the pads.
     relax(runner)
     if disturbed is not None and disturbed():
-        runner.controller.stiffness.set_motion_direction(None)
-        if direction is not None:  # off the neighbours first: lifted along their sides, it would drag them
-            move_to(runner, runner.controller.dynamics.tcp_position - BACK_OFF_M * np.asarray(direction, dtype=float),
-                    max_speed_m_per_s=RELAX_SPEED_M_PER_S)
-        result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, retreat_height_m]))
-        return result.fail("disturbed")
+        return _keep_and_lift(runner, direction, result, retreat_height_m=retreat_height_m)
+    _release(runner, result)
+    _retreat(runner, result, retreat_height_m=retreat_height_m, clear_pads_m=clear_pads_m)
+    return result
+
+
+@dataclass(frozen=True)
+class _SlideWay:
+    """Where a slide goes: along ``direction`` (a unit vector in R), at most ``max_travel_m`` [m] (None: the
+    configured travel), stopping axis by axis in ``axes`` (B in R; None: R's axes), bounded at ``bound``
+    (a TCP position in R [m]; None: unbounded), stiff along z when ``stiff_vertical``."""
+
+    direction: NDArray[np.float64]
+    max_travel_m: float | None
+    axes: NDArray[np.float64] | None
+    bound: NDArray[np.float64] | None
+    stiff_vertical: bool
+
+    def motion(self, runner: CellRunner, name: str) -> ContactDetectionMotion:
+        """The slide's contact-detection motion (``planning.slide_threshold_n``, the stiffness ellipsoid
+        along the remaining direction, back down to its height after a reflex)."""
+        planning = runner.config.planning
+        return contact_motion_from_config(self.direction, planning, threshold_n=planning.slide_threshold_n,
+                                          adapt_stiffness=True, name=name, max_travel_m=self.max_travel_m,
+                                          axes=self.axes, keep_height=True, stiff_vertical=self.stiff_vertical,
+                                          bound_point=self.bound, bound_overrun_m=planning.slide_overrun_m)
+
+
+def _slide(runner: CellRunner, way: _SlideWay, result: PrimitiveResult, *, second_pass: bool,
+           hover_m: float) -> None:
+    """The slide of :func:`slide_and_release` (lifted ``hover_m`` [m] first), and its second pass when
+    ``second_pass`` and it stopped on more than one axis; its events into ``result``, which fails with
+    ``contact never found`` when the slide ended neither in contact nor at its bound."""
+    if hover_m > 0.0:
+        result.events.append(move_to(runner, runner.tcp_position + [0.0, 0.0, hover_m],
+                                     max_speed_m_per_s=runner.config.planning.contact_speed_m_per_s))
+    runner.hold(SETTLE_BEFORE_CONTACT_S)
+    event = runner.execute(way.motion(runner, "slide"))
+    result.events.append(event)
+    if event.outcome not in (MotionOutcome.CONTACT, MotionOutcome.BOUNDED):
+        result.fail(Cause.CONTACT_NEVER_FOUND.detail(event.reason))
+    elif second_pass and event.contact_axes and len(event.contact_axes) + len(event.bounded_axes) > 1:
+        # Beyond the paper: an axis stops for good on its first contact, even when that obstacle was
+        # only passing (a neighbour's side during a diagonal slide). A second pass along u, from
+        # rest, lets a freed axis go on to its real contact; axes still pressing stop at once.
+        again = way.motion(runner, "slide_again")
+        relax(runner)
+        runner.hold(SETTLE_BEFORE_CONTACT_S)
+        result.events.append(runner.execute(again))
+
+
+def _seat(runner: CellRunner, seat: NDArray[np.float64], result: PrimitiveResult, *,
+          axes: NDArray[np.float64] | None, bound: NDArray[np.float64] | None) -> None:
+    """The seat after the slide: a short contact-detection move along ``seat`` (a unit vector in R) at
+    ``planning.seat_speed_m_per_s`` up to ``planning.seat_threshold_n``, at most
+    ``planning.seat_max_travel_m`` and the slide's bound; its event into ``result`` (no contact is not a
+    failure)."""
+    planning = runner.config.planning
+    relax(runner)
+    runner.hold(SETTLE_BEFORE_CONTACT_S)
+    event = runner.execute(contact_motion_from_config(
+        seat, planning, threshold_n=planning.seat_threshold_n, adapt_stiffness=False, name="seat",
+        max_travel_m=planning.seat_max_travel_m, axes=axes, speed_m_per_s=planning.seat_speed_m_per_s,
+        keep_height=True, bound_point=bound, bound_overrun_m=planning.slide_overrun_m))
+    result.events.append(event)
+
+
+def _keep_and_lift(runner: CellRunner, direction: NDArray[np.float64] | None, result: PrimitiveResult, *,
+                   retreat_height_m: float) -> PrimitiveResult:
+    """A disturbed place: keep the item, back it :data:`BACK_OFF_M` off its contacts (against
+    ``direction``, in R), lift it ``retreat_height_m`` [m]; ``result`` fails with ``disturbed``."""
+    runner.controller.stiffness.set_motion_direction(None)
+    if direction is not None:  # off the neighbours first: lifted along their sides, it would drag them
+        move_to(runner, runner.tcp_position - BACK_OFF_M * np.asarray(direction, dtype=float),
+                max_speed_m_per_s=RELAX_SPEED_M_PER_S)
+    result.events.append(move_to(runner, runner.tcp_position + [0.0, 0.0, retreat_height_m]))
+    return result.fail(Cause.DISTURBED)
+
+
+def _release(runner: CellRunner, result: PrimitiveResult) -> None:
+    """Open the fingers where the hand is and wait until they have settled, the base stiffness back; a
+    finger that could not open, and pushed the hand off along the fingers' axis, gets the open hand
+    centred on the item (its event into ``result``)."""
+    cfg = runner.config
     gripper = runner.world.gripper
-    released_at = runner.controller.dynamics.tcp_position.copy()
+    released_at = runner.tcp_position.copy()
     gripper.release(cfg.gripper.speed_m_per_s, cfg.gripper.release_opening_m)
     # Retreat only once the fingers are open: pads still touching the item would lift it with them.
     runner.wait_until(lambda: gripper.settled, cfg.gripper.timeout_s)
     runner.controller.stiffness.set_motion_direction(None)
-    fingers = runner.controller.dynamics.tcp_rotation[:, 1].copy()
+    fingers = runner.tcp_rotation[:, 1].copy()
     fingers[2] = 0.0
     fingers /= max(float(np.linalg.norm(fingers)), 1e-9)
-    pushed = float((runner.controller.dynamics.tcp_position - released_at) @ fingers)
+    pushed = float((runner.tcp_position - released_at) @ fingers)
     if abs(pushed) > FINGER_PUSHED_HAND_M:
         # A finger that could not open — its plate pressed on the neighbour the item met — pushes the hand
         # off with the servo's force, and lifted so it drags the item off its place (8 mm in a carton's
         # row). Centre the open hand on the item instead, the blocked finger where it stands.
         on_plate = -math.copysign(1.0, pushed) * fingers
         result.events.append(move_to(runner, released_at - 0.5 * cfg.gripper.release_opening_m * on_plate,
-                                     max_speed_m_per_s=runner.config.planning.contact_speed_m_per_s))
+                                     max_speed_m_per_s=cfg.planning.contact_speed_m_per_s))
+
+
+def _retreat(runner: CellRunner, result: PrimitiveResult, *, retreat_height_m: float, clear_pads_m: float) -> None:
+    """Lift the open hand ``retreat_height_m`` [m], its first ``clear_pads_m`` [m] at the contact speed;
+    the events into ``result``."""
     # The open pads stand in the gaps beside the neighbours: the first centimetres of the lift go slowly, so
     # that the pads slide off them instead of sticking and slipping (impacts the law would answer with a
     # torque step over Franka's rate limit).
-    top = runner.controller.dynamics.tcp_position + [0.0, 0.0, retreat_height_m]
-    result.events.append(move_to(runner, runner.controller.dynamics.tcp_position + [0.0, 0.0, clear_pads_m],
+    top = runner.tcp_position + [0.0, 0.0, retreat_height_m]
+    result.events.append(move_to(runner, runner.tcp_position + [0.0, 0.0, clear_pads_m],
                                  max_speed_m_per_s=runner.config.planning.contact_speed_m_per_s))
     result.events.append(move_to(runner, top))
-    return result

@@ -1,11 +1,13 @@
-"""The control loop in sim time: the World (simulated Panda) and the ControlLoop (controller) joined."""
+"""The control loop in sim time: a simulated cell (``cobot_fill.sim.World``, built by whoever runs the
+scenario: ``cobot_fill.cell``) and the ControlLoop (controller) joined. This module does not import the
+simulator: it drives whatever has the :class:`SimulatedCell` interface."""
 
 from __future__ import annotations
 
-import gc
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,8 +25,23 @@ from cobot_fill.planning import (
     PointToPointMotion,
     contact_motion_from_config,
 )
-from cobot_fill.sim import World
 from cobot_fill.task.events import ReflexEvent
+
+
+class SimulatedCell(Protocol):
+    """What the runner and the FSM use of the cell: the arm's joint interface, the gripper, the belt's
+    item sensor, the camera, the clock and one step of physics."""
+
+    robot: object
+    gripper: object
+    conveyor: object
+    camera: object
+    timestep_s: float
+
+    @property
+    def time_s(self) -> float: ...
+
+    def step(self) -> None: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -44,18 +61,14 @@ class CellRunner:
     ground truth stays in ``world`` for tests.
     """
 
-    def __init__(self, config: ScenarioConfig, *, seed: int | None = None, customize=None) -> None:
-        """``customize`` is handed to :class:`World` (adds to the cell's MjSpec before compiling)."""
+    def __init__(self, config: ScenarioConfig, world: SimulatedCell) -> None:
+        """``world``: the cell, reset (``cobot_fill.cell.new_runner`` builds one from the config)."""
         self.config = config
-        self.world = World(config, seed=seed, customize=customize)
+        self.world = world
         self.controller = ControlLoop(config, dt_s=self.world.timestep_s)
         state = self.world.robot.read_state()
         self.controller.reset(state.q, state.dq, state.tau_measured)
         self.target: CartesianTarget = self.controller.hold_target()
-        # Like a real-time loop: move everything allocated so far out of the collector's way, so that
-        # collections during the 1 kHz loop only look at the few objects created per tick.
-        gc.collect()
-        gc.freeze()
         self._stiffness_direction: NDArray[np.float64] | None = None
         self.tick_hooks: list[Callable[[], None]] = []
         """Called after every tick (metrics, scripted events); keep them cheap."""
@@ -91,6 +104,25 @@ class CellRunner:
         """The speed scale of the motion running now (1 between motions)."""
         self.motion: Motion | None = None
         """The motion being executed (None between motions)."""
+
+    @property
+    def now(self) -> float:
+        """Sim time [s]: the robot's clock."""
+        return self.world.time_s
+
+    @property
+    def timestep_s(self) -> float:
+        return self.world.timestep_s
+
+    @property
+    def tcp_position(self) -> NDArray[np.float64]:
+        """The TCP's position in R [m], from the measured joints (the controller's kinematics)."""
+        return self.controller.dynamics.tcp_position
+
+    @property
+    def tcp_rotation(self) -> NDArray[np.float64]:
+        """The TCP's rotation in R, from the measured joints."""
+        return self.controller.dynamics.tcp_rotation
 
     def tick(self, target: CartesianTarget | None = None) -> NDArray[np.float64]:
         """One tick towards ``target`` (default: the last one). Returns the applied torque."""
@@ -232,18 +264,10 @@ class CellRunner:
         :attr:`speed_check` asks for (ramped over ``pause_ramp_s``; stopped for longer than
         ``pause_timeout_s`` it fails), and a collision reflex (:meth:`_reflex`) stops it compliantly and
         starts it again from where the arm is."""
-        safety = self.config.safety
         if self.speed_check is None and not self.reflex_watch:
-            self.start_motion(motion)
-            while (event := self.step_motion(motion, record=record)) is None:
-                if on_tick is not None:
-                    on_tick()
-            if on_tick is not None:
-                on_tick()
-            self.motion = None
-            return event
+            return self._execute_unsupervised(motion, record, on_tick)
+        safety = self.config.safety
         dt = self.world.timestep_s
-        ramp = dt / safety.pause_ramp_s
         clock = self.world.time_s
         self.start_motion(motion)
         scale = self.scale = 1.0 if self.speed_check is None else self.speed_check()
@@ -277,26 +301,9 @@ class CellRunner:
                 motion.start(self.feedback(clock))
                 continue
             if self.speed_check is not None:
-                wanted = self.speed_check()
-                scale = max(scale - ramp, wanted) if scale > wanted else min(scale + ramp, wanted)
-                if scale == 0.0:
-                    if stopped_for == 0.0:
-                        self.stops.append((self.world.time_s, None, ""))
-                    self.paused_s += dt
-                    stopped_for += dt
-                    if stopped_for >= safety.pause_timeout_s:
-                        now = self.world.time_s
-                        self._end_stop("timed out")
-                        stopped_for = 0.0
-                        motion.event = MotionEvent(motion.name, MotionOutcome.FAILED, now, 0.0, 0.0,
-                                                   reason=f"paused for {safety.pause_timeout_s:.0f} s")
-                        break
-                else:
-                    if stopped_for > 0.0:
-                        self._end_stop("resumed")
-                    stopped_for = 0.0
-                    if scale < 1.0:
-                        self.slowed_s += dt
+                scale, stopped_for = self._rescale(motion, scale, stopped_for)
+                if motion.event is not None:
+                    break
             self.scale = scale
             clock += scale * dt
         self.scale = 1.0
@@ -306,6 +313,46 @@ class CellRunner:
             on_tick()
         self.motion = None
         return motion.event
+
+    def _execute_unsupervised(self, motion: Motion, record: list[TickRecord] | None,
+                              on_tick: Callable[[], None] | None) -> MotionEvent:
+        """:meth:`execute` without the monitor and the reflex: the motion on the sim clock to its end."""
+        self.start_motion(motion)
+        while (event := self.step_motion(motion, record=record)) is None:
+            if on_tick is not None:
+                on_tick()
+        if on_tick is not None:
+            on_tick()
+        self.motion = None
+        return event
+
+    def _rescale(self, motion: Motion, scale: float, stopped_for: float) -> tuple[float, float]:
+        """One tick of the monitor's speed scale: ramped towards what :attr:`speed_check` asks, over
+        ``safety.pause_ramp_s``; at 0 the stop is booked (and after ``pause_timeout_s`` the motion fails:
+        its event is set), above 0 a stop ends. (the new scale, the time stopped so far [s])."""
+        safety = self.config.safety
+        dt = self.world.timestep_s
+        ramp = dt / safety.pause_ramp_s
+        wanted = self.speed_check()
+        scale = max(scale - ramp, wanted) if scale > wanted else min(scale + ramp, wanted)
+        if scale == 0.0:
+            if stopped_for == 0.0:
+                self.stops.append((self.world.time_s, None, ""))
+            self.paused_s += dt
+            stopped_for += dt
+            if stopped_for >= safety.pause_timeout_s:
+                now = self.world.time_s
+                self._end_stop("timed out")
+                motion.event = MotionEvent(motion.name, MotionOutcome.FAILED, now, 0.0, 0.0,
+                                           reason=f"paused for {safety.pause_timeout_s:.0f} s")
+                return scale, 0.0
+        else:
+            if stopped_for > 0.0:
+                self._end_stop("resumed")
+            stopped_for = 0.0
+            if scale < 1.0:
+                self.slowed_s += dt
+        return scale, stopped_for
 
     def _end_stop(self, outcome: str) -> None:
         start, _, _ = self.stops[-1]

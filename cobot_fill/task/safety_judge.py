@@ -19,6 +19,7 @@ from pydantic import Field
 
 from cobot_fill.perception.presence import in_zone, skeleton_distance
 from cobot_fill.sim.human import REGIONS
+from cobot_fill.strategy.box import BoxGeometry, pose_matrix
 from cobot_fill.task.report_models import ReportModel, TorqueDemandReport, torque_demand_of
 from cobot_fill.task.safety import ABOVE_ITEMS_M
 
@@ -102,8 +103,7 @@ class SafetyJudge:
         self.config = config
         self.controller = controller
         safety = config.safety
-        box = config.scene.box
-        self._inner = (box.inner_length_m, box.inner_width_m)
+        self._box = BoxGeometry.from_config(config.scene.box)
         self._min_height = config.stack_height_m + ABOVE_ITEMS_M
         self._radii = np.repeat([region.radius_m for region in REGIONS], 3)
         self._stop_band = safety.ssm_stop_m + safety.ssm_robot_radius_m if safety.ssm else -math.inf
@@ -123,10 +123,9 @@ class SafetyJudge:
         if not human.done:
             points = human.capsule_points()
             origin, rotation = self.world.site_pose("box_frame")
-            box_in_robot = np.eye(4)
-            box_in_robot[:3, :3], box_in_robot[:3, 3] = rotation, origin
+            box_in_robot = pose_matrix(rotation, origin)
             high = points[:, 2] + self._radii > origin[2] + self._min_height
-            zone = in_zone(points, box_in_robot, self._inner, self._margin + self._radii)
+            zone = in_zone(points, box_in_robot, self._box, self._margin + self._radii)
             near = skeleton_distance(points, self.controller.dynamics.skeleton()) - self._radii < self._stop_band
             inside = bool((high & zone).any() or near.any())
         if inside and not self._in:
@@ -163,7 +162,8 @@ def items_lost(world, config) -> int:
     """Items neither in the box, nor still in the feeder, on the belt or at the station, nor in the robot's
     hand, nor on the human's side of the bench (his supply, where he sets items aside)."""
     origin, rotation = world.site_pose("box_frame")
-    box, h = config.scene.box, config.stack_height_m
+    box_in_robot = pose_matrix(rotation, origin)
+    box, h = BoxGeometry.from_config(config.scene.box), config.stack_height_m
     conveyor = world.conveyor
     human_y = config.human.supply_xy_m[1] - 0.05 if config.human.enabled else math.inf
     held = world.gripper.state().is_grasped
@@ -171,9 +171,8 @@ def items_lost(world, config) -> int:
     lost = 0
     for index, name in enumerate(world.item_names()):
         position, _ = world.body_pose(name)
-        local = rotation.T @ (position - origin)
-        if -0.005 <= local[0] <= box.inner_length_m + 0.005 and -0.005 <= local[1] <= box.inner_width_m + 0.005 \
-                and local[2] < h:
+        local = BoxGeometry.to_box(position, box_in_robot)
+        if box.contains(local, 0.005) and local[2] < h:  # in the box (within 5 mm of its inner floor)
             continue
         if index < config.scene.items.count and (index >= conveyor.next_index or index == conveyor.current):
             continue  # still in the feeder, on the belt or at the station

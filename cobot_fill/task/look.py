@@ -1,0 +1,183 @@
+"""Looking at the belt and at the box (``docs/fsm.md``): the camera's frames on request, what perception
+makes of them, and the early look at the box taken while the gripper closes on the belt.
+
+The FSM asks; this module renders nothing itself (the camera does, on request) and decides nothing about
+what to do next. The early look (``additions.plan_during_pick``) is a frozen :class:`BoxLook` that knows
+when it has gone stale from what the robot itself saw or did since (:class:`Disturbances`): its motions'
+stops for the presence monitor, its collision reflexes, the monitor's pauses. The simulated co-worker's
+script is not one of them: a real robot cannot read it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cobot_fill.perception import Perception
+from cobot_fill.perception.box_detection import BoxDetection
+from cobot_fill.perception.camera import RGBDFrame
+from cobot_fill.strategy import BoxGeometry
+from cobot_fill.task.events import PerceptionEvent
+from cobot_fill.task.poses import box_under_arm, observe_position
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    """Counts, from the robot's own record, that grow whenever someone may have changed the box since a
+    look: its motions' stops for the presence monitor, its collision reflexes, the monitor's pauses."""
+
+    stops: int
+    reflexes: int
+    pauses: int
+    others: int = 0  # TRANSITIONAL: the simulated co-worker's actions, removed in the next commit
+
+
+def disturbances_now(runner, monitor, others: int = 0) -> Disturbances:
+    """The counts of :class:`Disturbances` now (``monitor`` None: no presence monitor)."""
+    return Disturbances(len(runner.stops), len(runner.reflexes), 0 if monitor is None else len(monitor.pauses),
+                        others)
+
+
+def last_disturbance_s(runner, monitor) -> float:
+    """When the robot last saw someone at work [s of sim time]: the latest start or end of a stop for the
+    monitor, of a collision reflex or of a monitor pause (0 if none); now while the monitor pauses."""
+    times = [0.0]
+    times += [t for start, end, _ in runner.stops for t in (start, end) if t is not None]
+    times += [e.time_s + e.cleared_after_s for e in runner.reflexes]
+    if monitor is not None:
+        times += [t for p in monitor.pauses for t in (p.start_s, p.end_s) if t is not None]
+        if monitor.paused:
+            times.append(runner.now)
+    return max(times)
+
+
+@dataclass(frozen=True)
+class BoxLook:
+    """One look at the box: the frame the box was detected in, the detection, the fused frames and the
+    grid's update from them, and the robot's :class:`Disturbances` when it was taken."""
+
+    frame: RGBDFrame
+    box: BoxDetection
+    frames: tuple[RGBDFrame, ...]
+    update: Any
+    """The occupancy grid's update (:meth:`Perception.update_grid`): its ``static`` says whether the box
+    looked still."""
+    taken: Disturbances
+
+    def still_valid(self, now: Disturbances, *, monitor_paused: bool) -> bool:
+        """Whether nothing the robot saw or did since the look may have changed the box: no stop, reflex or
+        monitor pause since, and the monitor not pausing now."""
+        return self.taken == now and not monitor_paused
+
+
+class Looking:
+    """The camera and perception as the FSM uses them, with the wall time perception takes.
+
+    ``runner`` holds the arm between frames (and gives the sim clock), ``camera`` renders on request,
+    ``notify(event)`` passes each :class:`PerceptionEvent` to the task's observers."""
+
+    def __init__(self, perception: Perception, runner, camera, *, rgb_for_items: bool,
+                 notify: Callable[[Any], None]) -> None:
+        self.perception = perception
+        self.runner = runner
+        self.camera = camera
+        self.rgb_for_items = rgb_for_items
+        """Whether the last fused frame's RGB is read too (reorganizing: Alg. 2's items' detection)."""
+        self.notify = notify
+        self.time_s = 0.0
+        """Wall time in perception (frames already rendered), summed [s]."""
+        self.last_box: BoxDetection | None = None
+        """The last box seen from the observe position: it chooses where the arm waits to look."""
+        self.early: BoxLook | None = None
+        """The look at the box taken during the last pick (``additions.plan_during_pick``)."""
+
+    def perceive(self, method, *args):
+        """``method(*args)`` with its wall time counted in :attr:`time_s`."""
+        start = time.perf_counter()
+        try:
+            return method(*args)
+        finally:
+            self.time_s += time.perf_counter() - start
+
+    def frame(self, *, rgb: bool = True) -> RGBDFrame:
+        """The camera's frame now (``rgb`` False: its depth image alone, for the box and the grid)."""
+        return self.camera.capture(rgb=rgb)
+
+    def frames(self, count: int) -> list[RGBDFrame]:
+        """``count`` consecutive frames, holding the robot between them (frames at the camera's rate); the
+        grid reads their depth, and only the last has its RGB too, when read (Alg. 2's items' detection)."""
+        frames = []
+        camera, runner = self.camera, self.runner
+        period = camera.period_s
+        hold_s = round(period / runner.timestep_s) * runner.timestep_s
+        for k in range(count):
+            # The frame's depth renders while the robot holds (the render thread).
+            camera.prefetch_depth(camera.config.width_px, camera.config.height_px, runner.now + hold_s)
+            runner.hold(period)
+            frames.append(self.frame(rgb=self.rgb_for_items and k == count - 1))
+        return frames
+
+    def belt(self):
+        """(the pick station from the ArUco marker, the item measured there) in one frame; either None when
+        not seen."""
+        frame = self.frame()
+        detection = self.perceive(self.perception.locate_conveyor, frame)
+        if detection is None:
+            return None, None
+        return detection, self.perceive(self.perception.measure_belt_item, frame, detection)
+
+    def fuse(self, frame: RGBDFrame, box: BoxDetection, taken: Disturbances) -> BoxLook:
+        """The grid updated from fused frames in the box ``box`` was detected in (``frame``)."""
+        frames = self.frames(self.perception.frames_per_request)
+        update = self.perceive(self.perception.update_grid, frames, box)
+        self.notify(PerceptionEvent(self.runner.now, frames[-1], box, update.static))
+        return BoxLook(frame, box, tuple(frames), update, taken)
+
+    def while_grasping(self, box_geometry: BoxGeometry, taken: Callable[[], Disturbances]) -> None:
+        """``additions.plan_during_pick``: look at the box from the pick (unless the arm there is over the box
+        as the camera sees it), kept in :attr:`early` for the next *Move to start pose*."""
+        box = self.perception.last_box
+        if box is None or box_under_arm(box.box_in_robot, box_geometry, self.runner.tcp_position[:2]):
+            return
+        frame = self.frame(rgb=False)
+        box = self.perceive(self.perception.detect_box, frame)
+        if box is None:
+            return  # looked for again from the observe position
+        look = self.fuse(frame, box, Disturbances(0, 0, 0))
+        self.early = BoxLook(look.frame, look.box, look.frames, look.update, taken())
+
+    def take_early(self, now: Disturbances, *, monitor_paused: bool) -> BoxLook | None:
+        """The look from the pick if nothing the robot saw or did since may have changed the box (else None);
+        it is used once."""
+        look, self.early = self.early, None
+        return look if look is not None and look.still_valid(now, monitor_paused=monitor_paused) else None
+
+    def observe_position(self, home: np.ndarray, box_geometry: BoxGeometry) -> np.ndarray:
+        """Where the arm waits while the camera looks at the box (:func:`~cobot_fill.task.poses.
+        observe_position` from the last box seen)."""
+        return observe_position(home, None if self.last_box is None else self.last_box.box_in_robot, box_geometry)
+
+    def box_from_observe(self, go_to: Callable[[np.ndarray], None], home: np.ndarray,
+                         box_geometry: BoxGeometry, seen: Callable[[], None]):
+        """(frame, box detection) seen from out of the camera's view of the box (``go_to`` takes the arm
+        there, the hand at its default yaw), or None; ``seen()`` is called each time the box is detected.
+        When the detection puts the box under the arm where it looked from, look again from the other
+        observe position."""
+        for _ in range(2):
+            go_to(self.observe_position(home, box_geometry))
+            frame = self.frame(rgb=False)
+            box = self.perceive(self.perception.detect_box, frame)
+            if box is None:
+                return None
+            seen()
+            self.last_box = box
+            if np.linalg.norm(self.observe_position(home, box_geometry) - self.runner.tcp_position) <= 0.005:
+                break
+        return frame, box
+
+
+__all__ = ["BoxLook", "Disturbances", "Looking", "disturbances_now", "last_disturbance_s"]
