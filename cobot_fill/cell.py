@@ -61,10 +61,6 @@ class Cell:
             self.safety_judge = SafetyJudge(self.world, config, self.runner.controller)
             self.runner.tick_hooks.append(self.safety_judge)
             self.task.observers.append(self._on_event)
-            human = self.human  # TRANSITIONAL (removed in the next commit)
-            self.task._co_worker_actions = lambda: len(human.events)
-            self.task._co_worker_busy = lambda: not human.done
-            self.task._co_worker_last_s = lambda: human.events[-1].time_s if human.events else 0.0
 
     def _tell_human(self) -> None:
         """Every tick: what the arm is doing and how many items it has placed, as the co-worker sees it."""

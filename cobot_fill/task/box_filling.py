@@ -92,10 +92,6 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
         self.wall_time_s = 0.0
         self.max_sim_s: float | None = None  # the last run()'s limit (the report's provenance)
         self.strategy_time_s = 0.0  # wall time in the placing strategy [s]
-        # TRANSITIONAL (removed in the next commit): the simulated co-worker's script, as the FSM read it
-        self._co_worker_actions = lambda: 0
-        self._co_worker_busy = lambda: False
-        self._co_worker_last_s = lambda: 0.0
 
     # ----- bookkeeping -----
 
@@ -160,7 +156,7 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
         return self.config.planning.approach_guard_m if self.config.additions.guarded_approach else None
 
     def _disturbances(self):
-        return disturbances_now(self.runner, self.monitor, self._co_worker_actions())
+        return disturbances_now(self.runner, self.monitor)
 
     def _go_to(self, position: np.ndarray, rotation: np.ndarray | None = None) -> None:
         """A point-to-point to ``position`` (keeping the hand's rotation, or turning it to ``rotation``)."""

@@ -33,13 +33,11 @@ class Disturbances:
     stops: int
     reflexes: int
     pauses: int
-    others: int = 0  # TRANSITIONAL: the simulated co-worker's actions, removed in the next commit
 
 
-def disturbances_now(runner, monitor, others: int = 0) -> Disturbances:
+def disturbances_now(runner, monitor) -> Disturbances:
     """The counts of :class:`Disturbances` now (``monitor`` None: no presence monitor)."""
-    return Disturbances(len(runner.stops), len(runner.reflexes), 0 if monitor is None else len(monitor.pauses),
-                        others)
+    return Disturbances(len(runner.stops), len(runner.reflexes), 0 if monitor is None else len(monitor.pauses))
 
 
 def last_disturbance_s(runner, monitor) -> float:

@@ -81,7 +81,7 @@ class ReorganizeHandlers:
         """Every item is reorganized. Where someone may work in the cell (the presence monitor is on), wait
         ``task.item_wait_s`` after the last sign of him the robot saw — a stop or pause for the monitor, a
         reflex, a look that found the box changing — looking again meanwhile; then the run ends."""
-        if self._co_worker_busy() and self.now < self.config.task.item_wait_s + self._co_worker_last_s():
+        if self.monitor is not None and self.now < self.config.task.item_wait_s + self._last_activity_s():
             self.runner.hold(self.config.task.static_wait_s * 4)
             self.retry_pick()
             return
