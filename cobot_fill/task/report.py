@@ -258,7 +258,8 @@ def torque_demand_report(task) -> TorqueDemandReport:
 
 
 def build_report(task) -> RunReport:
-    """The report of a task (a :class:`~cobot_fill.task.box_filling.BoxFillingTask`), run or stopped."""
+    """The report of a run (a :class:`cobot_fill.cell.Cell`: the FSM's record, the world's ground truth and
+    the judges), run or stopped."""
     config, record, world, human = task.config, task.record, task.world, task.human
     inside, upright, area_fraction = items_in_box(world, config)
     cap = capacity(config)
