@@ -57,15 +57,19 @@ class Cell:
         """When the human was in the monitored volume (ground truth, for the report)."""
         if self.human is not None:
             self._status = RobotStatus(self.runner.activity, 0)
+            self.human.see_robot(self._status)
             self.runner.tick_hooks.append(self._tell_human)
             self.safety_judge = SafetyJudge(self.world, config, self.runner.controller)
             self.runner.tick_hooks.append(self.safety_judge)
             self.task.observers.append(self._on_event)
 
     def _tell_human(self) -> None:
-        """Every tick: what the arm is doing and how many items it has placed, as the co-worker sees it."""
-        self._status = RobotStatus(self.runner.activity, self.task.record.placed)
-        self.human.see_robot(self._status)
+        """Every tick: what the arm is doing and how many items it has placed, as the co-worker sees it (a
+        new status only when either changed)."""
+        activity, placed = self.runner.activity, self.task.record.placed
+        if activity != self._status.activity or placed != self._status.placed:
+            self._status = RobotStatus(activity, placed)
+            self.human.see_robot(self._status)
 
     def _on_event(self, task: BoxFillingTask, event) -> None:
         """A placement is seen by the co-worker at once (his script may wait for it), before the next tick."""

@@ -279,12 +279,12 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
         """A look at the box from out of the camera's view of it, or None after recording a 'box not found'
         (and firing ``retry_trigger`` or giving up)."""
         seen = self.look.box_from_observe(lambda position: self._go_to(position, DOWN), self.home_position,
-                                          self.box_geometry, lambda: self._retries.__setitem__("box", 0))
+                                          self.box_geometry, lambda: self._retries.update(box=0))
         if seen is None:
             self._retry_or_give_up("box", Cause.BOX_NOT_FOUND, retry_trigger)
             return None
         frame, box = seen
-        return self.look.fuse(frame, box, self._disturbances())
+        return self.look.fuse(frame, box, self._disturbances)
 
     def _do_move_to_start_pose(self) -> None:
         if not self._holding():

@@ -128,12 +128,13 @@ class Looking:
             return None, None
         return detection, self.perceive(self.perception.measure_belt_item, frame, detection)
 
-    def fuse(self, frame: RGBDFrame, box: BoxDetection, taken: Disturbances) -> BoxLook:
-        """The grid updated from fused frames in the box ``box`` was detected in (``frame``)."""
+    def fuse(self, frame: RGBDFrame, box: BoxDetection, disturbances: Callable[[], Disturbances]) -> BoxLook:
+        """The grid updated from fused frames in the box ``box`` was detected in (``frame``), stamped with
+        the robot's ``disturbances()`` once the frames are in."""
         frames = self.frames(self.perception.frames_per_request)
         update = self.perceive(self.perception.update_grid, frames, box)
         self.notify(PerceptionEvent(self.runner.now, frames[-1], box, update.static))
-        return BoxLook(frame, box, tuple(frames), update, taken)
+        return BoxLook(frame, box, tuple(frames), update, disturbances())
 
     def while_grasping(self, box_geometry: BoxGeometry, taken: Callable[[], Disturbances]) -> None:
         """``additions.plan_during_pick``: look at the box from the pick (unless the arm there is over the box
@@ -145,8 +146,7 @@ class Looking:
         box = self.perceive(self.perception.detect_box, frame)
         if box is None:
             return  # looked for again from the observe position
-        look = self.fuse(frame, box, Disturbances(0, 0, 0))
-        self.early = BoxLook(look.frame, look.box, look.frames, look.update, taken())
+        self.early = self.fuse(frame, box, taken)
 
     def take_early(self, now: Disturbances, *, monitor_paused: bool) -> BoxLook | None:
         """The look from the pick if nothing the robot saw or did since may have changed the box (else None);
