@@ -34,6 +34,7 @@ def test_defaults_and_shipped_scenarios_load():
         ({"controller": {"damping_ratio": float("inf")}}, "controller.damping_ratio", "finite"),
         ({"controller": {"damping_ratio": "high"}}, "controller.damping_ratio", "valid number"),
         ({"controller": {"stiffnes": 3}}, "controller.stiffnes", "unknown key"),
+        ({"strategy": {"rule": "greedy"}}, "strategy.rule", "'paper' or 'scored'"),
         ({"scene": {"items": {"count": 2.5}}}, "scene.items.count", "integer"),
         ({"controller": {"torque_rate_limit_nm_per_s": 5000}}, "controller.torque_rate_limit_nm_per_s", "1000"),
         ({"robot": {"initial_q_rad": [0, 0, 0, 0, 0, 0, 0]}}, "robot", "joint range"),

@@ -76,8 +76,13 @@ class SupportConfig(StrictModel):
 class StrategyConfig(StrictModel):
     """Items placing strategy (paper Alg. 1) as the task uses it."""
 
+    rule: Literal["paper", "scored"] = "paper"
+    """The online placing rule (``docs/strategy.md``, "Rules"): ``paper``, Alg. 1's first free subgrid in
+    scan order (with ``goal_policy``); ``scored``, every free subgrid of both orientations scored by its
+    contact with walls and items and the room it leaves unusable, on every surface of a layered box."""
     goal_policy: Literal["scan", "contact"] = "scan"
-    """``scan``: the paper's first empty subgrid; ``contact``: the most enclosed empty subgrid."""
+    """With ``rule = "paper"``: ``scan``, the paper's first empty subgrid; ``contact``, the most enclosed
+    empty subgrid."""
     start_offset_m: Positive | None = None
     """Start further than one subgrid from the goal, up to this distance, when space allows [m]."""
     push_back_cells: Annotated[int, Field(ge=1, le=3)] = 2

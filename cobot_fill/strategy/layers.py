@@ -41,6 +41,7 @@ that item.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,8 +50,12 @@ from numpy.typing import NDArray
 from cobot_fill.strategy.footprint import Footprint, check_positive, subgrid_shape
 from cobot_fill.strategy.hand import HandOutline, finger_axes, hand_clear_subgrids
 from cobot_fill.strategy.ideal import footprint_is_free, slide_until_contact
-from cobot_fill.strategy.placement import ItemSize, Placement, plan_item_placement
+from cobot_fill.strategy.placement import ItemSize, Placement
+from cobot_fill.strategy.rules import Penalty, Rule, Scoring, plan_with_rule, scored_places
 from cobot_fill.strategy.support import SupportRule, standing_above, supported_subgrids
+
+SupportTest = Callable[[NDArray[np.float64], float, ItemSize], NDArray[np.bool_]]
+"""(heights [m], surface [m], item size) -> the subgrid positions where the item may stand on that surface."""
 
 
 @dataclass(frozen=True)
@@ -142,59 +147,128 @@ def layer_grid(heights: NDArray[np.float64], surface_m: float, tolerance_m: floa
 
 def plan_on_layers(floor_grid: NDArray[np.float64], heights: NDArray[np.float64], resolution: float,
                    footprint: Footprint, item_height_m: float, layering: Layering, *,
-                   hand: HandOutline | None = None, **options) -> LayerPlacement | None:
+                   hand: HandOutline | None = None, support_for: SupportTest | None = None,
+                   **options) -> LayerPlacement | None:
     """The placement of an item of ``footprint`` and ``item_height_m`` on the lowest surface that has an
     admissible goal for it (the module docstring); None when none has (the box is full for it).
     ``floor_grid``: the occupancy probabilities of the floor; ``heights``: the box's height map on the same
     cells [m] (NaN where unseen); ``hand``: the hand's body, which must pass over what stands at every
     position of the place, on every surface (:mod:`cobot_fill.strategy.hand`; None: not checked);
-    ``options``: :func:`~cobot_fill.strategy.plan_item_placement`'s."""
+    ``support_for``: where the item may stand on a surface above the floor, (heights, surface [m], item
+    size) -> the admissible subgrid positions, in place of the layering's support rule (a benchmark's
+    stability rule); ``options``: :func:`~cobot_fill.strategy.rules.plan_with_rule`'s. With the scored rule
+    (``rule="scored"``) every surface's best candidate competes, its score less ``scoring.height`` times its
+    height over the fill height (``docs/strategy.md``, "Rules"); with the paper's, the lowest surface with a
+    goal wins."""
     if np.shape(heights) != np.shape(floor_grid):
         raise ValueError(f"heights {np.shape(heights)} and floor_grid {np.shape(floor_grid)} must be on the same cells")
     rule = layering.rule
+    scored = Rule(options.get("rule", Rule.PAPER)) is Rule.SCORED
+    height_weight = options.get("scoring", Scoring()).height
+    best: tuple[float, LayerPlacement] | None = None
     for surface in surfaces(heights, rule.tolerance_m):
         layer = layering.layer_of(surface)
         if layer >= layering.max_layers or not layering.fits_under_fill_height(surface, item_height_m):
             break
         grid = floor_grid if layer == 0 else layer_grid(heights, surface, rule.tolerance_m)
-        found = _plan_on_surface(grid, heights, surface, layer, resolution, footprint, rule, hand, options)
-        if found is not None:
-            placement, slide = found
-            return LayerPlacement(placement, surface, layer, grid, slide)
-    return None
+        found = _plan_on_surface(grid, heights, surface, layer, resolution, footprint, rule, hand, support_for,
+                                 options)
+        if found is None:
+            continue
+        placement, slide = found
+        chosen = LayerPlacement(placement, surface, layer, grid, slide)
+        if not scored:
+            return chosen
+        score = placement.score - height_weight * surface / layering.fill_height_m
+        if best is None or score > best[0]:
+            best = (score, chosen)
+    return None if best is None else best[1]
 
 
 def _plan_on_surface(grid: NDArray[np.float64], heights: NDArray[np.float64], surface_m: float, layer: int,
                      resolution: float, footprint: Footprint, rule: SupportRule, hand: HandOutline | None,
-                     options: dict) -> tuple[Placement, SupportedSlide | None] | None:
+                     support_for: SupportTest | None, options: dict) -> tuple[Placement, SupportedSlide | None] | None:
     """Alg. 1 on ``grid``, the surface at ``surface_m``'s, with the positions where the item may stand
     (the support rule above the floor, the hand's body clear) at the goal, the start and along the slide
     (the module docstring): the placement and its slide (None on the floor when nothing is checked);
     None when no goal is admissible."""
     if layer == 0 and hand is None:  # the paper's Alg. 1: the floor supports everywhere
-        return (placement, None) if (placement := plan_item_placement(grid, resolution, footprint, **options)) else None
-    circle = footprint.outline == "circle"
-    standing: dict[ItemSize, NDArray[np.bool_]] = {}
-    yaw_of = {footprint.item_size(yaw): yaw for yaw in footprint.orientations}
-
-    def admissible_for(size: ItemSize) -> NDArray[np.bool_]:
-        if size not in standing:
-            ok = supported_subgrids(heights, surface_m, size, resolution, rule, circle=circle)  # the floor: all
-            if hand is not None:
-                ok &= hand_clear_subgrids(heights, surface_m, size, resolution, hand,
-                                          finger_axes(circle=circle, yaw_rad=yaw_of[size]))
-            standing[size] = ok
-        return standing[size]
-
-    placement = plan_item_placement(grid, resolution, footprint, admissible_for=admissible_for, **options)
+        return (placement, None) if (placement := plan_with_rule(grid, resolution, footprint, **options)) else None
+    admissible_for, penalty_for = _surface_tests(heights, surface_m, layer, resolution, footprint, rule, hand,
+                                                 support_for, options)
+    placement = plan_with_rule(grid, resolution, footprint, admissible_for=admissible_for, penalty_for=penalty_for,
+                               **options)
     if placement is None:
         return None
+    circle = footprint.outline == "circle"
     size = footprint.item_size(placement.yaw_rad)
     slide = supported_slide(grid, admissible_for(size), resolution, placement, size, circle=circle)
     if slide is None:  # the way from the start leaves where the item may stand: down at the goal, no slide
         placement = placement.dropped_at_goal()
         slide = supported_slide(grid, admissible_for(size), resolution, placement, size, circle=circle)
     return placement, slide
+
+
+def _surface_tests(heights: NDArray[np.float64], surface_m: float, layer: int, resolution: float,
+                   footprint: Footprint, rule: SupportRule, hand: HandOutline | None, support_for: SupportTest | None,
+                   options: dict) -> tuple[Callable[[ItemSize], NDArray[np.bool_]], Penalty | None]:
+    """On the surface at ``surface_m``: where an item of each size may stand (the support rule or
+    ``support_for`` above the floor, the hand's body clear), and, for the scored rule above the floor, what
+    a position loses for the gaps under it (``scoring.void``)."""
+    circle = footprint.outline == "circle"
+    standing: dict[ItemSize, NDArray[np.bool_]] = {}
+    yaw_of = {footprint.item_size(yaw): yaw for yaw in footprint.orientations}
+
+    def admissible_for(size: ItemSize) -> NDArray[np.bool_]:
+        if size not in standing:
+            if support_for is not None and layer > 0:
+                ok = support_for(heights, surface_m, size)
+            else:
+                ok = supported_subgrids(heights, surface_m, size, resolution, rule, circle=circle)  # the floor: all
+            if hand is not None:
+                ok &= hand_clear_subgrids(heights, surface_m, size, resolution, hand,
+                                          finger_axes(circle=circle, yaw_rad=yaw_of[size]))
+            standing[size] = ok
+        return standing[size]
+
+    void_weight = options.get("scoring", Scoring()).void
+    penalty_for = None if layer == 0 or not void_weight else (
+        lambda size: void_weight * gaps_under(heights, surface_m, size, resolution, rule.tolerance_m))
+    return admissible_for, penalty_for
+
+
+def places_on_layers(floor_grid: NDArray[np.float64], heights: NDArray[np.float64], resolution: float,
+                     footprint: Footprint, item_height_m: float, layering: Layering, *, count: int,
+                     hand: HandOutline | None = None, support_for: SupportTest | None = None,
+                     **options) -> list[LayerPlacement]:
+    """The scored rule's ``count`` best places for the item over every surface (:func:`plan_on_layers`'s
+    arguments), best first, without their slides (for a lookahead: what each leaves for the next item)."""
+    found: list[tuple[float, LayerPlacement]] = []
+    height_weight = options.get("scoring", Scoring()).height
+    for surface in surfaces(heights, layering.rule.tolerance_m):
+        layer = layering.layer_of(surface)
+        if layer >= layering.max_layers or not layering.fits_under_fill_height(surface, item_height_m):
+            break
+        grid = floor_grid if layer == 0 else layer_grid(heights, surface, layering.rule.tolerance_m)
+        admissible_for, penalty_for = _surface_tests(heights, surface, layer, resolution, footprint, layering.rule,
+                                                     hand, support_for, options)
+        for placement in scored_places(grid, resolution, footprint, count=count, admissible_for=admissible_for,
+                                       penalty_for=penalty_for, **options):
+            score = placement.score - height_weight * surface / layering.fill_height_m
+            found.append((score, LayerPlacement(placement, surface, layer, grid)))
+    found.sort(key=lambda k: -k[0])
+    return [place for _, place in found[:count]]
+
+
+def gaps_under(heights: NDArray[np.float64], surface_m: float, item_size: ItemSize, resolution: float,
+               tolerance_m: float) -> NDArray[np.float64]:
+    """The share of an item's subgrid over a gap (its cells lower than ``surface_m`` by more than the
+    tolerance, or unseen) at every subgrid position (top-left cell), on a surface's height map."""
+    size_r, size_c = subgrid_shape(item_size, resolution)
+    with np.errstate(invalid="ignore"):
+        low = ~(np.asarray(heights, dtype=float) >= surface_m - tolerance_m)
+    windows = np.lib.stride_tricks.sliding_window_view(low, (size_r, size_c))
+    return windows.sum(axis=(2, 3)) / float(size_r * size_c)
 
 
 def supported_at(supported: NDArray[np.bool_], size_rc: tuple[int, int], resolution: float,
@@ -252,5 +326,5 @@ def supported_slide(grid: NDArray[np.float64], standing: NDArray[np.bool_], reso
     return SupportedSlide(end, slide(stands), standing, size_rc, resolution)
 
 
-__all__ = ["LayerPlacement", "Layering", "SupportedSlide", "layer_grid", "plan_on_layers", "supported_at",
+__all__ = ["LayerPlacement", "Layering", "SupportTest", "SupportedSlide", "gaps_under", "places_on_layers", "layer_grid", "plan_on_layers", "supported_at",
            "supported_slide", "surfaces"]

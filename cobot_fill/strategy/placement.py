@@ -92,6 +92,8 @@ class Placement:
     size_rc: tuple[int, int]
     """(Dy, Dx): rows and columns of both subgrids."""
     yaw_rad: float = 0.0
+    score: float | None = None
+    """The scored rule's score of the goal (:mod:`cobot_fill.strategy.rules`); None: the paper's rule."""
 
     def dropped_at_goal(self) -> Placement:
         """This placement without its slide: start = goal, no direction (the paper's drop when it has no
@@ -280,7 +282,8 @@ def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_s
                    free_below: float = 0.2, goal_policy: GoalPolicy | str = GoalPolicy.SCAN,
                    start_offset_m: float | None = None, clear_sweep: bool = False,
                    push_back_cells: int = 0, near_start: bool = False,
-                   admissible: NDArray[np.bool_] | None = None) -> Placement | None:
+                   admissible: NDArray[np.bool_] | None = None,
+                   goal_cell: tuple[int, int] | None = None) -> Placement | None:
     """Alg. 1 (the module docstring): the goal and start subgrids for an item of size ``item_size``.
 
     ``probabilities``: occupancy probabilities (rows along the box's y, columns along its x);
@@ -294,7 +297,8 @@ def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_s
     overlapping the goal (:func:`_nearest_start`), so that the item still slides into place.
     ``admissible`` (one entry per subgrid position, by top-left cell): only these may be the goal or the
     start (a layer's supported positions, :func:`~cobot_fill.strategy.support.supported_subgrids`); None:
-    all.
+    all. ``goal_cell``: the goal a rule chose (:mod:`cobot_fill.strategy.rules`; it must be empty and
+    admissible), the start found for it as above; None: ``goal_policy``'s.
     """
     grid, size = validate_grid(probabilities, resolution, item_size, free_below)
     policy = GoalPolicy(goal_policy)
@@ -304,10 +308,14 @@ def plan_placement(probabilities: NDArray[np.float64], resolution: float, item_s
     _check_admissible(admissible, empty.shape)
     if admissible is not None:
         empty &= admissible
-    pushed = _push_back_goals(blocked, empty, size, push_back_cells) if push_back_cells else {}
+    pushed = _push_back_goals(blocked, empty, size, push_back_cells) if push_back_cells and goal_cell is None else {}
     if not empty.any() and not (pushed and policy is GoalPolicy.SCAN):
         return None
-    if policy is GoalPolicy.SCAN:
+    if goal_cell is not None:
+        if not empty[goal_cell]:
+            raise ValueError(f"goal_cell {goal_cell} is not an empty admissible subgrid position")
+        flat = goal_cell[0] * empty.shape[1] + goal_cell[1]
+    elif policy is GoalPolicy.SCAN:
         flat = int(np.argmax(empty)) if empty.any() else empty.size
         first_pushed = min(pushed, default=None)
         if first_pushed is not None and (not empty.any() or first_pushed < divmod(flat, cols - size[1] + 1)):

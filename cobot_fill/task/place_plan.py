@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 
 from cobot_fill import franka
 from cobot_fill.config.models import ScenarioConfig, grasp_depth_m
-from cobot_fill.strategy import BoxGeometry, Placement, PlacementTargets, placement_in_robot_frame, plan_item_placement
+from cobot_fill.strategy import BoxGeometry, Placement, PlacementTargets, placement_in_robot_frame
+from cobot_fill.strategy.rules import plan_with_rule
 from cobot_fill.strategy.grid_geometry import (
     STANDS_ABOVE_M,
     close_single_cell_gaps,
@@ -112,6 +113,8 @@ class PlaceContext:
     """``gripper.grasp_depth_m`` [m]."""
     fingertips_clear_m: float
     """What the fingertips of a held item stay over [m] (``ScenarioConfig.fingertips_clear_m``)."""
+    rule: str = "paper"
+    """``strategy.rule``: the online placing rule (:mod:`cobot_fill.strategy.rules`)."""
     goal_reach_m: float = math.inf
     """How far past its goal subgrid's centre a slide may take the item [m]: half of
     ``task.placement_tolerance_m``, what the judge allows, with room for the slide's overrun."""
@@ -125,7 +128,7 @@ class PlaceContext:
         strategy, additions = config.strategy, config.additions
         return cls(box=BoxGeometry.from_config(config.scene.box), resolution_m=config.perception.grid_resolution_m,
                    peg_in_hole=strategy.method == "peg_in_hole", close_gaps=additions.close_gaps,
-                   goal_policy=strategy.goal_policy, start_offset_m=strategy.start_offset_m,
+                   goal_policy=strategy.goal_policy, rule=strategy.rule, start_offset_m=strategy.start_offset_m,
                    clear_sweep=additions.clear_sweep,
                    push_back_cells=strategy.push_back_cells if additions.push_back else 0,
                    near_start=additions.near_start,
@@ -139,7 +142,8 @@ class PlaceContext:
 
     def alg1_options(self) -> dict[str, object]:
         """:func:`~cobot_fill.strategy.plan_item_placement`'s options."""
-        return dict(goal_policy=self.goal_policy, start_offset_m=self.start_offset_m, clear_sweep=self.clear_sweep,
+        return dict(rule=self.rule, goal_policy=self.goal_policy, start_offset_m=self.start_offset_m,
+                    clear_sweep=self.clear_sweep,
                     push_back_cells=self.push_back_cells, near_start=self.near_start)
 
     def grasp_depth_m(self, held: HeldItem) -> float:
@@ -402,7 +406,7 @@ def _alg1(grid: NDArray[np.float64], context: PlaceContext, held: HeldItem, excl
         grid = close_single_cell_gaps(grid)
     options = context.alg1_options()
     if heights is None or context.layering is None:
-        placement = plan_item_placement(grid, res, held.footprint(res), **options)
+        placement = plan_with_rule(grid, res, held.footprint(res), **options)
         return grid, None if placement is None else _Chosen(placement)
     hand = HandOutline(franka.hand_bottom_over_item_bottom_m(held.height_m, context.grasp_depth_m(held)))
     on_layer = plan_on_layers(grid, heights, res, held.footprint(res), held.height_m, context.layering,

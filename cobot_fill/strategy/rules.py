@@ -1,0 +1,203 @@
+"""Online placing rules behind one interface (``docs/strategy.md``, "Rules"): where the next item goes.
+
+- ``paper``: Alg. 1 as the paper has it (:func:`~cobot_fill.strategy.placement.plan_item_placement`): the
+  first empty subgrid in scan order, a rectangle's two orientations tried in turn, the earlier goal kept.
+- ``scored``: every empty admissible subgrid position of every orientation is a candidate, scored by
+  :func:`goal_scores`; the best goal for which Alg. 1's start search finds a start to slide from wins (of
+  the :data:`STARTS_TRIED` best, the first with a start; none with one: the best, put down at its goal).
+  The start is Alg. 1's for that goal, with the same options, so the robot can execute what is chosen.
+
+A candidate's score, in [-1, 1] (higher is better):
+
+``contact * (share of the subgrid's sides against a wall or an item) - waste * (free cells left trapped
+between its sides and what stands, in gaps narrower than ``min_gap_cells``, per cell of the item)``
+
+A gap is measured per row or column from each side of the subgrid to the next blocked cell; a gap of
+g cells with 0 < g < ``min_gap_cells`` counts g cells. Ties go to the earlier position in scan order,
+then the earlier orientation. On a box filled in layers the candidates of every surface compete, their
+score less ``height * surface / fill height`` (:func:`~cobot_fill.strategy.layers.plan_on_layers`).
+Pure numpy: no simulator, no perception.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cobot_fill.strategy.footprint import Footprint
+from cobot_fill.strategy.placement import ItemSize, Placement, plan_item_placement, plan_placement, validate_grid
+
+Penalty = Callable[[ItemSize], NDArray[np.float64]]
+"""item size -> what each of its subgrid positions (by top-left cell) loses of its score."""
+
+#: How many of the best candidates the start search is asked about before the best is put down at its goal.
+STARTS_TRIED = 6
+
+
+class Rule(StrEnum):
+    """The online placing rule (``strategy.rule``)."""
+
+    PAPER = "paper"
+    SCORED = "scored"
+
+
+@dataclass(frozen=True)
+class Scoring:
+    """The weights of the scored rule (the module docstring)."""
+
+    contact: float = 1.0
+    waste: float = 1.0
+    height: float = 1.0
+    """On a box filled in layers: how much a candidate loses per fill height it stands above the floor."""
+    void: float = 1.0
+    """On a box filled in layers: how much a candidate loses per share of its footprint over a gap (cells
+    lower than its surface: room under it lost for good)."""
+    min_gap_cells: int | None = None
+    """A gap narrower than this many cells is trapped; None: the item's own smaller side (Dy or Dx)."""
+
+    def __post_init__(self) -> None:
+        for name in ("contact", "waste", "height", "void"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"Scoring.{name} must be a finite number >= 0, got {value}")
+        if self.min_gap_cells is not None and self.min_gap_cells < 1:
+            raise ValueError(f"Scoring.min_gap_cells must be >= 1, got {self.min_gap_cells}")
+
+
+def _window_sums(values: NDArray[np.int64], height: int, width: int) -> NDArray[np.int64]:
+    """The sum of ``values`` over every height x width window, indexed by its top-left cell."""
+    sat = np.zeros((values.shape[0] + 1, values.shape[1] + 1), dtype=np.int64)
+    sat[1:, 1:] = values.cumsum(axis=0).cumsum(axis=1)
+    return sat[height:, width:] - sat[:-height, width:] - sat[height:, :-width] + sat[:-height, :-width]
+
+
+def _padded(values: NDArray[np.int64], border: int) -> NDArray[np.int64]:
+    """``values`` inside a one-cell border of ``border`` (numpy.pad, without its overhead)."""
+    out = np.full((values.shape[0] + 2, values.shape[1] + 2), border, dtype=np.int64)
+    out[1:-1, 1:-1] = values
+    return out
+
+
+def _free_runs(free: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """runs[i, j]: how many free cells end at row i of column j, counted upwards (0 when (i, j) is blocked)."""
+    runs = np.zeros(free.shape, dtype=np.int64)
+    for i in range(free.shape[0]):
+        runs[i] = np.where(free[i], (runs[i - 1] if i else 0) + 1, 0)
+    return runs
+
+
+def _trapped(free: NDArray[np.bool_], min_gap: int) -> tuple[NDArray[np.int64], ...]:
+    """Per cell, the gap it opens onto, when trapped (0 < g < ``min_gap``, else 0): the free cells from it
+    to the next blocked cell or wall, upwards (-y), downwards (+y), leftwards (-x) and rightwards (+x)."""
+    def trapped(runs: NDArray[np.int64]) -> NDArray[np.int64]:
+        return np.where((runs > 0) & (runs < min_gap), runs, 0)
+
+    up = trapped(_free_runs(free))
+    down = trapped(_free_runs(free[::-1])[::-1])
+    left = trapped(_free_runs(free.T).T)
+    right = trapped(_free_runs(free.T[::-1])[::-1].T)
+    return up, down, left, right
+
+
+def goal_scores(blocked: NDArray[np.bool_], empty: NDArray[np.bool_], size_rc: tuple[int, int],
+                scoring: Scoring = Scoring()) -> NDArray[np.float64]:
+    """The score (the module docstring) of every subgrid position of ``size_rc`` (Dy, Dx) cells by its
+    top-left cell; -inf where ``empty`` is False. ``blocked``: the grid's cells that hold something."""
+    dy, dx = size_rc
+    n_r, n_c = empty.shape
+    if blocked.shape != (n_r + dy - 1, n_c + dx - 1):
+        raise ValueError(f"empty {empty.shape} does not match blocked {blocked.shape} for a {dy} x {dx} subgrid")
+    walled = _padded(blocked.astype(np.int64), 1)
+    rows = _window_sums(walled, 1, dx)
+    cols = _window_sums(walled, dy, 1)
+    contact = (rows[:n_r, 1:1 + n_c] + rows[dy + 1:dy + 1 + n_r, 1:1 + n_c]
+               + cols[1:1 + n_r, :n_c] + cols[1:1 + n_r, dx + 1:dx + 1 + n_c]) / (2.0 * (dx + dy))
+    min_gap = scoring.min_gap_cells or min(dy, dx)
+    up, down, left, right = (_padded(t, 0) for t in _trapped(~blocked, min_gap))
+    # The gap a side opens onto is read on the row (column) just outside it, in the padded frame.
+    waste = (_window_sums(up, 1, dx)[:n_r, 1:1 + n_c] + _window_sums(down, 1, dx)[dy + 1:dy + 1 + n_r, 1:1 + n_c]
+             + _window_sums(left, dy, 1)[1:1 + n_r, :n_c] + _window_sums(right, dy, 1)[1:1 + n_r, dx + 1:dx + 1 + n_c])
+    score = scoring.contact * contact - scoring.waste * waste / float(dx * dy)
+    return np.where(empty, score, -np.inf)
+
+
+def _candidates(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint,
+                admissible_for: Callable[[ItemSize], NDArray[np.bool_]] | None, free_below: float,
+                scoring: Scoring, penalty_for: Penalty | None) -> list[tuple[float, int, int, int, float]]:
+    """Every empty admissible goal of every orientation: (score, row, column, orientation index, yaw),
+    best first (ties: scan order, then orientation)."""
+    found = []
+    for index, yaw in enumerate(footprint.orientations):
+        size = footprint.item_size(yaw)
+        grid, size_rc = validate_grid(probabilities, resolution, size, free_below)
+        blocked = ~(grid < free_below)
+        empty = _window_sums(blocked.astype(np.int64), *size_rc) == 0
+        if admissible_for is not None:
+            empty &= admissible_for(size)
+        scores = goal_scores(blocked, empty, size_rc, scoring)
+        if penalty_for is not None:
+            scores = scores - penalty_for(size)
+        for r, c in zip(*np.nonzero(empty), strict=True):
+            found.append((float(scores[r, c]), int(r), int(c), index, yaw))
+    found.sort(key=lambda k: (-k[0], k[1], k[2], k[3]))
+    return found
+
+
+def plan_scored(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint, *,
+                admissible_for: Callable[[ItemSize], NDArray[np.bool_]] | None = None,
+                scoring: Scoring = Scoring(), penalty_for: Penalty | None = None, **options) -> Placement | None:
+    """The scored rule (the module docstring): the placement, its ``score`` set; None when no orientation
+    has an empty admissible goal. ``penalty_for``: what each subgrid position of an item size loses besides
+    (a layer's gaps under it); ``options``: :func:`~cobot_fill.strategy.placement.plan_placement`'s (its
+    goal policy and push-back are the paper rule's and are not used)."""
+    options = {k: v for k, v in options.items() if k not in ("goal_policy", "push_back_cells")}
+    free_below = float(options.get("free_below", 0.2))
+    candidates = _candidates(probabilities, resolution, footprint, admissible_for, free_below, scoring, penalty_for)
+    first: Placement | None = None
+    for score, r, c, _, yaw in candidates[:STARTS_TRIED]:
+        size = footprint.item_size(yaw)
+        admissible = None if admissible_for is None else admissible_for(size)
+        placement = plan_placement(probabilities, resolution, size, admissible=admissible, goal_cell=(r, c), **options)
+        placement = replace(placement, yaw_rad=yaw, score=score)
+        if placement.direction is not None:
+            return placement
+        first = first or placement
+    return first
+
+
+def scored_places(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint, *, count: int,
+                  admissible_for: Callable[[ItemSize], NDArray[np.bool_]] | None = None,
+                  scoring: Scoring = Scoring(), penalty_for: Penalty | None = None, **options) -> list[Placement]:
+    """The scored rule's ``count`` best goals (fewer when fewer are free), best first, each with Alg. 1's
+    start for it (:func:`plan_scored`'s arguments)."""
+    options = {k: v for k, v in options.items() if k not in ("goal_policy", "push_back_cells", "rule")}
+    free_below = float(options.get("free_below", 0.2))
+    places = []
+    for score, r, c, _, yaw in _candidates(probabilities, resolution, footprint, admissible_for, free_below, scoring,
+                                           penalty_for)[:count]:
+        size = footprint.item_size(yaw)
+        admissible = None if admissible_for is None else admissible_for(size)
+        placement = plan_placement(probabilities, resolution, size, admissible=admissible, goal_cell=(r, c), **options)
+        places.append(replace(placement, yaw_rad=yaw, score=score))
+    return places
+
+
+def plan_with_rule(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint, *,
+                   rule: Rule | str = Rule.PAPER, scoring: Scoring = Scoring(),
+                   admissible_for: Callable[[ItemSize], NDArray[np.bool_]] | None = None,
+                   penalty_for: Penalty | None = None, **options) -> Placement | None:
+    """The placement of an item of ``footprint`` by ``rule`` (the module docstring); ``options`` are
+    :func:`~cobot_fill.strategy.placement.plan_placement`'s."""
+    if Rule(rule) is Rule.PAPER:
+        return plan_item_placement(probabilities, resolution, footprint, admissible_for=admissible_for, **options)
+    return plan_scored(probabilities, resolution, footprint, admissible_for=admissible_for, scoring=scoring,
+                       penalty_for=penalty_for, **options)
+
+
+__all__ = ["STARTS_TRIED", "Penalty", "Rule", "Scoring", "goal_scores", "plan_scored", "plan_with_rule",
+           "scored_places"]
