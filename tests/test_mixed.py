@@ -16,11 +16,16 @@ CYLINDERS = [{"shape": "cylinder", "diameter_m": 0.05, "height_m": 0.06, "mass_k
              {"shape": "cylinder", "diameter_m": 0.07, "height_m": 0.06, "mass_kg": 0.3}]
 
 
-def run(kinds, count, *, order="cycle", seed=0, max_sim_s=200.0):
+#: The paper's rule and its footprints, where a test is about the paper's choice (a carton turned, a goal
+#: beside a neighbour) and what the place makes of it.
+PAPER_RULE = {"strategy": {"rule": "paper", "carton_margin_m": None}, "additions": {"close_finger_gap": False}}
+
+
+def run(kinds, count, *, order="cycle", seed=0, max_sim_s=200.0, **overrides):
     config = parse_scenario({"seed": seed, "scene": {
         "items": {"count": count, "order": order, "kinds": kinds},
         "conveyor": {"lateral_jitter_m": 0.01, "yaw_jitter_deg": 10.0}},
-        "task": {"item_wait_s": 20.0, "box_full_timeout_s": 0.0}})
+        "task": {"item_wait_s": 20.0, "box_full_timeout_s": 0.0}, **overrides})
     task = Cell(config)
     task.run(max_sim_s=max_sim_s)
     return task, build_report(task)
@@ -28,7 +33,7 @@ def run(kinds, count, *, order="cycle", seed=0, max_sim_s=200.0):
 
 @pytest.fixture(scope="module")
 def cartons():
-    return run(CARTONS, 3)
+    return run(CARTONS, 3, **PAPER_RULE)
 
 
 def test_cartons_are_turned_slid_and_end_within_5_mm_and_3_degrees_of_their_plan(cartons):
@@ -95,7 +100,7 @@ def test_a_carton_is_planned_to_stop_on_a_corner_that_overlaps_its_lane_by_two_m
     import cobot_fill.task.place_plan as place_plan
     from cobot_fill.task.held_item import HeldItem
 
-    config = parse_scenario({"scene": {"box": {"inner_length_m": 0.305, "inner_width_m": 0.245}}})
+    config = parse_scenario({"scene": {"box": {"inner_length_m": 0.305, "inner_width_m": 0.245}}, **PAPER_RULE})
     grid = np.zeros((24, 30))
     grid[:6, :10] = 0.9  # the grid has the neighbour up to x = 0.10 ...
     heights = np.zeros((122, 152))
@@ -136,7 +141,7 @@ def test_the_planned_pose_seats_no_further_than_the_seat_goes():
 
     def planned(seat_max_travel_m):
         config = parse_scenario({"scene": {"box": {"inner_length_m": 0.305, "inner_width_m": 0.245}},
-                                 "planning": {"seat_max_travel_m": seat_max_travel_m}})
+                                 "planning": {"seat_max_travel_m": seat_max_travel_m}, **PAPER_RULE})
         _, plan = plan_place(grid, config, carton, box_in_robot=np.eye(4), camera_in_robot=camera,
                              contact_map=(heights, 0.002))
         assert plan.placement.direction == (0.0, -1.0) and plan.seat_b is not None and plan.seat_b[0] < -0.99

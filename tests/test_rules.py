@@ -12,14 +12,15 @@ from hypothesis import strategies as st
 from cobot_fill.experiments.online_packing import ITEM_SET, OnlineBin, pack_sequence, stable_positions
 from cobot_fill.strategy import Footprint, plan_item_placement
 from cobot_fill.strategy.placement import _window_rect_sums
-from cobot_fill.strategy.rules import Rule, Scoring, goal_scores, plan_with_rule
+from cobot_fill.strategy.rules import DEFAULT_SCORING, Rule, Scoring, goal_scores, plan_with_rule
 
 RES = 0.01
 
 
-def _scores(grid: np.ndarray, size_rc: tuple[int, int], scoring: Scoring = Scoring()) -> np.ndarray:
+def _scores(grid: np.ndarray, size_rc: tuple[int, int], scoring: Scoring = DEFAULT_SCORING, *,
+            circle: bool = False) -> np.ndarray:
     blocked = grid >= 0.2
-    return goal_scores(blocked, _window_rect_sums(blocked, *size_rc) == 0, size_rc, scoring)
+    return goal_scores(blocked, _window_rect_sums(blocked, *size_rc) == 0, size_rc, scoring, circle=circle)
 
 
 def test_scores_by_hand_contact_and_trapped_gap():
@@ -28,12 +29,33 @@ def test_scores_by_hand_contact_and_trapped_gap():
     wall only and leaves a 1-cell gap of 2 cells beside the block, narrower than its side: 0.25 - 0.5."""
     grid = np.zeros((6, 8))
     grid[0:2, 0:3] = 1.0
-    scores = _scores(grid, (2, 2))
+    flat = Scoring(corner=0.0)
+    scores = _scores(grid, (2, 2), flat)
     assert scores[0, 3] == pytest.approx(0.5)
     assert scores[0, 4] == pytest.approx(0.25 - 2 / 4)
     assert scores[4, 6] == pytest.approx(0.5)  # the far corner: two walls
     assert np.isneginf(scores[0, 0]) and np.isneginf(scores[1, 2])  # not empty
-    assert _scores(grid, (2, 2), Scoring(waste=0.0))[0, 4] == pytest.approx(0.25)
+    assert _scores(grid, (2, 2), Scoring(waste=0.0, corner=0.0))[0, 4] == pytest.approx(0.25)
+    # The pull to the origin corner: (row + column) / (rows + columns) of the 5 x 7 positions.
+    assert _scores(grid, (2, 2))[4, 6] == pytest.approx(0.5 - 0.3 * 10 / 12)
+
+
+def test_a_disc_counts_the_sides_it_touches():
+    """A disc's neighbour fills its subgrid's side only in the middle: beside it, a disc touches it as it
+    touches a wall. Next to a disc in the top row (a wall and the disc) it has the far corners' contact (two
+    walls): the corner cells left free beside the disc are the discs' own (1-cell gaps, not counted as
+    room lost for a disc; for a square they are), and the pull to the origin corner keeps the row the
+    paper's scan makes."""
+    grid = np.zeros((24, 30))
+    grid[1:5, 0:6] = 1.0
+    grid[0:6, 1:5] = 1.0  # a 6-cell disc's cells, roughly
+    scores = _scores(grid, (6, 6), Scoring(corner=0.0), circle=True)
+    assert scores[0, 6] == pytest.approx(0.5)
+    assert scores[0, 24] == pytest.approx(0.5) and scores[18, 0] == pytest.approx(0.5)
+    placement = plan_with_rule(grid, RES, Footprint.circle(0.06), rule="scored")
+    assert placement.goal_cell == (0, 6)
+    square = goal_scores(grid >= 0.2, _window_rect_sums(grid >= 0.2, 6, 6) == 0, (6, 6), Scoring(corner=0.0))
+    assert square[0, 6] == pytest.approx(10 / 24 - 2 / 36)  # as a square: 4 of its 6 left cells
 
 
 def test_scores_reject_mismatched_shapes():
@@ -56,7 +78,7 @@ def test_scored_rule_turns_a_carton_into_the_slot_that_fits_it():
     scored = plan_with_rule(grid, RES, footprint, rule="scored")
     assert paper.goal_cell == (0, 0) and paper.yaw_rad == 0.0
     assert scored.goal_cell == (6, 0) and scored.yaw_rad == pytest.approx(np.pi / 2)
-    assert scored.score == pytest.approx(15 / 18)
+    assert scored.score == pytest.approx(15 / 18 - 0.3 * 6 / (7 + 14))
     assert scored.direction is not None  # it slides in from the slot's open end
 
 

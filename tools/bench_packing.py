@@ -86,8 +86,8 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         rows.append(summary(name, run_rule(rule, lookahead, count, args.workers), time.perf_counter() - t0))
     scored = next((r for r in rows if r["rule"] == "scored"), None)
-    checks: dict[str, Verdict] = {
-        f"scored >= {TARGET:.0%} space utilisation in setting 1": None if scored is None else scored["utilisation"] >= TARGET}
+    measured = None if scored is None else scored["utilisation"] >= TARGET
+    checks: dict[str, Verdict] = {f"scored >= {TARGET:.0%} space utilisation in setting 1": measured}
     if args.json:
         print(json.dumps({"rules": rows, "published": PUBLISHED, "checks": checks}, indent=1))
     else:

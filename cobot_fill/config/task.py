@@ -76,10 +76,16 @@ class SupportConfig(StrictModel):
 class StrategyConfig(StrictModel):
     """Items placing strategy (paper Alg. 1) as the task uses it."""
 
-    rule: Literal["paper", "scored"] = "paper"
+    rule: Literal["paper", "scored"] = "scored"
     """The online placing rule (``docs/strategy.md``, "Rules"): ``paper``, Alg. 1's first free subgrid in
     scan order (with ``goal_policy``); ``scored``, every free subgrid of both orientations scored by its
     contact with walls and items and the room it leaves unusable, on every surface of a layered box."""
+    carton_margin_m: Annotated[float, Field(ge=0, le=0.02, allow_inf_nan=False)] | None = 0.001
+    """How far beyond each side of a carton the footprint the planner plans it with reaches [m]; None: half
+    a grid cell, as before the scored rule (``docs/strategy.md``, "Rules": a cell reads free while less than
+    half of it is covered, and the subgrid of a carton 55 mm wide was 7 cells).
+    Across its width the finger plate is added where that is more, unless ``additions.close_finger_gap``
+    closes the plate's gap."""
     goal_policy: Literal["scan", "contact"] = "scan"
     """With ``rule = "paper"``: ``scan``, the paper's first empty subgrid; ``contact``, the most enclosed
     empty subgrid."""
@@ -152,6 +158,10 @@ class AdditionsConfig(StrictModel):
     straight to the next pick, not by home (the paper's cycle returns home twice an iteration). It looks
     from the observe position as before when the arm at the pick would hide the box, or when the monitor
     stopped the arm or the human acted since the look."""
+    close_finger_gap: bool = True
+    """After letting go of a carton whose finger plate stood between it and a neighbour or a wall, the
+    closed fingers push it across its width into that contact (``docs/strategy.md``, "Rules"); the planner
+    then plans cartons without their plates (a plate kept each row 5 mm off the last)."""
     reorganize_others_as_obstacles: bool = True
     """Alg. 2: keep the items not yet reorganized in OG* (the paper removes every detected item, so a goal
     or start can lie on an item that is still there)."""

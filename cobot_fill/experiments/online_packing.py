@@ -27,10 +27,10 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from cobot_fill.jit import njit
 from cobot_fill.strategy.footprint import Footprint
 from cobot_fill.strategy.layers import Layering, LayerPlacement, places_on_layers, plan_on_layers
 from cobot_fill.strategy.rules import Rule, Scoring
@@ -43,17 +43,20 @@ ITEM_SET: tuple[tuple[int, int, int], ...] = tuple((x, y, z) for x in range(1, 6
 #: The published space utilisations of setting 1 (Zhao et al. 2022, Table 1): PCT, and the best of their
 #: classical heuristics (deepest-bottom-left).
 PUBLISHED = {"PCT (Zhao et al. 2022)": 0.760, "deepest-bottom-left heuristic (ibid.)": 0.605}
+#: The scored rule's weights here: a higher surface weighed by 1 per bin height (no hand must pass over
+#: the stacks beside a place, as on the robot, whose default is 10).
+BENCH_SCORING = Scoring(height=1.0)
 #: With lookahead: how many of this item's best places are weighed by the next item's best.
 LOOKAHEAD_CANDIDATES = 4
 _HULL_SHRINK = 0.1
 
 
-@numba.njit(cache=True)
+@njit
 def _cross(o: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
     return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
 
-@numba.njit(cache=True)
+@njit
 def _centre_in_shrunk_hull(points: NDArray[np.float64], centre: NDArray[np.float64], shrink: float) -> bool:
     """Whether ``centre`` lies strictly inside the convex hull of ``points`` (n x 2) shrunk by ``shrink``
     towards the mean of the hull's vertices (monotone chain)."""
@@ -88,8 +91,9 @@ def _centre_in_shrunk_hull(points: NDArray[np.float64], centre: NDArray[np.float
     return True
 
 
-@numba.njit(cache=True)
-def _stable_positions(heights: NDArray[np.float64], surface: float, dy: int, dx: int, shrink: float) -> NDArray[np.bool_]:
+@njit
+def _stable_positions(heights: NDArray[np.float64], surface: float, dy: int, dx: int,
+                      shrink: float) -> NDArray[np.bool_]:
     n_r, n_c = heights.shape[0] - dy + 1, heights.shape[1] - dx + 1
     out = np.zeros((max(n_r, 0), max(n_c, 0)), dtype=np.bool_)
     points = np.empty((4 * dy * dx, 2))
@@ -146,7 +150,7 @@ class Episode:
 class OnlineBin:
     """The bin's height map and the planner's view of it."""
 
-    def __init__(self, rule: Rule | str, scoring: Scoring = Scoring()) -> None:
+    def __init__(self, rule: Rule | str, scoring: Scoring = BENCH_SCORING) -> None:
         self.heights = np.zeros(BIN[:2][::-1], dtype=np.float64)  # rows along y, columns along x
         self.options = dict(rule=Rule(rule), scoring=scoring)
         self.layering = Layering(float(BIN[2]), 100, 1.0, SupportRule(min_share=1.0, tolerance_m=0.5))
@@ -158,13 +162,16 @@ class OnlineBin:
                               self.layering, support_for=stable_positions, **self.options)
 
     def places(self, item: tuple[int, int, int], count: int) -> list[LayerPlacement]:
-        """The scored rule's ``count`` best places for ``item`` (:func:`~cobot_fill.strategy.layers.places_on_layers`)."""
+        """The scored rule's ``count`` best places for ``item``
+        (:func:`~cobot_fill.strategy.layers.places_on_layers`)."""
         floor = (self.heights > 0).astype(np.float64)
-        return places_on_layers(floor, self.heights, 1.0, Footprint.rectangle(float(item[0]), float(item[1])),
-                                float(item[2]), self.layering, count=count, support_for=stable_positions, **self.options)
+        footprint = Footprint.rectangle(float(item[0]), float(item[1]))
+        return places_on_layers(floor, self.heights, 1.0, footprint, float(item[2]), self.layering, count=count,
+                                support_for=stable_positions, **self.options)
 
     @staticmethod
-    def placed(heights: NDArray[np.float64], chosen: LayerPlacement, item: tuple[int, int, int]) -> NDArray[np.float64]:
+    def placed(heights: NDArray[np.float64], chosen: LayerPlacement,
+               item: tuple[int, int, int]) -> NDArray[np.float64]:
         """The height map with ``item`` put at ``chosen``'s goal (checked: it rests on its surface)."""
         (r, c), (dy, dx) = chosen.placement.goal_cell, chosen.placement.size_rc
         under = heights[r:r + dy, c:c + dx]
@@ -176,7 +183,7 @@ class OnlineBin:
 
 
 def pack_sequence(rule: Rule | str, rng: np.random.Generator, *, lookahead: int = 0,
-                  scoring: Scoring = Scoring()) -> Episode:
+                  scoring: Scoring = BENCH_SCORING) -> Episode:
     """Pack items drawn from :data:`ITEM_SET` by ``rng`` until one fits nowhere (the module docstring);
     ``lookahead`` 0 or 1: the next item is known when this one is placed (it is drawn in advance)."""
     if lookahead not in (0, 1):
@@ -216,5 +223,5 @@ def _score(chosen: LayerPlacement, bin_: OnlineBin) -> float:
     return float(chosen.placement.score) - bin_.options["scoring"].height * chosen.surface_m / BIN[2]
 
 
-__all__ = ["BIN", "ITEM_SET", "LOOKAHEAD_CANDIDATES", "PUBLISHED", "Episode", "OnlineBin", "pack_sequence",
-           "stable_positions"]
+__all__ = ["BENCH_SCORING", "BIN", "ITEM_SET", "LOOKAHEAD_CANDIDATES", "PUBLISHED", "Episode", "OnlineBin",
+           "pack_sequence", "stable_positions"]

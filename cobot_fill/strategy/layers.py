@@ -326,5 +326,5 @@ def supported_slide(grid: NDArray[np.float64], standing: NDArray[np.bool_], reso
     return SupportedSlide(end, slide(stands), standing, size_rc, resolution)
 
 
-__all__ = ["LayerPlacement", "Layering", "SupportTest", "SupportedSlide", "gaps_under", "places_on_layers", "layer_grid", "plan_on_layers", "supported_at",
-           "supported_slide", "surfaces"]
+__all__ = ["LayerPlacement", "Layering", "SupportTest", "SupportedSlide", "gaps_under", "layer_grid",
+           "places_on_layers", "plan_on_layers", "supported_at", "supported_slide", "surfaces"]

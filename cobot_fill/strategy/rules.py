@@ -7,10 +7,16 @@
   the :data:`STARTS_TRIED` best, the first with a start; none with one: the best, put down at its goal).
   The start is Alg. 1's for that goal, with the same options, so the robot can execute what is chosen.
 
-A candidate's score, in [-1, 1] (higher is better):
+A candidate's score (higher is better):
 
-``contact * (share of the subgrid's sides against a wall or an item) - waste * (free cells left trapped
-between its sides and what stands, in gaps narrower than ``min_gap_cells``, per cell of the item)``
+``contact * C - waste * W - corner * (row + column) / (rows + columns)``
+
+- C: the share of the subgrid's side cells against a wall or an item (a disc's: of its 4 sides touching
+  one, at one point either way);
+- W: the free cells left trapped between its sides and what stands, in gaps narrower than
+  ``min_gap_cells``, per cell of the item (a disc's gaps of one cell are not counted: beside a disc the
+  corner cells of its subgrid stay free whatever stands there);
+- rows and columns: of the subgrid positions (the pull to the origin corner, where the paper's scan begins).
 
 A gap is measured per row or column from each side of the subgrid to the next blocked cell; a gap of
 g cells with 0 < g < ``min_gap_cells`` counts g cells. Ties go to the earlier position in scan order,
@@ -52,8 +58,15 @@ class Scoring:
 
     contact: float = 1.0
     waste: float = 1.0
-    height: float = 1.0
-    """On a box filled in layers: how much a candidate loses per fill height it stands above the floor."""
+    corner: float = 0.3
+    """The pull towards the box's origin corner, where the paper's scan begins: a candidate loses this much
+    times (row + column) / (rows + columns) of its position (the bottom-left of deepest-bottom-left; in a box
+    of equal discs it keeps the rows the scan would make)."""
+    height: float = 10.0
+    """On a box filled in layers: how much a candidate loses per fill height it stands above the floor. The
+    default makes the lowest surface with a place win, as the paper's layering does: the robot's hand must
+    pass over the stacks beside a place, and a carton put on a layer first shuts the floor beside it
+    (``tools/bench_packing.py``, without a hand, weighs it 1)."""
     void: float = 1.0
     """On a box filled in layers: how much a candidate loses per share of its footprint over a gap (cells
     lower than its surface: room under it lost for good)."""
@@ -61,12 +74,16 @@ class Scoring:
     """A gap narrower than this many cells is trapped; None: the item's own smaller side (Dy or Dx)."""
 
     def __post_init__(self) -> None:
-        for name in ("contact", "waste", "height", "void"):
+        for name in ("contact", "waste", "corner", "height", "void"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"Scoring.{name} must be a finite number >= 0, got {value}")
         if self.min_gap_cells is not None and self.min_gap_cells < 1:
             raise ValueError(f"Scoring.min_gap_cells must be >= 1, got {self.min_gap_cells}")
+
+
+#: The scored rule's default weights.
+DEFAULT_SCORING = Scoring()
 
 
 def _window_sums(values: NDArray[np.int64], height: int, width: int) -> NDArray[np.int64]:
@@ -91,11 +108,12 @@ def _free_runs(free: NDArray[np.bool_]) -> NDArray[np.int64]:
     return runs
 
 
-def _trapped(free: NDArray[np.bool_], min_gap: int) -> tuple[NDArray[np.int64], ...]:
-    """Per cell, the gap it opens onto, when trapped (0 < g < ``min_gap``, else 0): the free cells from it
-    to the next blocked cell or wall, upwards (-y), downwards (+y), leftwards (-x) and rightwards (+x)."""
+def _trapped(free: NDArray[np.bool_], min_gap: int, least: int) -> tuple[NDArray[np.int64], ...]:
+    """Per cell, the gap it opens onto, when trapped (``least`` <= g < ``min_gap``, else 0): the free cells
+    from it to the next blocked cell or wall, upwards (-y), downwards (+y), leftwards (-x) and rightwards
+    (+x)."""
     def trapped(runs: NDArray[np.int64]) -> NDArray[np.int64]:
-        return np.where((runs > 0) & (runs < min_gap), runs, 0)
+        return np.where((runs >= least) & (runs < min_gap), runs, 0)
 
     up = trapped(_free_runs(free))
     down = trapped(_free_runs(free[::-1])[::-1])
@@ -105,9 +123,11 @@ def _trapped(free: NDArray[np.bool_], min_gap: int) -> tuple[NDArray[np.int64], 
 
 
 def goal_scores(blocked: NDArray[np.bool_], empty: NDArray[np.bool_], size_rc: tuple[int, int],
-                scoring: Scoring = Scoring()) -> NDArray[np.float64]:
+                scoring: Scoring = DEFAULT_SCORING, *, circle: bool = False) -> NDArray[np.float64]:
     """The score (the module docstring) of every subgrid position of ``size_rc`` (Dy, Dx) cells by its
-    top-left cell; -inf where ``empty`` is False. ``blocked``: the grid's cells that hold something."""
+    top-left cell; -inf where ``empty`` is False. ``blocked``: the grid's cells that hold something.
+    ``circle``: a disc touches what stands beside a side at one point, a wall or a neighbour alike: its
+    contact is the share of its 4 sides with anything blocked beside them."""
     dy, dx = size_rc
     n_r, n_c = empty.shape
     if blocked.shape != (n_r + dy - 1, n_c + dx - 1):
@@ -115,14 +135,20 @@ def goal_scores(blocked: NDArray[np.bool_], empty: NDArray[np.bool_], size_rc: t
     walled = _padded(blocked.astype(np.int64), 1)
     rows = _window_sums(walled, 1, dx)
     cols = _window_sums(walled, dy, 1)
-    contact = (rows[:n_r, 1:1 + n_c] + rows[dy + 1:dy + 1 + n_r, 1:1 + n_c]
-               + cols[1:1 + n_r, :n_c] + cols[1:1 + n_r, dx + 1:dx + 1 + n_c]) / (2.0 * (dx + dy))
+    sides = (rows[:n_r, 1:1 + n_c], rows[dy + 1:dy + 1 + n_r, 1:1 + n_c], cols[1:1 + n_r, :n_c],
+             cols[1:1 + n_r, dx + 1:dx + 1 + n_c])
+    if circle:
+        contact = sum((side > 0).astype(float) for side in sides) / 4.0
+    else:
+        contact = sum(sides) / (2.0 * (dx + dy))
     min_gap = scoring.min_gap_cells or min(dy, dx)
-    up, down, left, right = (_padded(t, 0) for t in _trapped(~blocked, min_gap))
+    # Beside a disc, the cells of its subgrid's corners stay free whatever stands there: not room lost.
+    up, down, left, right = (_padded(t, 0) for t in _trapped(~blocked, min_gap, 2 if circle else 1))
     # The gap a side opens onto is read on the row (column) just outside it, in the padded frame.
     waste = (_window_sums(up, 1, dx)[:n_r, 1:1 + n_c] + _window_sums(down, 1, dx)[dy + 1:dy + 1 + n_r, 1:1 + n_c]
              + _window_sums(left, dy, 1)[1:1 + n_r, :n_c] + _window_sums(right, dy, 1)[1:1 + n_r, dx + 1:dx + 1 + n_c])
-    score = scoring.contact * contact - scoring.waste * waste / float(dx * dy)
+    rows_cols = np.add.outer(np.arange(n_r), np.arange(n_c)) / float(n_r + n_c)
+    score = scoring.contact * contact - scoring.waste * waste / float(dx * dy) - scoring.corner * rows_cols
     return np.where(empty, score, -np.inf)
 
 
@@ -139,7 +165,7 @@ def _candidates(probabilities: NDArray[np.float64], resolution: float, footprint
         empty = _window_sums(blocked.astype(np.int64), *size_rc) == 0
         if admissible_for is not None:
             empty &= admissible_for(size)
-        scores = goal_scores(blocked, empty, size_rc, scoring)
+        scores = goal_scores(blocked, empty, size_rc, scoring, circle=footprint.outline == "circle")
         if penalty_for is not None:
             scores = scores - penalty_for(size)
         for r, c in zip(*np.nonzero(empty), strict=True):
@@ -150,7 +176,7 @@ def _candidates(probabilities: NDArray[np.float64], resolution: float, footprint
 
 def plan_scored(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint, *,
                 admissible_for: Callable[[ItemSize], NDArray[np.bool_]] | None = None,
-                scoring: Scoring = Scoring(), penalty_for: Penalty | None = None, **options) -> Placement | None:
+                scoring: Scoring = DEFAULT_SCORING, penalty_for: Penalty | None = None, **options) -> Placement | None:
     """The scored rule (the module docstring): the placement, its ``score`` set; None when no orientation
     has an empty admissible goal. ``penalty_for``: what each subgrid position of an item size loses besides
     (a layer's gaps under it); ``options``: :func:`~cobot_fill.strategy.placement.plan_placement`'s (its
@@ -172,7 +198,7 @@ def plan_scored(probabilities: NDArray[np.float64], resolution: float, footprint
 
 def scored_places(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint, *, count: int,
                   admissible_for: Callable[[ItemSize], NDArray[np.bool_]] | None = None,
-                  scoring: Scoring = Scoring(), penalty_for: Penalty | None = None, **options) -> list[Placement]:
+                  scoring: Scoring = DEFAULT_SCORING, penalty_for: Penalty | None = None, **options) -> list[Placement]:
     """The scored rule's ``count`` best goals (fewer when fewer are free), best first, each with Alg. 1's
     start for it (:func:`plan_scored`'s arguments)."""
     options = {k: v for k, v in options.items() if k not in ("goal_policy", "push_back_cells", "rule")}
@@ -188,7 +214,7 @@ def scored_places(probabilities: NDArray[np.float64], resolution: float, footpri
 
 
 def plan_with_rule(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint, *,
-                   rule: Rule | str = Rule.PAPER, scoring: Scoring = Scoring(),
+                   rule: Rule | str = Rule.PAPER, scoring: Scoring = DEFAULT_SCORING,
                    admissible_for: Callable[[ItemSize], NDArray[np.bool_]] | None = None,
                    penalty_for: Penalty | None = None, **options) -> Placement | None:
     """The placement of an item of ``footprint`` by ``rule`` (the module docstring); ``options`` are
@@ -199,5 +225,5 @@ def plan_with_rule(probabilities: NDArray[np.float64], resolution: float, footpr
                        penalty_for=penalty_for, **options)
 
 
-__all__ = ["STARTS_TRIED", "Penalty", "Rule", "Scoring", "goal_scores", "plan_scored", "plan_with_rule",
-           "scored_places"]
+__all__ = ["DEFAULT_SCORING", "STARTS_TRIED", "Penalty", "Rule", "Scoring", "goal_scores", "plan_scored",
+           "plan_with_rule", "scored_places"]

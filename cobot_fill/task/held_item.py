@@ -68,11 +68,14 @@ class HeldItem:
     def is_carton(self) -> bool:
         return self.shape == "carton"
 
-    def footprint(self, resolution_m: float) -> Footprint:
-        """The footprint Alg. 1 plans with on a grid of ``resolution_m`` (the module docstring)."""
+    def footprint(self, resolution_m: float, *, margin_m: float | None = None, plates: bool = True) -> Footprint:
+        """The footprint Alg. 1 plans with on a grid of ``resolution_m`` (the module docstring): a carton
+        ``margin_m`` larger on every side (None: half a cell) and, with ``plates``, across its width by its
+        finger plate where that is more (without: the plate's gap is closed after the release)."""
         if self.is_carton:
-            margin = resolution_m / 2
-            return Footprint.rectangle(self.length_m + 2 * margin, self.width_m + 2 * max(margin, FINGER_PLATE_M))
+            margin = resolution_m / 2 if margin_m is None else margin_m
+            across = max(margin, FINGER_PLATE_M) if plates else margin
+            return Footprint.rectangle(self.length_m + 2 * margin, self.width_m + 2 * across)
         return Footprint.circle(self.length_m)
 
     def grasp_depth_m(self, config: ScenarioConfig) -> float:

@@ -18,9 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill import franka
-from cobot_fill.config.models import ScenarioConfig, grasp_depth_m
+from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.strategy import BoxGeometry, Placement, PlacementTargets, placement_in_robot_frame
-from cobot_fill.strategy.rules import plan_with_rule
 from cobot_fill.strategy.grid_geometry import (
     STANDS_ABOVE_M,
     close_single_cell_gaps,
@@ -37,9 +36,11 @@ from cobot_fill.strategy.grid_geometry import (
     surface_under_plates,
 )
 from cobot_fill.strategy.hand import HandOutline
-from cobot_fill.strategy.layers import Layering, SupportedSlide, plan_on_layers
-from cobot_fill.strategy.support import SupportRule
+from cobot_fill.strategy.layers import SupportedSlide, plan_on_layers
+from cobot_fill.strategy.rules import plan_with_rule
+from cobot_fill.task.finger_gap import gap_push_in_box
 from cobot_fill.task.held_item import FINGER_HALF_WIDTH_M, FINGER_PLATE_M, HeldItem
+from cobot_fill.task.place_context import PlaceContext, layering_of
 from cobot_fill.task.poses import hand_rotation
 from cobot_fill.task.slide_end import within_standing
 
@@ -75,80 +76,13 @@ class PlacePlan:
     """In a box filled in layers: the slide is stopped at ``expected_tcp``, where the item would leave the
     positions it may stand at (a layer's support, the hand's body clear of the stacks;
     :class:`~cobot_fill.strategy.layers.SupportedSlide`), whether or not ``additions.slide_bound`` is on."""
+    gap_push_b: NDArray[np.float64] | None = None
+    """``additions.close_finger_gap``: the push after the release that closes a carton's plate gap (unit
+    2-vector in B; :func:`~cobot_fill.task.finger_gap.gap_push_in_box`), or None."""
 
 
 #: Subgrids given up as goals: (top-left cell, (rows, cols)) each.
 Goals = Sequence[tuple[tuple[int, int], tuple[int, int]]]
-
-
-@dataclass(frozen=True)
-class PlaceContext:
-    """What :func:`plan_place` needs of the scenario config, read once (:meth:`of`): the box, the grid's
-    cells, Alg. 1's options and the additions that shape the place."""
-
-    box: BoxGeometry
-    resolution_m: float
-    """The grid's cells [m] (``perception.grid_resolution_m``)."""
-    peg_in_hole: bool
-    """``strategy.method = "peg_in_hole"``: the item goes straight down at its goal (the baseline)."""
-    close_gaps: bool
-    """``additions.close_gaps``: one-cell gaps of the grid closed before Alg. 1."""
-    goal_policy: str
-    start_offset_m: float
-    clear_sweep: bool
-    push_back_cells: int
-    """``strategy.push_back_cells`` with ``additions.push_back``, else 0."""
-    near_start: bool
-    start_clearance_m: float | None
-    """``task.start_clearance_m`` [m] with ``additions.start_clearance``, else None."""
-    seat: bool
-    """``additions.seat``: the item is seated after its slide."""
-    seat_max_travel_m: float
-    """The seating move's own bound (``planning.seat_max_travel_m``) [m]."""
-    support_tolerance_m: float
-    """``strategy.support.tolerance_m`` [m]: on a layer, what stands higher than its surface by this."""
-    layering: Layering | None
-    """How the box is filled in layers (:func:`layering_of`); None on one layer."""
-    gripper_grasp_depth_m: float
-    """``gripper.grasp_depth_m`` [m]."""
-    fingertips_clear_m: float
-    """What the fingertips of a held item stay over [m] (``ScenarioConfig.fingertips_clear_m``)."""
-    rule: str = "paper"
-    """``strategy.rule``: the online placing rule (:mod:`cobot_fill.strategy.rules`)."""
-    goal_reach_m: float = math.inf
-    """How far past its goal subgrid's centre a slide may take the item [m]: half of
-    ``task.placement_tolerance_m``, what the judge allows, with room for the slide's overrun."""
-    goal_tolerance_m: float = math.inf
-    """``task.placement_tolerance_m`` [m]: a plan whose item would end farther than this from its goal's
-    centre is not taken while another goal is (:func:`plan_reachable_place`)."""
-
-    @classmethod
-    def of(cls, config: ScenarioConfig) -> PlaceContext:
-        """The context of ``config`` (a scenario)."""
-        strategy, additions = config.strategy, config.additions
-        return cls(box=BoxGeometry.from_config(config.scene.box), resolution_m=config.perception.grid_resolution_m,
-                   peg_in_hole=strategy.method == "peg_in_hole", close_gaps=additions.close_gaps,
-                   goal_policy=strategy.goal_policy, rule=strategy.rule, start_offset_m=strategy.start_offset_m,
-                   clear_sweep=additions.clear_sweep,
-                   push_back_cells=strategy.push_back_cells if additions.push_back else 0,
-                   near_start=additions.near_start,
-                   start_clearance_m=config.task.start_clearance_m if additions.start_clearance else None,
-                   seat=additions.seat, seat_max_travel_m=config.planning.seat_max_travel_m,
-                   support_tolerance_m=strategy.support.tolerance_m,
-                   layering=layering_of(config) if config.layered else None,
-                   gripper_grasp_depth_m=config.gripper.grasp_depth_m, fingertips_clear_m=config.fingertips_clear_m,
-                   goal_reach_m=config.task.placement_tolerance_m / 2,
-                   goal_tolerance_m=config.task.placement_tolerance_m)
-
-    def alg1_options(self) -> dict[str, object]:
-        """:func:`~cobot_fill.strategy.plan_item_placement`'s options."""
-        return dict(rule=self.rule, goal_policy=self.goal_policy, start_offset_m=self.start_offset_m,
-                    clear_sweep=self.clear_sweep,
-                    push_back_cells=self.push_back_cells, near_start=self.near_start)
-
-    def grasp_depth_m(self, held: HeldItem) -> float:
-        """How far below its top the fingertips hold ``held`` [m] (:meth:`HeldItem.grasp_depth_m`)."""
-        return grasp_depth_m(held.height_m, self.gripper_grasp_depth_m, self.fingertips_clear_m)
 
 
 @dataclass(frozen=True)
@@ -218,11 +152,7 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig | PlaceContext,
     shift_b = _put_down_shift(grid, context, grip, chosen)
     seat = seat_direction_in_box(grid, placement) if context.seat and not context.peg_in_hole else None
     rotation = hand_rotation(BoxGeometry.rotate_to_robot(grip.axis_b, box_in_robot))
-    surface = 0.0
-    if contact_map is None:
-        expected = _expected_on_grid(grid, context, grip, _shifted(placement, shift_b), seat)
-    else:
-        shift_b, expected, surface = _expected_on_contacts(contact_map, context, grip, chosen, shift_b, seat)
+    shift_b, expected, surface = _expected(grid, contact_map, context, grip, chosen, shift_b, seat)
     put_down = _shifted(placement, shift_b)
     expected, bounded = within_standing(expected, put_down.direction, chosen.slide, placement.goal_xy,
                                          context.goal_reach_m)
@@ -231,10 +161,15 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig | PlaceContext,
     targets = replace(targets, start_position=start)
     to_expected = np.array([expected[0] - put_down.start_xy[0], expected[1] - put_down.start_xy[1], 0.0])
     expected_tcp = targets.start_position + BoxGeometry.rotate_to_robot(to_expected, box_in_robot)
+    push = gap_push_in_box(grid, context.resolution_m, context.box.size_xy, expected, grip.extent, grip.axis_b) \
+        if grip.carton and not context.carton_plates and not context.peg_in_hole else None
     return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface, expected_tcp, chosen.layer,
-                           chosen.layer_m, bounded)
+                           chosen.layer_m, bounded, push)
 
 
+#: How far inside the placement tolerance a plan's expected end must stay [m]: a carton expected 13 mm off
+#: its goal settled 15.2 mm off (the tolerance 15 mm).
+REACH_MARGIN_M = 0.005
 #: How many goals :func:`plan_reachable_place` tries before it takes the first plan as it is.
 REACH_TRIES = 4
 
@@ -242,15 +177,17 @@ REACH_TRIES = 4
 def plan_reachable_place(grid: NDArray[np.float64], context: PlaceContext, held: HeldItem, *,
                          excluded_goals: Goals = (), **kwargs) -> tuple[NDArray[np.float64], PlacePlan | None]:
     """:func:`plan_place`, passing over goals the plan itself says the item will not reach: where the item
-    would end (its slide bounded at the edge of where it may stand, before the goal) farther than
-    ``task.placement_tolerance_m`` from the goal's centre, the goal is excluded and Alg. 1 asked again, up to
+    would end (its slide bounded at the edge of where it may stand, or a finger plate stopped on a
+    neighbour, before the goal) farther than ``task.placement_tolerance_m`` less :data:`REACH_MARGIN_M` from
+    the goal's centre, the goal is excluded and Alg. 1 asked again, up to
     :data:`REACH_TRIES` goals; when none is reached, the first plan."""
     excluded = list(excluded_goals)
     first = None
     for _ in range(REACH_TRIES):
         planned = plan_place(grid, context, held, excluded_goals=tuple(excluded), **kwargs)
         plan = planned[1]
-        if plan is None or math.dist(plan.expected_xy_b, plan.placement.goal_xy) <= context.goal_tolerance_m:
+        if plan is None or math.dist(plan.expected_xy_b, plan.placement.goal_xy) <= (
+                context.goal_tolerance_m - REACH_MARGIN_M):
             return planned if plan is not None or first is None else first
         first = first or planned
         excluded.append((plan.placement.goal_cell, plan.placement.size_rc))
@@ -300,6 +237,16 @@ def _put_down_shift(grid: NDArray[np.float64], context: PlaceContext, grip: _Gri
         if inside is not None:
             shift_b = shift_b + [*inside, 0.0]
     return shift_b
+
+
+def _expected(grid: NDArray[np.float64], contact_map: tuple[NDArray[np.float64], float] | None, context: PlaceContext,
+              grip: _Grip, chosen: _Chosen, shift_b: NDArray[np.float64], seat: NDArray[np.float64] | None
+              ) -> tuple[NDArray[np.float64], tuple[float, float], float]:
+    """(the put-down shift, where the slide should leave the item's centre, the surface under the put-down
+    [m]): on the contact map when there is one, else on the grid (surface 0)."""
+    if contact_map is None:
+        return shift_b, _expected_on_grid(grid, context, grip, _shifted(chosen.placement, shift_b), seat), 0.0
+    return _expected_on_contacts(contact_map, context, grip, chosen, shift_b, seat)
 
 
 def _expected_on_grid(grid: NDArray[np.float64], context: PlaceContext, grip: _Grip, put_down: Placement,
@@ -406,22 +353,14 @@ def _alg1(grid: NDArray[np.float64], context: PlaceContext, held: HeldItem, excl
         grid = close_single_cell_gaps(grid)
     options = context.alg1_options()
     if heights is None or context.layering is None:
-        placement = plan_with_rule(grid, res, held.footprint(res), **options)
+        placement = plan_with_rule(grid, res, context.footprint(held), **options)
         return grid, None if placement is None else _Chosen(placement)
     hand = HandOutline(franka.hand_bottom_over_item_bottom_m(held.height_m, context.grasp_depth_m(held)))
-    on_layer = plan_on_layers(grid, heights, res, held.footprint(res), held.height_m, context.layering,
+    on_layer = plan_on_layers(grid, heights, res, context.footprint(held), held.height_m, context.layering,
                               hand=hand, **options)
     if on_layer is None:
         return grid, None
     return on_layer.grid, _Chosen(on_layer.placement, on_layer.layer, on_layer.surface_m, on_layer.slide)
-
-
-def layering_of(config: ScenarioConfig) -> Layering:
-    """How the scenario's box is filled in layers (:class:`~cobot_fill.strategy.layers.Layering`)."""
-    support = config.strategy.support
-    return Layering(BoxGeometry.from_config(config.scene.box).fill_height_m, config.task.max_layers,
-                    config.scene.items.min_height_m, SupportRule(support.min_share, support.tolerance_m,
-                                                                 support.com_margin_m))
 
 
 def _swept(placement: Placement) -> Placement:

@@ -10,6 +10,7 @@ import numpy as np
 from cobot_fill.task import clearances
 from cobot_fill.task.causes import Cause
 from cobot_fill.task.events import PlacedEvent
+from cobot_fill.task.finger_gap import close_finger_gap
 from cobot_fill.task.primitives import CLEAR_PADS_M, slide_and_release
 
 
@@ -58,13 +59,16 @@ class PlaceHandlers:
         held = self._held
         retreat, slowly = clearances.retreat_m(self.config, plan.layer_surface_m, held.height_m,
                                                held.grasp_depth_m(self.config), CLEAR_PADS_M)
+        push = None if plan.gap_push_b is None else rotation @ np.array([*plan.gap_push_b, 0.0])
+        after_release = None if push is None else lambda result: close_finger_gap(
+            runner, push, half_width_m=held.width_m / 2, grasp_depth_m=held.grasp_depth_m(self.config), result=result)
         return slide_and_release(runner, plan.targets.direction,
                                  axes=rotation if additions.slide_axes_in_box_frame else None, seat=seat,
                                  second_pass=additions.second_slide_pass,
                                  bound=plan.expected_tcp if additions.slide_bound or plan.bounded_at_edge else None,
                                  disturbed=disturbed if may_replan else None, retreat_height_m=retreat,
                                  clear_pads_m=slowly, stiff_vertical=plan.layer > 0,
-                                 hover_m=clearances.hover_m(plan.layer))
+                                 hover_m=clearances.hover_m(plan.layer), after_release=after_release)
 
     def _placed(self, result, release_tcp: np.ndarray | None) -> None:
         """Book the placement (where the hand let go, in B), tell the observers, and go on."""

@@ -283,7 +283,8 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
                       bound: NDArray[np.float64] | None = None,
                       disturbed: Callable[[], bool] | None = None,
                       clear_pads_m: float = CLEAR_PADS_M, stiff_vertical: bool = False,
-                      hover_m: float = 0.0) -> PrimitiveResult:
+                      hover_m: float = 0.0,
+                      after_release: Callable[[PrimitiveResult], None] | None = None) -> PrimitiveResult:
     """Slide along ``direction`` (a unit vector in R's xy-plane; None: just release) until contact,
     stiff along the motion and soft across it, then release and retreat (after a collision reflex each
     contact motion here first goes back down to its height: ``keep_height``). ``axes``: the frame whose axes
@@ -300,7 +301,8 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     before the rest of the retreat (the pads off the neighbours, or, below the wall tops, off the walls).
     ``stiff_vertical``: the slides' ellipsoid stays stiff along z (on a layer above the floor). ``hover_m``:
     lift the item this far off the surface it stands on before the slide, and let it down there (on the
-    items of a lower layer, whose rims across the gaps between them catch an item's edge slid on them)."""
+    items of a lower layer, whose rims across the gaps between them catch an item's edge slid on them).
+    ``after_release``: what the open hand does before the retreat (closing a finger plate's gap)."""
     result = PrimitiveResult("slide_and_release")
     if direction is not None:
         slide = _SlideWay(np.asarray(direction, dtype=float), max_travel_m, axes, bound, stiff_vertical)
@@ -314,6 +316,8 @@ def slide_and_release(runner: CellRunner, direction: NDArray[np.float64] | None,
     if disturbed is not None and disturbed():
         return _keep_and_lift(runner, direction, result, retreat_height_m=retreat_height_m)
     _release(runner, result)
+    if after_release is not None and result.ok:
+        after_release(result)
     _retreat(runner, result, retreat_height_m=retreat_height_m, clear_pads_m=clear_pads_m)
     return result
 

@@ -311,7 +311,8 @@ def greedy_pack(config: ScenarioConfig) -> PackResult:
     catalogue, box = config.scene.items.item_kinds, BoxGeometry.from_config(config.scene.box)
     res = config.perception.grid_resolution_m
     kinds = config.scene.items.stream(config.seed)
-    stream = [HeldItem.of_kind(catalogue[k], k).footprint(res) for k in kinds]
+    margin, plates = config.strategy.carton_margin_m, not config.additions.close_finger_gap
+    stream = [HeldItem.of_kind(catalogue[k], k).footprint(res, margin_m=margin, plates=plates) for k in kinds]
     layered = dict(layering=layering_of(config), item_heights_m=[catalogue[k].height for k in kinds]) \
         if config.layered else {}
     return reference_pack(stream, box=box, resolution=res, **layered)
