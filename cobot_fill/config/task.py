@@ -85,7 +85,7 @@ class StrategyConfig(StrictModel):
     a grid cell, as before the scored rule (``docs/strategy.md``, "Rules": a cell reads free while less than
     half of it is covered, and the subgrid of a carton 55 mm wide was 7 cells).
     Across its width the finger plate is added where that is more, unless ``additions.close_finger_gap``
-    closes the plate's gap."""
+    closes the plate's gap (on one layer: in a box filled in layers the plates stay in)."""
     goal_policy: Literal["scan", "contact"] = "scan"
     """With ``rule = "paper"``: ``scan``, the paper's first empty subgrid; ``contact``, the most enclosed
     empty subgrid."""
@@ -161,7 +161,8 @@ class AdditionsConfig(StrictModel):
     close_finger_gap: bool = True
     """After letting go of a carton whose finger plate stood between it and a neighbour or a wall, the
     closed fingers push it across its width into that contact (``docs/strategy.md``, "Rules"); the planner
-    then plans cartons without their plates (a plate kept each row 5 mm off the last)."""
+    then plans cartons without their plates (a plate kept each row 5 mm off the last). On one layer only:
+    beside the stacks of a box filled in layers the hand's body has no room for it."""
     reorganize_others_as_obstacles: bool = True
     """Alg. 2: keep the items not yet reorganized in OG* (the paper removes every detected item, so a goal
     or start can lie on an item that is still there)."""

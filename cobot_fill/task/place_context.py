@@ -56,7 +56,8 @@ class PlaceContext:
     """The scored rule's narrowest useful gap: the smallest side, in cells, of the catalogue's footprints
     (a gap a smaller item of the stream may still take is not room lost)."""
     carton_plates: bool = True
-    """Cartons planned with their finger plates (not ``additions.close_finger_gap``)."""
+    """Cartons planned with their finger plates (:func:`plans_with_plates`); without them, the plate's gap is
+    closed after the release (:mod:`cobot_fill.task.finger_gap`)."""
     goal_reach_m: float = math.inf
     """How far past its goal subgrid's centre a slide may take the item [m]: half of
     ``task.placement_tolerance_m``, what the judge allows, with room for the slide's overrun."""
@@ -71,7 +72,7 @@ class PlaceContext:
         return cls(box=BoxGeometry.from_config(config.scene.box), resolution_m=config.perception.grid_resolution_m,
                    peg_in_hole=strategy.method == "peg_in_hole", close_gaps=additions.close_gaps,
                    goal_policy=strategy.goal_policy, rule=strategy.rule, start_offset_m=strategy.start_offset_m,
-                   carton_margin_m=strategy.carton_margin_m, carton_plates=not additions.close_finger_gap,
+                   carton_margin_m=strategy.carton_margin_m, carton_plates=plans_with_plates(config),
                    min_gap_cells=min_gap_cells(config),
                    clear_sweep=additions.clear_sweep,
                    push_back_cells=strategy.push_back_cells if additions.push_back else 0,
@@ -99,10 +100,18 @@ class PlaceContext:
         return grasp_depth_m(held.height_m, self.gripper_grasp_depth_m, self.fingertips_clear_m)
 
 
+def plans_with_plates(config: ScenarioConfig) -> bool:
+    """Whether the planner plans cartons with their finger plates: unless ``additions.close_finger_gap``
+    closes the gap, which it does on one layer only (in a box filled in layers the paddle, moved across to a
+    carton's far side, brings the hand's body over a stack there that the place's own check does not cover:
+    42 collision reflexes in a run of cartons in two layers)."""
+    return not config.additions.close_finger_gap or config.layered
+
+
 def min_gap_cells(config: ScenarioConfig) -> int:
     """The smallest side, in grid cells, of the footprints the planner plans the catalogue's kinds with."""
     res, strategy = config.perception.grid_resolution_m, config.strategy
-    plates = not config.additions.close_finger_gap
+    plates = plans_with_plates(config)
     footprints = [HeldItem.of_kind(kind, k).footprint(res, margin_m=strategy.carton_margin_m, plates=plates)
                   for k, kind in enumerate(config.scene.items.item_kinds)]
     return min(min(subgrid_shape(f.item_size(), res)) for f in footprints)
@@ -116,4 +125,4 @@ def layering_of(config: ScenarioConfig) -> Layering:
                                                                  support.com_margin_m))
 
 
-__all__ = ["PlaceContext", "layering_of", "min_gap_cells"]
+__all__ = ["PlaceContext", "layering_of", "min_gap_cells", "plans_with_plates"]

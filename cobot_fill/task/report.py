@@ -19,7 +19,7 @@ from cobot_fill.strategy import BoxGeometry
 from cobot_fill.strategy.bound import scenario_bounds
 from cobot_fill.strategy.reference_packer import PackResult, fill_vs_greedy, reference_pack
 from cobot_fill.task.held_item import HeldItem
-from cobot_fill.task.place_plan import layering_of
+from cobot_fill.task.place_context import layering_of, plans_with_plates
 from cobot_fill.task.placement_judge import (
     ON_FLOOR_TOLERANCE_M,
     PlacementJudge,
@@ -311,7 +311,7 @@ def greedy_pack(config: ScenarioConfig) -> PackResult:
     catalogue, box = config.scene.items.item_kinds, BoxGeometry.from_config(config.scene.box)
     res = config.perception.grid_resolution_m
     kinds = config.scene.items.stream(config.seed)
-    margin, plates = config.strategy.carton_margin_m, not config.additions.close_finger_gap
+    margin, plates = config.strategy.carton_margin_m, plans_with_plates(config)
     stream = [HeldItem.of_kind(catalogue[k], k).footprint(res, margin_m=margin, plates=plates) for k in kinds]
     layered = dict(layering=layering_of(config), item_heights_m=[catalogue[k].height for k in kinds]) \
         if config.layered else {}
