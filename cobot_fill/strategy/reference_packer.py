@@ -3,9 +3,10 @@ bottom-left fill of the same item stream on the strategy's own footprints. It me
 against our own planner, not the packing: the bound on what fits is :mod:`cobot_fill.strategy.bound`'s.
 
 The box floor is the strategy's grid, its whole cells (:meth:`~cobot_fill.strategy.box.BoxGeometry.grid_shape`).
-Items come in stream order; each goes to the subgrid Alg. 1 would choose as its goal on a perfectly known
-grid (the first empty subgrid in scan order, over the footprint's orientations in their stated order:
-:func:`~cobot_fill.strategy.plan_item_placement`), and its whole Dy x Dx subgrid is marked occupied. There
+Items come in stream order; each goes to the subgrid the task's placing rule would choose as its goal on a
+perfectly known grid (:func:`~cobot_fill.strategy.rules.plan_with_rule`; the paper's: the first empty
+subgrid in scan order, over the footprint's orientations in their stated order), and its whole Dy x Dx
+subgrid is marked occupied. There
 is no slide and no error: the items stand exactly on their subgrids. The fill stops at the first item that
 fits nowhere, as the robot's run does (the belt brings the items in order; the box is full for that item).
 
@@ -28,7 +29,8 @@ from numpy.typing import NDArray
 from cobot_fill.strategy.box import BoxGeometry
 from cobot_fill.strategy.footprint import Footprint, check_positive
 from cobot_fill.strategy.layers import Layering, plan_on_layers
-from cobot_fill.strategy.placement import Placement, plan_item_placement
+from cobot_fill.strategy.placement import Placement
+from cobot_fill.strategy.rules import DEFAULT_SCORING, Rule, Scoring, plan_with_rule
 from cobot_fill.strategy.support import outline_mask
 
 
@@ -51,9 +53,12 @@ class PackResult:
 
 
 def reference_pack(stream: Sequence[Footprint], *, box: BoxGeometry, resolution: float,
-                   layering: Layering | None = None, item_heights_m: Sequence[float] | None = None) -> PackResult:
+                   layering: Layering | None = None, item_heights_m: Sequence[float] | None = None,
+                   rule: Rule | str = Rule.PAPER, scoring: Scoring = DEFAULT_SCORING) -> PackResult:
     """Bottom-left fill of ``stream`` in the empty ``box`` (the module docstring), on its grid of whole cells
-    of ``resolution`` [m]; with ``layering``, in layers (``item_heights_m``: each item's height [m])."""
+    of ``resolution`` [m]; with ``layering``, in layers (``item_heights_m``: each item's height [m]); each
+    goal by ``rule`` (:mod:`cobot_fill.strategy.rules`: the task's own)."""
+    options = dict(rule=rule, scoring=scoring)
     grid = np.zeros(box.grid_shape(check_positive(resolution, "resolution")))
     if layering is not None and (item_heights_m is None or len(item_heights_m) != len(stream)):
         raise ValueError("item_heights_m must give one height per item of the stream when packing in layers")
@@ -64,9 +69,9 @@ def reference_pack(stream: Sequence[Footprint], *, box: BoxGeometry, resolution:
     for k, footprint in enumerate(stream):
         surface, layer = 0.0, 0
         if heights is None:
-            placement = plan_item_placement(grid, resolution, footprint)
+            placement = plan_with_rule(grid, resolution, footprint, **options)
         else:
-            on_layer = plan_on_layers(grid, heights, resolution, footprint, item_heights_m[k], layering)
+            on_layer = plan_on_layers(grid, heights, resolution, footprint, item_heights_m[k], layering, **options)
             placement = None if on_layer is None else on_layer.placement
             if on_layer is not None:
                 surface, layer = on_layer.surface_m, on_layer.layer

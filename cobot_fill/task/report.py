@@ -18,8 +18,9 @@ from cobot_fill.provenance import Provenance, provenance
 from cobot_fill.strategy import BoxGeometry
 from cobot_fill.strategy.bound import scenario_bounds
 from cobot_fill.strategy.reference_packer import PackResult, fill_vs_greedy, reference_pack
+from cobot_fill.strategy.rules import Scoring
 from cobot_fill.task.held_item import HeldItem
-from cobot_fill.task.place_context import layering_of, plans_with_plates
+from cobot_fill.task.place_context import layering_of, min_gap_cells, plans_with_plates
 from cobot_fill.task.placement_judge import (
     ON_FLOOR_TOLERANCE_M,
     PlacementJudge,
@@ -315,7 +316,8 @@ def greedy_pack(config: ScenarioConfig) -> PackResult:
     stream = [HeldItem.of_kind(catalogue[k], k).footprint(res, margin_m=margin, plates=plates) for k in kinds]
     layered = dict(layering=layering_of(config), item_heights_m=[catalogue[k].height for k in kinds]) \
         if config.layered else {}
-    return reference_pack(stream, box=box, resolution=res, **layered)
+    return reference_pack(stream, box=box, resolution=res, rule=config.strategy.rule,
+                          scoring=Scoring(min_gap_cells=min_gap_cells(config)), **layered)
 
 
 def human_contact_within_limit(human, limit_n: float) -> bool:
