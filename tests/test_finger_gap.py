@@ -61,3 +61,27 @@ def test_the_gap_is_closed_on_one_layer_only_and_plans_follow():
     assert PlaceContext.of(parse_scenario({"strategy": {"carton_margin_m": None}})).footprint(carton).width_m == (
         pytest.approx(0.065))  # half a cell all round, and the gap closed
     assert min_gap_cells(one) == 6  # the default catalogue: 6 cm cylinders
+
+
+def test_a_carton_planned_without_its_plates_still_needs_their_room_between_two_neighbours():
+    """A lane 7 cells wide between two neighbours along the finger axis holds a 65 mm carton planned
+    without its plates (67 mm: 7 cells), not the carton and its plates (75 mm: 8 cells): not admissible;
+    8 cells are (at both positions the plated window covers). Along the carton's length no plates stand."""
+    from cobot_fill.task.finger_gap import plate_room
+
+    grid = np.zeros((24, 30))
+    grid[0:12, 0:10] = 1.0
+    grid[19:24, 0:10] = 1.0  # free rows 12..18 at x < 0.10
+    yaw0 = (0.122, 0.067)  # a 120 x 65 mm carton, 1 mm all round: 13 columns x 7 rows, fingers along y
+    assert not plate_room(grid, RES, 0.065, 0.001)(yaw0)[12, 0]
+    assert plate_room(grid, RES, 0.065, 0.001)(yaw0)[12, 10]  # beyond the neighbours the lane is open
+    grid[19, 0:10] = 0.0  # 8 free rows: the plated window at rows 12..19 covers the subgrid at 12 and at 13
+    room = plate_room(grid, RES, 0.065, 0.001)(yaw0)
+    assert room[12, 0] and room[13, 0] and not room[11, 0]
+    turned = (0.067, 0.122)  # yaw pi/2: 7 columns x 13 rows, fingers along x
+    lane = np.zeros((24, 30))
+    lane[:, 0:5] = 1.0
+    lane[:, 12:30] = 1.0  # free columns 5..11: 7
+    assert not plate_room(lane, RES, 0.065, 0.001)(turned)[0, 5]
+    lane[:, 12] = 0.0
+    assert plate_room(lane, RES, 0.065, 0.001)(turned)[0, 5]

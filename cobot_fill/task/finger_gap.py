@@ -23,11 +23,13 @@ or a wall), the other side free for the paddle, inside the box; else None (the c
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.planning import MotionOutcome, contact_motion_from_config
+from cobot_fill.strategy import subgrid_shape, subgrid_size
 from cobot_fill.task.held_item import FINGER_PLATE_M
 from cobot_fill.task.primitives import PrimitiveResult, move_to, relax
 from cobot_fill.task.runner import CellRunner
@@ -92,6 +94,42 @@ def gap_push_in_box(grid: NDArray[np.float64], resolution: float, box_size: tupl
     return None
 
 
+def plate_room(grid: NDArray[np.float64], resolution: float, width_m: float, margin_m: float, *,
+               free_below: float = 0.2) -> Callable[[tuple[float, float]], NDArray[np.bool_]]:
+    """Where a carton planned without its plates still has room for them while it is put down and slid:
+    for the planning footprint's (x, y) extent at an orientation, the subgrid positions whose lane across
+    the width, the finger axis, is free for the carton and both plates (``width_m`` + 2 plates, in whole
+    cells, over a window that covers the subgrid). Between two neighbours the plates would catch on them:
+    a carton whose lane is its own width plus 1 mm each side stopped 13 cm short of its goal."""
+    blocked = ~(np.asarray(grid, dtype=float) < free_below)
+
+    def admissible(size: tuple[float, float]) -> NDArray[np.bool_]:
+        size_r, size_c = subgrid_shape(size, resolution)
+        across_rows = abs(size[1] - (width_m + 2 * margin_m)) < 1e-9  # the width along B's y: fingers along y
+        plated = subgrid_size(width_m + 2 * FINGER_PLATE_M, resolution)
+        room_r, room_c = (max(plated, size_r), size_c) if across_rows else (size_r, max(plated, size_c))
+        n_r, n_c = blocked.shape[0] - size_r + 1, blocked.shape[1] - size_c + 1
+        free = _windows_free(blocked, room_r, room_c)
+        out = np.zeros((n_r, n_c), dtype=bool)
+        # The plated window starts k cells before the subgrid along the finger axis, k = 0 .. its extra cells.
+        for k in range(max(room_r - size_r, room_c - size_c) + 1):
+            rows = np.arange(n_r) - (k if across_rows else 0)
+            cols = np.arange(n_c) - (0 if across_rows else k)
+            ok_r, ok_c = (rows >= 0) & (rows < free.shape[0]), (cols >= 0) & (cols < free.shape[1])
+            out[np.ix_(ok_r, ok_c)] |= free[np.ix_(rows[ok_r], cols[ok_c])]
+        return out
+
+    return admissible
+
+
+def _windows_free(blocked: NDArray[np.bool_], rows: int, cols: int) -> NDArray[np.bool_]:
+    """Whether every rows x cols window (by its top-left cell) is free of blocked cells."""
+    if rows > blocked.shape[0] or cols > blocked.shape[1]:
+        return np.zeros((0, 0), dtype=bool)
+    windows = np.lib.stride_tricks.sliding_window_view(blocked, (rows, cols))
+    return ~windows.any(axis=(2, 3))
+
+
 def close_finger_gap(runner: CellRunner, push: NDArray[np.float64], *, half_width_m: float, grasp_depth_m: float,
                      result: PrimitiveResult) -> None:
     """Close the gap after the release (the module docstring): ``push`` a unit vector in R's xy-plane along
@@ -124,4 +162,4 @@ def close_finger_gap(runner: CellRunner, push: NDArray[np.float64], *, half_widt
 
 
 __all__ = ["BACK_OFF_M", "CLEAR_TOP_M", "PADDLE_CLEARANCE_M", "PADDLE_M", "PUSH_SLACK_M", "close_finger_gap",
-           "gap_push_in_box"]
+           "gap_push_in_box", "plate_room"]

@@ -38,7 +38,7 @@ from cobot_fill.strategy.grid_geometry import (
 from cobot_fill.strategy.hand import HandOutline
 from cobot_fill.strategy.layers import SupportedSlide, plan_on_layers
 from cobot_fill.strategy.rules import plan_with_rule
-from cobot_fill.task.finger_gap import gap_push_in_box
+from cobot_fill.task.finger_gap import gap_push_in_box, plate_room
 from cobot_fill.task.held_item import FINGER_HALF_WIDTH_M, FINGER_PLATE_M, HeldItem
 from cobot_fill.task.place_context import PlaceContext, layering_of
 from cobot_fill.task.poses import hand_rotation
@@ -353,7 +353,9 @@ def _alg1(grid: NDArray[np.float64], context: PlaceContext, held: HeldItem, excl
         grid = close_single_cell_gaps(grid)
     options = context.alg1_options()
     if heights is None or context.layering is None:
-        placement = plan_with_rule(grid, res, context.footprint(held), **options)
+        margin = res / 2 if context.carton_margin_m is None else context.carton_margin_m
+        room = plate_room(grid, res, held.width_m, margin) if held.is_carton and not context.carton_plates else None
+        placement = plan_with_rule(grid, res, context.footprint(held), admissible_for=room, **options)
         return grid, None if placement is None else _Chosen(placement)
     hand = HandOutline(franka.hand_bottom_over_item_bottom_m(held.height_m, context.grasp_depth_m(held)))
     on_layer = plan_on_layers(grid, heights, res, context.footprint(held), held.height_m, context.layering,
