@@ -85,3 +85,30 @@ def test_a_carton_planned_without_its_plates_still_needs_their_room_between_two_
     assert not plate_room(lane, RES, 0.065, 0.001)(turned)[0, 5]
     lane[:, 12] = 0.0
     assert plate_room(lane, RES, 0.065, 0.001)(turned)[0, 5]
+
+
+def test_a_plan_that_ends_in_a_free_subgrid_takes_it_as_its_goal():
+    """The plan of a carton whose slide is expected to end away from its goal: with the subgrid at the
+    expected end free, that subgrid becomes the goal (the expected end at its centre); with it occupied, or
+    on a layered box, the plan is left as it is (the check of the rule)."""
+    from dataclasses import replace
+
+    from cobot_fill.task.place_plan import _goal_reached, plan_place
+
+    config = parse_scenario({"scene": {"box": {"inner_length_m": 0.305, "inner_width_m": 0.245}}})
+    context = PlaceContext.of(config)
+    grid = np.zeros((24, 30))
+    camera = np.eye(4)
+    camera[:3, 3] = [0.45, -0.1, 1.1]
+    _, plan = plan_place(grid, context, HeldItem("carton", 0.10, 0.055, 0.055, 0), box_in_robot=np.eye(4),
+                         camera_in_robot=camera)
+    rows, cols = plan.placement.size_rc
+    away = replace(plan, expected_xy_b=((10 + cols / 2) * RES + 0.003, (8 + rows / 2) * RES))
+    reached = _goal_reached(grid, context, away)
+    assert reached.placement.goal_cell == (8, 10) and reached.placement.start_cell == plan.placement.start_cell
+    assert reached.placement.goal_xy == pytest.approx(((10 + cols / 2) * RES, (8 + rows / 2) * RES))
+    grid[9, 12] = 0.9  # something in that subgrid
+    assert _goal_reached(grid, context, away) is None
+    layered = PlaceContext.of(parse_scenario({"task": {"max_layers": 2}, "scene": {"box": {
+        "wall_height_m": 0.08, "fill_height_m": 0.13}}}))
+    assert _goal_reached(np.zeros((24, 30)), layered, away) is None
