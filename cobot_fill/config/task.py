@@ -163,6 +163,11 @@ class AdditionsConfig(StrictModel):
     closed fingers push it across its width into that contact (``docs/strategy.md``, "Rules"); the planner
     then plans cartons without their plates (a plate kept each row 5 mm off the last). On one layer only:
     beside the stacks of a box filled in layers the hand's body has no room for it."""
+    retarget_goals: bool = True
+    """A plan whose slide the contact map says ends away from its goal, in a free subgrid of its own on one
+    layer, takes that subgrid as its goal; a goal passed over as not reached leaves up to 8 tries, not 4,
+    and the plan nearest its goal, not the first, is kept when none is reached (the grid places a
+    neighbour's side only to half a cell: a carton planned beside one slid on 4 cm to its real contact)."""
     reorganize_others_as_obstacles: bool = True
     """Alg. 2: keep the items not yet reorganized in OG* (the paper removes every detected item, so a goal
     or start can lie on an item that is still there)."""

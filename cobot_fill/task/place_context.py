@@ -52,6 +52,8 @@ class PlaceContext:
     """``strategy.rule``: the online placing rule (:mod:`cobot_fill.strategy.rules`)."""
     carton_margin_m: float | None = None
     """``strategy.carton_margin_m`` [m] (None: half a cell)."""
+    retarget_goals: bool = False
+    """``additions.retarget_goals`` (:func:`~cobot_fill.task.place_plan.plan_reachable_place`)."""
     min_gap_cells: int | None = None
     """The scored rule's narrowest useful gap: the smallest side, in cells, of the catalogue's footprints
     (a gap a smaller item of the stream may still take is not room lost)."""
@@ -73,7 +75,7 @@ class PlaceContext:
                    peg_in_hole=strategy.method == "peg_in_hole", close_gaps=additions.close_gaps,
                    goal_policy=strategy.goal_policy, rule=strategy.rule, start_offset_m=strategy.start_offset_m,
                    carton_margin_m=strategy.carton_margin_m, carton_plates=plans_with_plates(config),
-                   min_gap_cells=min_gap_cells(config),
+                   min_gap_cells=min_gap_cells(config), retarget_goals=additions.retarget_goals,
                    clear_sweep=additions.clear_sweep,
                    push_back_cells=strategy.push_back_cells if additions.push_back else 0,
                    near_start=additions.near_start,

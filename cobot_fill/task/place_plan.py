@@ -172,8 +172,10 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig | PlaceContext,
 REACH_MARGIN_M = 0.005
 #: A grid cell below this occupancy is free (Alg. 1's threshold).
 FREE_BELOW = 0.2
-#: How many goals :func:`plan_reachable_place` tries before it takes the nearest plan as it is.
+#: How many goals :func:`plan_reachable_place` tries before it takes a plan as it is: with
+#: ``additions.retarget_goals`` (the nearest), and without (the first).
 REACH_TRIES = 8
+REACH_TRIES_WITHOUT_RETARGET = 4
 
 
 def plan_reachable_place(grid: NDArray[np.float64], context: PlaceContext, held: HeldItem, *,
@@ -181,12 +183,15 @@ def plan_reachable_place(grid: NDArray[np.float64], context: PlaceContext, held:
     """:func:`plan_place`, passing over goals the plan itself says the item will not reach: where the item
     would end (its slide bounded at the edge of where it may stand, or a finger plate stopped on a
     neighbour, before the goal) farther than ``task.placement_tolerance_m`` less :data:`REACH_MARGIN_M` from
-    the goal's centre, the goal is excluded and Alg. 1 asked again, up to :data:`REACH_TRIES` goals; when
-    none is reached, the plan that comes nearest its goal (four tries were too few for the scored rule,
-    whose next best goals are often beside the one passed over)."""
+    the goal's centre, the goal is excluded and Alg. 1 asked again. With ``additions.retarget_goals``: a
+    plan expected to end in a free subgrid takes it as its goal (:func:`_goal_reached`), up to
+    :data:`REACH_TRIES` goals are tried, and when none is reached the plan that comes nearest its goal is
+    kept (four tries were too few for the scored rule, whose next best goals are often beside the one passed
+    over); without, :data:`REACH_TRIES_WITHOUT_RETARGET` and the first plan."""
     excluded = list(excluded_goals)
+    retarget = context.retarget_goals
     nearest: tuple[float, tuple[NDArray[np.float64], PlacePlan | None]] | None = None
-    for _ in range(REACH_TRIES):
+    for _ in range(REACH_TRIES if retarget else REACH_TRIES_WITHOUT_RETARGET):
         planned = plan_place(grid, context, held, excluded_goals=tuple(excluded), **kwargs)
         plan = planned[1]
         if plan is None:
@@ -194,10 +199,10 @@ def plan_reachable_place(grid: NDArray[np.float64], context: PlaceContext, held:
         off = math.dist(plan.expected_xy_b, plan.placement.goal_xy)
         if off <= context.goal_tolerance_m - REACH_MARGIN_M:
             return planned
-        reached = _goal_reached(planned[0], context, plan)
+        reached = _goal_reached(planned[0], context, plan) if retarget else None
         if reached is not None:
             return planned[0], reached
-        if nearest is None or off < nearest[0]:
+        if nearest is None or (retarget and off < nearest[0]):
             nearest = (off, planned)
         excluded.append((plan.placement.goal_cell, plan.placement.size_rc))
     return planned if nearest is None else nearest[1]
@@ -416,5 +421,5 @@ def pick_in_box(item_xy: tuple[float, float], others_xy: Sequence[tuple[float, f
     return position, hand_rotation(BoxGeometry.rotate_to_robot(axis_b, box_in_robot))
 
 
-__all__ = ["REACH_TRIES", "Goals", "PlaceContext", "PlacePlan", "grid_without_goals", "layering_of", "pick_in_box",
-           "plan_place", "plan_reachable_place"]
+__all__ = ["REACH_TRIES", "REACH_TRIES_WITHOUT_RETARGET", "Goals", "PlaceContext", "PlacePlan", "grid_without_goals",
+           "layering_of", "pick_in_box", "plan_place", "plan_reachable_place"]
