@@ -455,7 +455,8 @@ def test_a_layer_is_planned_on_what_was_seen_of_it():
 
 def test_a_goal_the_plan_says_the_item_will_not_reach_is_passed_over(monkeypatch):
     """plan_reachable_place asks Alg. 1 again without a goal whose item would end farther than the tolerance
-    from it (a slide bounded before its goal); when no goal is reached, it keeps the first plan."""
+    (less its margin) from it (a slide bounded before its goal); when no goal is reached it keeps the first
+    plan, after 4 tries (the paper's pipeline, ``additions.retarget_goals`` off), or the nearest after 8."""
     from types import SimpleNamespace
 
     import cobot_fill.task.place_plan as place_plan
@@ -464,17 +465,21 @@ def test_a_goal_the_plan_says_the_item_will_not_reach_is_passed_over(monkeypatch
 
     def fake_plan(grid, context, held, *, excluded_goals=(), **kwargs):
         calls.append(tuple(excluded_goals))
-        goal = (0.05 + 0.06 * len(excluded_goals), 0.05)
-        ends = (goal[0] + (0.10 if len(excluded_goals) < reached_at else 0.005), goal[1])
-        placement = SimpleNamespace(goal_xy=goal, goal_cell=(0, len(excluded_goals)), size_rc=(6, 6))
-        return grid, SimpleNamespace(expected_xy_b=ends, placement=placement)
+        k = len(excluded_goals)
+        goal = (0.05 + 0.06 * k, 0.05)
+        ends = (goal[0] + (0.10 - 0.005 * (k == 5) if k < reached_at else 0.005), goal[1])
+        placement = SimpleNamespace(goal_xy=goal, goal_cell=(0, k), size_rc=(6, 6))
+        return grid, SimpleNamespace(expected_xy_b=ends, placement=placement, layer=1)
 
     monkeypatch.setattr(place_plan, "plan_place", fake_plan)
-    context = SimpleNamespace(goal_tolerance_m=0.015)
-    reached_at = 2
-    _, plan = place_plan.plan_reachable_place(None, context, None)
-    assert plan.placement.goal_cell == (0, 2) and calls[-1] == (((0, 0), (6, 6)), ((0, 1), (6, 6)))
-    calls.clear()
-    reached_at = 99  # no goal reached: the first plan
-    _, plan = place_plan.plan_reachable_place(None, context, None)
-    assert plan.placement.goal_cell == (0, 0) and len(calls) == place_plan.REACH_TRIES
+    for retarget, tries, kept in ((False, place_plan.REACH_TRIES_WITHOUT_RETARGET, 0),
+                                  (True, place_plan.REACH_TRIES, 5)):
+        context = SimpleNamespace(goal_tolerance_m=0.015, retarget_goals=retarget, layering=object())
+        reached_at = 2
+        calls.clear()
+        _, plan = place_plan.plan_reachable_place(None, context, None)
+        assert plan.placement.goal_cell == (0, 2) and calls[-1] == (((0, 0), (6, 6)), ((0, 1), (6, 6)))
+        calls.clear()
+        reached_at = 99  # no goal reached: the first plan, or the nearest (goal 5 ends 5 mm nearer)
+        _, plan = place_plan.plan_reachable_place(None, context, None)
+        assert plan.placement.goal_cell == (0, kept) and len(calls) == tries
