@@ -3,10 +3,8 @@ on a missed one and is NOT MEASURED without the runs it needs (their packing and
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from conftest import load_tool
-from test_tool_verdicts import MODES, record, run, verdicts_in
+from test_tool_verdicts import MODES, fake_runs, run, verdicts_in
 
 SCORED = "scored >= 65% space utilisation in setting 1"
 
@@ -45,9 +43,7 @@ def test_exp_fill_exits_1_on_a_missed_check_and_on_a_failed_run(monkeypatch, cap
         width = dict(spec.variant)["scene.box.inner_width_m"]
         return bad[(stem, width)] if spec.seed == 0 and (stem, width) in bad else fill_summary()
 
-    monkeypatch.setattr(tool, "import_ray", lambda: None)
-    monkeypatch.setattr(tool, "run_tool_specs", lambda specs, *, scenario, **_: [
-        record(s.seed, summary_of(Path(scenario).stem, s), dict(s.variant)) for s in specs])
+    fake_runs(monkeypatch, tool, summary_of)
     argv = ["--seeds", "2", "--out", str(tmp_path)]
     code, out = run(tool, argv, json_mode, capsys)
     checks = verdicts_in(out, json_mode, "acceptance")

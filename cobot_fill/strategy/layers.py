@@ -51,7 +51,7 @@ from cobot_fill.strategy.footprint import Footprint, check_positive, subgrid_sha
 from cobot_fill.strategy.hand import HandOutline, finger_axes, hand_clear_subgrids
 from cobot_fill.strategy.ideal import footprint_is_free, slide_until_contact
 from cobot_fill.strategy.placement import ItemSize, Placement
-from cobot_fill.strategy.rules import Penalty, Rule, Scoring, plan_with_rule, scored_places
+from cobot_fill.strategy.rules import DEFAULT_SCORING, Penalty, Rule, plan_with_rule, scored_places
 from cobot_fill.strategy.support import SupportRule, standing_above, supported_subgrids
 
 SupportTest = Callable[[NDArray[np.float64], float, ItemSize], NDArray[np.bool_]]
@@ -164,7 +164,7 @@ def plan_on_layers(floor_grid: NDArray[np.float64], heights: NDArray[np.float64]
         raise ValueError(f"heights {np.shape(heights)} and floor_grid {np.shape(floor_grid)} must be on the same cells")
     rule = layering.rule
     scored = Rule(options.get("rule", Rule.PAPER)) is Rule.SCORED
-    height_weight = options.get("scoring", Scoring()).height
+    height_weight = options.get("scoring", DEFAULT_SCORING).height
     best: tuple[float, LayerPlacement] | None = None
     for surface in surfaces(heights, rule.tolerance_m):
         layer = layering.layer_of(surface)
@@ -179,7 +179,7 @@ def plan_on_layers(floor_grid: NDArray[np.float64], heights: NDArray[np.float64]
         chosen = LayerPlacement(placement, surface, layer, grid, slide)
         if not scored:
             return chosen
-        score = placement.score - height_weight * surface / layering.fill_height_m
+        score = _surface_score(placement, surface, layering, height_weight)
         if best is None or score > best[0]:
             best = (score, chosen)
     return None if best is None else best[1]
@@ -231,7 +231,7 @@ def _surface_tests(heights: NDArray[np.float64], surface_m: float, layer: int, r
             standing[size] = ok
         return standing[size]
 
-    void_weight = options.get("scoring", Scoring()).void
+    void_weight = options.get("scoring", DEFAULT_SCORING).void
     penalty_for = None if layer == 0 or not void_weight else (
         lambda size: void_weight * gaps_under(heights, surface_m, size, resolution, rule.tolerance_m))
     return admissible_for, penalty_for
@@ -244,7 +244,7 @@ def places_on_layers(floor_grid: NDArray[np.float64], heights: NDArray[np.float6
     """The scored rule's ``count`` best places for the item over every surface (:func:`plan_on_layers`'s
     arguments), best first, without their slides (for a lookahead: what each leaves for the next item)."""
     found: list[tuple[float, LayerPlacement]] = []
-    height_weight = options.get("scoring", Scoring()).height
+    height_weight = options.get("scoring", DEFAULT_SCORING).height
     for surface in surfaces(heights, layering.rule.tolerance_m):
         layer = layering.layer_of(surface)
         if layer >= layering.max_layers or not layering.fits_under_fill_height(surface, item_height_m):
@@ -254,10 +254,16 @@ def places_on_layers(floor_grid: NDArray[np.float64], heights: NDArray[np.float6
                                                      hand, support_for, options)
         for placement in scored_places(grid, resolution, footprint, count=count, admissible_for=admissible_for,
                                        penalty_for=penalty_for, **options):
-            score = placement.score - height_weight * surface / layering.fill_height_m
-            found.append((score, LayerPlacement(placement, surface, layer, grid)))
+            found.append((_surface_score(placement, surface, layering, height_weight),
+                          LayerPlacement(placement, surface, layer, grid)))
     found.sort(key=lambda k: -k[0])
     return [place for _, place in found[:count]]
+
+
+def _surface_score(placement: Placement, surface_m: float, layering: Layering, height_weight: float) -> float:
+    """The scored rule's score of a placement on the surface at ``surface_m``, less ``height_weight`` times
+    that surface's height over the fill height."""
+    return float(placement.score) - height_weight * surface_m / layering.fill_height_m
 
 
 def gaps_under(heights: NDArray[np.float64], surface_m: float, item_size: ItemSize, resolution: float,

@@ -244,8 +244,9 @@ def _push_back_goals(blocked: NDArray[np.bool_], empty: NDArray[np.bool_], size:
     return found
 
 
-def _window_rect_sums(mask: NDArray[np.bool_], height: int, width: int) -> NDArray[np.int64]:
-    """Number of True cells in every height x width window, indexed by its top-left cell."""
+def _window_rect_sums(mask: NDArray[np.bool_] | NDArray[np.int64], height: int, width: int) -> NDArray[np.int64]:
+    """Number of True cells (or sum of integer values) in every height x width window, indexed by its
+    top-left cell."""
     sat = np.zeros((mask.shape[0] + 1, mask.shape[1] + 1), dtype=np.int64)
     np.cumsum(mask, axis=0, out=sat[1:, 1:])
     np.cumsum(sat[1:, 1:], axis=1, out=sat[1:, 1:])

@@ -28,15 +28,23 @@ Pure numpy: no simulator, no perception.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from enum import StrEnum
+from itertools import islice
 
 import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.strategy.footprint import Footprint
-from cobot_fill.strategy.placement import ItemSize, Placement, plan_item_placement, plan_placement, validate_grid
+from cobot_fill.strategy.placement import (
+    ItemSize,
+    Placement,
+    _window_rect_sums,
+    plan_item_placement,
+    plan_placement,
+    validate_grid,
+)
 
 Penalty = Callable[[ItemSize], NDArray[np.float64]]
 """item size -> what each of its subgrid positions (by top-left cell) loses of its score."""
@@ -86,13 +94,6 @@ class Scoring:
 DEFAULT_SCORING = Scoring()
 
 
-def _window_sums(values: NDArray[np.int64], height: int, width: int) -> NDArray[np.int64]:
-    """The sum of ``values`` over every height x width window, indexed by its top-left cell."""
-    sat = np.zeros((values.shape[0] + 1, values.shape[1] + 1), dtype=np.int64)
-    sat[1:, 1:] = values.cumsum(axis=0).cumsum(axis=1)
-    return sat[height:, width:] - sat[:-height, width:] - sat[height:, :-width] + sat[:-height, :-width]
-
-
 def _padded(values: NDArray[np.int64], border: int) -> NDArray[np.int64]:
     """``values`` inside a one-cell border of ``border`` (numpy.pad, without its overhead)."""
     out = np.full((values.shape[0] + 2, values.shape[1] + 2), border, dtype=np.int64)
@@ -133,8 +134,8 @@ def goal_scores(blocked: NDArray[np.bool_], empty: NDArray[np.bool_], size_rc: t
     if blocked.shape != (n_r + dy - 1, n_c + dx - 1):
         raise ValueError(f"empty {empty.shape} does not match blocked {blocked.shape} for a {dy} x {dx} subgrid")
     walled = _padded(blocked.astype(np.int64), 1)
-    rows = _window_sums(walled, 1, dx)
-    cols = _window_sums(walled, dy, 1)
+    rows = _window_rect_sums(walled, 1, dx)
+    cols = _window_rect_sums(walled, dy, 1)
     sides = (rows[:n_r, 1:1 + n_c], rows[dy + 1:dy + 1 + n_r, 1:1 + n_c], cols[1:1 + n_r, :n_c],
              cols[1:1 + n_r, dx + 1:dx + 1 + n_c])
     if circle:
@@ -145,8 +146,10 @@ def goal_scores(blocked: NDArray[np.bool_], empty: NDArray[np.bool_], size_rc: t
     # Beside a disc, the cells of its subgrid's corners stay free whatever stands there: not room lost.
     up, down, left, right = (_padded(t, 0) for t in _trapped(~blocked, min_gap, 2 if circle else 1))
     # The gap a side opens onto is read on the row (column) just outside it, in the padded frame.
-    waste = (_window_sums(up, 1, dx)[:n_r, 1:1 + n_c] + _window_sums(down, 1, dx)[dy + 1:dy + 1 + n_r, 1:1 + n_c]
-             + _window_sums(left, dy, 1)[1:1 + n_r, :n_c] + _window_sums(right, dy, 1)[1:1 + n_r, dx + 1:dx + 1 + n_c])
+    waste = (_window_rect_sums(up, 1, dx)[:n_r, 1:1 + n_c]
+             + _window_rect_sums(down, 1, dx)[dy + 1:dy + 1 + n_r, 1:1 + n_c]
+             + _window_rect_sums(left, dy, 1)[1:1 + n_r, :n_c]
+             + _window_rect_sums(right, dy, 1)[1:1 + n_r, dx + 1:dx + 1 + n_c])
     rows_cols = np.add.outer(np.arange(n_r), np.arange(n_c)) / float(n_r + n_c)
     score = scoring.contact * contact - scoring.waste * waste / float(dx * dy) - scoring.corner * rows_cols
     return np.where(empty, score, -np.inf)
@@ -162,7 +165,7 @@ def _candidates(probabilities: NDArray[np.float64], resolution: float, footprint
         size = footprint.item_size(yaw)
         grid, size_rc = validate_grid(probabilities, resolution, size, free_below)
         blocked = ~(grid < free_below)
-        empty = _window_sums(blocked.astype(np.int64), *size_rc) == 0
+        empty = _window_rect_sums(blocked, *size_rc) == 0
         if admissible_for is not None:
             empty &= admissible_for(size)
         scores = goal_scores(blocked, empty, size_rc, scoring, circle=footprint.outline == "circle")
@@ -174,6 +177,22 @@ def _candidates(probabilities: NDArray[np.float64], resolution: float, footprint
     return found
 
 
+def _placements(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint,
+                admissible_for: Callable[[ItemSize], NDArray[np.bool_]] | None, scoring: Scoring,
+                penalty_for: Penalty | None, options: dict) -> Iterator[Placement]:
+    """The candidates best first (:func:`_candidates`), each as a placement with Alg. 1's start for its goal
+    and its ``score`` and yaw set. ``options``: :func:`~cobot_fill.strategy.placement.plan_placement`'s
+    (the paper rule's goal policy and push-back, and the rule itself, are not used)."""
+    options = {k: v for k, v in options.items() if k not in ("goal_policy", "push_back_cells", "rule")}
+    free_below = float(options.get("free_below", 0.2))
+    for score, r, c, _, yaw in _candidates(probabilities, resolution, footprint, admissible_for, free_below, scoring,
+                                           penalty_for):
+        size = footprint.item_size(yaw)
+        admissible = None if admissible_for is None else admissible_for(size)
+        placement = plan_placement(probabilities, resolution, size, admissible=admissible, goal_cell=(r, c), **options)
+        yield replace(placement, yaw_rad=yaw, score=score)
+
+
 def plan_scored(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint, *,
                 admissible_for: Callable[[ItemSize], NDArray[np.bool_]] | None = None,
                 scoring: Scoring = DEFAULT_SCORING, penalty_for: Penalty | None = None, **options) -> Placement | None:
@@ -181,19 +200,9 @@ def plan_scored(probabilities: NDArray[np.float64], resolution: float, footprint
     has an empty admissible goal. ``penalty_for``: what each subgrid position of an item size loses besides
     (a layer's gaps under it); ``options``: :func:`~cobot_fill.strategy.placement.plan_placement`'s (its
     goal policy and push-back are the paper rule's and are not used)."""
-    options = {k: v for k, v in options.items() if k not in ("goal_policy", "push_back_cells")}
-    free_below = float(options.get("free_below", 0.2))
-    candidates = _candidates(probabilities, resolution, footprint, admissible_for, free_below, scoring, penalty_for)
-    first: Placement | None = None
-    for score, r, c, _, yaw in candidates[:STARTS_TRIED]:
-        size = footprint.item_size(yaw)
-        admissible = None if admissible_for is None else admissible_for(size)
-        placement = plan_placement(probabilities, resolution, size, admissible=admissible, goal_cell=(r, c), **options)
-        placement = replace(placement, yaw_rad=yaw, score=score)
-        if placement.direction is not None:
-            return placement
-        first = first or placement
-    return first
+    tried = list(islice(_placements(probabilities, resolution, footprint, admissible_for, scoring, penalty_for,
+                                    options), STARTS_TRIED))
+    return next((p for p in tried if p.direction is not None), tried[0] if tried else None)
 
 
 def scored_places(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint, *, count: int,
@@ -201,16 +210,8 @@ def scored_places(probabilities: NDArray[np.float64], resolution: float, footpri
                   scoring: Scoring = DEFAULT_SCORING, penalty_for: Penalty | None = None, **options) -> list[Placement]:
     """The scored rule's ``count`` best goals (fewer when fewer are free), best first, each with Alg. 1's
     start for it (:func:`plan_scored`'s arguments)."""
-    options = {k: v for k, v in options.items() if k not in ("goal_policy", "push_back_cells", "rule")}
-    free_below = float(options.get("free_below", 0.2))
-    places = []
-    for score, r, c, _, yaw in _candidates(probabilities, resolution, footprint, admissible_for, free_below, scoring,
-                                           penalty_for)[:count]:
-        size = footprint.item_size(yaw)
-        admissible = None if admissible_for is None else admissible_for(size)
-        placement = plan_placement(probabilities, resolution, size, admissible=admissible, goal_cell=(r, c), **options)
-        places.append(replace(placement, yaw_rad=yaw, score=score))
-    return places
+    return list(islice(_placements(probabilities, resolution, footprint, admissible_for, scoring, penalty_for,
+                                   options), count))
 
 
 def plan_with_rule(probabilities: NDArray[np.float64], resolution: float, footprint: Footprint, *,

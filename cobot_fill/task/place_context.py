@@ -110,13 +110,18 @@ def plans_with_plates(config: ScenarioConfig) -> bool:
     return not config.additions.close_finger_gap or config.layered
 
 
+def kind_footprints(config: ScenarioConfig) -> list[Footprint]:
+    """The footprint the planner plans each of the catalogue's kinds with (:meth:`HeldItem.footprint`, the
+    scenario's carton margin and plates), in catalogue order."""
+    res, margin = config.perception.grid_resolution_m, config.strategy.carton_margin_m
+    return [HeldItem.of_kind(kind, k).footprint(res, margin_m=margin, plates=plans_with_plates(config))
+            for k, kind in enumerate(config.scene.items.item_kinds)]
+
+
 def min_gap_cells(config: ScenarioConfig) -> int:
     """The smallest side, in grid cells, of the footprints the planner plans the catalogue's kinds with."""
-    res, strategy = config.perception.grid_resolution_m, config.strategy
-    plates = plans_with_plates(config)
-    footprints = [HeldItem.of_kind(kind, k).footprint(res, margin_m=strategy.carton_margin_m, plates=plates)
-                  for k, kind in enumerate(config.scene.items.item_kinds)]
-    return min(min(subgrid_shape(f.item_size(), res)) for f in footprints)
+    res = config.perception.grid_resolution_m
+    return min(min(subgrid_shape(f.item_size(), res)) for f in kind_footprints(config))
 
 
 def layering_of(config: ScenarioConfig) -> Layering:
@@ -127,4 +132,4 @@ def layering_of(config: ScenarioConfig) -> Layering:
                                                                  support.com_margin_m))
 
 
-__all__ = ["PlaceContext", "layering_of", "min_gap_cells", "plans_with_plates"]
+__all__ = ["PlaceContext", "kind_footprints", "layering_of", "min_gap_cells", "plans_with_plates"]

@@ -19,8 +19,7 @@ from cobot_fill.strategy import BoxGeometry
 from cobot_fill.strategy.bound import scenario_bounds
 from cobot_fill.strategy.reference_packer import PackResult, fill_vs_greedy, reference_pack
 from cobot_fill.strategy.rules import Scoring
-from cobot_fill.task.held_item import HeldItem
-from cobot_fill.task.place_context import layering_of, min_gap_cells, plans_with_plates
+from cobot_fill.task.place_context import kind_footprints, layering_of, min_gap_cells
 from cobot_fill.task.placement_judge import (
     ON_FLOOR_TOLERANCE_M,
     PlacementJudge,
@@ -312,8 +311,8 @@ def greedy_pack(config: ScenarioConfig) -> PackResult:
     catalogue, box = config.scene.items.item_kinds, BoxGeometry.from_config(config.scene.box)
     res = config.perception.grid_resolution_m
     kinds = config.scene.items.stream(config.seed)
-    margin, plates = config.strategy.carton_margin_m, plans_with_plates(config)
-    stream = [HeldItem.of_kind(catalogue[k], k).footprint(res, margin_m=margin, plates=plates) for k in kinds]
+    footprints = kind_footprints(config)
+    stream = [footprints[k] for k in kinds]
     layered = dict(layering=layering_of(config), item_heights_m=[catalogue[k].height for k in kinds]) \
         if config.layered else {}
     return reference_pack(stream, box=box, resolution=res, rule=config.strategy.rule,
