@@ -225,6 +225,18 @@ def test_box_half_out_of_view_is_no_detection():
     assert not ev.box_half_out_of_view_found()
 
 
+def test_the_box_is_found_with_cartons_standing_above_its_rim():
+    """A run's box in two layers (second-layer cartons 3-4 cm above the rim along three sides, their edges
+    in the rim's height band): found within 5 mm and 1 degree. Gated on its PCA axes, the rim's cluster,
+    with those edges inside it, looked 0.39 x 0.41 m against the box's 0.325 x 0.265, and the run gave up."""
+    config, world, perception = ev.two_layer_run_world()
+    detection = perception.detect_box(ev.fresh_frame(world))
+    assert detection is not None
+    truth = ev.canonical_box(world, config, detection.yaw_rad)
+    assert np.linalg.norm(detection.box_in_robot[:2, 3] - truth[:2, 3]) <= 0.005
+    assert ev.rotation_angle_deg(detection.box_in_robot[:3, :3], truth[:3, :3]) <= 1.0
+
+
 def test_box_corner_stays_put_across_frames_near_the_symmetry():
     """With the box's long side near the y axis (yaw ~ 90 deg, where yaw and yaw - 180 deg are equally
     canonical), the previous detection keeps the choice of corner from frame to frame."""

@@ -5,7 +5,7 @@
    of the contents and anything tall — the arm, a hand — fall out; the few pixels of item sides in the
    band are outliers of the fit).
 2. Segmentation: connected components of those pixels in the image (after a small closing).
-3. Per cluster: the centre and principal axes by PCA of its xy points, refined by a robust (Huber)
+3. Per cluster: the centre and axes of its xy points' smallest enclosing rectangle, refined by a robust (Huber)
    least-squares fit of the rim's rectangle (known size) to the points, so a partly occluded rim does
    not bias the centre.
 4. Four candidate outer corners from the known box size; a positive detection only when rim points lie
@@ -96,13 +96,14 @@ class BoxDetector:
         outer_a, outer_b = self.length / 2 + self.wall, self.width / 2 + self.wall
         if xy.shape[0] < 100:
             return None
-        center = xy.mean(axis=0)
-        eigenvalues, eigenvectors = np.linalg.eigh(np.cov((xy - center).T))
-        major = eigenvectors[:, int(np.argmax(eigenvalues))]
-        yaw0 = math.atan2(major[1], major[0])
-        # Cheap shape gate before the fit: the cluster's extents along its axes must be the box's.
-        along = (xy - center) @ eigenvectors
-        extents = np.sort(np.ptp(along, axis=0))
+        # The cluster's smallest enclosing rectangle: the rim's outline, whatever lies inside it. (Its PCA
+        # axes are not: the edges of items standing above the rim add points inside it that turn the axes
+        # of a nearly square cluster towards its diagonals.)
+        (center_x, center_y), (side_0, side_1), angle_deg = cv2.minAreaRect(xy.astype(np.float32))
+        center = np.array([center_x, center_y])
+        yaw0 = math.radians(angle_deg) + (0.0 if side_0 >= side_1 else math.pi / 2)  # along the longer side
+        # Cheap shape gate before the fit: the cluster's extents must be the box's.
+        extents = np.sort([side_0, side_1])
         expected = np.sort([2 * outer_a, 2 * outer_b])
         if np.any(extents > 1.3 * expected + 0.03) or np.any(extents < 0.6 * expected):
             return None
@@ -119,8 +120,8 @@ class BoxDetector:
             return np.where((qx > a) | (qy > b), outside, inside)
 
         best_fit = None
-        # PCA's major axis is the long side; a nearly square rim also tries the other axis.
-        starts = (yaw0,) if eigenvalues.max() > 1.15 * eigenvalues.min() else (yaw0, yaw0 + math.pi / 2)
+        # The rectangle's longer side is the box's length; a nearly square rim also tries the other axis.
+        starts = (yaw0,) if extents[1] > 1.15 * extents[0] else (yaw0, yaw0 + math.pi / 2)
         for yaw_start in starts:
             fit = least_squares(residuals, np.array([center[0], center[1], yaw_start]), loss="huber", f_scale=0.004,
                                 x_scale=np.array([0.01, 0.01, 0.05]), max_nfev=60)

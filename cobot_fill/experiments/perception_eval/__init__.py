@@ -11,7 +11,8 @@ configuration, nothing else. By what they evaluate:
   of one kind in the box;
 - :mod:`~cobot_fill.experiments.perception_eval.catalogue`: a mixed catalogue's items in the box and the
   contact map;
-- :mod:`~cobot_fill.experiments.perception_eval.heightmap`: the fused height map of a box in two layers.
+- :mod:`~cobot_fill.experiments.perception_eval.heightmap`: the fused height map of a box in two layers,
+  and the box a run left in two layers.
 
 Every name is importable from here (``from cobot_fill.experiments import perception_eval as ev``).
 """
@@ -55,10 +56,12 @@ from cobot_fill.experiments.perception_eval.conveyor import (
 from cobot_fill.experiments.perception_eval.heightmap import (
     LAYER_KIND_BODIES,
     LAYER_KINDS,
+    TWO_LAYER_RUN_END,
     HeightScore,
     eval_heightmap,
     stacked_box_world,
     truth_heights,
+    two_layer_run_world,
 )
 from cobot_fill.experiments.perception_eval.scenes import (
     PARKED_Q,
@@ -85,6 +88,7 @@ __all__ = [
     "HeightScore",
     "ItemScore",
     "LAYER_KINDS",
+    "TWO_LAYER_RUN_END",
     "LAYER_KIND_BODIES",
     "PARKED_Q",
     "Perception",
@@ -120,6 +124,7 @@ __all__ = [
     "rotation_angle_deg",
     "scattered_layout",
     "stacked_box_world",
+    "two_layer_run_world",
     "truth_grid",
     "truth_heights",
     "truth_in_box",

@@ -60,6 +60,44 @@ def stacked_box_world(seed: int):
     return config, world, Perception(config), sorted(placed)
 
 
+#: The cartons of scenes/cartons.toml as a run in two layers left them when the box detector, which then
+#: gated the rim's cluster on its PCA axes, no longer found the box (0.305 x 0.245 m, 8 cm walls, seed 0
+#: of ``tools/exp_fill.py``'s scored rule): (length, width, height, x, y in B, yaw in B [deg], bottom [m]).
+TWO_LAYER_RUN_END = (
+    (0.120, 0.065, 0.060, 0.2153, 0.2020, 0.16, 0.0), (0.100, 0.055, 0.055, 0.0507, 0.0314, 0.07, 0.0),
+    (0.100, 0.055, 0.055, 0.0317, 0.1094, 90.04, 0.0), (0.120, 0.065, 0.060, 0.0612, 0.2073, 0.01, 0.0),
+    (0.100, 0.055, 0.055, 0.2528, 0.0338, 0.06, 0.0), (0.100, 0.055, 0.055, 0.2719, 0.1143, 90.04, 0.0),
+    (0.120, 0.065, 0.060, 0.1196, 0.1344, 0.17, 0.0), (0.100, 0.055, 0.055, 0.0275, 0.0501, 90.04, 0.0549),
+    (0.100, 0.055, 0.055, 0.0501, 0.2174, 0.13, 0.0599), (0.120, 0.065, 0.060, 0.0604, 0.1403, 0.13, 0.0599),
+    (0.100, 0.055, 0.055, 0.2773, 0.0502, 90.01, 0.0549))
+
+
+def two_layer_run_world():
+    """The box of :data:`TWO_LAYER_RUN_END` (the camera over it, as in scenes/two_layers.toml), settled:
+    cartons of the second layer stand 3-4 cm above the rim along three of its sides; returns (config,
+    world, perception)."""
+    kinds = sorted({item[:3] for item in TWO_LAYER_RUN_END})
+    config = parse_scenario({"robot": {"initial_q_rad": list(PARKED_Q)}, "task": {"max_layers": 2},
+                             "safety": {"monitor": False}, "scene": {
+        "items": {"count": 2 * len(TWO_LAYER_RUN_END), "order": "cycle",
+                  "kinds": [{"shape": "carton", "size_m": list(kind)} for kind in kinds]},
+        "box": {"wall_height_m": 0.08, "fill_height_m": 0.13}, "camera": {"x_m": 0.50, "y_m": 0.05}}})
+    world = World(config)
+    world.conveyor.enabled = False
+    origin, rotation = world.site_pose("box_frame")
+    box_yaw = math.atan2(rotation[1, 0], rotation[0, 0])
+    names = {k: [n for b, n in enumerate(world.item_names()) if b % len(kinds) == k] for k in range(len(kinds))}
+    for length, width, height, x, y, yaw_deg, bottom in TWO_LAYER_RUN_END:
+        name = names[kinds.index((length, width, height))].pop()
+        world.set_free_body_pose(name, origin + rotation @ [x, y, bottom + height / 2 + 5e-4],
+                                 yaw_quat(box_yaw + math.radians(yaw_deg)))
+    for k, rest in names.items():  # the bodies left over, out of the way behind the robot
+        for j, name in enumerate(rest):
+            world.set_free_body_pose(name, [-0.7 + 0.15 * j, -0.6 + 0.15 * k, 0.04])
+    world.step(500)
+    return config, world, Perception(config)
+
+
 def truth_heights(world: World, config: ScenarioConfig, box_in_robot: np.ndarray, shape: tuple[int, int],
                   resolution: float, bodies) -> np.ndarray:
     """The highest item top over each cell (0: the floor), sampled on a 5 x 5 lattice per cell: the
