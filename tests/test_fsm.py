@@ -102,14 +102,16 @@ def test_two_items_are_picked_from_the_conveyor_and_placed_in_the_box(two_item_r
 def test_the_box_is_looked_at_from_the_pick_and_the_arm_never_carries_an_item_home(two_item_watched):
     """``additions.plan_during_pick`` and ``guarded_approach`` (the defaults): the box is looked at while the
     gripper closes on the conveyor, the item goes straight to its start, the descents are guarded; with
-    both off (the paper's cycle) the arm carries the item home to look, and an item takes 9 s longer."""
+    both off (the paper's cycle; ``pass_unfit_items``, which would look from the pick for its verdict, off
+    too) the arm carries the item home to look, and an item takes 9 s longer."""
     task, watch = two_item_watched
     pick_xy = (task.config.scene.conveyor.pick_x_m, task.config.scene.conveyor.pick_y_m)
     assert len(watch.looks) == 2 and not watch.home_while_holding
     assert all(state == "pick_from_conveyor" and math.dist(xy, pick_xy) < 0.03 for state, xy in watch.looks)
     fast = build_report(task).cycle_time_s.per_item
     paper_cycle = small_scene(scene={"items": {"count": 1}},
-                              additions={"plan_during_pick": False, "guarded_approach": False})
+                              additions={"plan_during_pick": False, "guarded_approach": False,
+                                         "pass_unfit_items": False})
     slow_task, slow = watched_run(paper_cycle, 100.0)
     assert slow_task.record.placed == 1 and slow.home_while_holding
     assert [state for state, _ in slow.looks] == ["move_to_start_pose"]

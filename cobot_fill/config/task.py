@@ -168,6 +168,12 @@ class AdditionsConfig(StrictModel):
     layer, takes that subgrid as its goal; a goal passed over as not reached leaves up to 8 tries, not 4,
     and the plan nearest its goal, not the first, is kept when none is reached (the grid places a
     neighbour's side only to half a cell: a carton planned beside one slid on 4 cm to its real contact)."""
+    pass_unfit_items: bool = True
+    """An item the box has no place for, while another kind of the catalogue still has one, is let go on the
+    belt, which carries it on out of the cell, and the next is picked (``cobot_fill/task/passing.py``); the
+    paper's cell ends the box at the first item that does not fit. The verdict is taken on a look at the box
+    while the gripper closes (``plan_during_pick``'s; without that addition the look serves the verdict
+    only); the report counts the items passed on (``items_passed_on``)."""
     reorganize_others_as_obstacles: bool = True
     """Alg. 2: keep the items not yet reorganized in OG* (the paper removes every detected item, so a goal
     or start can lie on an item that is still there)."""

@@ -6,6 +6,11 @@ put on the belt's upstream end and carried along the belt at ``speed_m_per_s`` (
 kinematically: its velocity is the belt's) until it reaches the pick station, where it stops and waits.
 Each item lies on the belt as :func:`~cobot_fill.sim.items.belt_rest` says: across the belt by up to
 ``lateral_jitter_m``, turned by up to ``yaw_jitter_deg``, a carton's length along the belt.
+
+:meth:`Conveyor.pass_on` (the cell's signal to the belt: ``additions.pass_unfit_items``) lets the item at
+the station go on: the belt carries it on past the station, off the belt's downstream end, where the line's
+outfeed takes it out of the cell (not modelled: the item is parked in the feeder's slot it came from, which
+it left for good, out of the camera's view), and the next item is brought.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ import mujoco
 import numpy as np
 
 from cobot_fill.config.models import SceneConfig
-from cobot_fill.sim.items import ITEM_PREFIX, belt_rest, body_kinds
+from cobot_fill.sim.items import ITEM_PREFIX, belt_rest, body_kinds, footprint_pitch_m, item_rest_poses
 from cobot_fill.sim.scene import PICK_SITE
 
 #: The feeder's staging area lies behind the robot, at x below this [m] (see items.item_rest_positions).
@@ -46,6 +51,15 @@ class Conveyor:
         self._joints = [model.body(n).jntadr[0] for n in names]
         self._qpos = [int(model.jnt_qposadr[j]) for j in self._joints]
         self._dof = [int(model.jnt_dofadr[j]) for j in self._joints]
+        self._lengths = [catalogue[k].length_m for k in kinds]
+        # Where each item waited in the feeder (the first, at the station from the start, has no slot there:
+        # it is given the one after the last).
+        rest = item_rest_poses(scene, None, seed, kinds)
+        self._slots = [(x, y, z) for (x, y, z), _ in rest[1:scene.items.count]]
+        if scene.items.count > 0:
+            row, col = divmod(scene.items.count - 1, 6)
+            self._slots.insert(0, (-0.40 - row * footprint_pitch_m(scene), -0.25 + col * footprint_pitch_m(scene),
+                                   self._half_heights[0] + 1e-4))
         self.site_id = model.site(PICK_SITE).id
         self._cos_yaw, self._sin_yaw = math.cos(self.config.yaw_rad), math.sin(self.config.yaw_rad)
         # MjData's arrays keep their memory for the data's life: views made once serve every tick.
@@ -60,6 +74,10 @@ class Conveyor:
         """The item brought last (at or on its way to the pick station)."""
         self.moving = False
         self.delivered = 1 if self.items.count > 0 else 0
+        self.passing = False
+        """The item brought last is being carried on past the station (:meth:`pass_on`)."""
+        self.passed: list[int] = []
+        """The items carried on past the station, in order (indices into the stream)."""
 
     @property
     def remaining(self) -> int:
@@ -68,13 +86,38 @@ class Conveyor:
 
     def item_waiting(self) -> bool:
         """The pick station's presence sensor (a light barrier): an item stands there, at rest."""
-        if self.current is None or self.moving:
+        if self.current is None or self.moving or self.passing:
             return False
         q = self._qpos[self.current]
         station = self.data.site_xpos[self.site_id]
         rest = (station[0] - self._sin_yaw * self._across[self.current],
                 station[1] + self._cos_yaw * self._across[self.current])
         return math.dist(self.data.qpos[q:q + 2], rest) < 0.02
+
+    def pass_on(self) -> None:
+        """Carry the item waiting at the station on, off the belt (the module docstring)."""
+        if self.current is None or self.moving:
+            raise RuntimeError("no item stands at the pick station to be passed on")
+        self.passing = True
+
+    def _carry_on(self, index: int, dx: float, dy: float) -> None:
+        """One tick of carrying item ``index`` (``dx``, ``dy``: from it to the station) past the station: at
+        the belt's speed along it until it stands ``clearance`` and its own length past, then out of the
+        cell (to the feeder slot it came from)."""
+        qpos, qvel = self._data_qpos, self._data_qvel
+        c, s = self._cos_yaw, self._sin_yaw
+        dof = self._dof[index]
+        if -(dx * c + dy * s) < self.clearance + self._lengths[index]:
+            qvel[dof] = self.config.speed_m_per_s * c
+            qvel[dof + 1] = self.config.speed_m_per_s * s
+            qvel[dof + 2:dof + 6] = 0.0
+            return
+        q = self._qpos[index]
+        qpos[q:q + 7] = [*self._slots[index], 1.0, 0.0, 0.0, 0.0]
+        qvel[dof:dof + 6] = 0.0
+        self.passed.append(index)
+        self.passing = False
+        self.current = None
 
     def _direction(self) -> np.ndarray:
         return np.array([self._cos_yaw, self._sin_yaw, 0.0])
@@ -107,6 +150,9 @@ class Conveyor:
                     qvel[dof] = speed * c
                     qvel[dof + 1] = speed * s
                     qvel[dof + 2:dof + 6] = 0.0
+                return
+            if self.passing:
+                self._carry_on(self.current, dx, dy)
                 return
             if math.hypot(dx, dy) < self.clearance:
                 return  # still waiting at the station

@@ -108,6 +108,13 @@ class Placement:
         return self.size_rc[0]
 
 
+def fits_grid(probabilities: NDArray[np.float64], resolution: float, item_size: ItemSize) -> bool:
+    """Whether the subgrid of ``item_size`` fits inside the grid at all (an orientation that does not, e.g. a
+    carton turned along a box's short side, has no goal; the other orientation may)."""
+    rows, cols = subgrid_shape(item_size, check_positive(resolution, "resolution"))
+    return rows <= np.shape(probabilities)[0] and cols <= np.shape(probabilities)[1]
+
+
 def validate_grid(probabilities: NDArray[np.float64], resolution: float, item_size: ItemSize,
                   free_below: float) -> tuple[NDArray[np.float64], tuple[int, int]]:
     """Check the inputs; return the grid as a float array and (Dy, Dx). Raises ValueError naming the
@@ -392,6 +399,8 @@ def plan_item_placement(probabilities: NDArray[np.float64], resolution: float, f
     best: Placement | None = None
     for yaw in footprint.orientations:
         size = footprint.item_size(yaw)
+        if not fits_grid(probabilities, resolution, size):
+            continue
         admissible = None if admissible_for is None else admissible_for(size)
         placement = plan_placement(probabilities, resolution, size, admissible=admissible, **options)
         if placement is not None and (best is None or placement.goal_cell < best.goal_cell):

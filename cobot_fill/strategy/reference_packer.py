@@ -8,7 +8,8 @@ perfectly known grid (:func:`~cobot_fill.strategy.rules.plan_with_rule`; the pap
 subgrid in scan order, over the footprint's orientations in their stated order), and its whole Dy x Dx
 subgrid is marked occupied. There
 is no slide and no error: the items stand exactly on their subgrids. The fill stops at the first item that
-fits nowhere, as the robot's run does (the belt brings the items in order; the box is full for that item).
+fits nowhere, as the robot's run does (the belt brings the items in order; the box is full for that item),
+or, with ``pass_misfits`` (the task's ``additions.pass_unfit_items``), passes that item over and goes on.
 
 With a :class:`~cobot_fill.strategy.layers.Layering` (a box filled in layers) the packer keeps a perfect
 height map on the same cells too: each item goes where :func:`~cobot_fill.strategy.layers.plan_on_layers`
@@ -36,7 +37,8 @@ from cobot_fill.strategy.support import outline_mask
 
 @dataclass(frozen=True)
 class PackResult:
-    """What the reference packer placed: one placement per item in stream order (up to the first misfit),
+    """What the reference packer placed: one placement per item in stream order (up to the first misfit, or
+    of every item that fitted when misfits are passed over),
     the grid at the end (1: occupied) and the area fraction of the inner floor the items cover."""
 
     placements: tuple[Placement, ...]
@@ -54,7 +56,8 @@ class PackResult:
 
 def reference_pack(stream: Sequence[Footprint], *, box: BoxGeometry, resolution: float,
                    layering: Layering | None = None, item_heights_m: Sequence[float] | None = None,
-                   rule: Rule | str = Rule.PAPER, scoring: Scoring = DEFAULT_SCORING) -> PackResult:
+                   rule: Rule | str = Rule.PAPER, scoring: Scoring = DEFAULT_SCORING,
+                   pass_misfits: bool = False) -> PackResult:
     """Bottom-left fill of ``stream`` in the empty ``box`` (the module docstring), on its grid of whole cells
     of ``resolution`` [m]; with ``layering``, in layers (``item_heights_m``: each item's height [m]); each
     goal by ``rule`` (:mod:`cobot_fill.strategy.rules`: the task's own)."""
@@ -76,6 +79,8 @@ def reference_pack(stream: Sequence[Footprint], *, box: BoxGeometry, resolution:
             if on_layer is not None:
                 surface, layer = on_layer.surface_m, on_layer.layer
         if placement is None:
+            if pass_misfits:
+                continue
             break
         (r, c), (size_r, size_c) = placement.goal_cell, placement.size_rc
         if layer == 0:

@@ -41,6 +41,7 @@ from cobot_fill.strategy.placement import (
     ItemSize,
     Placement,
     _window_rect_sums,
+    fits_grid,
     plan_item_placement,
     plan_placement,
     validate_grid,
@@ -163,6 +164,8 @@ def _candidates(probabilities: NDArray[np.float64], resolution: float, footprint
     found = []
     for index, yaw in enumerate(footprint.orientations):
         size = footprint.item_size(yaw)
+        if not fits_grid(probabilities, resolution, size):
+            continue
         grid, size_rc = validate_grid(probabilities, resolution, size, free_below)
         blocked = ~(grid < free_below)
         empty = _window_rect_sums(blocked, *size_rc) == 0

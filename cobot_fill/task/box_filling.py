@@ -32,6 +32,7 @@ from cobot_fill.task.events import PlanEvent, ReflexEvent
 from cobot_fill.task.fsm import STATES, TRANSITIONS
 from cobot_fill.task.held_item import HeldItem, held_item_for
 from cobot_fill.task.look import BoxLook, Looking, disturbances_now
+from cobot_fill.task.passing import passes_on
 from cobot_fill.task.place_plan import PlaceContext, PlacePlan, plan_reachable_place
 from cobot_fill.task.placing import PlaceHandlers
 from cobot_fill.task.poses import DOWN, hand_rotation
@@ -45,8 +46,8 @@ from cobot_fill.task.safety import PresenceMonitor
 class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
     """The FSM model: its ``state`` is one of :data:`STATES`; :meth:`run` drives it to ``done``.
 
-    ``runner`` joins the controller and the cell; the task uses the cell's camera, gripper and belt
-    sensor only. Build it with :func:`cobot_fill.cell.new_cell`, which checks the scenario first."""
+    ``runner`` joins the controller and the cell; the task uses the cell's camera, gripper, belt sensor
+    and the belt's pass-on signal only. Build it with :func:`cobot_fill.cell.new_cell`, which checks the scenario first."""
 
     def __init__(self, config: ScenarioConfig, runner: CellRunner, *, seed: int | None = None) -> None:
         self.config = config
@@ -224,7 +225,10 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
         self.look.early = None
         result = pick(self.runner, held.center_in_robot, rotation, item_width_m=held.width_m,
                       item_height_m=held.height_m, grasp_depth_m=held.grasp_depth_m(cfg), guard_m=self._guard_m(),
-                      while_grasping=self._look_while_grasping if early else None)
+                      while_grasping=self._look_while_grasping if early or cfg.additions.pass_unfit_items else None)
+        if result.let_go:
+            self._passed_on()
+            return
         if not result.ok:
             self._pick_failed(result.cause)
             return
@@ -255,8 +259,24 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
                        f"{measured.height_m:.3f} m matches no kind: its measured sizes are used")
         return kind
 
-    def _look_while_grasping(self) -> None:
+    def _look_while_grasping(self) -> bool:
+        """The early look at the box; True: let the item go on the belt (:mod:`cobot_fill.task.passing`)."""
+        additions = self.config.additions
         self.look.while_grasping(self.box_geometry, self._disturbances)
+        look = self.look.early
+        if not additions.plan_during_pick:  # looked for the verdict only: the place is planned as the paper's
+            self.look.early = None
+        if look is None or not additions.pass_unfit_items:
+            return False
+        return passes_on(lambda held: self._plan_place(look, held, notify=False)[0], self._held,
+                         self.config.scene.items.item_kinds)
+
+    def _passed_on(self) -> None:
+        self.record.iterations.pop()
+        self.record.passed_on += 1
+        self._note("no place in the box for this item, one for another kind: the belt carries it on")
+        self.conveyor.pass_on()
+        self.passed_on()
 
     def _pick_failed(self, cause: str) -> None:
         self.record.iterations.pop()
@@ -301,10 +321,11 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
             self.record.iterations[-1].placement = plan.placement
             self.at_start()
 
-    def _plan_place(self, look: BoxLook):
-        """(Alg. 1's plan on the grid, or OG* when reorganizing, None when no subgrid is free; the height
-        map of the box's contact surfaces)."""
-        cfg, held, box = self.config, self._held, look.box
+    def _plan_place(self, look: BoxLook, held: HeldItem | None = None, *, notify: bool = True):
+        """(Alg. 1's plan on the grid for ``held`` (None: the held item), or OG* when reorganizing, None when
+        no subgrid is free; the height map of the box's contact surfaces)."""
+        cfg, box = self.config, look.box
+        held = self._held if held is None else held
         occupancy = self.perception.probabilities
         grid, detected = occupancy, ()
         if self.reorganizing:
@@ -322,8 +343,9 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
                                           excluded_goals=self._excluded_goals, contact_map=contact_map,
                                           heights=None if fused is None else fused.heights)
         self.strategy_time_s += time.perf_counter() - start
-        self._notify(PlanEvent(self.now, box, grid, occupancy, None if plan is None else plan.placement, detected,
-                               tuple(self.record.reorganized_xy)))
+        if notify:
+            self._notify(PlanEvent(self.now, box, grid, occupancy, None if plan is None else plan.placement,
+                                   detected, tuple(self.record.reorganized_xy)))
         return plan, contact_map
 
     def _put_down(self, plan: PlacePlan, box, contact_map):

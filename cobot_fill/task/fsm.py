@@ -26,6 +26,7 @@ STATES = (
 TRANSITIONS = (
     ("picked", "pick_from_conveyor", "move_to_start_pose"),
     ("retry_pick", "pick_from_conveyor", "pick_from_conveyor"),
+    ("passed_on", "pick_from_conveyor", "pick_from_conveyor"),
     ("no_more_items", "pick_from_conveyor", "done"),
     ("at_start", "move_to_start_pose", "place"),
     ("retry_start", "move_to_start_pose", "move_to_start_pose"),

@@ -54,6 +54,8 @@ class PrimitiveResult:
     """What it tried along the way: (sim time [s], words), for the FSM's transition log."""
     slip_m: float = 0.0
     """:func:`put_down`: how far the held item had slid down in the hand [m] (0: as grasped)."""
+    let_go: bool = False
+    """:func:`pick`: the item was let go where it stood, as ``while_grasping`` asked (not a failure)."""
 
     def fail(self, cause: str) -> PrimitiveResult:
         self.ok = False
@@ -81,13 +83,14 @@ def _approach_m(height_above_surface_m: float, guard_m: float | None) -> float:
 def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArray[np.float64], *,
          item_width_m: float, item_height_m: float, grasp_depth_m: float | None = None,
          approach_height_m: float = 0.10, lift_height_m: float = 0.15, guard_m: float | None = None,
-         in_box: bool = False, while_grasping: Callable[[], None] | None = None) -> PrimitiveResult:
+         in_box: bool = False, while_grasping: Callable[[], bool | None] | None = None) -> PrimitiveResult:
     """Pick the item standing at ``item_position`` (its centre in R: x, y of its axis, z half its height
     above the surface it stands on) with the hand at ``rotation`` (pointing down). ``guard_m``: the
     descent is a guarded approach to that far above the surface (at the box's approach speed when
     ``in_box``: the fingers pass between neighbours). ``while_grasping``: called once the
-    gripper has been told to close, while it closes (the arm held still). ``grasp_depth_m``: how far below
-    the item's top the fingertips close (default: ``gripper.grasp_depth_m``)."""
+    gripper has been told to close, while it closes (the arm held still); when it returns True the item is
+    let go where it stands (the gripper opens, the hand rises to where it came down from; ``let_go``).
+    ``grasp_depth_m``: how far below the item's top the fingertips close (default: ``gripper.grasp_depth_m``)."""
     result = PrimitiveResult("pick")
     gripper = runner.world.gripper
     cfg = runner.config
@@ -120,8 +123,13 @@ def pick(runner: CellRunner, item_position: NDArray[np.float64], rotation: NDArr
                                  max_speed_m_per_s=RISE_SPEED_M_PER_S))
     gripper.grasp(item_width_m, cfg.gripper.grasp_force_n, speed_m_per_s=cfg.gripper.speed_m_per_s,
                   epsilon_inner_m=cfg.gripper.epsilon_m, epsilon_outer_m=cfg.gripper.epsilon_m)
-    if while_grasping is not None:
-        while_grasping()
+    if while_grasping is not None and while_grasping():
+        gripper.open(cfg.gripper.speed_m_per_s)
+        if not runner.wait_until(lambda: gripper.width_m > opened, cfg.gripper.timeout_s):
+            return result.fail(Cause.GRIPPER_DID_NOT_OPEN)
+        result.events.append(move_to(runner, above, max_speed_m_per_s=RISE_SPEED_M_PER_S))
+        result.let_go = True
+        return result
     if not runner.wait_until(lambda: (state := gripper.state()).is_grasped and abs(state.speed_m_per_s) < 1e-3,
                              cfg.gripper.timeout_s):
         gripper.open(cfg.gripper.speed_m_per_s)

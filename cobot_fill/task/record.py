@@ -28,6 +28,8 @@ class TaskRecord:
     """What the run did, for the report."""
 
     placed: int = 0
+    passed_on: int = 0
+    """Items let go on the belt for it to carry on (``additions.pass_unfit_items``)."""
     failures: Counter = field(default_factory=Counter)
     iterations: list[Iteration] = field(default_factory=list)
     state_time_s: Counter = field(default_factory=Counter)

@@ -137,6 +137,9 @@ class RunReport(ReportModel):
     items_placed_robot: int = Field(description="items the robot released in the box")
     items_placed_human: int
     items_removed_human: int
+    items_passed_on: int = Field(default=0, description="items the robot let go on the belt for it to carry on: "
+                                                        "no place in the box for them, one for another kind "
+                                                        "(additions.pass_unfit_items)")
     items_in_box: int = Field(description="ground truth at the end: centres inside the inner rectangle")
     items_upright: int = Field(description="... of which standing on the floor, tilted < task.placement_max_tilt_deg")
     stream_items_in_box: int = Field(default=0, description="... of which the conveyor's (the stream's; not the "
@@ -203,6 +206,7 @@ class RunReport(ReportModel):
         return {
             "scenario": self.scenario, "seed": self.seed, "end_reason": self.end_reason,
             "items_placed_robot": self.items_placed_robot, "items_placed_human": self.items_placed_human,
+            "items_passed_on": self.items_passed_on,
             "items_in_box": self.items_in_box, "items_upright": self.items_upright, "capacity": self.capacity,
             "fill_ratio": self.fill_ratio, "fill_vs_bound": self.fill_vs_bound,
             "fill_vs_gripper_bound": self.fill_vs_gripper_bound,
@@ -316,7 +320,8 @@ def greedy_pack(config: ScenarioConfig) -> PackResult:
     layered = dict(layering=layering_of(config), item_heights_m=[catalogue[k].height for k in kinds]) \
         if config.layered else {}
     return reference_pack(stream, box=box, resolution=res, rule=config.strategy.rule,
-                          scoring=Scoring(min_gap_cells=min_gap_cells(config)), **layered)
+                          scoring=Scoring(min_gap_cells=min_gap_cells(config)),
+                          pass_misfits=config.additions.pass_unfit_items, **layered)
 
 
 def human_contact_within_limit(human, limit_n: float) -> bool:
@@ -369,7 +374,7 @@ def build_report(task) -> RunReport:
         scenario=config.name, seed=config.seed, end_reason=record.end_reason, mode=config.task.mode,
         items_placed_robot=record.placed,
         items_placed_human=human.items_added if human is not None else 0,
-        items_removed_human=human.items_removed if human is not None else 0,
+        items_removed_human=human.items_removed if human is not None else 0, items_passed_on=record.passed_on,
         items_in_box=inside, items_upright=upright, stream_items_in_box=from_stream, bound=bound,
         gripper_bound=gripper_bound, fill_vs_bound=from_stream / bound.items if bound.items else None,
         fill_vs_gripper_bound=from_stream / gripper_bound.items if gripper_bound.items else None,

@@ -1,0 +1,70 @@
+"""An item the box has no place for is passed on (``additions.pass_unfit_items``, task/passing.py): the
+verdict, the belt that carries it on, the run that goes on with the next item, and the planner's
+orientations that do not fit the grid at all."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cobot_fill.cell import Cell
+from cobot_fill.config.loader import load_scenario
+from cobot_fill.strategy import BoxGeometry, Footprint
+from cobot_fill.strategy.reference_packer import reference_pack
+from cobot_fill.strategy.rules import plan_with_rule
+from cobot_fill.task.held_item import HeldItem
+from cobot_fill.task.passing import passes_on
+
+SMALL = HeldItem("carton", 0.100, 0.055, 0.055, 0)
+LARGE = HeldItem("carton", 0.120, 0.065, 0.060, 1)
+KINDS = load_scenario("scenes/cartons.toml").scene.items.item_kinds  # the same two cartons
+
+
+def test_an_item_is_passed_on_only_when_it_has_no_place_and_another_kind_has_one():
+    def plan_for(fitting):
+        return lambda held: "a plan" if (held.length_m, held.width_m) in fitting else None
+
+    assert passes_on(plan_for({(0.100, 0.055)}), LARGE, KINDS)
+    assert not passes_on(plan_for({(0.100, 0.055), (0.120, 0.065)}), LARGE, KINDS)  # it has a place
+    assert not passes_on(plan_for(set()), LARGE, KINDS)  # the box is full for every kind
+    assert not passes_on(plan_for({(0.100, 0.055)}), SMALL, KINDS)  # it fits
+    assert not passes_on(plan_for(set()), SMALL, KINDS)
+    assert passes_on(plan_for({(0.120, 0.065)}), SMALL, KINDS)  # the planner's word, whatever the sizes
+
+
+@pytest.mark.parametrize("rule", ["paper", "scored"])
+def test_an_orientation_larger_than_the_grid_has_no_goal_and_the_other_is_planned(rule):
+    """A 122 x 67 mm carton in a 13 x 12 cell box: turned along y it spans 13 rows of 12; along x it fits."""
+    placement = plan_with_rule(np.zeros((12, 13)), 0.01, Footprint.rectangle(0.122, 0.067), rule=rule)
+    assert placement is not None and placement.yaw_rad == 0.0 and placement.size_rc == (7, 13)
+
+
+def test_the_reference_packer_passes_misfits_over_when_the_task_does():
+    """Small, large, small in a box that takes two small or one large: the large one fits nowhere after the
+    first small; passed over, the second small goes in."""
+    box = BoxGeometry(0.13, 0.125)
+    stream = [SMALL.footprint(0.01, margin_m=0.001, plates=False), LARGE.footprint(0.01, margin_m=0.001, plates=False),
+              SMALL.footprint(0.01, margin_m=0.001, plates=False)]
+    assert reference_pack(stream, box=box, resolution=0.01, rule="scored").placed == 1
+    assert reference_pack(stream, box=box, resolution=0.01, rule="scored", pass_misfits=True).placed == 2
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_the_belt_carries_on_a_carton_with_no_place_and_the_next_one_is_placed(on):
+    """Small, large, small cartons (scenes/cartons.toml) in a 130 x 125 mm box: after the first small one
+    the large one has no place. Passed on, it leaves the pick station, out of the box and the camera's view,
+    and the second small one is placed; without the addition the box is full at the large one."""
+    config = load_scenario("scenes/cartons.toml", ["scene.box.inner_length_m=0.13", "scene.box.inner_width_m=0.125",
+                                                   "scene.items.count=3", "scene.items.order=cycle",
+                                                   f"additions.pass_unfit_items={str(on).lower()}"])
+    cell = Cell(config)
+    record = cell.run(max_sim_s=300.0)
+    world = cell.runner.world
+    if not on:
+        assert (record.end_reason, record.placed, record.passed_on, world.conveyor.passed) == ("box full", 1, 0, [])
+        return
+    assert (record.end_reason, record.placed, record.passed_on, world.conveyor.passed) == ("no more items", 2, 1, [1])
+    position, _ = world.body_pose("item_1")
+    assert position[0] < -0.3  # behind the robot, where the feeder's slots are
+    box_origin, _ = world.site_pose("box_frame")
+    assert np.linalg.norm(position[:2] - box_origin[:2]) > 0.5
