@@ -4,6 +4,8 @@ orientations that do not fit the grid at all."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -17,7 +19,8 @@ from cobot_fill.task.passing import passes_on
 
 SMALL = HeldItem("carton", 0.100, 0.055, 0.055, 0)
 LARGE = HeldItem("carton", 0.120, 0.065, 0.060, 1)
-KINDS = load_scenario("scenes/cartons.toml").scene.items.item_kinds  # the same two cartons
+ROOT = Path(__file__).resolve().parents[1]
+KINDS = load_scenario(ROOT / "scenes" / "cartons.toml").scene.items.item_kinds  # the same two cartons
 
 
 def test_an_item_is_passed_on_only_when_it_has_no_place_and_another_kind_has_one():
@@ -54,9 +57,9 @@ def test_the_belt_carries_on_a_carton_with_no_place_and_the_next_one_is_placed(o
     """Small, large, small cartons (scenes/cartons.toml) in a 130 x 125 mm box: after the first small one
     the large one has no place. Passed on, it leaves the pick station, out of the box and the camera's view,
     and the second small one is placed; without the addition the box is full at the large one."""
-    config = load_scenario("scenes/cartons.toml", ["scene.box.inner_length_m=0.13", "scene.box.inner_width_m=0.125",
-                                                   "scene.items.count=3", "scene.items.order=cycle",
-                                                   f"additions.pass_unfit_items={str(on).lower()}"])
+    overrides = ["scene.box.inner_length_m=0.13", "scene.box.inner_width_m=0.125", "scene.items.count=3",
+                 "scene.items.order=cycle", f"additions.pass_unfit_items={str(on).lower()}"]
+    config = load_scenario(ROOT / "scenes" / "cartons.toml", overrides)
     cell = Cell(config)
     record = cell.run(max_sim_s=300.0)
     world = cell.runner.world
@@ -68,3 +71,16 @@ def test_the_belt_carries_on_a_carton_with_no_place_and_the_next_one_is_placed(o
     assert position[0] < -0.3  # behind the robot, where the feeder's slots are
     box_origin, _ = world.site_pose("box_frame")
     assert np.linalg.norm(position[:2] - box_origin[:2]) > 0.5
+
+
+def test_the_planners_ceiling_passing_packs_at_least_as_many_and_never_more_than_the_bound():
+    """``tools/packing_ceiling.py`` on the small box of cartons (seed 2): passing the misfits over packs more
+    than stopping at the first (9 against 7 of 10 at 1 cm), and no grid packs more than the bound."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("packing_ceiling", ROOT / "tools" / "packing_ceiling.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    stopping, passing = (tool.ceiling("cartons", (0.285, 0.235), 2, "scored", 0.01, p) for p in (False, True))
+    assert stopping["bound"] == passing["bound"] == 10
+    assert stopping["packed"] < passing["packed"] <= passing["bound"]

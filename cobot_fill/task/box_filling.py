@@ -47,7 +47,8 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
     """The FSM model: its ``state`` is one of :data:`STATES`; :meth:`run` drives it to ``done``.
 
     ``runner`` joins the controller and the cell; the task uses the cell's camera, gripper, belt sensor
-    and the belt's pass-on signal only. Build it with :func:`cobot_fill.cell.new_cell`, which checks the scenario first."""
+    and the belt's pass-on signal only. Build it with :class:`cobot_fill.cell.Cell`, which checks the
+    scenario first."""
 
     def __init__(self, config: ScenarioConfig, runner: CellRunner, *, seed: int | None = None) -> None:
         self.config = config
