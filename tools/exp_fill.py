@@ -67,6 +67,7 @@ def row(mix: str, rule: str, layers: int, record) -> dict:
     return {"mix": mix, "rule": rule, "layers": layers, "seed": record.seed, "ok": record.ok, "error": record.error,
             "box": (float(variant["scene.box.inner_length_m"]), float(variant["scene.box.inner_width_m"])),
             "in_box": s.get("items_in_box"), "stream_in_box": s.get("stream_items_in_box"),
+            "passed_on": s.get("items_passed_on"),
             "bound": s.get("bound_items"), "bound_upper": s.get("bound_upper"), "fill_vs_bound": s.get("fill_vs_bound"),
             "gripper_bound": s.get("gripper_bound_items"), "fill_vs_gripper_bound": s.get("fill_vs_gripper_bound"),
             "placements": s.get("placements"), "placement_success": s.get("placement_success"),
@@ -112,7 +113,8 @@ def line(r: dict) -> str:
     cycle = "n/a" if r["cycle_s"] is None else f"{r['cycle_s']:.1f} s"
     box = f"{r['box'][0]:.3f} x {r['box'][1]:.3f}"
     return (f"{r['mix']:>9} {r['rule']:>6} {r['layers']} layer(s) {box} seed {r['seed']}: bound {fill}, "
-            f"gripper's {grip}, placements {r['placement_success']}/{r['placements']}, cycle {cycle}, "
+            f"gripper's {grip}, placements {r['placement_success']}/{r['placements']}, "
+            f"passed on {r['passed_on'] if r['passed_on'] is not None else 'n/a'}, cycle {cycle}, "
             f"{r['end']}, failures {r['failures']}" + (f", ERROR {r['error']}" if r["error"] else ""))
 
 

@@ -148,6 +148,8 @@ class RunSummary(BaseModel):
         default=None, description="the report's safety headline (runs with a human): peaks per region, the "
                                   "longest contact, reflex latencies, stops after the human left, items lost")
     items_upright: int | None = None
+    items_passed_on: int | None = Field(default=None, description="items let go on the belt to carry on "
+                                                                  "(additions.pass_unfit_items)")
     stream_items_in_box: int | None = Field(default=None, description="the conveyor's items in the box (not the "
                                                                       "human's nor those there at the start)")
     bound_items: int | None = Field(default=None, description="the geometric bound: the most of the stream a "
@@ -209,7 +211,8 @@ class RunSummary(BaseModel):
                    wall_time_s=report.wall_time_s, real_time_factor=report.real_time_factor, box_error_rms_m=rms,
                    placement_outcomes=[p.failure for p in report.placements],
                    safety=_safety_headline(report) if report.config.human.enabled else None,
-                   items_upright=report.items_upright, stream_items_in_box=report.stream_items_in_box,
+                   items_upright=report.items_upright, items_passed_on=report.items_passed_on,
+                   stream_items_in_box=report.stream_items_in_box,
                    bound_items=None if bound is None else bound.items,
                    bound_upper=None if bound is None else bound.upper_bound,
                    bound_method=None if bound is None else bound.method,
