@@ -84,3 +84,34 @@ def test_the_planners_ceiling_passing_packs_at_least_as_many_and_never_more_than
     stopping, passing = (tool.ceiling("cartons", (0.285, 0.235), 2, "scored", 0.01, p) for p in (False, True))
     assert stopping["bound"] == passing["bound"] == 10
     assert stopping["packed"] < passing["packed"] <= passing["bound"]
+
+
+def _hole_map(radius_m: float, cell: float = 0.002) -> tuple[np.ndarray, float]:
+    """A 0.2 m square contact map: neighbours 60 mm high all round a free hole of ``radius_m`` at (0.1, 0.1)."""
+    n = int(0.2 / cell)
+    ys, xs = np.mgrid[0:n, 0:n]
+    free = np.hypot((xs + 0.5) * cell - 0.1, (ys + 0.5) * cell - 0.1) < radius_m
+    return np.where(free, 0.0, 0.06), cell
+
+
+def _put_down_at(x: float, y: float):
+    from types import SimpleNamespace
+    return SimpleNamespace(start_surface_m=0.0, layer_surface_m=0.0, targets=SimpleNamespace(
+        start_position=np.array([x, y, 0.2])), placement=SimpleNamespace(yaw_rad=0.0))
+
+
+def test_a_put_down_lands_on_a_neighbour_within_a_few_millimetres_of_its_outline():
+    """A 70 mm cylinder over a hole 2 mm wider all round lands on the rims (the grasp and the perception err
+    by millimetres); over one 8 mm wider it does not; nor where no contact map was taken (its surface 0).
+    A plan so crowded is no place for the verdict."""
+    from cobot_fill.task.clearances import lands_on_a_neighbour
+    from cobot_fill.task.passing import clear_places
+
+    cylinder = HeldItem("cylinder", 0.070, 0.070, 0.060, 0)
+    plan = _put_down_at(0.1, 0.1)
+    assert lands_on_a_neighbour(plan, cylinder, _hole_map(0.037), np.eye(4))
+    assert not lands_on_a_neighbour(plan, cylinder, _hole_map(0.043), np.eye(4))
+    assert not lands_on_a_neighbour(plan, cylinder, None, np.eye(4))
+    assert clear_places(lambda held: (plan, _hole_map(0.037)), np.eye(4), one_layer=True)(cylinder) is None
+    assert clear_places(lambda held: (plan, _hole_map(0.043)), np.eye(4), one_layer=True)(cylinder) is plan
+    assert clear_places(lambda held: (plan, _hole_map(0.037)), np.eye(4), one_layer=False)(cylinder) is plan

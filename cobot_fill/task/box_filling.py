@@ -32,7 +32,7 @@ from cobot_fill.task.events import PlanEvent, ReflexEvent
 from cobot_fill.task.fsm import STATES, TRANSITIONS
 from cobot_fill.task.held_item import HeldItem, held_item_for
 from cobot_fill.task.look import BoxLook, Looking, disturbances_now
-from cobot_fill.task.passing import passes_on
+from cobot_fill.task.passing import clear_places, passes_on
 from cobot_fill.task.place_plan import PlaceContext, PlacePlan, plan_reachable_place
 from cobot_fill.task.placing import PlaceHandlers
 from cobot_fill.task.poses import DOWN, hand_rotation
@@ -269,8 +269,10 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
             self.look.early = None
         if look is None or not additions.pass_unfit_items:
             return False
-        return passes_on(lambda held: self._plan_place(look, held, notify=False)[0], self._held,
-                         self.config.scene.items.item_kinds)
+        one_layer = self._place_context.layering is None
+        plans = clear_places(lambda held: self._plan_place(look, held, notify=False), look.box.box_in_robot,
+                             one_layer=one_layer)
+        return passes_on(plans, self._held, self.config.scene.items.item_kinds)
 
     def _passed_on(self) -> None:
         self.record.iterations.pop()

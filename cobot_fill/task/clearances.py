@@ -1,7 +1,7 @@
 """Heights the held item and the open hand keep over the box (``docs/fsm.md``, ``docs/strategy.md``): over
-the stacks and the walls on the way to the start, how far a put-down may feel downwards, and the retreat
-after a release. Pure functions of the config, the plan's surfaces and the held item [m, above the box
-floor unless said otherwise]."""
+the stacks and the walls on the way to the start, how far a put-down may feel downwards, whether it lands
+on a neighbour, and the retreat after a release. Pure functions of the config, the plan's surfaces and the
+held item [m, above the box floor unless said otherwise]."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cobot_fill.config.models import ScenarioConfig
+from cobot_fill.strategy.grid_geometry import surface_under
+from cobot_fill.task.held_item import HeldItem
 
 #: How far the open hand rises after a release on one layer [m].
 RETREAT_M = 0.10
@@ -20,6 +22,15 @@ LAYER_HOVER_M = 0.003
 PADS_OVER_WALL_M = 0.005
 #: A put-down feels this much deeper than the tallest stack over the plan's surface, plus the clearance [m].
 PUT_DOWN_EXTRA_TRAVEL_M = 0.05
+#: A put-down with something standing this much above its layer's surface [m] within
+#: :data:`PUT_DOWN_ROOM_M` of the item's outline (or under a finger plate) lands on a neighbour: with
+#: ``additions.retarget_goals`` on one layer its goal is passed over for one with a clear start. In nearly
+#: full boxes of mixed items a 70 mm cylinder put down in a hole the contact map showed 2 mm wider than it
+#: stopped on the neighbours' rims, again and again (9 runs met 9 collision reflexes lowering so).
+ON_A_NEIGHBOUR_M = 0.01
+#: The room a put-down needs around the item's outline on the contact map [m]: the grasp's and the
+#: perception's error.
+PUT_DOWN_ROOM_M = 0.004
 
 
 def tallest_m(config: ScenarioConfig, contact_map) -> float:
@@ -73,5 +84,23 @@ def hover_m(layer: int) -> float:
     return LAYER_HOVER_M if layer > 0 else 0.0
 
 
-__all__ = ["LAYER_HOVER_M", "PADS_OVER_WALL_M", "PutDownHeights", "RETREAT_M", "hover_m", "put_down_heights",
-           "retreat_m", "tallest_m"]
+def lands_on_a_neighbour(plan, held: HeldItem, contact_map: tuple[np.ndarray, float] | None,
+                         box_in_robot: np.ndarray) -> bool:
+    """Whether the put-down of ``plan`` (a :class:`~cobot_fill.task.place_plan.PlacePlan`) lands the item (or
+    a finger plate) on something standing on its layer: above it by :data:`ON_A_NEIGHBOUR_M` under the plates
+    or within :data:`PUT_DOWN_ROOM_M` of the item's outline on the contact map (``feel_for_floor`` would
+    then search around the start)."""
+    surface = plan.start_surface_m
+    if contact_map is not None:
+        heights, cell = contact_map
+        start = np.linalg.inv(box_in_robot) @ np.append(plan.targets.start_position, 1.0)
+        extent = held.footprint(cell, margin_m=0.0, plates=False).item_size(plan.placement.yaw_rad)
+        extent = (extent, extent) if np.ndim(extent) == 0 else extent
+        room = (extent[0] + 2 * PUT_DOWN_ROOM_M, extent[1] + 2 * PUT_DOWN_ROOM_M)
+        surface = max(surface, surface_under(heights, cell, (float(start[0]), float(start[1])), room,
+                                             circle=not held.is_carton))
+    return surface - plan.layer_surface_m > ON_A_NEIGHBOUR_M
+
+
+__all__ = ["LAYER_HOVER_M", "ON_A_NEIGHBOUR_M", "PADS_OVER_WALL_M", "PUT_DOWN_ROOM_M", "PutDownHeights", "RETREAT_M",
+           "hover_m", "lands_on_a_neighbour", "put_down_heights", "retreat_m", "tallest_m"]

@@ -38,6 +38,7 @@ from cobot_fill.strategy.grid_geometry import (
 from cobot_fill.strategy.hand import HandOutline
 from cobot_fill.strategy.layers import SupportedSlide, plan_on_layers
 from cobot_fill.strategy.rules import plan_with_rule
+from cobot_fill.task.clearances import lands_on_a_neighbour
 from cobot_fill.task.finger_gap import gap_push_in_box, plate_room
 from cobot_fill.task.held_item import FINGER_HALF_WIDTH_M, FINGER_PLATE_M, HeldItem
 from cobot_fill.task.place_context import PlaceContext, layering_of
@@ -187,15 +188,24 @@ def plan_reachable_place(grid: NDArray[np.float64], context: PlaceContext, held:
     plan expected to end in a free subgrid takes it as its goal (:func:`_goal_reached`), up to
     :data:`REACH_TRIES` goals are tried, and when none is reached the plan that comes nearest its goal is
     kept (four tries were too few for the scored rule, whose next best goals are often beside the one passed
-    over); without, :data:`REACH_TRIES_WITHOUT_RETARGET` and the first plan."""
+    over); without, :data:`REACH_TRIES_WITHOUT_RETARGET` and the first plan. With it on one layer, too, a
+    goal whose put-down lands on a neighbour (:func:`~cobot_fill.task.clearances.lands_on_a_neighbour`) is passed
+    over, and taken only
+    when no other plan is found."""
     excluded = list(excluded_goals)
     retarget = context.retarget_goals
     nearest: tuple[float, tuple[NDArray[np.float64], PlacePlan | None]] | None = None
+    on_a_neighbour = None  # the first plan whose start lands on a neighbour, passed over (ON_A_NEIGHBOUR_M)
     for _ in range(REACH_TRIES if retarget else REACH_TRIES_WITHOUT_RETARGET):
         planned = plan_place(grid, context, held, excluded_goals=tuple(excluded), **kwargs)
         plan = planned[1]
         if plan is None:
             break
+        if retarget and context.layering is None and lands_on_a_neighbour(plan, held, kwargs.get("contact_map"),
+                                                                          kwargs["box_in_robot"]):
+            on_a_neighbour = on_a_neighbour or planned
+            excluded.append((plan.placement.goal_cell, plan.placement.size_rc))
+            continue
         off = math.dist(plan.expected_xy_b, plan.placement.goal_xy)
         if off <= context.goal_tolerance_m - REACH_MARGIN_M:
             return planned
@@ -205,7 +215,10 @@ def plan_reachable_place(grid: NDArray[np.float64], context: PlaceContext, held:
         if nearest is None or (retarget and off < nearest[0]):
             nearest = (off, planned)
         excluded.append((plan.placement.goal_cell, plan.placement.size_rc))
-    return planned if nearest is None else nearest[1]
+    if nearest is not None:
+        return nearest[1]
+    return planned if on_a_neighbour is None else on_a_neighbour
+
 
 
 def _goal_reached(grid: NDArray[np.float64], context: PlaceContext, plan: PlacePlan) -> PlacePlan | None:
