@@ -257,3 +257,24 @@ def test_bench_bound_exits_1_when_a_pair_takes_longer_than_its_budget(monkeypatc
     monkeypatch.setattr(tool, "SCENES", ("default",))
     assert tool.main(["--budget-s", "10"]) == 0 and "PASS" in capsys.readouterr().out
     assert tool.main(["--budget-s", "-1"]) == 1 and "FAIL" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("gripper", [False, True])
+def test_a_long_stream_the_solver_finds_no_packing_for_in_its_time_gets_the_shelves(gripper):
+    """32 items of scenes/mixed.toml (seed 2) in the default box: CP-SAT found no packing in its 0.9 s and the
+    bound read 0 items. Its hint, the shelf packing, is a packing (the checks above) and the bound is at
+    least it; so is the shelf packing of the cartons with the hand's plates."""
+    from cobot_fill.strategy.bound import UNIT_M, _rects, shelf_packing
+
+    config = load_scenario(ROOT / "scenes" / "mixed.toml", ["scene.items.count=32", "seed=2"])
+    found = scenario_bound(config, gripper=gripper)
+    assert found.items >= 12 and packing_faults(found.placements, (0.305, 0.245)) == []
+    items = tuple(BoundItem.carton(0.100, 0.055, 0.055) for _ in range(12))
+    clearance = gripper_clearance_m()
+    rects = _rects(items, clearance, FINGER_HALF_WIDTH_M)
+    box = (int(0.305 / UNIT_M), int(0.245 / UNIT_M))
+    shelves = shelf_packing(box, rects)
+    placed = tuple(Placed(k, ((x + sx / 2) * UNIT_M, (y + sy / 2) * UNIT_M), (sx * UNIT_M, sy * UNIT_M), turned,
+                          False) for k, x, y, sx, sy, turned in shelves)
+    assert len(placed) >= 6 and packing_faults(placed, (0.305, 0.245)) == []
+    assert plate_faults(placed, clearance, 0.100) == []

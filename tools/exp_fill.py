@@ -108,7 +108,7 @@ def acceptance(rows: list[dict], expected: dict[tuple[str, int], int]) -> dict[s
 
 
 def line(r: dict) -> str:
-    fill = "n/a" if r["bound"] is None else f"{r['stream_in_box']}/{r['bound']} ({r['fill_vs_bound']:.2f})"
+    fill = "n/a" if r["fill_vs_bound"] is None else f"{r['stream_in_box']}/{r['bound']} ({r['fill_vs_bound']:.2f})"
     grip = "n/a" if r["gripper_bound"] is None else f"{r['stream_in_box']}/{r['gripper_bound']}"
     cycle = "n/a" if r["cycle_s"] is None else f"{r['cycle_s']:.1f} s"
     box = f"{r['box'][0]:.3f} x {r['box'][1]:.3f}"

@@ -173,10 +173,60 @@ def _build(box: tuple[int, int], rects: tuple[Rect, ...], strips_over_walls: boo
     return model, present, corners, choices
 
 
+def shelf_packing(box: tuple[int, int], rects: tuple[Rect, ...]) -> tuple[tuple[int, int, int, int, int, bool], ...]:
+    """A packing of some of ``rects`` in ``box`` [units] by shelves (the solver's hint, and its answer when it
+    finds none in its time): the tallest first, each laid with its shorter extent along y (counting its plate
+    strips out of both long sides, so that no strip meets anything), left to right along a shelf as tall as
+    its first; a new shelf above when one is full. Identical items (equal ``key``) take their places in
+    index order, the corners ascending, as the model's symmetry breaking wants. The solver's placement
+    tuples: (index, x, y, extent along x, along y, turned)."""
+    length, width = box
+
+    def laid(rect: Rect) -> tuple[int, int, bool] | None:
+        options = [(rect.length, rect.width + 2 * rect.plate, False)]
+        if rect.turns:
+            options.append((rect.width + 2 * rect.plate, rect.length, True))
+        fitting = [o for o in options if o[0] <= length and o[1] <= width]
+        return min(fitting, key=lambda o: (o[1], o[0])) if fitting else None
+
+    order = sorted((k for k in range(len(rects)) if laid(rects[k]) is not None),
+                   key=lambda k: (-laid(rects[k])[1], k))
+    spots: list[tuple[Rect, int, int, int, int, bool]] = []
+    shelf_y, shelf_h, cursor = 0, 0, 0
+    for k in order:
+        sx, sy, turned = laid(rects[k])
+        if cursor + sx > length or sy > shelf_h:  # a new shelf
+            if shelf_h and shelf_y + shelf_h + sy > width:
+                continue
+            shelf_y, shelf_h, cursor = shelf_y + shelf_h, sy, 0
+            if cursor + sx > length or shelf_y + sy > width:
+                continue
+        body = (sx, sy - 2 * rects[k].plate) if not turned else (sx - 2 * rects[k].plate, sy)
+        x, y = cursor + (rects[k].plate if turned else 0), shelf_y + (0 if turned else rects[k].plate)
+        spots.append((rects[k], x, y, *body, turned))
+        cursor += sx
+    placed = []
+    for key in dict.fromkeys(r.key for r in rects):
+        members = [k for k, r in enumerate(rects) if r.key == key]
+        mine = sorted((spot for spot in spots if spot[0].key == key), key=lambda p: p[1] * (width + 1) + p[2])
+        placed += [(k, x, y, sx, sy, turned) for k, (_, x, y, sx, sy, turned) in zip(members, mine, strict=False)]
+    return tuple(sorted(placed))
+
+
 def solve_rectangles(box: tuple[int, int], rects: tuple[Rect, ...], *, time_limit_s: float,
                      strips_over_walls: bool = True) -> SolverResult:
-    """The most of ``rects`` that fit ``box`` [units], by CP-SAT within ``time_limit_s`` [s]."""
+    """The most of ``rects`` that fit ``box`` [units], by CP-SAT within ``time_limit_s`` [s], from the
+    :func:`shelf_packing` as its hint; that packing when CP-SAT finds none better in its time (32 items of
+    scenes/mixed.toml took it 2 s of its 0.9 s to find any)."""
     model, present, corners, choices = _build(box, rects, strips_over_walls)
+    shelves = shelf_packing(box, rects)
+    on_shelf = {k: (x, y, turned) for k, x, y, _, _, turned in shelves}
+    for k, (here, (x, y), mine) in enumerate(zip(present, corners, choices, strict=True)):
+        model.add_hint(here, k in on_shelf)
+        model.add_hint(x, on_shelf[k][0] if k in on_shelf else 0)
+        model.add_hint(y, on_shelf[k][1] if k in on_shelf else 0)
+        for b, _, _, turned in mine:
+            model.add_hint(b, k in on_shelf and on_shelf[k][2] == turned)
     solver = cp_model.CpSolver()
     solver.parameters.max_deterministic_time = DETERMINISTIC_PER_S * float(time_limit_s)
     solver.parameters.max_time_in_seconds = WALL_CAP_FACTOR * float(time_limit_s)
@@ -190,6 +240,8 @@ def solve_rectangles(box: tuple[int, int], rects: tuple[Rect, ...], *, time_limi
                 _, sx, sy, turned = next(c for c in mine if solver.boolean_value(c[0]))
                 placed.append((k, solver.value(x), solver.value(y), sx, sy, turned))
     bound = math.floor(solver.best_objective_bound + 1e-6) if status != cp_model.UNKNOWN else len(rects)
+    if len(shelves) > len(placed):
+        placed = list(shelves)
     return SolverResult(tuple(placed), status == cp_model.OPTIMAL, bound, solver.wall_time, float(time_limit_s))
 
 
