@@ -262,8 +262,8 @@ def test_bench_bound_exits_1_when_a_pair_takes_longer_than_its_budget(monkeypatc
 @pytest.mark.parametrize("gripper", [False, True])
 def test_a_long_stream_the_solver_finds_no_packing_for_in_its_time_gets_the_shelves(gripper):
     """32 items of scenes/mixed.toml (seed 2) in the default box: CP-SAT found no packing in its 0.9 s and the
-    bound read 0 items. Its hint, the shelf packing, is a packing (the checks above) and the bound is at
-    least it; so is the shelf packing of the cartons with the hand's plates."""
+    bound read 0 items; it is a packing of 12 or more now (the retry with more work). The shelf packing, the
+    figure where the solver finds less, is a packing too, with the hand's plates."""
     from cobot_fill.strategy.bound import UNIT_M, _rects, shelf_packing
 
     config = load_scenario(ROOT / "scenes" / "mixed.toml", ["scene.items.count=32", "seed=2"])

@@ -85,6 +85,8 @@ SOLVER_WORKERS = 1
 SOLVER_SEED = 1
 DETERMINISTIC_PER_S = 0.22
 WALL_CAP_FACTOR = 5.0
+#: How much more work CP-SAT gets, once, when it found no packing at all in its time.
+UNKNOWN_RETRY_WORK = 4.0
 
 
 @dataclass(frozen=True)
@@ -174,8 +176,8 @@ def _build(box: tuple[int, int], rects: tuple[Rect, ...], strips_over_walls: boo
 
 
 def shelf_packing(box: tuple[int, int], rects: tuple[Rect, ...]) -> tuple[tuple[int, int, int, int, int, bool], ...]:
-    """A packing of some of ``rects`` in ``box`` [units] by shelves (the solver's hint, and its answer when it
-    finds none in its time): the tallest first, each laid with its shorter extent along y (counting its plate
+    """A packing of some of ``rects`` in ``box`` [units] by shelves (the answer when the solver finds none
+    better in its time): the tallest first, each laid with its shorter extent along y (counting its plate
     strips out of both long sides, so that no strip meets anything), left to right along a shelf as tall as
     its first; a new shelf above when one is full. Identical items (equal ``key``) take their places in
     index order, the corners ascending, as the model's symmetry breaking wants. The solver's placement
@@ -215,24 +217,22 @@ def shelf_packing(box: tuple[int, int], rects: tuple[Rect, ...]) -> tuple[tuple[
 
 def solve_rectangles(box: tuple[int, int], rects: tuple[Rect, ...], *, time_limit_s: float,
                      strips_over_walls: bool = True) -> SolverResult:
-    """The most of ``rects`` that fit ``box`` [units], by CP-SAT within ``time_limit_s`` [s], from the
-    :func:`shelf_packing` as its hint; that packing when CP-SAT finds none better in its time (32 items of
-    scenes/mixed.toml took it 2 s of its 0.9 s to find any)."""
+    """The most of ``rects`` that fit ``box`` [units], by CP-SAT within ``time_limit_s`` [s]; when it finds
+    no packing in that time, once more with :data:`UNKNOWN_RETRY_WORK` times the work (32 items of
+    scenes/mixed.toml took it 2 s of its 0.9 s to find any); the :func:`shelf_packing` when that is more.
+    The shelves are not given to CP-SAT as a hint: from them it found packings of fewer items than without
+    in the same work (a box of 13 cartons: 12)."""
     model, present, corners, choices = _build(box, rects, strips_over_walls)
     shelves = shelf_packing(box, rects)
-    on_shelf = {k: (x, y, turned) for k, x, y, _, _, turned in shelves}
-    for k, (here, (x, y), mine) in enumerate(zip(present, corners, choices, strict=True)):
-        model.add_hint(here, k in on_shelf)
-        model.add_hint(x, on_shelf[k][0] if k in on_shelf else 0)
-        model.add_hint(y, on_shelf[k][1] if k in on_shelf else 0)
-        for b, _, _, turned in mine:
-            model.add_hint(b, k in on_shelf and on_shelf[k][2] == turned)
     solver = cp_model.CpSolver()
-    solver.parameters.max_deterministic_time = DETERMINISTIC_PER_S * float(time_limit_s)
-    solver.parameters.max_time_in_seconds = WALL_CAP_FACTOR * float(time_limit_s)
     solver.parameters.num_workers = SOLVER_WORKERS
     solver.parameters.random_seed = SOLVER_SEED
-    status = solver.solve(model)
+    for work in (1.0, UNKNOWN_RETRY_WORK):  # found nothing in its time: once more, with more
+        solver.parameters.max_deterministic_time = DETERMINISTIC_PER_S * float(time_limit_s) * work
+        solver.parameters.max_time_in_seconds = WALL_CAP_FACTOR * float(time_limit_s) * work
+        status = solver.solve(model)
+        if status != cp_model.UNKNOWN:
+            break
     placed = []
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         for k, (here, (x, y), mine) in enumerate(zip(present, corners, choices, strict=True)):
