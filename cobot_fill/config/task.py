@@ -168,7 +168,7 @@ class AdditionsConfig(StrictModel):
     layer, takes that subgrid as its goal; a goal passed over as not reached leaves up to 8 tries, not 4,
     and the plan nearest its goal, not the first, is kept when none is reached (the grid places a
     neighbour's side only to half a cell: a carton planned beside one slid on 4 cm to its real contact). On
-    one layer a goal whose put-down lands on a neighbour is passed over for one with a clear start."""
+    one layer a goal whose put-down lands a cylinder on a neighbour is passed over for one with a clear start."""
     pass_unfit_items: bool = True
     """An item the box has no place for, while another kind of the catalogue still has one, is let go on the
     belt, which carries it on out of the cell, and the next is picked (``cobot_fill/task/passing.py``); the

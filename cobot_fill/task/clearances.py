@@ -29,8 +29,8 @@ PUT_DOWN_EXTRA_TRAVEL_M = 0.05
 #: stopped on the neighbours' rims, again and again (9 runs met 9 collision reflexes lowering so).
 ON_A_NEIGHBOUR_M = 0.01
 #: The room a cylinder's put-down needs around its outline on the contact map [m]: the grasp's and the
-#: perception's error. A carton's is its outline (its start keeps ``task.start_clearance_m`` off the grid's
-#: occupied cells; with this room too, 10 of 78 cartons went to goals they then missed).
+#: perception's error. A carton is not checked: its start keeps ``task.start_clearance_m`` off the grid's
+#: occupied cells, and with this room 10 of 78 cartons, with none 4 of 77, went to goals they then missed.
 PUT_DOWN_ROOM_M = 0.004
 
 
@@ -87,18 +87,19 @@ def hover_m(layer: int) -> float:
 
 def lands_on_a_neighbour(plan, held: HeldItem, contact_map: tuple[np.ndarray, float] | None,
                          box_in_robot: np.ndarray) -> bool:
-    """Whether the put-down of ``plan`` (a :class:`~cobot_fill.task.place_plan.PlacePlan`) lands the item (or
-    a finger plate) on something standing on its layer: above it by :data:`ON_A_NEIGHBOUR_M` under the plates
-    or under the item's outline on the contact map, within :data:`PUT_DOWN_ROOM_M` of it for a cylinder
-    (``feel_for_floor`` would then search around the start)."""
+    """Whether the put-down of ``plan`` (a :class:`~cobot_fill.task.place_plan.PlacePlan`) lands a cylinder
+    on something standing on its layer: above it by :data:`ON_A_NEIGHBOUR_M` under the plates or within
+    :data:`PUT_DOWN_ROOM_M` of its outline on the contact map (``feel_for_floor`` would then search around
+    the start). A carton: False (:data:`PUT_DOWN_ROOM_M`)."""
+    if held.is_carton:  # its start keeps the start clearance off the grid's occupied cells
+        return False
     surface = plan.start_surface_m
     if contact_map is not None:
         heights, cell = contact_map
         start = np.linalg.inv(box_in_robot) @ np.append(plan.targets.start_position, 1.0)
         extent = held.footprint(cell, margin_m=0.0, plates=False).item_size(plan.placement.yaw_rad)
         extent = (extent, extent) if np.ndim(extent) == 0 else extent
-        margin = 0.0 if held.is_carton else PUT_DOWN_ROOM_M  # a carton's start keeps its clearance
-        room = (extent[0] + 2 * margin, extent[1] + 2 * margin)
+        room = (extent[0] + 2 * PUT_DOWN_ROOM_M, extent[1] + 2 * PUT_DOWN_ROOM_M)
         surface = max(surface, surface_under(heights, cell, (float(start[0]), float(start[1])), room,
                                              circle=not held.is_carton))
     return surface - plan.layer_surface_m > ON_A_NEIGHBOUR_M
