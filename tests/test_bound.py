@@ -210,7 +210,7 @@ def test_a_scenario_gives_its_geometric_and_hands_figures(scene):
 
 
 def test_the_bound_shares_nothing_with_the_planner():
-    for name in ("bound.py", "bound_lattice.py"):
+    for name in ("bound.py", "bound_lattice.py", "bound_rectangles.py"):
         tree = ast.parse((ROOT / "cobot_fill" / "strategy" / name).read_text())
         imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
         imported |= {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names}
