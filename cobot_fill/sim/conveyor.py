@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 
 from cobot_fill.config.models import SceneConfig
-from cobot_fill.sim.items import ITEM_PREFIX, belt_rest, body_kinds, footprint_pitch_m, item_rest_poses
+from cobot_fill.sim.items import ITEM_PREFIX, belt_rest, body_kinds, feeder_slot
 from cobot_fill.sim.scene import PICK_SITE
 
 #: The feeder's staging area lies behind the robot, at x below this [m] (see items.item_rest_positions).
@@ -52,14 +52,10 @@ class Conveyor:
         self._qpos = [int(model.jnt_qposadr[j]) for j in self._joints]
         self._dof = [int(model.jnt_dofadr[j]) for j in self._joints]
         self._lengths = [catalogue[k].length_m for k in kinds]
-        # Where each item waited in the feeder (the first, at the station from the start, has no slot there:
-        # it is given the one after the last).
-        rest = item_rest_poses(scene, None, seed, kinds)
-        self._slots = [(x, y, z) for (x, y, z), _ in rest[1:scene.items.count]]
-        if scene.items.count > 0:
-            row, col = divmod(scene.items.count - 1, 6)
-            self._slots.insert(0, (-0.40 - row * footprint_pitch_m(scene), -0.25 + col * footprint_pitch_m(scene),
-                                   self._half_heights[0] + 1e-4))
+        # Where each item waited in the feeder (item k in slot k - 1; the first, at the station from the
+        # start, is given the slot after the last).
+        count = scene.items.count
+        self._slots = [(*feeder_slot(scene, (k - 1) % count), self._half_heights[k] + 1e-4) for k in range(count)]
         self.site_id = model.site(PICK_SITE).id
         self._cos_yaw, self._sin_yaw = math.cos(self.config.yaw_rad), math.sin(self.config.yaw_rad)
         # MjData's arrays keep their memory for the data's life: views made once serve every tick.

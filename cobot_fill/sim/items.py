@@ -75,6 +75,13 @@ def box_floor_point(scene: SceneConfig, x_b: float, y_b: float, z_b: float = 0.0
     return (box.center_x_m + c * u - s * v, box.center_y_m + s * u + c * v, box.floor_thickness_m + z_b)
 
 
+def feeder_slot(scene: SceneConfig, slot: int) -> tuple[float, float]:
+    """(x, y) in R [m] of the feeder's staging ``slot`` (0, 1, ...: rows of 6 behind the robot)."""
+    pitch = footprint_pitch_m(scene)
+    row, col = divmod(slot, 6)
+    return -0.40 - row * pitch, -0.25 + col * pitch
+
+
 def item_rest_poses(scene: SceneConfig, human: HumanConfig | None, seed: int, kinds: list[int]
                     ) -> list[tuple[tuple[float, float, float], float]]:
     """Initial item (centre in R [m], yaw about z [rad]). Conveyor items: the first waits at the pick
@@ -83,7 +90,6 @@ def item_rest_poses(scene: SceneConfig, human: HumanConfig | None, seed: int, ki
     (:class:`cobot_fill.sim.conveyor.Conveyor`) brings them one at a time. Then the items standing in the
     box (``box_items_xy_m``), then the human's supply. ``kinds``: :func:`body_kinds`."""
     conv, catalogue = scene.conveyor, scene.items.item_kinds
-    pitch = footprint_pitch_m(scene)
     poses = []
     for k in range(scene.items.count):
         half = catalogue[kinds[k]].height / 2 + 1e-4
@@ -91,8 +97,7 @@ def item_rest_poses(scene: SceneConfig, human: HumanConfig | None, seed: int, ki
             (x, y), yaw = belt_point(scene, seed, 0, catalogue[kinds[0]])
             poses.append(((x, y, conv.height_m + half), yaw))
         else:
-            row, col = divmod(k - 1, 6)
-            poses.append(((-0.40 - row * pitch, -0.25 + col * pitch, half), 0.0))
+            poses.append(((*feeder_slot(scene, k - 1), half), 0.0))
     half = catalogue[0].height / 2 + 1e-4
     poses += [(box_floor_point(scene, x, y, half), 0.0) for x, y in scene.box_items_xy_m]
     if human is not None:
@@ -159,4 +164,5 @@ def add_items(spec: mujoco.MjSpec, scene: SceneConfig, human: HumanConfig | None
 
 
 __all__ = ["ITEM_PREFIX", "ITEM_SIDES", "ITEM_SPACING_M", "add_items", "belt_rest", "body_kinds", "box_floor_point",
-           "belt_point", "human_supply_positions", "item_counts", "item_prism_vertices", "item_rest_poses"]
+           "belt_point", "feeder_slot", "human_supply_positions", "item_counts", "item_prism_vertices",
+           "item_rest_poses"]

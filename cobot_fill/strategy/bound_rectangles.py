@@ -123,12 +123,12 @@ def shelf_packing(box: tuple[int, int], rects: tuple[Rect, ...]) -> tuple[tuple[
         fitting = [o for o in options if o[0] <= length and o[1] <= width]
         return min(fitting, key=lambda o: (o[1], o[0])) if fitting else None
 
-    order = sorted((k for k in range(len(rects)) if laid(rects[k]) is not None),
-                   key=lambda k: (-laid(rects[k])[1], k))
+    lay = {k: laid(rect) for k, rect in enumerate(rects)}
+    order = sorted((k for k, way in lay.items() if way is not None), key=lambda k: (-lay[k][1], k))
     spots: list[tuple[Rect, int, int, int, int, bool]] = []
     shelf_y, shelf_h, cursor = 0, 0, 0
     for k in order:
-        sx, sy, turned = laid(rects[k])
+        sx, sy, turned = lay[k]
         if cursor + sx > length or sy > shelf_h:  # a new shelf
             if shelf_h and shelf_y + shelf_h + sy > width:
                 continue

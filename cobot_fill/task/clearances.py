@@ -97,11 +97,9 @@ def lands_on_a_neighbour(plan, held: HeldItem, contact_map: tuple[np.ndarray, fl
     if contact_map is not None:
         heights, cell = contact_map
         start = np.linalg.inv(box_in_robot) @ np.append(plan.targets.start_position, 1.0)
-        extent = held.footprint(cell, margin_m=0.0, plates=False).item_size(plan.placement.yaw_rad)
-        extent = (extent, extent) if np.ndim(extent) == 0 else extent
-        room = (extent[0] + 2 * PUT_DOWN_ROOM_M, extent[1] + 2 * PUT_DOWN_ROOM_M)
-        surface = max(surface, surface_under(heights, cell, (float(start[0]), float(start[1])), room,
-                                             circle=not held.is_carton))
+        room = held.length_m + 2 * PUT_DOWN_ROOM_M  # the cylinder's diameter and the room all round
+        surface = max(surface, surface_under(heights, cell, (float(start[0]), float(start[1])), (room, room),
+                                             circle=True))
     return surface - plan.layer_surface_m > ON_A_NEIGHBOUR_M
 
 
