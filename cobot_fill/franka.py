@@ -39,8 +39,19 @@ Q_MIN = _read_only([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.897
 Q_MAX = _read_only([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
 #: Joint velocity limits [rad / s].
 DQ_MAX = _read_only([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
+#: Joint acceleration limits [rad / s^2] (Franka's "Robot and interface specifications").
+DDQ_MAX = _read_only([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
+#: Joint jerk limits [rad / s^3] (ibid.).
+DDDQ_MAX = _read_only([7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0])
 #: Cartesian translational velocity limit of the end effector [m / s].
 CARTESIAN_SPEED_MAX = 1.7
+#: ... its translational acceleration [m / s^2] and jerk [m / s^3] limits (ibid.).
+CARTESIAN_ACCELERATION_MAX = 13.0
+CARTESIAN_JERK_MAX = 6500.0
+#: The end effector's rotational velocity [rad / s], acceleration [rad / s^2] and jerk [rad / s^3] limits.
+ROTATION_SPEED_MAX = 2.5
+ROTATION_ACCELERATION_MAX = 25.0
+ROTATION_JERK_MAX = 12500.0
 
 #: Franka's "ready" configuration [rad]: the arm above the bench, the hand pointing down.
 Q_READY = _read_only([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])

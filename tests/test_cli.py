@@ -128,7 +128,7 @@ def test_a_run_that_fails_mid_way_exits_3_with_its_partial_report(tmp_path, caps
     assert "failed at t =" in lines[0] and "pick_from_conveyor" in lines[0] and "depth stream stopped" in lines[0]
     assert "partial report" in lines[0]
     report = json.loads(out.read_text())
-    assert report["items_placed_robot"] == 0 and report["sim_time_s"] > 5.0
+    assert report["items_placed_robot"] == 0 and report["sim_time_s"] > 2.0
     assert f"t = {report['sim_time_s']:.2f} s" in lines[0]  # the report is of the moment it failed
 
 

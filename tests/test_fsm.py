@@ -103,7 +103,7 @@ def test_the_box_is_looked_at_from_the_pick_and_the_arm_never_carries_an_item_ho
     """``additions.plan_during_pick`` and ``guarded_approach`` (the defaults): the box is looked at while the
     gripper closes on the conveyor, the item goes straight to its start, the descents are guarded; with
     both off (the paper's cycle; ``pass_unfit_items``, which would look from the pick for its verdict, off
-    too) the arm carries the item home to look, and an item takes 9 s longer."""
+    too) the arm carries the item home to look, and an item takes 5 s longer."""
     task, watch = two_item_watched
     pick_xy = (task.config.scene.conveyor.pick_x_m, task.config.scene.conveyor.pick_y_m)
     assert len(watch.looks) == 2 and not watch.home_while_holding
@@ -117,7 +117,7 @@ def test_the_box_is_looked_at_from_the_pick_and_the_arm_never_carries_an_item_ho
     assert [state for state, _ in slow.looks] == ["move_to_start_pose"]
     assert math.dist(slow.looks[0][1], task.home_position[:2]) < 0.01
     slow_cycle = build_report(slow_task).cycle_time_s.per_item[0]
-    assert slow_cycle > fast[0] + 9.0
+    assert slow_cycle > fast[0] + 5.0
 
 
 def test_same_seed_same_report():

@@ -198,7 +198,8 @@ def test_the_cli_records_a_run_for_rerun(one_item_recording):
     assert path.stat().st_size > 10_000
     series = read_series(path)
     times, force = series["plots/force"]
-    assert force.shape[1] == 3 and len(times) > 1000  # 50 Hz over the run
+    assert force.shape[1] == 3 and times[-1] > 10.0  # the run: a pick, a place and the wait for the next
+    assert len(times) == pytest.approx(50.0 * (times[-1] - times[0]), rel=0.02)  # at 50 Hz all over it
     assert np.isfinite(force).all()
     states = [state for _, state in read_states(path)]
     assert states[:3] == ["pick_from_conveyor", "move_to_start_pose", "place"]
@@ -239,7 +240,7 @@ def test_the_fsm_records_a_reflex_and_carries_on():
 
     config = parse_scenario({"scene": {"items": {"count": 1}}, "task": {"item_wait_s": 1.0},
                              "human": {"enabled": True, "actions": [
-                                 {"action": "reach_to_robot", "robot_body": "hand", "at_s": 8.3,
+                                 {"action": "reach_to_robot", "robot_body": "hand", "at_s": 4.2,
                                   "during": "free_motion", "push_m": 0.05}]}})
     task = Cell(config)
     human = task.human
@@ -334,6 +335,10 @@ def test_the_forearm_pose_is_the_wrist_to_shoulder_line_with_its_z_axis_along_it
 CLAMP_XY = (0.45, -0.22)
 #: How far past the resting hand's top the motion aims [m]: at the arm's 1400 N/m, 170 N of spring.
 CLAMP_DEPTH_M = 0.12
+#: The clamping motions' time law: the paper's quintic at its 0.25 m/s. With Ruckig's (even at 0.25 m/s: it
+#: meets the hand at its peak speed), the press without a reflex slides the item up in the fingers, and the
+#: test would measure the grasp, not the press; with the reflex the forces stay within ISO/TS 15066 either way.
+CLAMP_PLANNING = {"profile": "quintic", "max_speed_m_per_s": 0.25, "max_angular_speed_rad_per_s": 1.0}
 #: The reflex as configured, off, and on with thresholds no contact reaches.
 CLAMP_VARIANTS = {"reflex": {}, "no reflex": {"reflex": False},
                   "absurd thresholds": {"reflex_force_n": 1e6, "reflex_torque_nm": [1e6] * 7}}
@@ -361,8 +366,8 @@ def clamp(request):
     from cobot_fill.task.poses import DOWN
     from cobot_fill.task.primitives import tcp_height_above_item_bottom
 
-    config = parse_scenario({"scene": {"items": {"count": 1}}, "safety": {"monitor": False,
-                                                                          **CLAMP_VARIANTS[request.param]},
+    config = parse_scenario({"scene": {"items": {"count": 1}}, "planning": CLAMP_PLANNING,
+                             "safety": {"monitor": False, **CLAMP_VARIANTS[request.param]},
                              "human": {"enabled": True, "actions": [
                                  {"action": "rest_hand", "where": "path", "to_xy_m": list(CLAMP_XY), "stay_s": 8.0}]}})
     runner = new_runner(config)

@@ -31,7 +31,8 @@ def empty_cell(**planning):
 
 @pytest.mark.parametrize("profile", ["quintic", "ruckig"])
 def test_point_to_point_reaches_a_target_30_cm_away_within_limits(profile):
-    config = empty_cell(profile=profile)
+    """The quintic at the paper's 0.25 m/s; Ruckig at the defaults (1.5 m/s, within the joints' limits)."""
+    config = empty_cell(profile=profile, **({"max_speed_m_per_s": 0.25} if profile == "quintic" else {}))
     runner = new_runner(config)
     start = runner.target
     goal = start.position + np.array([0.15, -0.2, -0.15]) * 0.3 / np.linalg.norm([0.15, -0.2, -0.15])
@@ -216,7 +217,7 @@ def test_contact_settings_are_checked_and_the_config_fills_them():
         max_duration_s=config.contact_max_duration_s, acceleration_m_per_s2=config.contact_acceleration_m_per_s2,
         stop_deceleration_m_per_s2=config.contact_stop_deceleration_m_per_s2, per_axis=False,
         raise_threshold=config.raise_threshold_on_axis_stop, approach_m=0.05, approach_speed_m_per_s=0.02,
-        approach_acceleration_m_per_s2=config.max_acceleration_m_per_s2, bound_overrun_m=0.002, keep_height=True)
+        approach_acceleration_m_per_s2=config.approach_acceleration_m_per_s2, bound_overrun_m=0.002, keep_height=True)
     assert motion.name == "seat" and motion.keep_height and not motion.keep_line and motion.threshold_n == 4.0
     np.testing.assert_array_equal(motion.direction, [1.0, 0.0, 0.0])
     np.testing.assert_array_equal(motion.bound_point, bound)

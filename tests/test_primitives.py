@@ -10,15 +10,9 @@ from cobot_fill.cell import new_runner
 from cobot_fill.config import parse_scenario
 from cobot_fill.planning import MotionOutcome, PointToPointMotion, contact_motion_from_config
 from cobot_fill.task.causes import Cause
-from cobot_fill.task.primitives import (
-    CLEAR_PADS_M,
-    lower_to_surface,
-    move_to,
-    pick,
-    slide_and_release,
-    tcp_height_above_item_bottom,
-)
+from cobot_fill.task.primitives import lower_to_surface, move_to, pick, tcp_height_above_item_bottom
 from cobot_fill.task.runner import CellRunner
+from cobot_fill.task.slide import CLEAR_PADS_M, slide_and_release
 
 
 def hand_rotation_for_box(runner: CellRunner, box_yaw: float = 0.0) -> np.ndarray:
@@ -141,10 +135,10 @@ def test_diagonal_slide_into_the_corner_stops_on_both_axes_at_the_walls():
     np.testing.assert_allclose(item_b[:2], [0.03, 0.03], atol=0.003)
     assert not world.gripper.state().is_grasped
     assert world.tcp_pose()[0][2] > box_frame[2] + 0.12  # retreated
-    # The retreat's first 2 cm go at the contact speed (the pads slide off the neighbours' sides), then up.
+    # The retreat's first 2 cm go slowly (the pads slide off the neighbours' sides), then up.
     clear, up = result.events[-2:]
     assert clear.travel_m == pytest.approx(CLEAR_PADS_M, abs=1e-3)
-    assert clear.duration_s >= CLEAR_PADS_M / config.planning.contact_speed_m_per_s
+    assert clear.duration_s >= CLEAR_PADS_M / config.planning.clear_pads_speed_m_per_s
     assert up.travel_m == pytest.approx(0.10 - CLEAR_PADS_M, abs=2e-3)
 
 

@@ -411,12 +411,16 @@ def test_the_robot_carrying_an_item_onto_a_resting_hand_is_stopped_by_its_reflex
     report, cell = clamping_run.report, clamping_run.cell
     safety = report.safety
     first = safety.contacts[0]
-    assert first.robot_activity == "free_motion" and "item_0" in first.robot_bodies
-    assert first.crossed_s is not None and first.answered
+    assert first.robot_activity == "free_motion" and first.crossed_s is not None and first.answered
+    # The robot's hand meets his hand as he lays it down; then the held item presses on it, answered too.
+    assert any(c.robot_activity == "free_motion" and "item_0" in c.robot_bodies and c.answered
+               for c in safety.contacts)
     assert [r.outcome for r in report.reflexes[:3]] == ["resumed", "resumed", "gave up"]
     assert all(r.motion == "point_to_point" for r in report.reflexes[:3])
-    assert any(c.robot_activity == "contact" for c in safety.contacts)  # the lowering, on the hand
-    assert any("above the floor" in note for _, _, note in cell.record.transitions)
+    # The lowering stops on his hand, centimetres over the floor (at 3 N: too light for a contact episode).
+    stopped = [int(note.split()[3]) for _, _, note in cell.record.transitions
+               if note.startswith("the item stopped") and "above the floor" in note]
+    assert stopped and min(stopped) > 20
     assert safety.peak_quasi_static_n["hand"] < 0.5 * HAND.quasi_static_limit_n
     assert safety.peak_transient_n["hand"] < 0.5 * HAND.transient_limit_n
     assert safety.unanswered_contacts == 0

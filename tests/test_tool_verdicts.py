@@ -72,47 +72,55 @@ def test_the_verdicts_helper_is_three_valued_and_passes_only_when_every_check_pa
 
 # ----- tools/bench_scenario.py -----
 
-def scenario_costs(name: str, *, rtf: float = 20.0, logging_cost: float = 0.02) -> dict:
+def scenario_costs(name: str, *, ratio: float = 1.5, logging_cost: float = 0.02) -> dict:
     return {"scenario": name, "end_reason": "box full", "items_placed_robot": 20, "items_placed_human": 0,
             "items_in_box": 20, "capacity": 20, "fill_ratio": 1.0, "failures": {}, "placement_success": 20,
             "placements": 20, "torque_within_limits": True, "pauses": {"count": 0}, "reflexes": 0,
             "peak_human_contact_force_n": None, "human_contact_ticks": 0, "sim_time_s": 400.0,
-            "wall_time_s": 400.0 / rtf, "wall_times_s": [400.0 / rtf], "real_time_factor": rtf,
-            "cycle_time_mean_s": 18.0, "wall_time_share": {"physics": 0.4}, "camera_renders": 100,
+            "wall_time_s": 20.0, "wall_times_s": [20.0], "real_time_factor": 20.0,
+            "cycle_time_mean_s": 10.0, "wall_time_share": {"physics": 1.0 / ratio}, "wall_over_physics": ratio,
+            "cost_per_tick_us": {"physics": 30.0, "recording": 1.0}, "camera_renders": 100,
             "recorded": {"wall_time_s": 21.0, "real_time_factor": 19.0, "wall_times_s": [21.0],
                          "same_outcome": True, "rrd_mb": 10.0, "logging_cost": logging_cost}}
 
 
-def pose_summary(seed: int, *, fill: float = 1.0) -> dict:
-    return {"seed": seed, "items_placed": 20, "capacity": 20, "fill_ratio": fill, "placement_success": 20,
-            "failures": {}, "acceptable": fill >= 0.95, "cycle_time_mean_s": 18.0, "real_time_factor": 12.0}
+def pose_summary(seed: int, *, placed: int = 20, cycle: float = 10.0, torque: bool = True) -> dict:
+    return {"seed": seed, "items_placed": placed, "capacity": 20, "fill_ratio": placed / 20,
+            "placement_success": placed, "placements": placed, "torque_within_limits": torque, "failures": {},
+            "acceptable": placed == 20, "cycle_time_mean_s": cycle, "real_time_factor": 12.0}
 
 
 @MODES
 def test_bench_scenario_exits_1_on_a_missed_target_and_on_targets_it_did_not_measure(monkeypatch, capsys, json_mode):
     tool = load_tool("bench_scenario")
-    slow, low_fill = set(), set()
+    slow, pose = set(), {}
     monkeypatch.setattr(tool, "scenario_costs", lambda name, workdir, repeats=2: scenario_costs(
-        name, rtf=10.0 if name in slow else 20.0))
-    monkeypatch.setattr(tool, "random_pose_run", lambda seed: pose_summary(seed, fill=0.9 if seed in low_fill else 1.0))
-    code, out = run(tool, ["--seeds", "2", "--repeats", "1"], json_mode, capsys)
+        name, ratio=2.5 if name in slow else 1.5))
+    monkeypatch.setattr(tool, "random_pose_run", lambda seed: pose_summary(seed, **pose.get(seed, {})))
+    args = ["--seeds", "2", "--repeats", "1"]
+    code, out = run(tool, args, json_mode, capsys)
     checks = verdicts_in(out, json_mode)
     assert code == 0 and len(checks) == 12 and all(v is True for v in checks.values())
-    slow.add("autonomous")  # RTF 10 < 12
-    code, out = run(tool, ["--seeds", "2", "--repeats", "1"], json_mode, capsys)
-    assert code == 1 and verdicts_in(out, json_mode)["autonomous: real-time factor >= 12"] is False
+    slow.add("autonomous")  # 2.5 > 1.6
+    code, out = run(tool, args, json_mode, capsys)
+    assert code == 1 and verdicts_in(out, json_mode)["autonomous: wall time / mj_step time <= 1.6"] is False
     slow.clear()
-    low_fill.add(1)
-    code, out = run(tool, ["--seeds", "2", "--repeats", "1"], json_mode, capsys)
-    assert code == 1 and verdicts_in(out, json_mode)["random poses: fill >= 95 % at every pose"] is False
-    low_fill.clear()
+    for seed_changes, name in (({"placed": 19}, "random poses: 20/20, every placement a success, at every pose"),
+                               ({"torque": False}, "random poses: the whole run's torque within Franka's limits, "
+                                                   "at every pose"),
+                               ({"cycle": 15.0}, "random poses: mean cycle time <= 12 s")):
+        pose[1] = seed_changes
+        code, out = run(tool, args, json_mode, capsys)
+        assert code == 1 and verdicts_in(out, json_mode)[name] is False, name
+    pose.clear()
     # The user's run: one scenario, no random pose. Nothing missed, but most of the list not measured.
     code, out = run(tool, ["--scenarios", "autonomous", "--seeds", "0", "--repeats", "1"], json_mode, capsys)
     checks = verdicts_in(out, json_mode)
-    assert code == 1 and len(checks) == 12
-    assert checks["autonomous: real-time factor >= 12"] is True
-    for name in ("collaborative: real-time factor >= 8", "reorganize: recording costs <= 10 %",
-                 "random poses: fill >= 95 % at every pose", "random poses: mean cycle time <= 20 s"):
+    assert code == 1 and len(checks) == 10
+    assert checks["autonomous: wall time / mj_step time <= 1.6"] is True
+    for name in ("collaborative: wall time / mj_step time <= 2", "collaborative: recording costs <= 10 %",
+                 "random poses: 20/20, every placement a success, at every pose",
+                 "random poses: mean cycle time <= 12 s"):
         assert checks[name] is None
 
 

@@ -2,26 +2,28 @@
 """Whole-run cost and outcome of the three scenarios, each with and without the rerun recording, then
 of the default box at random poses.
 
-    python tools/bench_scenario.py [--json] [--seeds 5] [--repeats 2] [--scenarios autonomous collaborative reorganize]
+    python tools/bench_scenario.py [--json] [--seeds 8] [--repeats 2] [--scenarios autonomous collaborative reorganize]
 
 Per scenario: wall time, sim time, real-time factor, the share of wall time in physics (mj_step), control
 (state -> torque at 1 kHz), rendering (frames, their noise, the presence monitor's depth frames),
-perception, strategy and the rest (motions, FSM, gripper, human, bookkeeping); then the same run recorded
-to an .rrd file (``cobot-fill run --rrd``) and what the recording cost in wall time. The runs are
-deterministic, so both do the same work (their reports are compared). Each is run ``--repeats`` times,
+perception, strategy, the simulated co-worker and the rest (motions, FSM, gripper, belt, bookkeeping);
+the wall time over the mj_step time and each part's cost per tick; then the same run recorded to an .rrd
+file (``cobot-fill run --rrd``) and what the recording cost in wall time (its cost per tick too). The runs
+are deterministic, so both do the same work (their reports are compared). Each is run ``--repeats`` times,
 plain and recorded in turn, and the fastest of each counts: the machine's speed wanders by 10-20 % from one
 run to the next (other work on the host only ever adds time), more than the recording costs; every wall
-time is printed. Then ``--seeds`` runs of the autonomous scenario with the box at
-a random pose (the tests' ranges), whether each meets the acceptance, and the mean cycle time over them.
+time is printed. Then ``--seeds`` runs of the autonomous scenario with the box at a random pose (the tests'
+ranges), whether each meets the acceptance, and the mean cycle time over them.
 
-Targets (printed with their verdicts): real-time factor >= 12 autonomous, >= 8 collaborative and
-reorganize; the recording costs at most 10 %; fill >= 95 % and 20/20 placements on the default box; a
-mean cycle time <= 20 s per item with fill >= 95 % at every random pose run. Every target of the list is
-printed, PASS, FAIL or NOT MEASURED (``cobot_fill.experiments.verdicts``), and in ``--json`` as
-``targets`` (true, false, null); a scenario measured beyond the three adds its recording's checks. The
+Targets (printed with their verdicts): wall time over mj_step time <= 1.6 autonomous, <= 2.0
+collaborative, the recording off; the recording costs at most 10 %; fill >= 95 % and 20/20 placements on
+the default box; at every random pose 20/20, every placement a success and the whole run's torque within
+Franka's limits, and a mean cycle time <= 12 s an item over them (300 items an hour). Every target of the
+list is printed, PASS, FAIL or NOT MEASURED (``cobot_fill.experiments.verdicts``), and in ``--json`` as
+``targets`` (true, false, null); a scenario measured beyond the two adds its recording's checks. The
 exit code is 0 only when every target passes: a miss, or a target whose runs were not made, gives 1. So
-``--scenarios autonomous`` leaves collaborative's and reorganize's targets NOT MEASURED, and ``--seeds 0``
-the random poses', and exits 1: the full list is the default run.
+``--scenarios autonomous`` leaves collaborative's targets NOT MEASURED, and ``--seeds 0`` the random
+poses', and exits 1: the full list is the default run.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from pathlib import Path
 from cobot_fill.cell import Cell, freeze_allocations
 from cobot_fill.config import load_scenario
 from cobot_fill.experiments.scenario_runs import run_scenario, with_random_box_pose
-from cobot_fill.experiments.verdicts import Verdict, at_least, at_most, over_runs, report_verdicts
+from cobot_fill.experiments.verdicts import Verdict, at_most, over_runs, report_verdicts
 from cobot_fill.paths import scenes_dir
 from cobot_fill.task.recording import record_task
 from cobot_fill.task.report import RunReport, build_report
@@ -76,6 +78,7 @@ def scenario_costs(name: str, workdir: Path, repeats: int = 2) -> dict:
     reference = outcome(plain)
     same = all(outcome(report) == reference for report, _ in plains + recordeds)
     split = plain.wall_time_split_s.model_dump()
+    ticks = max(plain.torque_demand.ticks, 1)
     return {"scenario": name, "end_reason": plain.end_reason, "items_placed_robot": plain.items_placed_robot,
             "items_placed_human": plain.items_placed_human, "items_in_box": plain.items_in_box,
             "capacity": plain.capacity, "fill_ratio": plain.fill_ratio, "failures": plain.failures,
@@ -89,6 +92,9 @@ def scenario_costs(name: str, workdir: Path, repeats: int = 2) -> dict:
             "real_time_factor": plain.sim_time_s / wall_plain,
             "cycle_time_mean_s": plain.cycle_time_s.mean,
             "wall_time_share": {k: v / plain.wall_time_s for k, v in split.items()},
+            "wall_over_physics": plain.wall_time_s / split["physics"] if split["physics"] > 0 else None,
+            "cost_per_tick_us": {**{k: 1e6 * v / ticks for k, v in split.items()},
+                                 "recording": 1e6 * (wall_recorded - wall_plain) / ticks},
             "camera_renders": plain.camera_renders,
             "recorded": {"wall_time_s": wall_recorded, "real_time_factor": recorded.sim_time_s / wall_recorded,
                          "wall_times_s": [wall for _, wall in recordeds],
@@ -102,7 +108,9 @@ def summary(outcome) -> dict:
     box = r.config.scene.box
     return {"seed": r.seed, "box_pose": [box.center_x_m, box.center_y_m, box.yaw_rad],
             "items_placed": r.items_placed_robot, "capacity": r.capacity, "fill_ratio": r.fill_ratio,
-            "placement_success": r.placement_success, "verdicts": outcome.verdicts(), "failures": r.failures,
+            "placement_success": r.placement_success, "placements": len(r.placements),
+            "torque_within_limits": r.torque_demand.within_limits, "verdicts": outcome.verdicts(),
+            "failures": r.failures,
             "end_reason": r.end_reason, "acceptable": outcome.acceptable(), "sim_time_s": r.sim_time_s,
             "wall_time_s": r.wall_time_s, "real_time_factor": r.real_time_factor,
             "cycle_time_mean_s": r.cycle_time_s.mean}
@@ -121,7 +129,7 @@ def random_pose_run(seed: int) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", action="store_true")
-    parser.add_argument("--seeds", type=int, default=5, help="random box poses of the autonomous scenario")
+    parser.add_argument("--seeds", type=int, default=8, help="random box poses of the autonomous scenario")
     parser.add_argument("--repeats", type=int, default=2, help="runs of each scenario, plain and recorded")
     parser.add_argument("--scenarios", nargs="*", default=["autonomous", "collaborative", "reorganize"])
     args = parser.parse_args(argv)
@@ -142,6 +150,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  sim {c['sim_time_s']:.1f} s in {c['wall_time_s']:.1f} s wall (runs: {walls}): RTF "
                       f"{c['real_time_factor']:.2f}; {c['camera_renders']} renders")
                 print("  wall time share: " + ", ".join(f"{k} {v:.1%}" for k, v in c["wall_time_share"].items()))
+                print(f"  wall / mj_step {c['wall_over_physics']:.2f}; per tick: "
+                      + ", ".join(f"{k} {v:.1f} us" for k, v in c["cost_per_tick_us"].items()))
                 walls = ", ".join(f"{w:.1f}" for w in rec["wall_times_s"])
                 print(f"  recorded: {rec['wall_time_s']:.1f} s wall (runs: {walls}; RTF "
                       f"{rec['real_time_factor']:.2f}), logging cost {rec['logging_cost']:+.1%} (target <= 10 %), "
@@ -167,8 +177,10 @@ def main(argv: list[str] | None = None) -> int:
     return report_verdicts(result["targets"], json_mode=args.json)
 
 
-#: Real-time factor targets per scenario.
-RTF_TARGETS = {"autonomous": 12.0, "collaborative": 8.0, "reorganize": 8.0}
+#: Targets of a run's wall time over its mj_step time (the recording off), per scenario.
+PHYSICS_RATIO_TARGETS = {"autonomous": 1.6, "collaborative": 2.0}
+#: The mean cycle time the random poses must keep to [s]: 300 items an hour.
+CYCLE_TARGET_S = 12.0
 
 
 def targets(result: dict) -> dict[str, Verdict]:
@@ -177,12 +189,12 @@ def targets(result: dict) -> dict[str, Verdict]:
     recording's checks."""
     costs = {c["scenario"]: c for c in result["scenarios"]}
     checks: dict[str, Verdict] = {}
-    for name in [*RTF_TARGETS, *(n for n in costs if n not in RTF_TARGETS)]:
+    for name in [*PHYSICS_RATIO_TARGETS, *(n for n in costs if n not in PHYSICS_RATIO_TARGETS)]:
         c = costs.get(name)
-        if name in RTF_TARGETS:
-            target = RTF_TARGETS[name]
-            checks[f"{name}: real-time factor >= {target:g}"] = None if c is None else at_least(
-                c["real_time_factor"], target)
+        if name in PHYSICS_RATIO_TARGETS:
+            target = PHYSICS_RATIO_TARGETS[name]
+            checks[f"{name}: wall time / mj_step time <= {target:g}"] = None if c is None else at_most(
+                c["wall_over_physics"], target)
         checks[f"{name}: recording costs <= 10 %"] = None if c is None else at_most(c["recorded"]["logging_cost"], 0.10)
         checks[f"{name}: every run's report the same, recorded or not"] = (
             None if c is None else bool(c["recorded"]["same_outcome"]))
@@ -190,8 +202,12 @@ def targets(result: dict) -> dict[str, Verdict]:
             checks["autonomous: fill >= 95 %, 20/20 placements"] = None if c is None else (
                 c["fill_ratio"] >= 0.95 and c["placement_success"] == c["placements"] == 20)
     poses = result["random_poses"]
-    checks["random poses: fill >= 95 % at every pose"] = over_runs(poses, lambda p: p["fill_ratio"] >= 0.95)
-    checks["random poses: mean cycle time <= 20 s"] = at_most(result["random_poses_cycle_time_mean_s"], 20.0)
+    checks["random poses: 20/20, every placement a success, at every pose"] = over_runs(
+        poses, lambda p: p["items_placed"] == p["capacity"] == 20 and p["placement_success"] == p["placements"] == 20)
+    checks["random poses: the whole run's torque within Franka's limits, at every pose"] = over_runs(
+        poses, lambda p: p["torque_within_limits"])
+    checks[f"random poses: mean cycle time <= {CYCLE_TARGET_S:g} s"] = at_most(
+        result["random_poses_cycle_time_mean_s"], CYCLE_TARGET_S)
     return checks
 
 

@@ -37,6 +37,10 @@ class ControllerConfig(StrictModel):
     under 5 % overshoot on every axis."""
     apparent_inertia_kg_m2: Positive = 0.2
     """Apparent rotational inertia of the TCP for the same purpose [kg m^2]."""
+    acceleration_feedforward: bool = True
+    """Add J^T Lambda a_d to the law, a_d the target's acceleration (Ruckig's point-to-point motions) and
+    Lambda the apparent mass and inertia above: the TCP keeps to its target through fast motions instead of
+    lagging it by Lambda a_d / K (the paper's law has no such term; its motions are slow)."""
     k_high_n_per_m: Positive = 1400.0
     """Stiffness along the motion direction in adaptive mode (paper eq. 8) [N/m]."""
     k_low_n_per_m: Positive = 200.0
@@ -79,18 +83,34 @@ class ObserverConfig(StrictModel):
 class PlanningConfig(StrictModel):
     """Motions (paper 3.4)."""
 
-    profile: Literal["quintic", "ruckig"] = "quintic"
-    """Point-to-point time law: fifth-order polynomial (the paper) or jerk-limited Ruckig."""
-    max_speed_m_per_s: Annotated[float, Field(gt=0, le=franka.CARTESIAN_SPEED_MAX, allow_inf_nan=False)] = 0.25
-    """Peak TCP speed of point-to-point motions [m/s] (at most Franka's 1.7 m/s)."""
-    max_angular_speed_rad_per_s: Positive = 1.0
-    max_acceleration_m_per_s2: Positive = 1.0
-    """Ruckig: TCP acceleration limit [m/s^2] (angular: the same number in rad/s^2); and the guarded
-    approach's (``additions.guarded_approach``)."""
-    max_jerk_m_per_s3: Positive = 10.0
+    profile: Literal["quintic", "ruckig"] = "ruckig"
+    """Point-to-point time law: fifth-order polynomial (the paper) or jerk-limited Ruckig (time-optimal within
+    the Cartesian limits below and the joints' limits along the path, ``docs/motions.md``)."""
+    max_speed_m_per_s: Annotated[float, Field(gt=0, le=franka.CARTESIAN_SPEED_MAX, allow_inf_nan=False)] = 1.5
+    """Peak TCP speed of point-to-point motions [m/s] (at most Franka's 1.7 m/s; the paper's cell: 0.25)."""
+    max_angular_speed_rad_per_s: Annotated[float, Field(gt=0, le=franka.ROTATION_SPEED_MAX, allow_inf_nan=False)] = 2.0
+    """Peak rotational speed of the TCP in point-to-point motions [rad/s] (at most Franka's 2.5 rad/s; the
+    paper's cell: 1.0)."""
+    max_acceleration_m_per_s2: Annotated[float, Field(gt=0, le=franka.CARTESIAN_ACCELERATION_MAX,
+                                                       allow_inf_nan=False)] = 5.0
+    """Ruckig only: TCP acceleration limit [m/s^2] (angular: the same number in rad/s^2)."""
+    max_jerk_m_per_s3: Annotated[float, Field(gt=0, le=franka.CARTESIAN_JERK_MAX, allow_inf_nan=False)] = 50.0
     """Ruckig only: TCP jerk limit [m/s^3] (angular: the same number in rad/s^3)."""
+    joint_limit_fraction: Annotated[float, Field(gt=0, le=1.0, allow_inf_nan=False)] = 0.9
+    """Ruckig only: the share of Franka's joint velocity, acceleration and jerk limits the motion keeps to
+    along its whole path (``docs/motions.md``) [-]."""
     settle_s: NonNegative = 0.1
     """Hold at the goal after a point-to-point motion before it reports 'reached' [s]."""
+    settle_before_contact_s: NonNegative = 0.1
+    """Hold before a contact-detection motion (the pick's descent, the put-down, the slide, the seat), so
+    that the force bias is sampled at rest [s] (the paper's cell: 0.25 s)."""
+    rise_speed_m_per_s: Annotated[float, Field(gt=0, le=franka.CARTESIAN_SPEED_MAX, allow_inf_nan=False)] = 0.25
+    """Peak speed of the pick's rise from the surface it touched to the grasp height (the open fingers
+    beside the item, touching nothing) [m/s]."""
+    clear_pads_speed_m_per_s: Annotated[float, Field(gt=0, le=0.1, allow_inf_nan=False)] = 0.03
+    """Peak speed of the retreat's first 2 cm after a release, the open pads in the gaps beside the
+    neighbours [m/s] (at full speed they stuck and slipped on them, and the law's torque stepped over
+    Franka's rate limit; the paper's cell: the contact speed)."""
     contact_speed_m_per_s: Positive = 0.03
     """Speed of contact-detection motions [m/s]."""
     contact_acceleration_m_per_s2: Positive = 0.5
@@ -102,9 +122,18 @@ class PlanningConfig(StrictModel):
     """The guarded approach's speed into the box [m/s] (the put-down, a pick from the box): beside the
     neighbours, where a few millimetres of error land the held item on a rim; met at 0.25 m/s, a rim
     tripped the collision reflex (at 0.1 m/s it does not)."""
-    approach_guard_m: Positive = 0.02
+    approach_acceleration_m_per_s2: Positive = 1.0
+    """The guarded approach's and the guarded slide's acceleration, and their braking to the contact speed
+    [m/s^2] (braking at 1.5 m/s^2 stepped the law's torque at joint 2 by 1.01 x Franka's rate limit)."""
+    slide_approach_speed_m_per_s: Annotated[float, Field(gt=0, le=0.25, allow_inf_nan=False)] = 0.1
+    """The guarded slide's speed (``additions.guarded_slide``) [m/s], until ``approach_guard_m`` short of the
+    item's expected contact."""
+    approach_guard_m: Positive = 0.01
     """Where the guarded approach has slowed to the contact speed: this far above the expected surface [m]
     (the perceived belt or box floor; the error it must cover is a few millimetres)."""
+    slide_guard_m: Positive = 0.02
+    """Where the guarded slide has slowed to the contact speed: this far short of the item's expected
+    contact on each axis [m] (from the box's height map on a 1 cm grid: half a cell and the items' error)."""
     contact_stop_deceleration_m_per_s2: Positive = 1.5
     """How fast a contact-detection motion's target comes to rest on an axis that met contact [m/s^2]:
     0.03 m/s stops in 20 ms and 0.3 mm. The damping's feed-forward ramps down with it (D dv per tick,

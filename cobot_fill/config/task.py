@@ -152,6 +152,11 @@ class AdditionsConfig(StrictModel):
     floor for the put-down) goes at ``planning.approach_speed_m_per_s`` until ``planning.approach_guard_m``
     above it, and only then at the contact speed (the paper's 3 cm/s all the way costs 5 s a pick), the
     contact test on all the way."""
+    guarded_slide: bool = True
+    """The slide goes at ``planning.slide_approach_speed_m_per_s`` until every axis of it is
+    ``planning.slide_guard_m`` short of where the box's height map expects the item's contact, and only
+    then at the contact speed (the paper slides at 3 cm/s all the way: 8 cm took 2.6 s), the contact test on
+    all the way."""
     plan_during_pick: bool = True
     """Look at the box while the gripper closes on the conveyor's item (the arm is out of the camera's view
     of the box there) and plan the place then; carry the item straight to its start, and go from the place

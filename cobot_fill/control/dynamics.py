@@ -45,6 +45,9 @@ class PandaDynamics:
         self._v = np.zeros(self.model.nv)
         self.set_finger_width(finger_width_m)
         self._coriolis_valid = False
+        self._kinematics_data = self.model.createData()
+        self._v_other = np.zeros(self.model.nv)
+        self._zero_v = np.zeros(self.model.nv)
         # The arm's blocks of Pinocchio's data, as views: the algorithms below write into the same memory.
         data = self.data
         self._mass_matrix = data.M[:N, :N]
@@ -57,6 +60,16 @@ class PandaDynamics:
         if not 0.0 <= width_m <= franka.HAND_MAX_WIDTH + 1e-9:
             raise ValueError(f"finger width {width_m} m is outside [0, {franka.HAND_MAX_WIDTH}]")
         self._q[N:] = 0.5 * width_m
+
+    @property
+    def finger_q(self) -> NDArray[np.float64]:
+        """The two finger joints where the fingers are locked [m] (a copy)."""
+        return self._q[N:].copy()
+
+    @property
+    def arm_q(self) -> NDArray[np.float64]:
+        """The arm's joints of the last :meth:`update` [rad] (a copy)."""
+        return self._q[:N].copy()
 
     def update(self, q: NDArray[np.float64], dq: NDArray[np.float64], *, coriolis_matrix: bool = False) -> None:
         """Compute all terms at the state (q [rad], dq [rad/s]) of the 7 arm joints.
@@ -74,6 +87,15 @@ class PandaDynamics:
         self._coriolis_valid = coriolis_matrix
         if coriolis_matrix:
             pin.computeCoriolisMatrix(model, data, self._q, self._v)  # into data.C
+
+    def jdot_dq(self, dq: NDArray[np.float64]) -> NDArray[np.float64]:
+        """dJ/dt dq at the joints of the last :meth:`update`, moving at ``dq`` (7): the TCP's classical
+        acceleration with no joint acceleration (6: linear, angular in R's axes) [m/s^2, rad/s^2]. On a data
+        of its own: the tick's terms are kept."""
+        model, data = self.model, self._kinematics_data
+        self._v_other[:N] = dq
+        pin.forwardKinematics(model, data, self._q, self._v_other, self._zero_v)
+        return pin.getFrameClassicalAcceleration(model, data, self.tcp_frame_id, pin.LOCAL_WORLD_ALIGNED).vector
 
     def skeleton(self, *, below_tcp_m: float = 0.07) -> NDArray[np.float64]:
         """Points along the arm in R (10 x 3) [m]: the base, the joint origins of joints 1-7, the TCP, and a

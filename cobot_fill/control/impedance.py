@@ -44,6 +44,9 @@ class CartesianTarget:
     position: NDArray[np.float64]
     rotation: NDArray[np.float64]
     twist: NDArray[np.float64] = field(default_factory=_zero_twist)
+    acceleration: NDArray[np.float64] | None = None
+    """Desired TCP acceleration [m/s^2, rad/s^2] (6,), linear then angular, for the law's feed-forward
+    (``controller.acceleration_feedforward``); None: none (at rest, a contact motion, the quintic)."""
 
 
 class CartesianImpedanceController:
@@ -69,6 +72,8 @@ class CartesianImpedanceController:
         self.d_nullspace = config.nullspace_damping_nm_s_per_rad
         self._lambda2 = config.pinv_damping**2
         self.max_torque_delta = config.torque_rate_limit_nm_per_s * dt_s
+        self._feedforward_on = config.acceleration_feedforward
+        self._last_feedforward: NDArray[np.float64] | None = None
         self._tau_previous: NDArray[np.float64] | None = None
         self.last_error = np.zeros(6)
         """X_d - X_m of the last tick: position [m] then rotation vector [rad]."""
@@ -119,6 +124,31 @@ class CartesianImpedanceController:
         """Start from the torque currently applied (the rate limit counts from it)."""
         self._tau_previous = np.array(tau_previous, dtype=float)
 
+    def _feed_forward_now(self, target: CartesianTarget) -> NDArray[np.float64]:
+        """This tick's feed-forward torque: :meth:`_feedforward` while the target has an acceleration; when it
+        stops having one (a collision reflex's own target, a contact motion after a free one), the last one
+        fades out at half the torque-rate limit a tick instead of vanishing in one."""
+        if target.acceleration is not None:
+            feedforward = self._feedforward(target)
+        else:
+            last = self._last_feedforward
+            step = 0.5 * self.max_torque_delta
+            feedforward = last - np.clip(last, -step, step)
+        self._last_feedforward = feedforward if np.any(feedforward) else None
+        return feedforward
+
+    def _feedforward(self, target: CartesianTarget) -> NDArray[np.float64]:
+        """M qdd_d, qdd_d = J^+ (a_d - dJ/dt qd_d) with qd_d = J^+ v_d: the joint torque that moves the arm
+        along the target's acceleration a_d and twist v_d (the rest of the law holds it on them). The
+        desired joint velocity, not the measured one: in a contact the measured one rings, and dJ/dt dq
+        with it, which the torque-rate limit would have to clip."""
+        dyn = self.dynamics
+        jac = dyn.tcp_jacobian
+        gram = jac @ jac.T + self._lambda2 * np.eye(6)
+        qd_desired = jac.T @ np.linalg.solve(gram, target.twist)
+        qdd = jac.T @ np.linalg.solve(gram, target.acceleration - dyn.jdot_dq(qd_desired))
+        return dyn.mass_matrix @ qdd
+
     def compute(self, q: NDArray[np.float64], dq: NDArray[np.float64], target: CartesianTarget) -> NDArray[np.float64]:
         """The saturated joint torque command [N m] for this tick."""
         dyn = self.dynamics
@@ -131,6 +161,12 @@ class CartesianImpedanceController:
                              self.k_nullspace, self.d_nullspace, self.q_nullspace, self._lambda2,
                              dyn.nonlinear_effects, wrench, tau):
             raise ControlError(f"non-finite torque from the impedance law: {tau}")
+        if self._feedforward_on and (target.acceleration is not None or self._last_feedforward is not None):
+            # Without it the TCP lags its target by Lambda a_d / K (3 cm at 5 m/s^2 and 1400 N/m), and off its
+            # line by the centripetal dJ/dt dq, and it arrives still moving.
+            tau += self._feed_forward_now(target)
+            if not np.all(np.isfinite(tau)):
+                raise ControlError(f"non-finite torque from the impedance law: {tau}")
         self.last_unsaturated_torque = tau
         if self.window_demand is not None:
             self.window_demand.observe(tau, self._tau_previous)

@@ -19,7 +19,8 @@ import numpy as np
 
 from cobot_fill.cell import new_runner
 from cobot_fill.config import apply_overrides, parse_scenario
-from cobot_fill.task.primitives import lower_to_surface, move_to, pick, slide_and_release, tcp_height_above_item_bottom
+from cobot_fill.task.primitives import lower_to_surface, move_to, pick, tcp_height_above_item_bottom
+from cobot_fill.task.slide import slide_and_release
 
 SLOT_CLEARANCE_M = 0.005
 MAX_MISALIGNMENT_M = 0.015

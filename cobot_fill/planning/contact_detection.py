@@ -421,7 +421,7 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
     ``speed_m_per_s`` [m/s]), bounds and per-axis behaviour (``keep_line``, ``keep_height``,
     ``stiff_vertical``: :class:`ContactSettings`); ``approach_m`` [m] > 0: a guarded approach over that
     much of the travel at ``approach_speed_m_per_s`` (the configured one when None), accelerating at
-    ``max_acceleration_m_per_s2``; ``bound_point`` (in R [m]), ``bound_overrun_m`` [m]: the travel bound
+    ``approach_acceleration_m_per_s2``; ``bound_point`` (in R [m]), ``bound_overrun_m`` [m]: the travel bound
     (:class:`ContactDetectionMotion`)."""
     approach_speed = config.approach_speed_m_per_s if approach_speed_m_per_s is None else approach_speed_m_per_s
     speed = config.contact_speed_m_per_s if speed_m_per_s is None else speed_m_per_s
@@ -432,7 +432,7 @@ def contact_motion_from_config(direction: NDArray[np.float64], config: PlanningC
         stop_deceleration_m_per_s2=config.contact_stop_deceleration_m_per_s2, per_axis=config.per_axis_stop,
         adapt_stiffness=adapt_stiffness, raise_threshold=config.raise_threshold_on_axis_stop,
         approach_m=approach_m, approach_speed_m_per_s=max(approach_speed, speed),
-        approach_acceleration_m_per_s2=config.max_acceleration_m_per_s2, bound_overrun_m=bound_overrun_m,
+        approach_acceleration_m_per_s2=config.approach_acceleration_m_per_s2, bound_overrun_m=bound_overrun_m,
         keep_line=keep_line, keep_height=keep_height, stiff_vertical=stiff_vertical)
     return ContactDetectionMotion(direction, settings, axes=axes, bound_point=bound_point, name=name)
 

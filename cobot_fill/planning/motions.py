@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from cobot_fill.config.models import PlanningConfig
 from cobot_fill.control.impedance import CartesianTarget
+from cobot_fill.planning.joint_path import ArmKinematics, JointLimits
 from cobot_fill.planning.point_to_point import PointToPoint
 from cobot_fill.planning.ruckig_profile import CartesianLimits, RuckigPointToPoint
 
@@ -71,6 +72,9 @@ class MotionFeedback:
     """The pose the controller holds now (the last target), if known: motions start from it, so that the
     target — and with it the impedance law's torque — never jumps when one motion follows another."""
     target_rotation: NDArray[np.float64] | None = None
+    kinematics: ArmKinematics | None = None
+    """The arm's kinematics at its measured joints (``kinematics.dynamics.arm_q``), for motions that time
+    themselves by the joints' limits (None: not known)."""
 
     def start_pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(position, rotation) a motion starts from: the held target, or the measured TCP pose."""
@@ -114,6 +118,10 @@ class PointToPointMotion(Motion):
         self.config = config
         self.max_speed = config.max_speed_m_per_s if max_speed_m_per_s is None else max_speed_m_per_s
         self.trajectory: PointToPoint | RuckigPointToPoint | None = None
+        self.free = self.max_speed > config.box_approach_speed_m_per_s
+        """Whether the motion moves in free space, its target's acceleration fed forward: one no faster than
+        the guarded approach into the box starts or ends at a contact (the relax after a slide, the lift of
+        the open pads, the way back after a reflex), where the arm cannot follow a feed-forward."""
 
     def start(self, feedback: MotionFeedback) -> None:
         c = self.config
@@ -122,7 +130,13 @@ class PointToPointMotion(Motion):
         if c.profile == "ruckig":
             limits = CartesianLimits(self.max_speed, c.max_acceleration_m_per_s2, c.max_jerk_m_per_s3,
                                      c.max_angular_speed_rad_per_s, c.max_acceleration_m_per_s2, c.max_jerk_m_per_s3)
-            self.trajectory = RuckigPointToPoint(p0, r0, self.goal_position, self.goal_rotation, limits)
+            kinematics, joint_path = feedback.kinematics, None
+            if kinematics is not None:
+                joint_path = kinematics.joint_path(kinematics.dynamics.arm_q, p0, r0, self.goal_position,
+                                                   self.goal_rotation)
+            self.trajectory = RuckigPointToPoint(p0, r0, self.goal_position, self.goal_rotation, limits,
+                                                 joint_path=joint_path,
+                                                 joint_limits=JointLimits.franka(c.joint_limit_fraction))
         else:
             self.trajectory = PointToPoint.between(p0, r0, self.goal_position, self.goal_rotation,
                                                    max_speed_m_per_s=self.max_speed,
@@ -133,6 +147,8 @@ class PointToPointMotion(Motion):
         assert self.trajectory is not None, "start() first"
         t = feedback.time_s - self._t0
         target = self.trajectory.sample(t)
+        if not self.free:
+            target.acceleration = None
         if self.event is None and t >= self.trajectory.duration_s + self.config.settle_s - 1e-9:
             self.event = MotionEvent(self.name, MotionOutcome.REACHED, feedback.time_s, t, self._travel)
         return target

@@ -73,6 +73,9 @@ class World:
         self.camera: SimCamera | None = None
         self.physics_time_s = 0.0
         """Wall time spent in mj_step, summed [s] (for the benchmarks)."""
+        self.human_time_s = 0.0
+        """Wall time spent on the simulated co-worker (his script and hand's servo before each mj_step, what
+        he feels after it), summed [s]."""
         self.reset(seed)
         if config.human.enabled:
             self.human = HumanAgent(self.model, self.data, config, self.rng)
@@ -121,13 +124,18 @@ class World:
         for _ in range(n):
             self.gripper.apply()
             self.conveyor.step(dt)
+            start = time.perf_counter()
             if human is not None:
                 human.step(float(self.data.time), dt)
-            start = time.perf_counter()
+                stepped = time.perf_counter()
+                self.human_time_s += stepped - start
+                start = stepped
             mujoco.mj_step(self.model, self.data)
-            self.physics_time_s += time.perf_counter() - start
+            stepped = time.perf_counter()
+            self.physics_time_s += stepped - start
             if human is not None:
                 human.measure_contacts()
+                self.human_time_s += time.perf_counter() - stepped
             self.camera.on_step()
 
     def close(self) -> None:

@@ -143,7 +143,8 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
         return self.gripper.grasped
 
     def _go_home(self) -> None:
-        self._go_to(self.home_position)
+        with self.runner.phase("home"):
+            self._go_to(self.home_position)
 
     def _guard_m(self) -> float | None:
         """The guarded approach's height above an expected surface (None: at the contact speed all the way)."""
@@ -210,7 +211,9 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
             return
         if not self.conveyor.item_waiting():
             self._go_home()  # wait there, not over the box
-        if not self.runner.wait_until(self.conveyor.item_waiting, cfg.task.item_wait_s):
+        with self.runner.phase("wait_for_item"):
+            waited = self.runner.wait_until(self.conveyor.item_waiting, cfg.task.item_wait_s)
+        if not waited:
             self._end(EndReason.NO_MORE_ITEMS, self.no_more_items)
             return
         self.record.iterations.append(Iteration(self.now))
@@ -263,7 +266,8 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
     def _look_while_grasping(self) -> bool:
         """The early look at the box; True: let the item go on the belt (:mod:`cobot_fill.task.passing`)."""
         additions = self.config.additions
-        self.look.while_grasping(self.box_geometry, self._disturbances)
+        with self.runner.phase("look"):
+            self.look.while_grasping(self.box_geometry, self._disturbances)
         look = self.look.early
         if not additions.plan_during_pick:  # looked for the verdict only: the place is planned as the paper's
             self.look.early = None
@@ -293,13 +297,14 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
     def _observe_box(self, retry_trigger: str) -> BoxLook | None:
         """A look at the box from out of the camera's view of it, or None after recording a 'box not found'
         (and firing ``retry_trigger`` or giving up)."""
-        seen = self.look.box_from_observe(lambda position: self._go_to(position, DOWN), self.home_position,
-                                          self.box_geometry, lambda: self._retries.update(box=0))
-        if seen is None:
-            self._retry_or_give_up("box", Cause.BOX_NOT_FOUND, retry_trigger)
-            return None
-        frame, box = seen
-        return self.look.fuse(frame, box, self._disturbances)
+        with self.runner.phase("look"):
+            seen = self.look.box_from_observe(lambda position: self._go_to(position, DOWN), self.home_position,
+                                              self.box_geometry, lambda: self._retries.update(box=0))
+            if seen is None:
+                self._retry_or_give_up("box", Cause.BOX_NOT_FOUND, retry_trigger)
+                return None
+            frame, box = seen
+            return self.look.fuse(frame, box, self._disturbances)
 
     def _do_move_to_start_pose(self) -> None:
         if not self._holding():

@@ -11,7 +11,7 @@ from cobot_fill.task import clearances
 from cobot_fill.task.causes import Cause
 from cobot_fill.task.events import PlacedEvent
 from cobot_fill.task.finger_gap import close_finger_gap
-from cobot_fill.task.primitives import CLEAR_PADS_M, slide_and_release
+from cobot_fill.task.slide import CLEAR_PADS_M, slide_and_release
 
 
 class PlaceHandlers:
@@ -68,7 +68,8 @@ class PlaceHandlers:
                                  bound=plan.expected_tcp if additions.slide_bound or plan.bounded_at_edge else None,
                                  disturbed=disturbed if may_replan else None, retreat_height_m=retreat,
                                  clear_pads_m=slowly, stiff_vertical=plan.layer > 0,
-                                 hover_m=clearances.hover_m(plan.layer), after_release=after_release)
+                                 hover_m=clearances.hover_m(plan.layer), after_release=after_release,
+                                 expected=plan.expected_tcp if additions.guarded_slide else None)
 
     def _placed(self, result, release_tcp: np.ndarray | None) -> None:
         """Book the placement (where the hand let go, in B), tell the observers, and go on."""

@@ -114,6 +114,8 @@ class WallTimeSplit(ReportModel):
     render: float
     perception: float
     strategy: float
+    human: float = Field(default=0.0, description="the simulated co-worker: his script, his hand's servo and "
+                                                  "what he feels (0 without him)")
     other: float
 
 
@@ -190,6 +192,11 @@ class RunReport(ReportModel):
     reflexes: list[ReflexReport]
     reorganized_xy_m: list[tuple[float, float]]
     fsm_time_s: dict[str, float]
+    phase_time_s: dict[str, float] = Field(default={}, description="sim time of the run by phase of the cycle "
+                                                                   "(to_pick, pick_descent, grasp, lift, look, "
+                                                                   "to_start, put_down, slide, release, retreat, "
+                                                                   "home, wait_for_item, other; docs/performance.md)"
+                                                                   " [s]")
     torque_demand: TorqueDemandReport = Field(description="the impedance law's torque over every tick of the run, "
                                                           "collision reflexes included")
     safety: SafetyReport
@@ -342,11 +349,12 @@ def with_forces(placements: list[PlacementResult], force_judge) -> list[Placemen
 
 def wall_time_split(task) -> WallTimeSplit:
     """Where the run's wall time went [s]: physics (mj_step), control (state -> torque), rendering
-    (frames and their noise), perception, strategy, and the rest (motions, FSM, gripper, bookkeeping)."""
+    (frames and their noise), perception, strategy, the simulated co-worker, and the rest (motions, FSM,
+    gripper, belt, bookkeeping)."""
     world = task.world
     split = {"physics": world.physics_time_s, "control": task.runner.controller_time_s,
              "render": world.camera.render_time_s + world.camera.depth_render_time_s,
-             "perception": task.perception_time_s, "strategy": task.strategy_time_s}
+             "perception": task.perception_time_s, "strategy": task.strategy_time_s, "human": world.human_time_s}
     split["other"] = max(task.wall_time_s - sum(split.values()), 0.0)
     return WallTimeSplit(**split)
 
@@ -405,6 +413,7 @@ def build_report(task) -> RunReport:
                                release_peak_nm=r.release_peak_nm) for r in record.reflexes],
         reorganized_xy_m=[(float(x), float(y)) for x, y in record.reorganized_xy],
         fsm_time_s=dict(sorted(record.state_time_s.items())),
+        phase_time_s=dict(sorted(task.runner.phase.times().items())),
         torque_demand=torque_demand_report(task), safety=safety_report(task), camera_renders=world.camera.renders,
         perception_errors=[] if task.perception.errors is None else [
             InjectedErrorReport(iteration=e.iteration, box_dxy_m=e.box_dxy_m, box_dyaw_rad=e.box_dyaw_rad,

@@ -25,7 +25,9 @@ from cobot_fill.planning import (
     PointToPointMotion,
     contact_motion_from_config,
 )
+from cobot_fill.planning.joint_path import ArmKinematics
 from cobot_fill.task.events import ReflexEvent
+from cobot_fill.task.phases import PhaseClock
 
 
 class SimulatedCell(Protocol):
@@ -69,6 +71,8 @@ class CellRunner:
         state = self.world.robot.read_state()
         self.controller.reset(state.q, state.dq, state.tau_measured)
         self.target: CartesianTarget = self.controller.hold_target()
+        self.kinematics = ArmKinematics.of(self.controller.dynamics)
+        """The arm's kinematics for motions that time themselves by the joints' limits."""
         self._stiffness_direction: NDArray[np.float64] | None = None
         self.tick_hooks: list[Callable[[], None]] = []
         """Called after every tick (metrics, scripted events); keep them cheap."""
@@ -103,6 +107,8 @@ class CellRunner:
         """The speed scale of the motion running now (1 between motions)."""
         self.motion: Motion | None = None
         """The motion being executed (None between motions)."""
+        self.phase = PhaseClock(lambda: self.world.time_s)
+        """``with runner.phase(name):`` books the sim time inside to that phase of the cycle."""
 
     @property
     def now(self) -> float:
@@ -241,7 +247,7 @@ class CellRunner:
         # The controller replaces (never mutates) these arrays each tick, so no copies are needed.
         return MotionFeedback(self.world.time_s if time_s is None else time_s, dynamics.tcp_position,
                               dynamics.tcp_rotation, self.controller.external_wrench(), self.target.position,
-                              self.target.rotation)
+                              self.target.rotation, self.kinematics)
 
     def _apply_stiffness_direction(self, direction: NDArray[np.float64] | None) -> None:
         """Adapt the stiffness when the motion's direction object changes (motions keep one object per
@@ -288,7 +294,8 @@ class CellRunner:
             target = motion.update(self.feedback(clock))
             self._apply_stiffness_direction(motion.stiffness_direction)
             if scale < 1.0:
-                target = CartesianTarget(target.position, target.rotation, target.twist * scale)
+                target = CartesianTarget(target.position, target.rotation, target.twist * scale,
+                                         None if target.acceleration is None else target.acceleration * scale ** 2)
             applied = self.tick(target, watch=(motion, scale > 0.0))
             if record is not None:
                 record.append(TickRecord(self.world.time_s, target.position.copy(),
