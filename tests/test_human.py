@@ -107,7 +107,7 @@ def test_a_paused_motion_comes_to_rest_and_resumes_on_its_own_time_law():
     runner = new_runner(config)
     start = runner.controller.dynamics.tcp_position.copy()
     goal = start + [0.0, -0.2, 0.0]
-    pause = (0.6, 1.6)
+    pause = (0.25, 1.25)  # from full speed (the motion takes 0.6 s unpaused)
     runner.speed_check = lambda: 0.0 if pause[0] <= runner.world.time_s < pause[1] else 1.0
     speeds = []
 
@@ -115,15 +115,19 @@ def test_a_paused_motion_comes_to_rest_and_resumes_on_its_own_time_law():
         speeds.append((runner.world.time_s, float(np.linalg.norm(
             runner.controller.dynamics.tcp_jacobian[:3] @ runner.world.robot.read_state().dq))))
 
-    event = runner.execute(PointToPointMotion(goal, runner.controller.dynamics.tcp_rotation.copy(), config.planning),
-                           on_tick=tcp_speed)
+    motion = PointToPointMotion(goal, runner.controller.dynamics.tcp_rotation.copy(), config.planning)
+    event = runner.execute(motion, on_tick=tcp_speed)
     assert event.outcome is MotionOutcome.REACHED
+    runner.hold(0.2)
     assert np.linalg.norm(runner.controller.dynamics.tcp_position - goal) < 0.002
-    # The target stops within pause_ramp_s (0.1 s); the arm settles onto it (overdamped, ~0.15 s).
-    assert max(v for t, v in speeds if pause[0] + 0.15 <= t < pause[1]) < 0.015
-    assert max(v for t, v in speeds if pause[0] + 0.6 <= t < pause[1]) < 0.003
+    # The target stops within the ramp (pause_ramp_s, or the peak speed at stop_deceleration_m_per_s2); the arm
+    # settles onto it (overdamped: 0.25 s to 1.5 cm/s from a stop at 0.5 m/s).
+    safety = config.safety
+    ramp = max(safety.pause_ramp_s, motion.peak_speed_m_per_s / safety.stop_deceleration_m_per_s2)
+    assert max(v for t, v in speeds if pause[0] + ramp + 0.25 <= t < pause[1]) < 0.015
+    assert max(v for t, v in speeds if pause[0] + ramp + 0.6 <= t < pause[1]) < 0.003
     assert max(v for t, v in speeds if t < pause[0]) > 0.1
-    assert runner.paused_s > 0.8
+    assert runner.paused_s > (pause[1] - pause[0]) - ramp - 0.05  # at scale 0 from the end of the ramp on
 
 
 def test_a_push_on_the_arm_triggers_the_reflex_within_10_ms_and_the_motion_carries_on():

@@ -12,11 +12,11 @@ import pytest
 from conftest import load_tool
 
 from cobot_fill.cell import new_runner
-from cobot_fill.config import ConfigError, parse_scenario
+from cobot_fill.config import parse_scenario
 from cobot_fill.planning import MotionOutcome, PointToPointMotion, contact_motion_from_config
 from cobot_fill.sim.human import FOREARM, HAND
 from cobot_fill.sim.human.body import ContactEpisode
-from cobot_fill.task.safety import PresenceMonitor, ssm_scale
+from cobot_fill.task.safety import PresenceMonitor, separation_model, ssm_scale
 from cobot_fill.task.safety_judge import REFLEX_LATENCY_S, SafetyJudge, _latency, limit_verdicts
 
 
@@ -199,12 +199,94 @@ def test_a_slide_expects_its_own_contact_force_but_not_one_across_it():
     assert controller.reflex_level() >= 1.0  # no motion expecting it: 25 N trips the plain test
 
 
-def test_ssm_scales_the_speed_with_the_separation():
-    assert ssm_scale(0.35, 0.2, 0.5) == pytest.approx(0.5)
-    assert ssm_scale(0.15, 0.2, 0.5) == 0.0
-    assert ssm_scale(0.6, 0.2, 0.5) == 1.0
-    with pytest.raises(ConfigError, match="ssm_stop_m"):
-        parse_scenario({"safety": {"ssm_stop_m": 0.5, "ssm_full_speed_m": 0.4}})
+def test_ssm_scales_a_motions_clock_to_keep_its_peak_under_the_allowed_speed():
+    assert ssm_scale(0.1, 0.4) == pytest.approx(0.25)
+    assert ssm_scale(0.0, 0.4) == 0.0
+    assert ssm_scale(0.5, 0.4) == 1.0 and ssm_scale(math.inf, 0.4) == 1.0
+    assert ssm_scale(0.1, 0.0) == 1.0 and ssm_scale(0.0, 0.0) == 0.0  # at rest: only "stopped" counts
+
+
+def test_the_protective_separation_distance_is_iso_ts_15066s_for_this_cell():
+    """S_p = v_h (T_r + T_s) + v_r T_r + S_s + C + Z: T_r the monitor's 0.1 s and a frame of the camera's
+    latency, T_s the stop's ramp (0.1 s, or v_r / 2 m/s^2 above 0.2 m/s) and the arm's 0.05 s of lag, S_s
+    = v_r (ramp / 2 + lag); the allowed speed inverts it."""
+    config = parse_scenario({})
+    model = separation_model(config)
+    reaction = 0.1 + 1 / 30
+    assert model.reaction_s == pytest.approx(reaction)
+    assert model.stopping_s(0.1) == pytest.approx(0.15) and model.stopping_s(0.5) == pytest.approx(0.3)
+    at_rest = 1.6 * (reaction + 0.15) + 0.09 + 0.02
+    assert model.protective_separation_m(0.0) == pytest.approx(at_rest)
+    fast = 1.6 * (reaction + 0.3) + 0.5 * reaction + 0.5 * (0.125 + 0.05) + 0.11
+    assert model.protective_separation_m(0.5) == pytest.approx(fast)
+    for speed in (0.1, 0.5, 1.2):
+        assert model.allowed_speed_m_per_s(model.protective_separation_m(speed)) == pytest.approx(speed, abs=2e-4)
+    assert model.allowed_speed_m_per_s(at_rest - 0.01) == 0.0
+    assert math.isinf(model.allowed_speed_m_per_s(math.inf))
+    slower = separation_model(parse_scenario({"safety": {"monitor_rate_hz": 5.0}}))
+    assert slower.protective_separation_m(0.0) == pytest.approx(at_rest + 1.6 * 0.1)
+
+
+def test_pfl_caps_the_speed_at_the_transient_contact_speed_of_the_hand_and_the_lower_arm():
+    """ISO/TS 15066 Annex A with the Panda's moving mass (16.8 kg in our model, m_R = M/2 + a 0.25 kg item):
+    the hand's 280 N and the lower arm's 320 N transient limits allow 1.36 and 1.26 m/s; the cap is the lower."""
+    from cobot_fill import iso_ts_15066 as iso
+    from cobot_fill.control.dynamics import PandaDynamics
+    from cobot_fill.task.safety import pfl_speed_m_per_s
+
+    model = PandaDynamics().model
+    moving = sum(model.inertias[i].mass for i in range(1, model.njoints))
+    assert moving == pytest.approx(16.8, abs=0.05)
+    robot = iso.robot_effective_mass_kg(moving, 0.25)
+    assert iso.transient_speed_limit_m_per_s(iso.HAND, robot) == pytest.approx(1.365, abs=0.005)
+    assert iso.transient_speed_limit_m_per_s(iso.LOWER_ARM, robot) == pytest.approx(1.255, abs=0.005)
+    assert pfl_speed_m_per_s(parse_scenario({}), moving) == pytest.approx(1.255, abs=0.005)
+    # E = F^2 / 2k = mu v^2 / 2: at that speed the lower arm's spring meets exactly its transient limit.
+    mu = 1.0 / (1.0 / iso.LOWER_ARM.mass_kg + 1.0 / robot)
+    v = iso.transient_speed_limit_m_per_s(iso.LOWER_ARM, robot)
+    assert math.sqrt(mu * iso.LOWER_ARM.spring_n_per_m) * v == pytest.approx(iso.LOWER_ARM.transient_limit_n)
+
+
+@pytest.mark.parametrize("lag_s", [None, 0.0])
+def test_the_arm_stops_within_the_stopping_time_and_distance_ssm_assumes(lag_s):
+    """A free motion at full speed told to stop (the monitor's scale 0): the TCP comes to rest (below 5 cm/s)
+    within T_s of S_p at the motion's peak speed and travels at most S_s past the stop's start. The ramp alone
+    (no lag term) is not enough: the arm lags its target."""
+    safety = {} if lag_s is None else {"ssm_stop_lag_s": lag_s}
+    config = parse_scenario({"scene": {"items": {"count": 0}}, "safety": safety})
+    runner = new_runner(config)
+    start = runner.target
+    model = separation_model(config)
+    stop_at = {"t": None}
+    runner.speed_check = lambda: 1.0 if stop_at["t"] is None else 0.0
+    dynamics, world = runner.controller.dynamics, runner.world
+    log = []
+
+    def watch():
+        speed = float(np.linalg.norm(dynamics.tcp_jacobian[:3] @ world.robot.read_state().dq))
+        if stop_at["t"] is None and speed > 0.4:
+            stop_at["t"], stop_at["p"], stop_at["v"] = world.time_s, dynamics.tcp_position.copy(), speed
+        if stop_at["t"] is not None:
+            travel = float(np.linalg.norm(dynamics.tcp_position - stop_at["p"]))
+            log.append((world.time_s - stop_at["t"], speed, travel))
+
+    goal = start.position + np.array([0.0, 0.45, -0.2])
+    runner.config = config.model_copy(update={"safety": config.safety.model_copy(update={"pause_timeout_s": 1.0})})
+    motion = PointToPointMotion(goal, start.rotation, config.planning)
+    runner.execute(motion, on_tick=watch)
+    log = np.array(log)
+    moving = log[log[:, 1] > 0.05]
+    stopped_after = moving[-1, 0] if len(moving) else 0.0
+    travelled = log[:, 2].max()
+    peak = motion.peak_speed_m_per_s
+    fits = bool(stopped_after <= model.stopping_s(peak) and travelled <= model.stopping_distance_m(peak))
+    assert fits is (lag_s is None), (stopped_after, travelled, stop_at["v"])
+
+
+#: A monitor at the camera's 30 Hz and a quicker stop: S_p at rest 1.6 (1/30 + 1/30 + 0.08) + 0.11 = 0.345 m,
+#: so that a hand slowing or stopping the arm at home is still in the camera's view.
+FAST_MONITOR = {"monitor_rate_hz": 30.0, "pause_ramp_s": 0.05, "ssm_stop_lag_s": 0.03,
+                "stop_deceleration_m_per_s2": 5.0}
 
 
 def _monitor_with_hand_at(separation_m):
@@ -212,7 +294,7 @@ def _monitor_with_hand_at(separation_m):
     arm's surface, beyond the TCP and off the box's floor, in the camera's view: what separation and scale
     does it see? The presence zone is the box's inner floor alone (margin 0), so separation monitoring acts
     by itself."""
-    config = parse_scenario({"scene": {"items": {"count": 0}}, "safety": {"monitor_margin_m": 0.0},
+    config = parse_scenario({"scene": {"items": {"count": 0}}, "safety": {"monitor_margin_m": 0.0, **FAST_MONITOR},
                              "human": {"enabled": True}})
     runner = new_runner(config)
     world, controller = runner.world, runner.controller
@@ -235,26 +317,31 @@ def _monitor_with_hand_at(separation_m):
     return monitor, scale, runner
 
 
-@pytest.mark.parametrize(("separation", "scale_range"), [(0.35, (0.35, 0.65)), (0.15, (0.0, 0.0))])
-def test_ssm_slows_the_arm_at_035_m_and_stops_it_at_015_m(separation, scale_range):
-    monitor, scale, runner = _monitor_with_hand_at(separation)
+@pytest.mark.parametrize("separation", [0.42, 0.3])
+def test_ssm_slows_the_arm_where_the_separation_allows_less_than_its_speed_and_stops_it_within_s_p(separation):
+    """With :data:`FAST_MONITOR`, the hand 0.42 m from the arm's surface: S_p allows about 0.3 m/s, less than
+    the motion's peak; the motion runs slowed all along, its speed at every look within what that look
+    allowed. At 0.3 m, inside S_p of a robot at rest (0.345 m): stopped."""
+    monitor, _, runner = _monitor_with_hand_at(separation)
     assert not monitor.paused  # not in the box area: separation monitoring alone
     assert monitor.separation_m == pytest.approx(separation, abs=0.04)
-    assert scale_range[0] <= scale <= scale_range[1]
-    # A motion under this monitor: slowed (or stopped) all along.
+    allowed = monitor.ssm.allowed_speed_m_per_s(monitor.separation_m)
     runner.speed_check = monitor
+    monitor.motion_speed = lambda: 0.0 if runner.motion is None else runner.motion.peak_speed_m_per_s
     dynamics = runner.controller.dynamics
-    goal = dynamics.tcp_position + [0.0, 0.0, 0.05]
-    if scale > 0:
+    goal = dynamics.tcp_position + [-0.12, 0.12, 0.0]  # away from the hand
+    if allowed > 0:
         event = runner.execute(PointToPointMotion(goal, dynamics.tcp_rotation.copy(), runner.config.planning))
         assert event.outcome is MotionOutcome.REACHED
         assert runner.slowed_s > 0.5 * event.duration_s
+        looks = [look for look in monitor.looks if look.speed_m_per_s > 0]
+        assert looks and all(look.speed_m_per_s <= look.allowed_m_per_s + 1e-9 for look in looks)
     else:
         runner.config = runner.config.model_copy(update={"safety": runner.config.safety.model_copy(
             update={"pause_timeout_s": 2.0})})
         event = runner.execute(PointToPointMotion(goal, dynamics.tcp_rotation.copy(), runner.config.planning))
         assert event.outcome is MotionOutcome.FAILED and "paused" in event.reason
-        assert np.linalg.norm(dynamics.tcp_position - goal) > 0.045  # it never went
+        assert np.linalg.norm(dynamics.tcp_position - goal) > 0.165  # it never went
         assert runner.stops[-1][2] == "timed out"
 
 

@@ -72,11 +72,16 @@ def test_the_verdicts_helper_is_three_valued_and_passes_only_when_every_check_pa
 
 # ----- tools/bench_scenario.py -----
 
-def scenario_costs(name: str, *, ratio: float = 1.5, logging_cost: float = 0.02) -> dict:
+def scenario_costs(name: str, *, ratio: float = 1.5, logging_cost: float = 0.02, **changes) -> dict:
+    return {**_scenario_costs(name, ratio, logging_cost), **changes}
+
+
+def _scenario_costs(name: str, ratio: float, logging_cost: float) -> dict:
     return {"scenario": name, "end_reason": "box full", "items_placed_robot": 20, "items_placed_human": 0,
             "items_in_box": 20, "capacity": 20, "fill_ratio": 1.0, "failures": {}, "placement_success": 20,
             "placements": 20, "torque_within_limits": True, "pauses": {"count": 0}, "reflexes": 0,
             "peak_human_contact_force_n": None, "human_contact_ticks": 0, "sim_time_s": 400.0,
+            "safety_within_limits": True, "ssm_least_margin_m": 0.05, "ssm_least_margin_at": (1.0, 0.7, 0.3),
             "wall_time_s": 20.0, "wall_times_s": [20.0], "real_time_factor": 20.0,
             "cycle_time_mean_s": 10.0, "wall_time_share": {"physics": 1.0 / ratio}, "wall_over_physics": ratio,
             "cost_per_tick_us": {"physics": 30.0, "recording": 1.0}, "camera_renders": 100,
@@ -93,14 +98,14 @@ def pose_summary(seed: int, *, placed: int = 20, cycle: float = 10.0, torque: bo
 @MODES
 def test_bench_scenario_exits_1_on_a_missed_target_and_on_targets_it_did_not_measure(monkeypatch, capsys, json_mode):
     tool = load_tool("bench_scenario")
-    slow, pose = set(), {}
+    slow, pose, broken = set(), {}, {}
     monkeypatch.setattr(tool, "scenario_costs", lambda name, workdir, repeats=2: scenario_costs(
-        name, ratio=2.5 if name in slow else 1.5))
+        name, ratio=2.5 if name in slow else 1.5, **broken.get(name, {})))
     monkeypatch.setattr(tool, "random_pose_run", lambda seed: pose_summary(seed, **pose.get(seed, {})))
     args = ["--seeds", "2", "--repeats", "1"]
     code, out = run(tool, args, json_mode, capsys)
     checks = verdicts_in(out, json_mode)
-    assert code == 0 and len(checks) == 12 and all(v is True for v in checks.values())
+    assert code == 0 and len(checks) == 15 and all(v is True for v in checks.values())
     slow.add("autonomous")  # 2.5 > 1.6
     code, out = run(tool, args, json_mode, capsys)
     assert code == 1 and verdicts_in(out, json_mode)["autonomous: wall time / mj_step time <= 1.6"] is False
@@ -113,12 +118,21 @@ def test_bench_scenario_exits_1_on_a_missed_target_and_on_targets_it_did_not_mea
         code, out = run(tool, args, json_mode, capsys)
         assert code == 1 and verdicts_in(out, json_mode)[name] is False, name
     pose.clear()
+    for name, changes, check in (("collaborative", {"human_contact_ticks": 3}, "no contact with the human"),
+                                 ("collaborative", {"ssm_least_margin_m": -0.1},
+                                  "separation >= S_p at the arm's speed all along (ground truth)"),
+                                 ("busy_human", {"safety_within_limits": False}, "ISO/TS 15066 forces within limits")):
+        broken[name] = changes
+        code, out = run(tool, args, json_mode, capsys)
+        assert code == 1 and verdicts_in(out, json_mode)[f"{name}: {check}"] is False, check
+        broken.clear()
     # The user's run: one scenario, no random pose. Nothing missed, but most of the list not measured.
     code, out = run(tool, ["--scenarios", "autonomous", "--seeds", "0", "--repeats", "1"], json_mode, capsys)
     checks = verdicts_in(out, json_mode)
-    assert code == 1 and len(checks) == 10
+    assert code == 1 and len(checks) == 15
     assert checks["autonomous: wall time / mj_step time <= 1.6"] is True
     for name in ("collaborative: wall time / mj_step time <= 2", "collaborative: recording costs <= 10 %",
+                 "busy_human: ISO/TS 15066 forces within limits",
                  "random poses: 20/20, every placement a success, at every pose",
                  "random poses: mean cycle time <= 12 s"):
         assert checks[name] is None

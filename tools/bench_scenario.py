@@ -2,7 +2,7 @@
 """Whole-run cost and outcome of the three scenarios, each with and without the rerun recording, then
 of the default box at random poses.
 
-    python tools/bench_scenario.py [--json] [--seeds 8] [--repeats 2] [--scenarios autonomous collaborative reorganize]
+    python tools/bench_scenario.py [--json] [--seeds 8] [--repeats 2] [--scenarios autonomous collaborative busy_human]
 
 Per scenario: wall time, sim time, real-time factor, the share of wall time in physics (mj_step), control
 (state -> torque at 1 kHz), rendering (frames, their noise, the presence monitor's depth frames),
@@ -18,9 +18,11 @@ ranges), whether each meets the acceptance, and the mean cycle time over them.
 Targets (printed with their verdicts): wall time over mj_step time <= 1.6 autonomous, <= 2.0
 collaborative, the recording off; the recording costs at most 10 %; fill >= 95 % and 20/20 placements on
 the default box; at every random pose 20/20, every placement a success and the whole run's torque within
-Franka's limits, and a mean cycle time <= 12 s an item over them (300 items an hour). Every target of the
+Franka's limits, and a mean cycle time <= 12 s an item over them (300 items an hour); no contact with the
+human in the collaborative scenario and the separation at least S_p at the arm's speed all along (ground
+truth, ``safety.ssm_least_margin_m``); ISO/TS 15066's forces within limits in busy_human. Every target of the
 list is printed, PASS, FAIL or NOT MEASURED (``cobot_fill.experiments.verdicts``), and in ``--json`` as
-``targets`` (true, false, null); a scenario measured beyond the two adds its recording's checks. The
+``targets`` (true, false, null); a scenario measured beyond the three adds its recording's checks. The
 exit code is 0 only when every target passes: a miss, or a target whose runs were not made, gives 1. So
 ``--scenarios autonomous`` leaves collaborative's targets NOT MEASURED, and ``--seeds 0`` the random
 poses', and exits 1: the full list is the default run.
@@ -86,6 +88,9 @@ def scenario_costs(name: str, workdir: Path, repeats: int = 2) -> dict:
             "torque_within_limits": plain.torque_demand.within_limits,
             "pauses": plain.pauses.model_dump(), "reflexes": len(plain.reflexes),
             "peak_human_contact_force_n": plain.peak_human_contact_force_n,
+            "safety_within_limits": plain.safety.within_limits,
+            "ssm_least_margin_m": plain.safety.ssm_least_margin_m,
+            "ssm_least_margin_at": plain.safety.ssm_least_margin_at,
             "human_contact_ticks": plain.human_contact_ticks,
             "sim_time_s": plain.sim_time_s, "wall_time_s": wall_plain,
             "wall_times_s": [wall for _, wall in plains],
@@ -131,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--seeds", type=int, default=8, help="random box poses of the autonomous scenario")
     parser.add_argument("--repeats", type=int, default=2, help="runs of each scenario, plain and recorded")
-    parser.add_argument("--scenarios", nargs="*", default=["autonomous", "collaborative", "reorganize"])
+    parser.add_argument("--scenarios", nargs="*", default=["autonomous", "collaborative", "busy_human"])
     args = parser.parse_args(argv)
     result = {"scenarios": [], "random_poses": []}
     with tempfile.TemporaryDirectory() as workdir:
@@ -150,6 +155,10 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  sim {c['sim_time_s']:.1f} s in {c['wall_time_s']:.1f} s wall (runs: {walls}): RTF "
                       f"{c['real_time_factor']:.2f}; {c['camera_renders']} renders")
                 print("  wall time share: " + ", ".join(f"{k} {v:.1%}" for k, v in c["wall_time_share"].items()))
+                if c["ssm_least_margin_m"] is not None:
+                    at = c["ssm_least_margin_at"]
+                    print(f"  least separation - S_p (ground truth): {c['ssm_least_margin_m']:+.3f} m "
+                          f"(t = {at[0]:.1f} s, S {at[1]:.3f} m at {at[2]:.2f} m/s)")
                 print(f"  wall / mj_step {c['wall_over_physics']:.2f}; per tick: "
                       + ", ".join(f"{k} {v:.1f} us" for k, v in c["cost_per_tick_us"].items()))
                 walls = ", ".join(f"{w:.1f}" for w in rec["wall_times_s"])
@@ -179,6 +188,8 @@ def main(argv: list[str] | None = None) -> int:
 
 #: Targets of a run's wall time over its mj_step time (the recording off), per scenario.
 PHYSICS_RATIO_TARGETS = {"autonomous": 1.6, "collaborative": 2.0}
+#: Scenarios whose checks are listed (NOT MEASURED when not run).
+LISTED = (*PHYSICS_RATIO_TARGETS, "busy_human")
 #: The mean cycle time the random poses must keep to [s]: 300 items an hour.
 CYCLE_TARGET_S = 12.0
 
@@ -189,7 +200,7 @@ def targets(result: dict) -> dict[str, Verdict]:
     recording's checks."""
     costs = {c["scenario"]: c for c in result["scenarios"]}
     checks: dict[str, Verdict] = {}
-    for name in [*PHYSICS_RATIO_TARGETS, *(n for n in costs if n not in PHYSICS_RATIO_TARGETS)]:
+    for name in [*LISTED, *(n for n in costs if n not in LISTED)]:
         c = costs.get(name)
         if name in PHYSICS_RATIO_TARGETS:
             target = PHYSICS_RATIO_TARGETS[name]
@@ -201,6 +212,12 @@ def targets(result: dict) -> dict[str, Verdict]:
         if name == "autonomous":
             checks["autonomous: fill >= 95 %, 20/20 placements"] = None if c is None else (
                 c["fill_ratio"] >= 0.95 and c["placement_success"] == c["placements"] == 20)
+        if name == "collaborative":
+            checks["collaborative: no contact with the human"] = None if c is None else c["human_contact_ticks"] == 0
+            checks["collaborative: separation >= S_p at the arm's speed all along (ground truth)"] = (
+                None if c is None else c["ssm_least_margin_m"] is None or c["ssm_least_margin_m"] >= 0.0)
+        if name == "busy_human":
+            checks["busy_human: ISO/TS 15066 forces within limits"] = None if c is None else c["safety_within_limits"]
     poses = result["random_poses"]
     checks["random poses: 20/20, every placement a success, at every pose"] = over_runs(
         poses, lambda p: p["items_placed"] == p["capacity"] == 20 and p["placement_success"] == p["placements"] == 20)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from cobot_fill.config.base import NonNegative, Positive, StrictModel
 
@@ -16,7 +16,7 @@ class SafetyConfig(StrictModel):
     monitor: bool = True
     """Watch the box area with the camera while the robot moves; pause while something that is not the
     robot rises above the items there (a hand, an arm), resume by itself once it is gone."""
-    monitor_rate_hz: Positive = 5.0
+    monitor_rate_hz: Positive = 10.0
     """Depth frames per second of sim time the monitor looks at while the robot moves [Hz]."""
     monitor_resolution_px: tuple[Annotated[int, Field(ge=16, le=4096)], Annotated[int, Field(ge=16, le=4096)]] = (
         160, 120)
@@ -28,13 +28,28 @@ class SafetyConfig(StrictModel):
     monitor_clear_s: Positive = 1.0
     """Resume after the zone has been seen clear for this long [s]."""
     pause_ramp_s: Positive = 0.1
-    """A paused motion slows to rest (and later back to speed) over this time [s]."""
+    """A paused motion slows to rest (and later back to speed) over this time [s], or longer: ..."""
+    stop_deceleration_m_per_s2: Positive = 2.0
+    """... a motion whose peak speed is higher than this times ``pause_ramp_s`` slows at this deceleration
+    (its peak speed / this) [m/s^2]: from 0.68 m/s in 0.1 s the law's damping and spring stepped its torque
+    by 1.35 N m a tick, over Franka's rate limit."""
     ssm: bool = True
-    """Speed and separation monitoring (ISO 10218-2), with the presence monitor: the motion's speed scales
-    with the human's distance to the arm, measured in the monitor's depth frames over the whole view —
-    full speed above ``ssm_full_speed_m``, stopped below ``ssm_stop_m``, linear between."""
-    ssm_full_speed_m: Positive = 0.5
-    ssm_stop_m: Positive = 0.2
+    """Speed and separation monitoring (ISO/TS 15066 5.5.4), with the presence monitor: in the monitor's depth
+    frames, over the whole view, the separation S from the arm's surface to the person; the motion runs no
+    faster than the speed whose protective separation distance S_p is at most S (``cobot_fill/iso_ts_15066.py``;
+    ``docs/human.md``), and stops where even a robot at rest is too near."""
+    ssm_stop_lag_s: NonNegative = 0.05
+    """The stopping time T_s of S_p is the stop's ramp (``pause_ramp_s`` or the peak speed over
+    ``stop_deceleration_m_per_s2``) and this: the arm's lag behind its target (``tests/test_safety.py``
+    measures the stop) [s]."""
+    ssm_intrusion_m: NonNegative = 0.09
+    """The intrusion distance C of S_p [m]: ISO 13855's C = 8 (d - 14 mm) for the monitor's detection
+    capability d, ``monitor_min_pixels`` pixels of about 1 cm at 160 x 120 over the cell (d about 25 mm)."""
+    ssm_uncertainty_m: NonNegative = 0.02
+    """Z_d + Z_r of S_p [m]: the depth frame's noise and pixel size, the arm's tracking error."""
+    pfl: bool = True
+    """Power and force limiting caps the speed near the person (while SSM slows the motion) at the transient
+    contact speed of ISO/TS 15066 Annex A for the hand and the lower arm, with the Panda's effective mass."""
     ssm_robot_radius_m: NonNegative = 0.07
     """The separation is measured from the arm's surface: the distance to its skeleton (segments through
     the joints, from the controller's model) less this radius [m]."""
@@ -67,13 +82,6 @@ class SafetyConfig(StrictModel):
     """A motion that trips the reflex this many times fails (it keeps running into something) [-]."""
     human_contact_limit_n: Positive = 140.0
     """Limit of the robot-human contact force the report checks [N] (ISO/TS 15066, quasi-static, hand)."""
-
-    @model_validator(mode="after")
-    def _ssm_band(self) -> SafetyConfig:
-        if self.ssm_stop_m >= self.ssm_full_speed_m:
-            raise ValueError(f"ssm_stop_m ({self.ssm_stop_m}) must be below ssm_full_speed_m "
-                             f"({self.ssm_full_speed_m})")
-        return self
 
 
 __all__ = ["SafetyConfig"]

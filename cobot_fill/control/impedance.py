@@ -48,6 +48,13 @@ class CartesianTarget:
     """Desired TCP acceleration [m/s^2, rad/s^2] (6,), linear then angular, for the law's feed-forward
     (``controller.acceleration_feedforward``); None: none (at rest, a contact motion, the quintic)."""
 
+    def time_scaled(self, scale: float) -> CartesianTarget:
+        """This target of a motion on its own clock, run at ``scale`` of sim time: the twist scaled, the
+        acceleration by scale^2. (Not the scale's own rate times the twist: a stop's linear ramp would step
+        it, and the law's torque with it, by 15 N m in a tick; the law's spring brakes the arm instead.)"""
+        acceleration = None if self.acceleration is None else self.acceleration * scale ** 2
+        return CartesianTarget(self.position, self.rotation, self.twist * scale, acceleration)
+
 
 class CartesianImpedanceController:
     """Torques that make the TCP behave like a spring-damper (K_c, D_c) around a target pose.

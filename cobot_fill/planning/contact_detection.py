@@ -215,6 +215,11 @@ class ContactDetectionMotion(Motion):
         """Sim time when the last axis met contact (before the target came to rest)."""
 
     @property
+    def peak_speed_m_per_s(self) -> float:
+        """The approach's speed, or the contact speed without one [m/s]."""
+        return self.settings.approach_speed if self._approaching else self.settings.speed_m_per_s
+
+    @property
     def threshold_n(self) -> float:
         """The contact threshold over the bias along u [N] (:attr:`ContactSettings.threshold_n`)."""
         return self.settings.threshold_n

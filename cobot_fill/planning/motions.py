@@ -98,6 +98,12 @@ class Motion(ABC):
     def done(self) -> bool:
         return self.event is not None
 
+    @property
+    def peak_speed_m_per_s(self) -> float:
+        """The TCP's peak speed the motion asks for at its own pace [m/s] (speed and separation monitoring
+        scales its clock to keep under what the separation allows)."""
+        return 0.0
+
     @abstractmethod
     def start(self, feedback: MotionFeedback) -> None: ...
 
@@ -142,6 +148,11 @@ class PointToPointMotion(Motion):
                                                    max_speed_m_per_s=self.max_speed,
                                                    max_angular_speed_rad_per_s=c.max_angular_speed_rad_per_s)
         self._travel = float(np.linalg.norm(self.goal_position - p0))
+
+    @property
+    def peak_speed_m_per_s(self) -> float:
+        """The TCP's peak linear speed along the motion's time law [m/s] (0 before it started)."""
+        return 0.0 if self.trajectory is None else self.trajectory.peak_speed_m_per_s
 
     def update(self, feedback: MotionFeedback) -> CartesianTarget:
         assert self.trajectory is not None, "start() first"

@@ -51,6 +51,11 @@ class PointToPoint:
         return cls(np.array(start_position, float), np.array(start_rotation, float),
                    np.array(goal_position, float), np.array(goal_rotation, float), duration)
 
+    @property
+    def peak_speed_m_per_s(self) -> float:
+        """The TCP's peak linear speed along the motion [m/s] (at its middle)."""
+        return QUINTIC_PEAK_VELOCITY * float(np.linalg.norm(self._delta_p)) / self.duration_s
+
     def sample(self, t_s: float) -> CartesianTarget:
         """Target pose and twist at time ``t_s`` since the start (held at the goal after the end)."""
         position, rotation, twist = np.empty(3), np.empty((3, 3)), np.empty(6)

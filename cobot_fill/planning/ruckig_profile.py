@@ -74,6 +74,9 @@ class RuckigPointToPoint:
             if result not in (ruckig.Result.Working, ruckig.Result.Finished):
                 raise ValueError(f"Ruckig could not plan the motion: {result}")
             self.duration_s = float(self._trajectory.duration)
+        rates = [self.progress(t)[1] for t in np.linspace(0.0, self.duration_s, 33)]
+        self.peak_speed_m_per_s = float(max(rates)) * self._length
+        """The TCP's peak linear speed along the motion [m/s]."""
 
     def progress(self, t_s: float) -> tuple[float, float, float]:
         """(s, ds/dt, d2s/dt2) at ``t_s`` since the start (s = 1 after the end)."""

@@ -79,7 +79,9 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
         self.monitor: PresenceMonitor | None = None
         """Pauses motions while someone is in the box area (``safety.monitor``)."""
         if config.safety.monitor:
-            self.monitor = PresenceMonitor(config, runner.world, runner.controller, self.perception)
+            self.monitor = PresenceMonitor(config, runner.world, runner.controller, self.perception,
+                                           motion_speed=lambda: 0.0 if runner.motion is None else
+                                           runner.motion.peak_speed_m_per_s)
             runner.speed_check = self.monitor
         runner.reflex_hooks.append(self._on_reflex)
         self._held: HeldItem | None = None

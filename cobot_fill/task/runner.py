@@ -294,8 +294,7 @@ class CellRunner:
             target = motion.update(self.feedback(clock))
             self._apply_stiffness_direction(motion.stiffness_direction)
             if scale < 1.0:
-                target = CartesianTarget(target.position, target.rotation, target.twist * scale,
-                                         None if target.acceleration is None else target.acceleration * scale ** 2)
+                target = target.time_scaled(scale)
             applied = self.tick(target, watch=(motion, scale > 0.0))
             if record is not None:
                 record.append(TickRecord(self.world.time_s, target.position.copy(),
@@ -350,7 +349,7 @@ class CellRunner:
         its event is set), above 0 a stop ends. (the new scale, the time stopped so far [s])."""
         safety = self.config.safety
         dt = self.world.timestep_s
-        ramp = dt / safety.pause_ramp_s
+        ramp = dt / max(safety.pause_ramp_s, motion.peak_speed_m_per_s / safety.stop_deceleration_m_per_s2)
         wanted = self.speed_check()
         scale = max(scale - ramp, wanted) if scale > wanted else min(scale + ramp, wanted)
         if scale == 0.0:

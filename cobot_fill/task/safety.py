@@ -9,8 +9,10 @@ non_robot_points`):
 
 - *presence*: ``monitor_min_pixels`` of those over the box area (the last detected box, grown by
   ``monitor_margin_m``) stop the motion; seen clear for ``monitor_clear_s``, it may go on;
-- *separation* (``safety.ssm``): the distance from the arm's surface to the nearest of them anywhere in the
-  view scales the speed — 1 above ``ssm_full_speed_m``, 0 below ``ssm_stop_m``, linear between.
+- *separation* (``safety.ssm``, ISO/TS 15066 5.5.4): the distance S from the arm's surface to the nearest of
+  them anywhere in the view bounds the motion's speed to the one whose protective separation distance S_p
+  is at most S (:func:`separation_model`), capped by power and force limiting near him
+  (:func:`pfl_speed_m_per_s`); the motion's clock is scaled to keep its peak speed under it.
 
 Between motions the robot holds still and nothing is rendered.
 """
@@ -18,8 +20,10 @@ Between motions the robot holds still and nothing is rendered.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
+from cobot_fill import iso_ts_15066 as iso
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.perception.presence import in_zone, non_robot_points, separation_m
 
@@ -28,6 +32,37 @@ from cobot_fill.perception.presence import in_zone, non_robot_points, separation
 ABOVE_ITEMS_M = 0.06
 #: The robot's self-filter: points within this of its skeleton are the robot [m].
 ROBOT_FILTER_RADIUS_M = 0.13
+
+
+def separation_model(config: ScenarioConfig) -> iso.SeparationModel:
+    """S_p's terms for this cell: the reaction time T_r is the monitor's period and the camera's latency
+    (someone who steps in just after a look is seen at the next, a frame late), the stopping time T_s the
+    pause ramp (longer from a speed above ``stop_deceleration_m_per_s2`` times it) and the arm's lag."""
+    safety, camera = config.safety, config.scene.camera
+    reaction = 1.0 / safety.monitor_rate_hz + camera.noise.latency_frames / camera.rate_hz
+    return iso.SeparationModel(reaction_s=reaction, stop_ramp_s=safety.pause_ramp_s,
+                               stop_deceleration_m_per_s2=safety.stop_deceleration_m_per_s2,
+                               stop_lag_s=safety.ssm_stop_lag_s, intrusion_m=safety.ssm_intrusion_m,
+                               uncertainty_m=safety.ssm_uncertainty_m)
+
+
+def pfl_speed_m_per_s(config: ScenarioConfig, moving_mass_kg: float) -> float:
+    """The transient contact speed of ISO/TS 15066 Annex A for the hand and the lower arm, the lower of the
+    two, for the arm's moving mass [kg] carrying the heaviest item of the catalogue [m/s]."""
+    payload = max(kind.mass_kg for kind in config.scene.items.item_kinds)
+    robot = iso.robot_effective_mass_kg(moving_mass_kg, payload)
+    return min(iso.transient_speed_limit_m_per_s(region, robot) for region in (iso.HAND, iso.LOWER_ARM))
+
+
+@dataclass(frozen=True)
+class SeparationLook:
+    """One look of speed and separation monitoring: when [s], the separation S [m], the speed it allowed
+    [m/s] and the motion's speed at the scale chosen [m/s]."""
+
+    time_s: float
+    separation_m: float
+    allowed_m_per_s: float
+    speed_m_per_s: float
 
 
 @dataclass
@@ -41,7 +76,10 @@ class Pause:
 class PresenceMonitor:
     """Speed scales from what the camera sees around the box and the arm (see the module docstring)."""
 
-    def __init__(self, config: ScenarioConfig, world, controller, perception) -> None:
+    def __init__(self, config: ScenarioConfig, world, controller, perception, *,
+                 motion_speed: Callable[[], float] = lambda: 0.0) -> None:
+        """``motion_speed()``: the running motion's peak speed at its own pace [m/s] (the scale keeps it
+        under what the separation allows)."""
         self.config = config
         self.safety = config.safety
         self.world = world
@@ -58,6 +96,14 @@ class PresenceMonitor:
         self.min_separation_m = math.inf
         self._next_check_s = -1.0
         self._last_seen_s = -1e9
+        self.motion_speed = motion_speed
+        self.ssm = separation_model(config)
+        model = controller.dynamics.model
+        moving_mass = sum(model.inertias[i].mass for i in range(1, model.njoints))
+        self.pfl_speed_m_per_s = pfl_speed_m_per_s(config, moving_mass) if self.safety.pfl else math.inf
+        """Power and force limiting's cap near the person [m/s] (inf: off)."""
+        self.looks: list[SeparationLook] = []
+        """The looks that saw someone (S finite), for the report."""
         box = config.scene.box
         self._inner = (box.inner_length_m, box.inner_width_m)
         self._min_height = config.stack_height_m + ABOVE_ITEMS_M
@@ -94,7 +140,13 @@ class PresenceMonitor:
             self.separation_m = separation_m(points, skeleton, surface_radius_m=safety.ssm_robot_radius_m,
                                              min_points=safety.monitor_min_pixels)
             self.min_separation_m = min(self.min_separation_m, self.separation_m)
-            scale = ssm_scale(self.separation_m, safety.ssm_stop_m, safety.ssm_full_speed_m)
+            allowed = self.ssm.allowed_speed_m_per_s(self.separation_m)
+            if math.isfinite(allowed):
+                allowed = min(allowed, self.pfl_speed_m_per_s)
+            peak = self.motion_speed()
+            scale = ssm_scale(allowed, peak)
+            if math.isfinite(self.separation_m):
+                self.looks.append(SeparationLook(now, self.separation_m, allowed, 0.0 if self.paused else scale * peak))
         self.scale = 0.0 if self.paused else scale
         return self.scale
 
@@ -105,9 +157,14 @@ class PresenceMonitor:
         return sum((p.end_s if p.end_s is not None else now) - p.start_s for p in self.pauses)
 
 
-def ssm_scale(separation_m: float, stop_m: float, full_m: float) -> float:
-    """Speed scale for a separation: 0 below ``stop_m``, 1 above ``full_m``, linear between."""
-    return min(max((separation_m - stop_m) / (full_m - stop_m), 0.0), 1.0)
+def ssm_scale(allowed_m_per_s: float, peak_m_per_s: float) -> float:
+    """The scale of a motion's clock that keeps its peak speed under the allowed one (1: no slower; 0: none
+    allowed, stopped whatever it is)."""
+    if allowed_m_per_s <= 0.0:
+        return 0.0
+    if peak_m_per_s <= 0.0 or allowed_m_per_s >= peak_m_per_s:
+        return 1.0
+    return allowed_m_per_s / peak_m_per_s
 
 
-__all__ = ["Pause", "PresenceMonitor", "ssm_scale"]
+__all__ = ["Pause", "PresenceMonitor", "SeparationLook", "pfl_speed_m_per_s", "separation_model", "ssm_scale"]

@@ -5,7 +5,7 @@ reads the simulator's truth for the report only; nothing here feeds back into th
 
 The *monitored volume* is what the presence monitor watches — the box's inner floor grown by
 ``safety.monitor_margin_m``, higher than the items by 6 cm — together with everything within
-``safety.ssm_stop_m`` of the arm's surface (speed and separation monitoring's stop band). The human is in it
+S_p at rest of the arm's surface (speed and separation monitoring's stop band). The human is in it
 when a capsule of his reaches into it (from his capsules' axes and radii; the arm from the controller's
 kinematics).
 """
@@ -22,7 +22,7 @@ from cobot_fill.sim.human import REGIONS
 from cobot_fill.sim.human.body import TRANSIENT_FACTOR
 from cobot_fill.strategy.box import BoxGeometry, pose_matrix
 from cobot_fill.task.report_models import ReportModel, TorqueDemandReport, torque_demand_of
-from cobot_fill.task.safety import ABOVE_ITEMS_M
+from cobot_fill.task.safety import ABOVE_ITEMS_M, separation_model
 
 #: The acceptance bounds the report checks: a reflex within this of the force crossing its threshold [s];
 #: no contact longer than this [s]; a stopped motion going on within this of the human leaving [s].
@@ -84,6 +84,14 @@ class SafetyReport(ReportModel):
     stopped_s: float = Field(description="sim time motions spent stopped (monitor) [s]")
     slowed_s: float = Field(description="sim time motions spent slowed by separation monitoring [s]")
     min_separation_m: float | None = Field(description="the smallest separation the monitor measured [m]")
+    ssm_least_margin_m: float | None = Field(
+        default=None, description="ground truth: the least S - S_p(v) while the arm moved faster than 1 cm/s, S his "
+                                  "capsules' distance from the arm's surface, v the TCP's measured speed, S_p ISO/TS "
+                                  "15066's protective separation distance (None: never near a moving arm) [m]")
+    ssm_least_margin_at: tuple[float, float, float] | None = Field(
+        default=None, description="(time [s], S [m], v [m/s]) of that least margin")
+    pfl_speed_m_per_s: float | None = Field(default=None, description="power and force limiting's cap near him "
+                                                                      "(ISO/TS 15066 Annex A) [m/s]")
     reflex_torque_demand: TorqueDemandReport = Field(
         description="the law's torque during reflexes (their release, the yield and the regain of the gains): "
                     "a part of the run's torque_demand, which counts them too")
@@ -107,7 +115,12 @@ class SafetyJudge:
         self._box = BoxGeometry.from_config(config.scene.box)
         self._min_height = config.stack_height_m + ABOVE_ITEMS_M
         self._radii = np.repeat([region.radius_m for region in REGIONS], 3)
-        self._stop_band = safety.ssm_stop_m + safety.ssm_robot_radius_m if safety.ssm else -math.inf
+        self.ssm = separation_model(config)
+        self._stop_band = self.ssm.protective_separation_m(0.0) + safety.ssm_robot_radius_m if safety.ssm else -math.inf
+        self.ssm_margin: tuple[float, float, float, float] | None = None
+        """(S - S_p(v), time [s], S [m], v [m/s]) where the true separation of his capsules from the arm's
+        skeleton (less ``ssm_robot_radius_m``) came nearest to S_p at the TCP's measured speed while the arm
+        moved (faster than 1 cm/s): speed and separation monitoring kept to when it is >= 0."""
         self._margin = safety.monitor_margin_m
         self._tick = 0
         self.inside: list[list[float]] = []
@@ -127,13 +140,25 @@ class SafetyJudge:
             box_in_robot = pose_matrix(rotation, origin)
             high = points[:, 2] + self._radii > origin[2] + self._min_height
             zone = in_zone(points, box_in_robot, self._box, self._margin + self._radii)
-            near = skeleton_distance(points, self.controller.dynamics.skeleton()) - self._radii < self._stop_band
+            distances = skeleton_distance(points, self.controller.dynamics.skeleton()) - self._radii
+            near = distances < self._stop_band
             inside = bool((high & zone).any() or near.any())
+            self._book_margin(now, float(distances.min()) - self.config.safety.ssm_robot_radius_m)
         if inside and not self._in:
             self.inside.append([now, now])
         if inside:
             self.inside[-1][1] = now
         self._in = inside
+
+    def _book_margin(self, now: float, separation: float) -> None:
+        """Keep the least S - S_p(v) while the arm moves (v: the TCP's measured speed)."""
+        dynamics = self.controller.dynamics
+        speed = float(np.linalg.norm(dynamics.tcp_jacobian[:3] @ self.world.robot.read_state().dq))
+        if speed < 0.01:
+            return
+        margin = separation - self.ssm.protective_separation_m(speed)
+        if self.ssm_margin is None or margin < self.ssm_margin[0]:
+            self.ssm_margin = (margin, now, separation, speed)
 
     def after_left(self, start_s: float, end_s: float) -> float | None:
         """``end_s`` - when the human last left the volume within [start_s, end_s] (``end_s - start_s``
@@ -249,6 +274,10 @@ def safety_report(task) -> SafetyReport:
         longest_contact_s=longest, max_reflex_latency_s=max(latencies) if latencies else None,
         unanswered_contacts=unanswered, stops=stops, max_stop_after_human_left_s=max(resumed) if resumed else None,
         stopped_s=runner.paused_s, slowed_s=runner.slowed_s, min_separation_m=min_separation,
+        ssm_least_margin_m=None if judge is None or judge.ssm_margin is None else judge.ssm_margin[0],
+        ssm_least_margin_at=None if judge is None or judge.ssm_margin is None else judge.ssm_margin[1:],
+        pfl_speed_m_per_s=None if monitor is None or not math.isfinite(monitor.pfl_speed_m_per_s)
+        else monitor.pfl_speed_m_per_s,
         reflex_torque_demand=torque_demand_of(runner.reflex_demand, config.controller.torque_rate_limit_nm_per_s),
         human_withdrawals=0 if human is None else human.withdrawals,
         human_gave_up=0 if human is None else sum(e.detail.startswith("gave up") for e in human.events),

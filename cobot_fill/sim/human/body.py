@@ -22,12 +22,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from cobot_fill import iso_ts_15066 as iso
+from cobot_fill.iso_ts_15066 import TRANSIENT_FACTOR
 from cobot_fill.sim import names
 from cobot_fill.sim.contact_meter import ContactEpisode  # re-exported: tests/test_safety.py imports it from here
-
-#: ISO/TS 15066, Annex A: a transient contact (the body region can recoil) may reach twice the
-#: quasi-static limit of Table A.2 [-].
-TRANSIENT_FACTOR = 2.0
 
 
 @dataclass(frozen=True)
@@ -46,8 +44,9 @@ class BodyRegion:
         return TRANSIENT_FACTOR * self.quasi_static_limit_n
 
 
-HAND = BodyRegion("hand", 0.6, 75_000.0, 140.0, 0.045, 0.05)
-FOREARM = BodyRegion("forearm", 2.0, 40_000.0, 160.0, 0.04, 0.13)
+HAND = BodyRegion("hand", iso.HAND.mass_kg, iso.HAND.spring_n_per_m, iso.HAND.quasi_static_limit_n, 0.045, 0.05)
+FOREARM = BodyRegion("forearm", iso.LOWER_ARM.mass_kg, iso.LOWER_ARM.spring_n_per_m, iso.LOWER_ARM.quasi_static_limit_n,
+                     0.04, 0.13)
 REGIONS = (HAND, FOREARM)
 
 #: Share of a region's effective mass on its skin body [-], and the skin's damping ratio [-].
