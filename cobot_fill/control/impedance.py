@@ -136,7 +136,9 @@ class CartesianImpedanceController:
         stops having one (a collision reflex's own target, a contact motion after a free one), the last one
         fades out at half the torque-rate limit a tick instead of vanishing in one."""
         if target.acceleration is not None:
-            feedforward = self._feedforward(target)
+            # At rest on the target (a hold after a motion, its settle) the feed-forward is exactly zero.
+            at_rest = not (target.acceleration.any() or target.twist.any())
+            feedforward = np.zeros(7) if at_rest else self._feedforward(target)
         else:
             last = self._last_feedforward
             step = 0.5 * self.max_torque_delta
