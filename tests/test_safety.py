@@ -234,8 +234,7 @@ def test_pfl_caps_the_speed_at_the_transient_contact_speed_of_the_hand_and_the_l
     from cobot_fill.control.dynamics import PandaDynamics
     from cobot_fill.task.safety import pfl_speed_m_per_s
 
-    model = PandaDynamics().model
-    moving = sum(model.inertias[i].mass for i in range(1, model.njoints))
+    moving = PandaDynamics().moving_mass_kg
     assert moving == pytest.approx(16.8, abs=0.05)
     robot = iso.robot_effective_mass_kg(moving, 0.25)
     assert iso.transient_speed_limit_m_per_s(iso.HAND, robot) == pytest.approx(1.365, abs=0.005)

@@ -62,6 +62,11 @@ class PandaDynamics:
         self._q[N:] = 0.5 * width_m
 
     @property
+    def moving_mass_kg(self) -> float:
+        """The mass of every body the arm's joints move (links 1-7, the hand, the fingers) [kg]."""
+        return float(sum(self.model.inertias[i].mass for i in range(1, self.model.njoints)))
+
+    @property
     def finger_q(self) -> NDArray[np.float64]:
         """The two finger joints where the fingers are locked [m] (a copy)."""
         return self._q[N:].copy()

@@ -78,6 +78,7 @@ class CartesianImpedanceController:
         self.k_nullspace = config.nullspace_stiffness_nm_per_rad
         self.d_nullspace = config.nullspace_damping_nm_s_per_rad
         self._lambda2 = config.pinv_damping**2
+        self._lambda2_eye = self._lambda2 * np.eye(6)
         self.max_torque_delta = config.torque_rate_limit_nm_per_s * dt_s
         self._feedforward_on = config.acceleration_feedforward
         self._last_feedforward: NDArray[np.float64] | None = None
@@ -153,7 +154,7 @@ class CartesianImpedanceController:
         with it, which the torque-rate limit would have to clip."""
         dyn = self.dynamics
         jac = dyn.tcp_jacobian
-        gram = jac @ jac.T + self._lambda2 * np.eye(6)
+        gram = jac @ jac.T + self._lambda2_eye
         qd_desired = jac.T @ np.linalg.solve(gram, target.twist)
         qdd = jac.T @ np.linalg.solve(gram, target.acceleration - dyn.jdot_dq(qd_desired))
         return dyn.mass_matrix @ qdd

@@ -98,9 +98,8 @@ class PresenceMonitor:
         self._last_seen_s = -1e9
         self.motion_speed = motion_speed
         self.ssm = separation_model(config)
-        model = controller.dynamics.model
-        moving_mass = sum(model.inertias[i].mass for i in range(1, model.njoints))
-        self.pfl_speed_m_per_s = pfl_speed_m_per_s(config, moving_mass) if self.safety.pfl else math.inf
+        self.pfl_speed_m_per_s = (pfl_speed_m_per_s(config, controller.dynamics.moving_mass_kg) if self.safety.pfl
+                                  else math.inf)
         """Power and force limiting's cap near the person [m/s] (inf: off)."""
         self.looks: list[SeparationLook] = []
         """The looks that saw someone (S finite), for the report."""

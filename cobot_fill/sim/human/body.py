@@ -29,24 +29,21 @@ from cobot_fill.sim.contact_meter import ContactEpisode  # re-exported: tests/te
 
 
 @dataclass(frozen=True)
-class BodyRegion:
-    """One region of ISO/TS 15066's body model and the capsule that stands for it."""
+class BodyRegion(iso.Region):
+    """One region of ISO/TS 15066's body model (:class:`cobot_fill.iso_ts_15066.Region`: its mass, spring and
+    limits) and the capsule that stands for it [m]."""
 
-    name: str
-    mass_kg: float
-    spring_n_per_m: float
-    quasi_static_limit_n: float
     radius_m: float
     half_length_m: float
 
-    @property
-    def transient_limit_n(self) -> float:
-        return TRANSIENT_FACTOR * self.quasi_static_limit_n
+    @classmethod
+    def of(cls, region: iso.Region, radius_m: float, half_length_m: float) -> BodyRegion:
+        return cls(region.name, region.mass_kg, region.spring_n_per_m, region.quasi_static_limit_n, radius_m,
+                   half_length_m)
 
 
-HAND = BodyRegion("hand", iso.HAND.mass_kg, iso.HAND.spring_n_per_m, iso.HAND.quasi_static_limit_n, 0.045, 0.05)
-FOREARM = BodyRegion("forearm", iso.LOWER_ARM.mass_kg, iso.LOWER_ARM.spring_n_per_m, iso.LOWER_ARM.quasi_static_limit_n,
-                     0.04, 0.13)
+HAND = BodyRegion.of(iso.HAND, 0.045, 0.05)
+FOREARM = BodyRegion.of(iso.LOWER_ARM, 0.04, 0.13)
 REGIONS = (HAND, FOREARM)
 
 #: Share of a region's effective mass on its skin body [-], and the skin's damping ratio [-].
