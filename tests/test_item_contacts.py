@@ -33,6 +33,12 @@ def test_an_item_resting_on_the_floor_feels_its_weight_and_nothing_holds_it():
     weight = float(world.model.body_subtreemass[body]) * 9.81
     assert force[2] == pytest.approx(weight, rel=0.05) and np.hypot(*force[:2]) < 0.05 * weight
     assert meter.held_item() == -1 and meter.force_n() == 0.0  # the hand touches nothing
+    meter._elliptic = False  # the same sum contact by contact through mj_contactForce
+    assert np.allclose(meter.force_on(body), force, rtol=1e-12, atol=1e-12)
+    world.model.opt.cone = 0  # pyramidal: only mj_contactForce decodes the pyramid's edges
+    world.step()
+    pyramid = HeldItemContacts(world.model, world.data, world.item_names())
+    assert not pyramid._elliptic and pyramid.force_on(body)[2] == pytest.approx(weight, rel=0.05)
 
 
 def test_the_held_item_is_the_one_the_fingers_touch(runner_at_item):  # noqa: F811 (the fixture)

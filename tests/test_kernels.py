@@ -51,6 +51,24 @@ def test_the_impedance_law_reports_a_non_finite_torque():
     assert not kernels.impedance_law(*s.values(), np.empty(6), np.empty(7))
 
 
+@pytest.mark.parametrize("trial", range(3))
+def test_the_feedforward_is_m_jplus_of_the_acceleration_less_jdot_qd(trial):
+    j, twist, acceleration, jdot = RNG.normal(size=(6, 7)), RNG.normal(size=6), RNG.normal(size=6), RNG.normal(size=6)
+    a = RNG.normal(size=(7, 7))
+    mass = a @ a.T + np.eye(7)
+    pinv = j.T @ np.linalg.inv(j @ j.T + 0.01 * np.eye(6))
+    qd, torque = np.empty(7), np.empty(7)
+    assert kernels.damped_pinv_apply(j, 0.01, twist, qd)
+    np.testing.assert_allclose(qd, pinv @ twist, rtol=1e-10, atol=1e-12)
+    assert kernels.feedforward_torque(j, 0.01, mass, acceleration, jdot, torque)
+    np.testing.assert_allclose(torque, mass @ pinv @ (acceleration - jdot), rtol=1e-10, atol=1e-12)
+    assert not np.allclose(torque, mass @ pinv @ (acceleration + jdot), rtol=1e-6)  # the sign of dJ/dt qd counts
+    mass[1, 1] = np.inf
+    assert not kernels.feedforward_torque(j, 0.01, mass, acceleration, jdot, torque)
+    j[0, 0] = np.nan
+    assert not kernels.damped_pinv_apply(j, 0.01, twist, qd)
+
+
 def test_the_damped_solve_is_a_linear_solve():
     j, v, out = RNG.normal(size=(6, 7)), RNG.normal(size=7), np.empty(6)
     assert kernels.damped_pinv_transpose_solve(j, 0.01, v, out)

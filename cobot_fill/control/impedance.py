@@ -25,7 +25,7 @@ from cobot_fill.config.models import ControllerConfig
 from cobot_fill.control.dynamics import PandaDynamics
 from cobot_fill.control.exceptions import ControlError, GainError
 from cobot_fill.control.gains import cartesian_gains_from_config, check_spd
-from cobot_fill.control.kernels import impedance_law, orientation_error
+from cobot_fill.control.kernels import damped_pinv_apply, feedforward_torque, impedance_law, orientation_error
 from cobot_fill.control.torque_demand import TorqueDemand
 
 
@@ -78,7 +78,7 @@ class CartesianImpedanceController:
         self.k_nullspace = config.nullspace_stiffness_nm_per_rad
         self.d_nullspace = config.nullspace_damping_nm_s_per_rad
         self._lambda2 = config.pinv_damping**2
-        self._lambda2_eye = self._lambda2 * np.eye(6)
+        self._qd_desired = np.empty(7)
         self.max_torque_delta = config.torque_rate_limit_nm_per_s * dt_s
         self._feedforward_on = config.acceleration_feedforward
         self._last_feedforward: NDArray[np.float64] | None = None
@@ -139,12 +139,15 @@ class CartesianImpedanceController:
         if target.acceleration is not None:
             # At rest on the target (a hold after a motion, its settle) the feed-forward is exactly zero.
             at_rest = not (target.acceleration.any() or target.twist.any())
-            feedforward = np.zeros(7) if at_rest else self._feedforward(target)
+            if at_rest:
+                self._last_feedforward = None
+                return _NO_TORQUE
+            feedforward = self._feedforward(target)
         else:
             last = self._last_feedforward
             step = 0.5 * self.max_torque_delta
             feedforward = last - np.clip(last, -step, step)
-        self._last_feedforward = feedforward if np.any(feedforward) else None
+        self._last_feedforward = feedforward if feedforward.any() else None
         return feedforward
 
     def _feedforward(self, target: CartesianTarget) -> NDArray[np.float64]:
@@ -154,10 +157,12 @@ class CartesianImpedanceController:
         with it, which the torque-rate limit would have to clip."""
         dyn = self.dynamics
         jac = dyn.tcp_jacobian
-        gram = jac @ jac.T + self._lambda2_eye
-        qd_desired = jac.T @ np.linalg.solve(gram, target.twist)
-        qdd = jac.T @ np.linalg.solve(gram, target.acceleration - dyn.jdot_dq(qd_desired))
-        return dyn.mass_matrix @ qdd
+        qd_desired, torque = self._qd_desired, np.empty(7)
+        if not (damped_pinv_apply(jac, self._lambda2, target.twist, qd_desired)
+                and feedforward_torque(jac, self._lambda2, dyn.mass_matrix, target.acceleration,
+                                       dyn.jdot_dq(qd_desired), torque)):
+            raise ControlError(f"non-finite feed-forward torque: {torque}")
+        return torque
 
     def compute(self, q: NDArray[np.float64], dq: NDArray[np.float64], target: CartesianTarget) -> NDArray[np.float64]:
         """The saturated joint torque command [N m] for this tick."""
@@ -174,9 +179,7 @@ class CartesianImpedanceController:
         if self._feedforward_on and (target.acceleration is not None or self._last_feedforward is not None):
             # Without it the TCP lags its target by Lambda a_d / K (3 cm at 5 m/s^2 and 1400 N/m), and off its
             # line by the centripetal dJ/dt dq, and it arrives still moving.
-            tau += self._feed_forward_now(target)
-            if not np.all(np.isfinite(tau)):
-                raise ControlError(f"non-finite torque from the impedance law: {tau}")
+            tau += self._feed_forward_now(target)  # finite: its kernel checks, and a fade only shrinks it
         self.last_unsaturated_torque = tau
         if self.window_demand is not None:
             self.window_demand.observe(tau, self._tau_previous)
@@ -184,3 +187,8 @@ class CartesianImpedanceController:
         self._tau_previous = tau
         self.last_wrench = wrench
         return tau
+
+
+#: The feed-forward at rest (read-only).
+_NO_TORQUE = np.zeros(7)
+_NO_TORQUE.flags.writeable = False

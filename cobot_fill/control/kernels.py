@@ -64,6 +64,42 @@ def damped_pinv_transpose_solve(jacobian, lambda2, vector, out):
 
 
 @njit
+def damped_pinv_apply(jacobian, lambda2, vector, out):
+    """out = J^+ v = J^T (J J^T + lambda2 I)^-1 v (7), for the 6x7 J and a twist-like v (6); False if not
+    SPD."""
+    z = np.empty(6)
+    if not _cholesky_solve_jjt(jacobian, lambda2, vector, z):
+        return False
+    for j in range(7):
+        s = 0.0
+        for i in range(6):
+            s += jacobian[i, j] * z[i]
+        out[j] = s
+    return True
+
+
+@njit
+def feedforward_torque(jacobian, lambda2, mass_matrix, acceleration, jdot_dq, out):
+    """out = M J^+ (a_d - dJ/dt qd_d) (7): the law's feed-forward (``docs/control.md``) for the desired TCP
+    acceleration ``acceleration`` (6) and the classical ``jdot_dq`` (6) at the desired joint velocity;
+    False if J J^T + lambda2 I is not SPD or a torque is not finite."""
+    rhs = np.empty(6)
+    for i in range(6):
+        rhs[i] = acceleration[i] - jdot_dq[i]
+    qdd = np.empty(7)
+    if not damped_pinv_apply(jacobian, lambda2, rhs, qdd):
+        return False
+    finite = True
+    for i in range(7):
+        s = 0.0
+        for j in range(7):
+            s += mass_matrix[i, j] * qdd[j]
+        out[i] = s
+        finite = finite and math.isfinite(s)
+    return finite
+
+
+@njit
 def impedance_law(jacobian, dq, q, error, twist, stiffness, damping, k_nullspace, d_nullspace, q_nullspace,
                   lambda2, nonlinear, wrench, tau):
     """The impedance law's torque (paper eqs. 4-7) into ``tau`` (7) and F_c into ``wrench`` (6):
@@ -202,5 +238,5 @@ def observer_step(momentum, beta, tau_measured, p0, integral, residual, gain, dt
         residual[i] = gain * (momentum[i] - p0[i] - integral[i])
 
 
-__all__ = ["damped_pinv_transpose_solve", "filter_toward", "impedance_law", "observer_step", "observer_terms",
-           "orientation_error", "reflex_level"]
+__all__ = ["damped_pinv_apply", "damped_pinv_transpose_solve", "feedforward_torque", "filter_toward", "impedance_law",
+           "observer_step", "observer_terms", "orientation_error", "reflex_level"]

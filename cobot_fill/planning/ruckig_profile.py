@@ -55,6 +55,7 @@ class RuckigPointToPoint:
         self._delta_r = pin.log3(self.goal_rotation @ self.start_rotation.T)
         self._length = float(np.linalg.norm(self._delta_p))
         self._angle = float(np.linalg.norm(self._delta_r))
+        self._path = np.concatenate([self._delta_p, self._delta_r])  # d(pose)/ds: the twist per unit of ds/dt
         bounds = [min(_bound(limits.speed, self._length), _bound(limits.angular_speed, self._angle)),
                   min(_bound(limits.acceleration, self._length), _bound(limits.angular_acceleration, self._angle)),
                   min(_bound(limits.jerk, self._length), _bound(limits.angular_jerk, self._angle))]
@@ -90,8 +91,7 @@ class RuckigPointToPoint:
         s, ds, dds = self.progress(t_s)
         position = self.start_position + s * self._delta_p
         rotation = pin.exp3(s * self._delta_r) @ self.start_rotation
-        path = np.concatenate([self._delta_p, self._delta_r])
-        return CartesianTarget(position, rotation, path * ds, path * dds)
+        return CartesianTarget(position, rotation, self._path * ds, self._path * dds)
 
     def path_state(self, t_s: float) -> tuple[list[float], list[float], list[float]]:
         """(s, ds/dt, d2s/dt2) of the two path coordinates (length [m], angle [rad]) at ``t_s``."""

@@ -38,6 +38,7 @@ class HeldItemContacts:
         self._is_box_or_item = (self._item_of_geom >= 0) | np.array([is_below(model, int(b), box)
                                                                      for b in model.geom_bodyid])
         self._force = np.zeros(6)
+        self._elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
 
     def held_item(self) -> int:
         """The body id of the item a geom of the hand or its fingers touches (-1: none)."""
@@ -66,6 +67,11 @@ class HeldItemContacts:
     def _sum(self, geoms: np.ndarray, body: int) -> np.ndarray:
         model, data = self.model, self.data
         total = np.zeros(3)
+        if self._elliptic:  # the contact's force is its efc_force, in the contact frame (mj_contactForce)
+            contact = data.contact
+            _net_force(geoms, self._item_of_geom, self._is_box_or_item, body, contact.frame, contact.efc_address,
+                       contact.dim, data.efc_force, total)
+            return total
         sides = _sides(geoms, self._item_of_geom, self._is_box_or_item, body)  # +1: the item is geom2, -1: geom1
         for i in np.flatnonzero(sides):
             mujoco.mj_contactForce(model, data, int(i), self._force)
@@ -100,6 +106,30 @@ def _sides(geoms, item_of_geom, is_box_or_item, body):
         elif first and not second and is_box_or_item[b]:
             out[i] = -1.0
     return out
+
+
+@njit
+def _net_force(geoms, item_of_geom, is_box_or_item, body, frames, efc_address, dims, efc_force, out):
+    """The sum into ``out`` (3, world frame) of the forces on ``body`` from the box and the other items, for
+    an elliptic cone: each contact's force is its first min(dim, 3) constraint forces in its frame (normal,
+    two tangents; the rows of ``frames``), as ``mj_contactForce`` has it; a contact with no constraint
+    (efc_address < 0) adds none. The sides as :func:`_sides`."""
+    for i in range(geoms.shape[0]):
+        a, b = geoms[i, 0], geoms[i, 1]
+        first, second = item_of_geom[a] == body, item_of_geom[b] == body
+        if second and not first and is_box_or_item[a]:
+            side = 1.0
+        elif first and not second and is_box_or_item[b]:
+            side = -1.0
+        else:
+            continue
+        address = efc_address[i]
+        if address < 0:
+            continue
+        for k in range(min(dims[i], 3)):
+            f = side * efc_force[address + k]
+            for r in range(3):
+                out[r] += frames[i, 3 * k + r] * f
 
 
 __all__ = ["HeldItemContacts"]

@@ -46,6 +46,9 @@ _LEVEL_M = 1e-6
 #: ``remove_item`` with ``near_robot``: the item whose centre is within this of the robot's TCP, in B's xy,
 #: is the one in the robot's hand, not one to take [m].
 ROBOT_HELD_M = 0.03
+#: While he waits for the robot's hand to leave his spot he looks at the box again this often [s] (and once
+#: more when it has left: the robot may have put an item there).
+LOOK_PERIOD_S = 0.1
 
 Program = Generator[Command, None, ActionResult]
 
@@ -203,13 +206,19 @@ def add_item(job: Job) -> Program:
     name = job.supply.left.pop(0)
     yield from carry(job, name, speed)
     spot = choose()
-    waited = 0.0
-    while spot is not None and action.wait_for_robot \
-            and scene.robot_working_near(scene.from_box(spot), job.timing.robot_clearance_m) \
-            and waited < job.human.wait_for_robot_s:
+    waited, looked = 0.0, 0.0
+    while spot is not None and action.wait_for_robot and waited < job.human.wait_for_robot_s:
+        if not scene.robot_working_near(scene.from_box(spot), job.timing.robot_clearance_m):
+            fresh = choose()  # the robot has left it: still free? (it may have put an item there)
+            if fresh is None or np.array_equal(fresh, spot):
+                spot = fresh
+                break
+            spot = fresh
+            continue
         waited += job.dt
         yield Idle()
-        spot = choose()
+        if waited - looked >= LOOK_PERIOD_S - 1e-9:  # he glances at the box again, not every millisecond
+            looked, spot = waited, choose()
     if spot is None:
         yield from put_down_outside(job, speed)
         return ActionResult("no free spot")

@@ -56,14 +56,20 @@ def free_spot(others: Sequence[NDArray[np.float64]], *, diameter_m: float, inner
     rows, cols = shape
     length, width = inner_size_m
     pitch = diameter_m + SPACING_M
-    for col in reversed(range(cols)):
-        for row in reversed(range(rows)):
-            center = np.array([length - SPACING_M - diameter_m / 2 - (cols - 1 - col) * pitch,
-                               width - SPACING_M - diameter_m / 2 - (rows - 1 - row) * pitch])
-            if all(np.linalg.norm(center - o[:2]) > 0.75 * pitch for o in others):
-                spot = clear_spot(center, others, diameter_m=diameter_m, inner_size_m=inner_size_m)
-                if spot is not None:
-                    return spot
+    # The candidates in their order (far column first, far row first), and which are clear of every item.
+    back = np.arange(cols * rows)
+    centers = np.stack([length - SPACING_M - diameter_m / 2 - (back // rows) * pitch,
+                        width - SPACING_M - diameter_m / 2 - (back % rows) * pitch], axis=1)
+    if len(others):
+        xy = np.array([o[:2] for o in others])
+        gaps = np.hypot(centers[:, None, 0] - xy[None, :, 0], centers[:, None, 1] - xy[None, :, 1])
+        open_ = (gaps > 0.75 * pitch).all(axis=1)
+    else:
+        open_ = np.ones(len(centers), dtype=bool)
+    for k in np.flatnonzero(open_):
+        spot = clear_spot(centers[k], others, diameter_m=diameter_m, inner_size_m=inner_size_m)
+        if spot is not None:
+            return spot
     return None
 
 

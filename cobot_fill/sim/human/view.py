@@ -39,6 +39,8 @@ class SceneView:
         """The kind of the human's items (and those in the box at the start): the first."""
         self.item_names = item_names
         self._item_body = {name: model.body(name).id for name in item_names}
+        self._item_ids = np.array([self._item_body[name] for name in item_names], dtype=int)
+        self._max_height_m = config.scene.items.max_height_m
         self._box_site = model.site(names.BOX_FRAME_SITE).id
         self._box_body = model.body(names.BOX_BODY).id
         self._tcp_site = model.site(names.TCP_SITE).id
@@ -93,16 +95,12 @@ class SceneView:
     def items_in_box(self, carrying: str | None) -> dict[str, NDArray[np.float64]]:
         """Items standing in the box (not the one he carries): their centres in B."""
         box = self.box
-        inside = {}
-        for name in self.item_names:
-            if name == carrying:
-                continue
-            local = self.to_box(self.data.xpos[self._item_body[name]])
-            if -IN_BOX_MARGIN_M <= local[0] <= box.inner_length_m + IN_BOX_MARGIN_M \
-                    and -IN_BOX_MARGIN_M <= local[1] <= box.inner_width_m + IN_BOX_MARGIN_M \
-                    and local[2] < self.config.scene.items.max_height_m:
-                inside[name] = local
-        return inside
+        origin, rotation = self.box_frame()
+        local = (self.data.xpos[self._item_ids] - origin) @ rotation  # each row R^T (p - o)
+        inside = ((local[:, 0] >= -IN_BOX_MARGIN_M) & (local[:, 0] <= box.inner_length_m + IN_BOX_MARGIN_M)
+                  & (local[:, 1] >= -IN_BOX_MARGIN_M) & (local[:, 1] <= box.inner_width_m + IN_BOX_MARGIN_M)
+                  & (local[:, 2] < self._max_height_m))
+        return {name: local[k] for k in np.flatnonzero(inside) if (name := self.item_names[k]) != carrying}
 
     @property
     def inner(self) -> tuple[float, float]:
