@@ -165,3 +165,74 @@ def test_the_reflex_level_is_the_numpy_formula(k):
         assert kernels.reflex_level(*args) == pytest.approx(_numpy_reflex_level(*args), rel=1e-10)
     assert kernels.reflex_level(jacobian, 0.05**2, residual * 2.0, *args[3:]) != pytest.approx(
         _numpy_reflex_level(*args), rel=1e-6)  # the comparison sees a doubled residual
+
+
+def test_the_joint_limit_spring_pushes_off_the_limits_and_starts_at_nothing():
+    lower, upper = np.asarray(franka.Q_MIN), np.asarray(franka.Q_MAX)
+    stiffness, damping, out = np.full(7, 30.0), np.full(7, 3.0), np.empty(7)
+    middle = 0.5 * (lower + upper)
+    assert not kernels.joint_limit_torque(middle, np.ones(7), lower, upper, 0.1, stiffness, damping, out)
+    assert not out.any()
+    q = middle.copy()
+    q[5] = upper[5] - 0.04  # 6 cm into joint 6's band of 0.1 rad, at rest
+    q[0] = lower[0] + 0.1 - 1e-12  # where joint 1's band starts: next to nothing
+    assert kernels.joint_limit_torque(q, np.zeros(7), lower, upper, 0.1, stiffness, damping, out)
+    assert out[5] == pytest.approx(-30.0 * 0.06) and out[0] == pytest.approx(0.0, abs=1e-9)
+    assert not np.delete(out, [0, 5]).any()
+    toward, away = np.zeros(7), np.zeros(7)
+    toward[5], away[5] = 1.0, -1.0
+    kernels.joint_limit_torque(q, toward, lower, upper, 0.1, stiffness, damping, out)
+    assert out[5] == pytest.approx(-30.0 * 0.06 - 3.0 * 0.6 * 1.0)  # braked towards the limit, by the depth's share
+    kernels.joint_limit_torque(q, away, lower, upper, 0.1, stiffness, damping, out)
+    assert out[5] == pytest.approx(-30.0 * 0.06)  # not held back on its way out
+
+
+def test_the_law_adds_the_joint_limit_spring_near_a_limit_only():
+    from cobot_fill.config import parse_scenario
+    from cobot_fill.control.dynamics import PandaDynamics
+    from cobot_fill.control.impedance import CartesianImpedanceController, CartesianTarget
+
+    def law(band, q):
+        config = parse_scenario({"controller": {"joint_limit_band_rad": band}}).controller
+        dynamics = PandaDynamics()
+        dynamics.update(q, np.zeros(7))
+        controller = CartesianImpedanceController(dynamics, config, q_nullspace=np.asarray(franka.Q_READY))
+        controller.reset(np.zeros(7))
+        target = CartesianTarget(dynamics.tcp_position + 0.001, dynamics.tcp_rotation)
+        controller.compute(q, np.zeros(7), target)
+        return controller.last_unsaturated_torque, controller.last_limit_torque
+
+    ready = np.asarray(franka.Q_READY, dtype=float)
+    assert np.array_equal(law(0.1, ready)[0], law(0.0, ready)[0])  # far from the limits: the paper's law
+    near = ready.copy()
+    near[5] = franka.Q_MAX[5] - 0.02
+    with_spring, spring = law(0.1, near)
+    k = 0.5 * franka.TAU_MAX[5] / 0.1
+    assert spring[5] == pytest.approx(-k * 0.08) and not np.delete(spring, 5).any()
+    np.testing.assert_allclose(with_spring - law(0.0, near)[0], spring, atol=1e-9)
+
+
+def test_the_feedforward_fades_in_and_out_at_half_the_rate_limit():
+    """A motion that goes on mid-way (after a reflex) starts the feed-forward at its full value: it rises
+    from none by at most half the torque-rate limit a tick, and falls the same way when it stops."""
+    from cobot_fill.config import parse_scenario
+    from cobot_fill.control.dynamics import PandaDynamics
+    from cobot_fill.control.impedance import CartesianImpedanceController, CartesianTarget
+
+    config = parse_scenario({}).controller
+    dynamics = PandaDynamics()
+    q = np.asarray(franka.Q_READY, dtype=float)
+    dynamics.update(q, np.zeros(7))
+    controller = CartesianImpedanceController(dynamics, config, q_nullspace=q)
+    step = 0.5 * controller.max_torque_delta
+    moving = CartesianTarget(dynamics.tcp_position, dynamics.tcp_rotation, np.full(6, 0.2), np.full(6, 4.0))
+    full = controller._feedforward(moving)
+    assert np.abs(full).max() > 5 * step
+    seen = [np.zeros(7)]
+    for _ in range(200):
+        seen.append(controller._feed_forward_now(moving).copy())
+    assert np.abs(np.diff(seen, axis=0)).max() <= step + 1e-12 and np.array_equal(seen[-1], full)
+    still = CartesianTarget(dynamics.tcp_position, dynamics.tcp_rotation)  # a reflex's own target: none
+    for _ in range(200):
+        seen.append(controller._feed_forward_now(still).copy())
+    assert np.abs(np.diff(seen, axis=0)).max() <= step + 1e-12 and not seen[-1].any()

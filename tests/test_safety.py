@@ -125,8 +125,10 @@ def test_a_push_in_each_state_of_the_arm_trips_the_reflex_and_the_arm_gives_way(
             return runner.execute(PointToPointMotion(goal, dynamics.tcp_rotation.copy(), config.planning,
                                                      max_speed_m_per_s=0.03))
         if state == "contact":  # a contact-detection motion down, into free air: the push is across u
+            # (0.25 m: 0.3 m stretches joint 4 to 0.06 rad of its limit, where the joint-limit spring, not
+            # the descent's line, has the last word)
             return runner.execute(contact_motion_from_config(np.array([0.0, 0.0, -1.0]), config.planning,
-                                                             threshold_n=3.0, max_travel_m=0.3, name="lower",
+                                                             threshold_n=3.0, max_travel_m=0.25, name="lower",
                                                              keep_line=True))
         if state == "paused":
             runner.speed_check = lambda: 0.0 if runner.world.time_s < 6.0 else 1.0

@@ -38,9 +38,17 @@ class ControllerConfig(StrictModel):
     apparent_inertia_kg_m2: Positive = 0.2
     """Apparent rotational inertia of the TCP for the same purpose [kg m^2]."""
     acceleration_feedforward: bool = True
-    """Add J^T Lambda a_d to the law, a_d the target's acceleration (Ruckig's point-to-point motions) and
-    Lambda the apparent mass and inertia above: the TCP keeps to its target through fast motions instead of
-    lagging it by Lambda a_d / K (the paper's law has no such term; its motions are slow)."""
+    """Add M J^+ (a_d - dJ/dt qd_d) to the law, a_d the target's acceleration (Ruckig's point-to-point
+    motions) and qd_d = J^+ v_d its twist in joints: the TCP keeps to its target through fast motions instead
+    of lagging it by Lambda a_d / K (the paper's law has no such term; its motions are slow)."""
+    joint_limit_band_rad: Annotated[float, Field(ge=0.0, le=0.5, allow_inf_nan=False)] = 0.1
+    """Within this of a joint's position limit a joint spring pushes it back, in the law's full joint space
+    (not the null space: the limit wins over the Cartesian target) [rad]; 0: none (the paper's law has
+    none). Without it a push can drive a joint onto its stop, whose torque the observers read as a
+    contact."""
+    joint_limit_torque_fraction: Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False)] = 0.5
+    """The joint-limit spring's torque at the limit, as a share of the joint's torque limit [-] (its
+    stiffness that over the band; its damping there 0.1 s times the stiffness)."""
     k_high_n_per_m: Positive = 1400.0
     """Stiffness along the motion direction in adaptive mode (paper eq. 8) [N/m]."""
     k_low_n_per_m: Positive = 200.0

@@ -25,7 +25,14 @@ from cobot_fill.config.models import ControllerConfig
 from cobot_fill.control.dynamics import PandaDynamics
 from cobot_fill.control.exceptions import ControlError, GainError
 from cobot_fill.control.gains import cartesian_gains_from_config, check_spd
-from cobot_fill.control.kernels import damped_pinv_apply, feedforward_torque, impedance_law, orientation_error
+from cobot_fill.control.kernels import (
+    damped_pinv_apply,
+    feedforward_torque,
+    impedance_law,
+    joint_limit_torque,
+    orientation_error,
+    step_toward,
+)
 from cobot_fill.control.torque_demand import TorqueDemand
 
 
@@ -79,6 +86,13 @@ class CartesianImpedanceController:
         self.d_nullspace = config.nullspace_damping_nm_s_per_rad
         self._lambda2 = config.pinv_damping**2
         self._qd_desired = np.empty(7)
+        self._limit_band = config.joint_limit_band_rad
+        self._limit_stiffness = (config.joint_limit_torque_fraction * franka.TAU_MAX / self._limit_band
+                                 if self._limit_band > 0.0 else np.zeros(7))
+        self._limit_damping = 0.1 * self._limit_stiffness
+        self._limit_torque = np.zeros(7)
+        self.last_limit_torque = self._limit_torque
+        """The joint-limit spring's torque of the last tick [N m] (zeros away from the limits)."""
         self.max_torque_delta = config.torque_rate_limit_nm_per_s * dt_s
         self._feedforward_on = config.acceleration_feedforward
         self._last_feedforward: NDArray[np.float64] | None = None
@@ -133,21 +147,21 @@ class CartesianImpedanceController:
         self._tau_previous = np.array(tau_previous, dtype=float)
 
     def _feed_forward_now(self, target: CartesianTarget) -> NDArray[np.float64]:
-        """This tick's feed-forward torque: :meth:`_feedforward` while the target has an acceleration; when it
-        stops having one (a collision reflex's own target, a contact motion after a free one), the last one
-        fades out at half the torque-rate limit a tick instead of vanishing in one."""
-        if target.acceleration is not None:
-            # At rest on the target (a hold after a motion, its settle) the feed-forward is exactly zero.
-            at_rest = not (target.acceleration.any() or target.twist.any())
-            if at_rest:
-                self._last_feedforward = None
+        """This tick's feed-forward torque: :meth:`_feedforward` while the target has an acceleration, none at
+        rest on it or when it has none (a collision reflex's own target, a contact motion after a free one);
+        from one tick to the next it changes by at most half the torque-rate limit, so that it fades in (a
+        motion that goes on after a reflex, mid-way) and out instead of stepping."""
+        desired = _NO_TORQUE
+        if target.acceleration is not None and (target.acceleration.any() or target.twist.any()):
+            desired = self._feedforward(target)
+        last = self._last_feedforward
+        if last is None:
+            if desired is _NO_TORQUE:
                 return _NO_TORQUE
-            feedforward = self._feedforward(target)
-        else:
-            last = self._last_feedforward
-            step = 0.5 * self.max_torque_delta
-            feedforward = last - np.clip(last, -step, step)
-        self._last_feedforward = feedforward if feedforward.any() else None
+            last = _NO_TORQUE
+        feedforward = np.empty(7)
+        moving = step_toward(last, desired, 0.5 * self.max_torque_delta, feedforward)
+        self._last_feedforward = feedforward if moving else None
         return feedforward
 
     def _feedforward(self, target: CartesianTarget) -> NDArray[np.float64]:
@@ -164,6 +178,18 @@ class CartesianImpedanceController:
             raise ControlError(f"non-finite feed-forward torque: {torque}")
         return torque
 
+    def bias_torque(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> NDArray[np.float64]:
+        """C(q, dq) dq + g(q), plus the joint-limit spring of the joints within ``joint_limit_band_rad`` of a
+        limit (``docs/control.md``): the law's torque that no Cartesian gain scales."""
+        nonlinear = self.dynamics.nonlinear_effects
+        if self._limit_band <= 0.0 or not joint_limit_torque(q, dq, franka.Q_MIN, franka.Q_MAX, self._limit_band,
+                                                             self._limit_stiffness, self._limit_damping,
+                                                             self._limit_torque):
+            self.last_limit_torque = _NO_TORQUE
+            return nonlinear
+        self.last_limit_torque = self._limit_torque.copy()
+        return nonlinear + self._limit_torque
+
     def compute(self, q: NDArray[np.float64], dq: NDArray[np.float64], target: CartesianTarget) -> NDArray[np.float64]:
         """The saturated joint torque command [N m] for this tick."""
         dyn = self.dynamics
@@ -174,7 +200,7 @@ class CartesianImpedanceController:
         # F_c = K e + D (dX_d - J dq); (I - J^T J^{+T}) tau0 = tau0 - J^T (J J^T + l^2 I)^-1 J tau0 (kernels)
         if not impedance_law(dyn.tcp_jacobian, dq, q, error, target.twist, self._stiffness, self._damping,
                              self.k_nullspace, self.d_nullspace, self.q_nullspace, self._lambda2,
-                             dyn.nonlinear_effects, wrench, tau):
+                             self.bias_torque(q, dq), wrench, tau):
             raise ControlError(f"non-finite torque from the impedance law: {tau}")
         if self._feedforward_on and (target.acceleration is not None or self._last_feedforward is not None):
             # Without it the TCP lags its target by Lambda a_d / K (3 cm at 5 m/s^2 and 1400 N/m), and off its

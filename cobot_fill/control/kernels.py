@@ -100,6 +100,44 @@ def feedforward_torque(jacobian, lambda2, mass_matrix, acceleration, jdot_dq, ou
 
 
 @njit
+def step_toward(last, desired, step, out):
+    """out = desired (7) where it is within ``step`` of ``last``, else last moved ``step`` towards it (exactly
+    ``desired`` when within: no round-off of last + (desired - last)); True when some of out is not 0."""
+    nonzero = False
+    for i in range(7):
+        change = desired[i] - last[i]
+        if change > step:
+            out[i] = last[i] + step
+        elif change < -step:
+            out[i] = last[i] - step
+        else:
+            out[i] = desired[i]
+        nonzero = nonzero or out[i] != 0.0
+    return nonzero
+
+
+@njit
+def joint_limit_torque(q, dq, lower, upper, band, stiffness, damping, out):
+    """The joint-limit spring into ``out`` (7): within ``band`` [rad] of a joint's limit, stiffness_i times the
+    depth into the band pushes it back, and damping_i, scaled by the depth's share of the band (0 where the
+    band starts: no step), brakes its velocity towards the limit (``docs/control.md``). True when some joint
+    is within its band."""
+    inside = False
+    for i in range(7):
+        torque = 0.0
+        depth = band - (q[i] - lower[i])
+        if depth > 0.0:
+            torque += stiffness[i] * depth - damping[i] * min(depth / band, 1.0) * min(dq[i], 0.0)
+            inside = True
+        depth = band - (upper[i] - q[i])
+        if depth > 0.0:
+            torque -= stiffness[i] * depth + damping[i] * min(depth / band, 1.0) * max(dq[i], 0.0)
+            inside = True
+        out[i] = torque
+    return inside
+
+
+@njit
 def impedance_law(jacobian, dq, q, error, twist, stiffness, damping, k_nullspace, d_nullspace, q_nullspace,
                   lambda2, nonlinear, wrench, tau):
     """The impedance law's torque (paper eqs. 4-7) into ``tau`` (7) and F_c into ``wrench`` (6):
@@ -239,4 +277,4 @@ def observer_step(momentum, beta, tau_measured, p0, integral, residual, gain, dt
 
 
 __all__ = ["damped_pinv_apply", "damped_pinv_transpose_solve", "feedforward_torque", "filter_toward", "impedance_law",
-           "observer_step", "observer_terms", "orientation_error", "reflex_level"]
+           "joint_limit_torque", "observer_step", "observer_terms", "orientation_error", "reflex_level", "step_toward"]

@@ -124,7 +124,7 @@ class ReflexRelease:
         drag = jt @ (damping @ (dyn.tcp_jacobian @ dq))
         impedance_law(dyn.tcp_jacobian, dq, q, self._zero6, self._zero6, self._zero, self._zero,
                       impedance.k_nullspace, impedance.d_nullspace, impedance.q_nullspace, impedance._lambda2,
-                      dyn.nonlinear_effects, self._wrench, self._rest)
+                      impedance.bias_torque(q, dq), self._wrench, self._rest)
         d = self.ratio + (1.0 - self.ratio) * grid
         tau = self._rest + np.outer(grid, spring) + d[:, None] * (np.outer(grid, feed) - drag)
         previous = impedance.previous_command
