@@ -86,7 +86,13 @@ def test_the_fast_motion_follows_its_target_with_the_feedforward(feedforward):
         errors.append(float(np.linalg.norm(runner.target.position - runner.controller.dynamics.tcp_position)))
         joint_ratio = max(joint_ratio, float(np.max(np.abs(world.robot.read_state().dq) / franka.DQ_MAX)))
 
-    runner.execute(PointToPointMotion(goal, start.rotation, config.planning), on_tick=watch)
+    motion = PointToPointMotion(goal, start.rotation, config.planning)
+    runner.execute(motion, on_tick=watch)
+    # Done, the runner keeps nothing of it: a motion kept alive till exit has nanobind print its Ruckig
+    # trajectory as leaked.
+    kept = [value for value in vars(runner).values() for part in (value, *(value if isinstance(value, tuple) else ()))
+            if part is motion]
+    assert not kept
     assert joint_ratio < 1.0
     demand = runner.controller.impedance.demand
     assert demand.within_limits and demand.peak_rate_ratio.max() < 0.8

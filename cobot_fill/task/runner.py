@@ -328,7 +328,7 @@ class CellRunner:
             self._end_stop("ended")
         if on_tick is not None:
             on_tick()
-        self.motion = None
+        self.motion = self._watching = None  # nothing keeps the motion (and its Ruckig trajectory) alive
         return motion.event
 
     def _execute_unsupervised(self, motion: Motion, record: list[TickRecord] | None,
