@@ -73,7 +73,8 @@ def random_occupancy(seed: int, shape: tuple[int, int], fill: float) -> np.ndarr
 
 #: Modules whose runs take longest (a whole scenario in a module fixture, a Ray sweep), started first so that
 #: the parallel suite does not end waiting on one of them (``--dist loadscope`` in pyproject.toml keeps each
-#: module on one worker, so its fixture runs once).
+#: module on one worker, so its fixture runs once; ``--no-loadscope-reorder`` keeps this order, where xdist
+#: would start the modules with the most tests first and these two scenarios last).
 SLOW_FIRST = ("test_scenarios.py", "test_collaboration.py", "test_sweep.py", "test_exp_stiffness_modes.py",
               "test_mixed.py", "test_report.py", "test_perception.py", "test_layer_run.py", "test_numba_cache.py",
               "test_replay.py")
