@@ -93,18 +93,24 @@ def _held(geoms, item_of_geom, is_hand):
 
 
 @njit
+def _side(a, b, item_of_geom, is_box_or_item, body):
+    """For the contact pair of geoms (a, b): +1 where ``body`` is geom2 against the box or another item, -1
+    where it is geom1, 0 otherwise (a self-contact too)."""
+    first, second = item_of_geom[a] == body, item_of_geom[b] == body
+    if second and not first and is_box_or_item[a]:
+        return 1.0
+    if first and not second and is_box_or_item[b]:
+        return -1.0
+    return 0.0
+
+
+@njit
 def _sides(geoms, item_of_geom, is_box_or_item, body):
-    """Per contact pair: +1 where ``body`` is geom2 against the box or another item, -1 where it is geom1,
-    0 otherwise (a self-contact too)."""
+    """:func:`_side` of each contact pair in ``geoms`` (n x 2)."""
     n = geoms.shape[0]
     out = np.zeros(n, dtype=np.float64)
     for i in range(n):
-        a, b = geoms[i, 0], geoms[i, 1]
-        first, second = item_of_geom[a] == body, item_of_geom[b] == body
-        if second and not first and is_box_or_item[a]:
-            out[i] = 1.0
-        elif first and not second and is_box_or_item[b]:
-            out[i] = -1.0
+        out[i] = _side(geoms[i, 0], geoms[i, 1], item_of_geom, is_box_or_item, body)
     return out
 
 
@@ -113,18 +119,11 @@ def _net_force(geoms, item_of_geom, is_box_or_item, body, frames, efc_address, d
     """The sum into ``out`` (3, world frame) of the forces on ``body`` from the box and the other items, for
     an elliptic cone: each contact's force is its first min(dim, 3) constraint forces in its frame (normal,
     two tangents; the rows of ``frames``), as ``mj_contactForce`` has it; a contact with no constraint
-    (efc_address < 0) adds none. The sides as :func:`_sides`."""
+    (efc_address < 0) adds none. The sides as :func:`_side`."""
     for i in range(geoms.shape[0]):
-        a, b = geoms[i, 0], geoms[i, 1]
-        first, second = item_of_geom[a] == body, item_of_geom[b] == body
-        if second and not first and is_box_or_item[a]:
-            side = 1.0
-        elif first and not second and is_box_or_item[b]:
-            side = -1.0
-        else:
-            continue
+        side = _side(geoms[i, 0], geoms[i, 1], item_of_geom, is_box_or_item, body)
         address = efc_address[i]
-        if address < 0:
+        if side == 0.0 or address < 0:
             continue
         for k in range(min(dims[i], 3)):
             f = side * efc_force[address + k]
