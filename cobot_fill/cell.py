@@ -64,7 +64,7 @@ class Cell:
             self._status = RobotStatus(self.runner.activity, 0)
             self.human.see_robot(self._status)
             self.runner.tick_hooks.append(self._tell_human)
-            self.safety_judge = SafetyJudge(self.world, config, self.runner.controller)
+            self.safety_judge = SafetyJudge(self.world, config, self.runner.controller, self.task.monitor)
             self.runner.tick_hooks.append(self.safety_judge)
             self.task.observers.append(self._on_event)
 

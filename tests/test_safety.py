@@ -346,6 +346,37 @@ def test_ssm_slows_the_arm_where_the_separation_allows_less_than_its_speed_and_s
         assert runner.stops[-1][2] == "timed out"
 
 
+@pytest.mark.parametrize("safety_camera", [True, False])
+def test_the_safety_camera_sees_the_co_worker_standing_at_the_bench_where_the_top_camera_does_not(safety_camera):
+    """His hand at rest (0.55, 0.78, 0.30), 0.8 m from the arm, lies outside the top camera's view: the
+    separation is measured in the safety camera's frames over the whole cell, within 3 cm of the true one
+    (his capsules' surface to the arm's), and slows the arm; without that camera the monitor sees nobody."""
+    from cobot_fill.perception.presence import skeleton_distance
+
+    config = parse_scenario({"scene": {"items": {"count": 0}, "safety_camera": {"enabled": safety_camera}},
+                             "human": {"enabled": True}})
+    runner = new_runner(config)
+    runner.hold(0.3)
+    world, controller = runner.world, runner.controller
+    origin, rotation = world.site_pose("box_frame")
+    box = np.eye(4)
+    box[:3, :3], box[:3, 3] = rotation, origin
+    perception = SimpleNamespace(last_box=SimpleNamespace(box_in_robot=box))
+    monitor = PresenceMonitor(config, world, controller, perception, motion_speed=lambda: 1.0)
+    scale = monitor()
+    radii = np.repeat([region.radius_m for region in (HAND, FOREARM)], 3)
+    truth = float((skeleton_distance(world.human.capsule_points(), controller.dynamics.skeleton()) - radii).min()
+                  - config.safety.ssm_robot_radius_m)
+    assert 0.6 < truth < 1.0
+    if safety_camera:
+        assert monitor.separation_m == pytest.approx(truth, abs=0.03)
+        assert 0.0 < scale < 1.0  # slowed, not stopped
+        assert monitor.looks and monitor.looks[-1].allowed_m_per_s < 1.0
+    else:
+        assert math.isinf(monitor.separation_m) and scale == 1.0 and not monitor.looks
+    world.close()
+
+
 def test_the_reflex_latency_check_fails_a_late_reflex():
     """The judge's own check, on a broken input: a reflex 30 ms after the crossing is not an answer."""
     episode = ContactEpisode("hand", 1.0, 1.5, crossed_s=1.010)

@@ -26,7 +26,8 @@ def noise_is_on(config) -> bool:
 
 @pytest.fixture(scope="module")
 def autonomous():
-    config = load_scenario(AUTONOMOUS)
+    # With the safety camera over the whole cell: it must see nobody (the run is the same without it).
+    config = load_scenario(AUTONOMOUS, ["scene.safety_camera.enabled=true"])
     assert noise_is_on(config)
     return run_scenario(config)
 
@@ -42,6 +43,9 @@ def test_autonomous_scenario_fills_the_default_box(autonomous):
     assert autonomous.within_limits, result.torque_demand
     assert autonomous.recovered
     assert autonomous.acceptable()
+    # Nobody in the cell: neither of the monitor's cameras ever saw a person (no belt, bench, box or item
+    # taken for one), so nothing slowed the arm.
+    assert result.safety.min_separation_m is None and result.safety.slowed_s == 0.0
 
 
 #: A box one item row narrower and two columns shorter than the default: 3 x 2 = 6 items, 5 mm of

@@ -40,6 +40,7 @@ from cobot_fill.config.scene import (
     CameraConfig,
     CameraNoiseConfig,
     ConveyorConfig,
+    SafetyCameraConfig,
     SceneConfig,
 )
 from cobot_fill.config.task import AdditionsConfig, StrategyConfig, SupportConfig, TaskConfig
@@ -80,6 +81,7 @@ __all__ = [
     "PlanningConfig",
     "Positive",
     "RobotConfig",
+    "SafetyCameraConfig",
     "SafetyConfig",
     "ScenarioConfig",
     "SceneConfig",

@@ -95,7 +95,10 @@ class HumanConfig(StrictModel):
     shoulder_xyz_m: tuple[Finite, Finite, Finite] = (0.55, 1.00, 0.45)
     """The human's shoulder, in R [m]: the forearm points from the hand towards it."""
     rest_xyz_m: tuple[Finite, Finite, Finite] = (0.55, 0.78, 0.30)
-    """Where the hand waits between actions, out of the camera's view, in R [m]."""
+    """Where the hand waits between actions, out of the top camera's view, in R [m]. With the safety camera
+    (``scene.safety_camera``) it must rest farther: (0.55, 0.95, 0.30), at his side beyond the bench's edge.
+    Here it is 0.54 m from the arm placing in the box's far row, inside S_p at rest, and a monitor that sees
+    it there stops the arm for good."""
     speed_m_per_s: Annotated[float, Field(gt=0, le=1.6, allow_inf_nan=False)] = 1.0
     """Peak hand speed of a reach [m/s] (at most 1.6 m/s: human speed, ISO/TS 15066)."""
     carry_box_speed_m_per_s: Annotated[float, Field(gt=0, le=1.6, allow_inf_nan=False)] = 0.2

@@ -46,7 +46,9 @@ class SafetyConfig(StrictModel):
     """The intrusion distance C of S_p [m]: ISO 13855's C = 8 (d - 14 mm) for the monitor's detection
     capability d, ``monitor_min_pixels`` pixels of about 1 cm at 160 x 120 over the cell (d about 25 mm)."""
     ssm_uncertainty_m: NonNegative = 0.02
-    """Z_d + Z_r of S_p [m]: the depth frame's noise and pixel size, the arm's tracking error."""
+    """Z_d + Z_r of S_p [m]: the monitor's error in S (the ``monitor_min_pixels``-th nearest point lies a
+    pixel or two inside his edge: about 1 cm a pixel in the top camera's frames, 1.6 cm in the safety
+    camera's, where 0.04 covers it; the depth noise) and the arm's tracking error."""
     pfl: bool = True
     """Power and force limiting caps the speed near the person (while SSM slows the motion) at the transient
     contact speed of ISO/TS 15066 Annex A for the hand and the lower arm, with the Panda's effective mass."""

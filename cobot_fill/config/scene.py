@@ -1,6 +1,6 @@
 """The work cell (``[scene]``): the bench, the box to fill, the items (:mod:`cobot_fill.config.items`),
-the conveyor with its ArUco marker, the top-down RGB-D camera, and the items standing in the box at the
-start; the scene's validators check that these fit together."""
+the conveyor with its ArUco marker, the top-down RGB-D camera, the safety camera over the cell, and the
+items standing in the box at the start; the scene's validators check that these fit together."""
 
 from __future__ import annotations
 
@@ -129,6 +129,24 @@ class CameraConfig(StrictModel):
     noise: CameraNoiseConfig = CameraNoiseConfig()
 
 
+class SafetyCameraConfig(CameraConfig):
+    """The cell's safety camera: a depth camera high above the whole cell, the co-worker's way in included,
+    for speed and separation monitoring (``safety.ssm``; ``docs/human.md``). The top-down camera sees the
+    box and little around it: a person standing at the bench, his hand 0.6-0.8 m from the arm, is outside
+    its view. Only its depth is used, rendered at ``width_px`` x ``height_px`` while the robot moves. Off by
+    default: with it, S_p at rest keeps the arm off a co-worker within 0.58 m of it anywhere in the cell
+    (``docs/human.md`` has what it costs the collaborative scenario and the settings that go with it)."""
+
+    enabled: bool = False
+    x_m: Finite = 0.40
+    y_m: Finite = 0.30
+    height_m: Positive = 2.20
+    fovy_deg: Annotated[float, Field(gt=1, lt=179, allow_inf_nan=False)] = 60.0
+    """Its view at the bench: 2.5 m x 1.9 m (about 1.6 cm a pixel at 160 x 120) [deg]."""
+    width_px: Annotated[int, Field(ge=16, le=4096)] = 160
+    height_px: Annotated[int, Field(ge=16, le=4096)] = 120
+
+
 class SceneConfig(StrictModel):
     """The work cell."""
 
@@ -138,6 +156,8 @@ class SceneConfig(StrictModel):
     """The items the conveyor brings (``count``) and the size of every item."""
     conveyor: ConveyorConfig = ConveyorConfig()
     camera: CameraConfig = CameraConfig()
+    safety_camera: SafetyCameraConfig = SafetyCameraConfig()
+    """The safety camera over the whole cell (speed and separation monitoring's sensor)."""
     box_items_xy_m: tuple[tuple[Finite, Finite], ...] = ()
     """Items standing in the box at the start: their centres in B [m] (the reorganize scenario)."""
 
@@ -174,4 +194,5 @@ class SceneConfig(StrictModel):
         return self
 
 
-__all__ = ["BenchConfig", "BoxConfig", "CameraConfig", "CameraNoiseConfig", "ConveyorConfig", "SceneConfig"]
+__all__ = ["BenchConfig", "BoxConfig", "CameraConfig", "CameraNoiseConfig", "ConveyorConfig", "SafetyCameraConfig",
+           "SceneConfig"]

@@ -40,14 +40,16 @@ class SimCamera:
     """Renders frames of the camera ``name`` of a World's model."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, config: CameraConfig, *, noise_seed: int = 0,
-                 name: str = CAMERA_NAME) -> None:
+                 name: str = CAMERA_NAME, noise_stream: int = 0) -> None:
         """``noise_seed``: the seed of every frame's noise (a frame's draws come from it and the frame's slot:
         rendering a frame's RGB — only when read: the conveyor's marker, Alg. 2's items, a recording — or
-        not, ahead or in line, changes no draw of the run)."""
+        not, ahead or in line, changes no draw of the run); ``noise_stream``: a second camera's own draws (its
+        spawn keys start with ``100 + noise_stream``; stream 0 keeps the keys below)."""
         self.model = model
         self.data = data
         self.config = config
         self.noise_seed = noise_seed
+        self._key_prefix: tuple[int, ...] = () if noise_stream == 0 else (100 + noise_stream,)
         self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
         if self.camera_id < 0:
             raise SimError(f"no camera named {name!r}")
@@ -314,7 +316,8 @@ class SimCamera:
         if not noise.enabled:
             return depth
         height, width = depth.shape
-        rng = np.random.default_rng(np.random.SeedSequence(self.noise_seed, spawn_key=(2, max(slot, 0), width, height)))
+        key = (*self._key_prefix, 2, max(slot, 0), width, height)
+        rng = np.random.default_rng(np.random.SeedSequence(self.noise_seed, spawn_key=key))
         if noise.depth_std_at_1m_m > 0:
             scale = rng.standard_normal(depth.shape, dtype=np.float32)
             scale *= np.float32(noise.depth_std_at_1m_m)
@@ -331,7 +334,8 @@ class SimCamera:
         noise = self.config.noise
         if not noise.enabled or noise.rgb_std <= 0:
             return rgb
-        rng = np.random.default_rng(np.random.SeedSequence(self.noise_seed, spawn_key=(1, max(slot, 0))))
+        key = (*self._key_prefix, 1, max(slot, 0))
+        rng = np.random.default_rng(np.random.SeedSequence(self.noise_seed, spawn_key=key))
         noisy = rng.standard_normal(rgb.shape, dtype=np.float32)  # single precision: a quarter of the cost
         noisy *= np.float32(noise.rgb_std)
         noisy += rgb  # in place: no more frame-sized arrays

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 #: The top-down RGB-D camera.
 CAMERA_NAME = "top_camera"
+#: The safety camera over the whole cell (speed and separation monitoring).
+SAFETY_CAMERA_NAME = "safety_camera"
 #: The box's body (at its outer-bottom centre) and the site B (its inner floor corner, x along the long side).
 BOX_BODY = "box"
 BOX_FRAME_SITE = "box_frame"
@@ -56,5 +58,5 @@ def carry_weld(body: str) -> str:
 
 
 __all__ = ["ARM_BASE_BODY", "BOX_BODY", "BOX_FRAME_SITE", "CAMERA_NAME", "CARRY_WELD_PREFIX", "CONVEYOR_BODY",
-           "HUMAN_FOREARM", "HUMAN_HAND", "MARKER_GEOM", "PICK_SITE", "ROBOT_HAND_BODY", "TCP_SITE", "arm_joint",
-           "carry_weld", "human_body", "human_geom", "human_skin"]
+           "HUMAN_FOREARM", "HUMAN_HAND", "MARKER_GEOM", "PICK_SITE", "ROBOT_HAND_BODY", "SAFETY_CAMERA_NAME",
+           "TCP_SITE", "arm_joint", "carry_weld", "human_body", "human_geom", "human_skin"]

@@ -42,6 +42,7 @@ from cobot_fill.sim.names import (  # re-exported: the scene's names, as the sim
     HUMAN_HAND,
     MARKER_GEOM,
     PICK_SITE,
+    SAFETY_CAMERA_NAME,
 )
 
 #: Collision bits: world and items collide with everything; robot geoms (contype 2, conaffinity 1, set
@@ -143,6 +144,12 @@ def build_scene_spec(scene: SceneConfig, human: HumanConfig | None = None, seed:
     # Top-down camera and lights.
     world = spec.worldbody
     world.add_camera(name=CAMERA_NAME, pos=[cam.x_m, cam.y_m, cam.height_m], quat=[1, 0, 0, 0], fovy=cam.fovy_deg)
+    safety = scene.safety_camera
+    if safety.enabled:  # high above the cell, looking down like the top camera
+        spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, safety.width_px)
+        spec.visual.global_.offheight = max(spec.visual.global_.offheight, safety.height_px)
+        world.add_camera(name=SAFETY_CAMERA_NAME, pos=[safety.x_m, safety.y_m, safety.height_m], quat=[1, 0, 0, 0],
+                         fovy=safety.fovy_deg)
     world.add_light(name="key_light", pos=[0.3, 0.0, 2.5], dir=[0, 0, -1], diffuse=[0.6, 0.6, 0.6],
                     castshadow=False)
     return spec

@@ -23,6 +23,7 @@ from cobot_fill.sim.conveyor import Conveyor
 from cobot_fill.sim.exceptions import SimError
 from cobot_fill.sim.gripper import Gripper
 from cobot_fill.sim.human import HumanAgent
+from cobot_fill.sim.names import SAFETY_CAMERA_NAME
 from cobot_fill.sim.robot import PandaInterface
 
 TIMESTEP_S = 0.001
@@ -71,6 +72,8 @@ class World:
         self._finger_qpos = self.gripper._qpos
         self.rng = np.random.default_rng(config.seed if seed is None else seed)
         self.camera: SimCamera | None = None
+        self.safety_camera: SimCamera | None = None
+        """The depth camera over the whole cell (``scene.safety_camera.enabled``), for the separation monitor."""
         self.physics_time_s = 0.0
         """Wall time spent in mj_step, summed [s] (for the benchmarks)."""
         self.human_time_s = 0.0
@@ -81,11 +84,19 @@ class World:
             self.human = HumanAgent(self.model, self.data, config, self.rng)
             forward_all(self.model, self.data)
         self.camera = SimCamera(self.model, self.data, config.scene.camera, noise_seed=self._seed)
+        if config.scene.safety_camera.enabled:
+            self.safety_camera = SimCamera(self.model, self.data, config.scene.safety_camera, noise_seed=self._seed,
+                                           name=SAFETY_CAMERA_NAME, noise_stream=1)
         _OPEN.add(self)
 
     @property
     def time_s(self) -> float:
         return float(self.data.time)
+
+    @property
+    def cameras(self) -> list[SimCamera]:
+        """The cameras made so far: the top-down one, and the safety camera when there is one."""
+        return [camera for camera in (self.camera, self.safety_camera) if camera is not None]
 
     @property
     def timestep_s(self) -> float:
@@ -98,8 +109,8 @@ class World:
         seed = self.config.seed if seed is None else seed
         self.rng = np.random.default_rng(seed)
         self._seed = seed
-        if self.camera is not None:
-            self.camera.noise_seed = seed
+        for camera in self.cameras:
+            camera.noise_seed = seed
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self._arm_qpos] = self.config.robot.initial_q_rad
         width = self.config.robot.initial_finger_width_m
@@ -114,8 +125,8 @@ class World:
         # gravity compensation); from here the controller's torque ramps under the rate limit.
         self.robot.reset(self.data.qfrc_bias[self.robot._dof_idx])
         mujoco.mj_forward(self.model, self.data)
-        if self.camera is not None:
-            self.camera.reset()
+        for camera in self.cameras:
+            camera.reset()
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics ticks of 1 ms (the hand's servo runs every tick)."""
@@ -137,11 +148,14 @@ class World:
                 human.measure_contacts()
                 self.human_time_s += time.perf_counter() - stepped
             self.camera.on_step()
+            if self.safety_camera is not None:
+                self.safety_camera.on_step()
 
     def close(self) -> None:
         """Free the camera's renderers (their GL contexts and buffers: about 90 MB a scenario run that
         Python's collector does not give back). The world can still step; a new frame renders anew."""
-        self.camera.close()
+        for camera in self.cameras:
+            camera.close()
         _OPEN.discard(self)
 
     @staticmethod

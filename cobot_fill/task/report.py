@@ -353,7 +353,7 @@ def wall_time_split(task) -> WallTimeSplit:
     gripper, belt, bookkeeping)."""
     world = task.world
     split = {"physics": world.physics_time_s, "control": task.runner.controller_time_s,
-             "render": world.camera.render_time_s + world.camera.depth_render_time_s,
+             "render": sum(camera.render_time_s + camera.depth_render_time_s for camera in world.cameras),
              "perception": task.perception_time_s, "strategy": task.strategy_time_s, "human": world.human_time_s}
     split["other"] = max(task.wall_time_s - sum(split.values()), 0.0)
     return WallTimeSplit(**split)

@@ -10,9 +10,10 @@ non_robot_points`):
 - *presence*: ``monitor_min_pixels`` of those over the box area (the last detected box, grown by
   ``monitor_margin_m``) stop the motion; seen clear for ``monitor_clear_s``, it may go on;
 - *separation* (``safety.ssm``, ISO/TS 15066 5.5.4): the distance S from the arm's surface to the nearest of
-  them anywhere in the view bounds the motion's speed to the one whose protective separation distance S_p
-  is at most S (:func:`separation_model`), capped by power and force limiting near him
-  (:func:`pfl_speed_m_per_s`); the motion's clock is scaled to keep its peak speed under it.
+  them, in that frame and in the safety camera's over the whole cell (``scene.safety_camera``: the top
+  camera does not see a person standing at the bench), bounds the motion's speed to the one whose
+  protective separation distance S_p is at most S (:func:`separation_model`), capped by power and force
+  limiting near him (:func:`pfl_speed_m_per_s`); the motion's clock is scaled to keep its peak speed under it.
 
 Between motions the robot holds still and nothing is rendered.
 """
@@ -22,6 +23,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+
+import numpy as np
 
 from cobot_fill import iso_ts_15066 as iso
 from cobot_fill.config.models import ScenarioConfig
@@ -37,9 +40,11 @@ ROBOT_FILTER_RADIUS_M = 0.13
 def separation_model(config: ScenarioConfig) -> iso.SeparationModel:
     """S_p's terms for this cell: the reaction time T_r is the monitor's period and the camera's latency
     (someone who steps in just after a look is seen at the next, a frame late), the stopping time T_s the
-    pause ramp (longer from a speed above ``stop_deceleration_m_per_s2`` times it) and the arm's lag."""
-    safety, camera = config.safety, config.scene.camera
-    reaction = 1.0 / safety.monitor_rate_hz + camera.noise.latency_frames / camera.rate_hz
+    pause ramp (longer from a speed above ``stop_deceleration_m_per_s2`` times it) and the arm's lag. The
+    latency is the larger of the two cameras'."""
+    safety, scene = config.safety, config.scene
+    cameras = [scene.camera, *([scene.safety_camera] if scene.safety_camera.enabled else [])]
+    reaction = 1.0 / safety.monitor_rate_hz + max(camera.noise.latency_frames / camera.rate_hz for camera in cameras)
     return iso.SeparationModel(reaction_s=reaction, stop_ramp_s=safety.pause_ramp_s,
                                stop_deceleration_m_per_s2=safety.stop_deceleration_m_per_s2,
                                stop_lag_s=safety.ssm_stop_lag_s, intrusion_m=safety.ssm_intrusion_m,
@@ -101,6 +106,13 @@ class PresenceMonitor:
         self.pfl_speed_m_per_s = (pfl_speed_m_per_s(config, controller.dynamics.moving_mass_kg) if self.safety.pfl
                                   else math.inf)
         """Power and force limiting's cap near the person [m/s] (inf: off)."""
+        self.look_count = 0
+        """Looks so far (with someone seen or not)."""
+        self.frame_time_s = -math.inf
+        """The sim time the last look's frames show (a frame of latency before the look) [s]."""
+        self.commanded_m_per_s = math.inf
+        """The most the last look let the motion run [m/s] (its scale times its peak; 0 paused; inf: not
+        separation monitoring)."""
         self.looks: list[SeparationLook] = []
         """The looks that saw someone (S finite), for the report."""
         box = config.scene.box
@@ -120,7 +132,9 @@ class PresenceMonitor:
         camera = self.world.camera
         frame = camera.capture_depth(width, height)
         camera.prefetch_depth(width, height, now + self.period_s)  # the next look's frame, rendered meanwhile
+        self.frame_time_s = frame.time_s
         self.frames += 1
+        self.look_count += 1
         skeleton = self.controller.dynamics.skeleton()
         points = non_robot_points(frame, float(box.box_in_robot[2, 3]), min_height_m=self._min_height,
                                   robot_skeleton=skeleton, robot_radius_m=ROBOT_FILTER_RADIUS_M)
@@ -136,18 +150,35 @@ class PresenceMonitor:
             self.pauses[-1].end_s = now
         scale = 1.0
         if safety.ssm:
-            self.separation_m = separation_m(points, skeleton, surface_radius_m=safety.ssm_robot_radius_m,
-                                             min_points=safety.monitor_min_pixels)
+            self.separation_m = min(self._separation(points, skeleton),
+                                    self._separation(self._cell_points(box, skeleton, now), skeleton))
             self.min_separation_m = min(self.min_separation_m, self.separation_m)
             allowed = self.ssm.allowed_speed_m_per_s(self.separation_m)
             if math.isfinite(allowed):
                 allowed = min(allowed, self.pfl_speed_m_per_s)
             peak = self.motion_speed()
             scale = ssm_scale(allowed, peak)
+            self.commanded_m_per_s = 0.0 if self.paused else scale * peak
             if math.isfinite(self.separation_m):
-                self.looks.append(SeparationLook(now, self.separation_m, allowed, 0.0 if self.paused else scale * peak))
+                self.looks.append(SeparationLook(now, self.separation_m, allowed, self.commanded_m_per_s))
         self.scale = 0.0 if self.paused else scale
         return self.scale
+
+    def _separation(self, points, skeleton) -> float:
+        return separation_m(points, skeleton, surface_radius_m=self.safety.ssm_robot_radius_m,
+                            min_points=self.safety.monitor_min_pixels)
+
+    def _cell_points(self, box, skeleton, now: float):
+        """What the safety camera sees rise above the items that is not the robot (none without it)."""
+        camera = self.world.safety_camera
+        if camera is None:
+            return np.zeros((0, 3))
+        size = (camera.config.width_px, camera.config.height_px)
+        frame = camera.capture_depth(*size)
+        camera.prefetch_depth(*size, now + self.period_s)
+        self.frames += 1
+        return non_robot_points(frame, float(box.box_in_robot[2, 3]), min_height_m=self._min_height,
+                                robot_skeleton=skeleton, robot_radius_m=ROBOT_FILTER_RADIUS_M)
 
     @property
     def paused_s(self) -> float:

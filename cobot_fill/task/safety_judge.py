@@ -13,6 +13,7 @@ kinematics).
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 from pydantic import Field
@@ -85,9 +86,12 @@ class SafetyReport(ReportModel):
     slowed_s: float = Field(description="sim time motions spent slowed by separation monitoring [s]")
     min_separation_m: float | None = Field(description="the smallest separation the monitor measured [m]")
     ssm_least_margin_m: float | None = Field(
-        default=None, description="ground truth: the least S - S_p(v) while the arm moved faster than 1 cm/s, S his "
-                                  "capsules' distance from the arm's surface, v the TCP's measured speed, S_p ISO/TS "
-                                  "15066's protective separation distance (None: never near a moving arm) [m]")
+        default=None, description="ground truth, at the monitor's looks that let the arm move, while it moved faster "
+                                  "than 1 cm/s: the "
+                                  "least S - (S_p(v) - Z), S his capsules' distance from the arm's surface, v the "
+                                  "larger of the TCP's measured speed and the speed the look allowed, S_p ISO/TS "
+                                  "15066's protective separation distance, Z its allowance for the monitor's "
+                                  "error (None: never near a moving arm) [m]")
     ssm_least_margin_at: tuple[float, float, float] | None = Field(
         default=None, description="(time [s], S [m], v [m/s]) of that least margin")
     pfl_speed_m_per_s: float | None = Field(default=None, description="power and force limiting's cap near him "
@@ -107,8 +111,12 @@ class SafetyReport(ReportModel):
 class SafetyJudge:
     """A tick hook that records when the human was in the monitored volume (see the module docstring)."""
 
-    def __init__(self, world, config, controller) -> None:
+    def __init__(self, world, config, controller, monitor=None) -> None:
+        """``monitor``: the task's presence monitor (its looks time the separation check; None: every
+        :data:`EVERY_TICKS`)."""
         self.world = world
+        self.monitor = monitor
+        self._looks = 0
         self.config = config
         self.controller = controller
         safety = config.safety
@@ -117,10 +125,15 @@ class SafetyJudge:
         self._radii = np.repeat([region.radius_m for region in REGIONS], 3)
         self.ssm = separation_model(config)
         self._stop_band = self.ssm.protective_separation_m(0.0) + safety.ssm_robot_radius_m if safety.ssm else -math.inf
+        self._truth: deque[tuple[float, float]] = deque(maxlen=32)  # (time [s], true S [m]), the last ones
         self.ssm_margin: tuple[float, float, float, float] | None = None
-        """(S - S_p(v), time [s], S [m], v [m/s]) where the true separation of his capsules from the arm's
-        skeleton (less ``ssm_robot_radius_m``) came nearest to S_p at the TCP's measured speed while the arm
-        moved (faster than 1 cm/s): speed and separation monitoring kept to when it is >= 0."""
+        """(S - (S_p(v) - Z), time [s], S [m], v [m/s]) where, at a look of the monitor, the true separation
+        S of his capsules from the arm's skeleton (less ``ssm_robot_radius_m``) came nearest to what ISO/TS
+        15066 requires while the arm moved (v faster than 1 cm/s) and the look let it go on (a look that
+        stops it starts the stop S_p at the looks before it allowed for): S_p at the speed v the arm may run at
+        until the next look (the larger of the TCP's measured speed and the speed that look allowed the
+        motion), less the allowance Z = Z_d + Z_r S_p holds for the monitor's own error. Speed and separation
+        monitoring kept to when it is >= 0."""
         self._margin = safety.monitor_margin_m
         self._tick = 0
         self.inside: list[list[float]] = []
@@ -129,7 +142,11 @@ class SafetyJudge:
 
     def __call__(self) -> None:
         self._tick += 1
-        if self._tick % EVERY_TICKS:
+        monitor = self.monitor
+        looked = monitor is not None and monitor.look_count != self._looks
+        if looked:
+            self._looks = monitor.look_count
+        if self._tick % EVERY_TICKS and not looked:
             return
         human = self.world.human
         now = self.world.time_s
@@ -143,7 +160,14 @@ class SafetyJudge:
             distances = skeleton_distance(points, self.controller.dynamics.skeleton()) - self._radii
             near = distances < self._stop_band
             inside = bool((high & zone).any() or near.any())
-            self._book_margin(now, float(distances.min()) - self.config.safety.ssm_robot_radius_m)
+            separation = float(distances.min()) - self.config.safety.ssm_robot_radius_m
+            self._truth.append((now, separation))
+            if monitor is None:
+                self._book_margin(now, separation)
+            elif looked:  # the truth when the look's frames were taken: S_p's T_r budgets what came after
+                then = next((entry for entry in reversed(self._truth) if entry[0] <= monitor.frame_time_s + 1e-9),
+                            self._truth[0])
+                self._book_margin(*then)
         if inside and not self._in:
             self.inside.append([now, now])
         if inside:
@@ -151,12 +175,19 @@ class SafetyJudge:
         self._in = inside
 
     def _book_margin(self, now: float, separation: float) -> None:
-        """Keep the least S - S_p(v) while the arm moves (v: the TCP's measured speed)."""
+        """Keep the least S - (S_p(v) - Z) while the arm moves (v: the TCP's measured speed, or the speed
+        the monitor's look allowed when higher)."""
         dynamics = self.controller.dynamics
         speed = float(np.linalg.norm(dynamics.tcp_jacobian[:3] @ self.world.robot.read_state().dq))
         if speed < 0.01:
             return
-        margin = separation - self.ssm.protective_separation_m(speed)
+        if self.monitor is not None and math.isfinite(self.monitor.commanded_m_per_s):
+            # The speed the look let the motion run at; a faster arm is slowing from what an earlier look
+            # allowed, and that look's S_p allowed for its stop.
+            speed = self.monitor.commanded_m_per_s
+            if speed == 0.0:
+                return
+        margin = separation - (self.ssm.protective_separation_m(speed) - self.ssm.uncertainty_m)
         if self.ssm_margin is None or margin < self.ssm_margin[0]:
             self.ssm_margin = (margin, now, separation, speed)
 
