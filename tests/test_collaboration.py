@@ -96,6 +96,16 @@ def test_the_robot_never_touches_the_human(collaborative):
     assert result.human_contact_within_limit
 
 
+def test_the_arm_keeps_to_what_speed_and_separation_monitoring_allows(collaborative):
+    """The safety camera over the cell sees him all the way in: at every look that let the arm move, the
+    true separation (when the look's frames were taken) was at least S_p at the speed it allowed, less S_p's
+    allowance for the monitor's error (``docs/human.md``); the arm ran slowed near him."""
+    safety = collaborative.report.safety
+    assert collaborative.task.config.scene.safety_camera.enabled
+    assert safety.ssm_least_margin_m is not None and safety.ssm_least_margin_m >= 0.0, safety.ssm_least_margin_at
+    assert safety.slowed_s > 10.0
+
+
 def test_the_recording_holds_the_fig9_entities(collaborative):
     task, path = collaborative.task, collaborative.path
     rows: dict[str, int] = {}

@@ -116,6 +116,10 @@ class HumanConfig(StrictModel):
     wait_for_robot_s: Positive = 20.0
     """The longest the human waits for the robot's hand to move off where he is going, before he goes
     there anyway (the robot then pauses for him) [s]."""
+    wait_at_rest: bool = False
+    """He waits for the robot's hand with his own at rest (``rest_xyz_m``), out of the arm's way, not where
+    he took the item. With the safety camera (``scene.safety_camera``) a hand waiting over his supply is
+    inside S_p of the arm he waits for, which then stops for him: both would wait."""
     actions: tuple[HumanActionConfig, ...] = ()
     timing: HumanTimingConfig = HumanTimingConfig()
     """How fast he moves and how long he waits (``docs/human.md``)."""

@@ -206,7 +206,7 @@ def add_item(job: Job) -> Program:
     name = job.supply.left.pop(0)
     yield from carry(job, name, speed)
     spot = choose()
-    waited, looked = 0.0, 0.0
+    waited, looked, stepped_back = 0.0, 0.0, False
     while spot is not None and action.wait_for_robot and waited < job.human.wait_for_robot_s:
         if not scene.robot_working_near(scene.from_box(spot), job.timing.robot_clearance_m):
             fresh = choose()  # the robot has left it: still free? (it may have put an item there)
@@ -215,6 +215,9 @@ def add_item(job: Job) -> Program:
                 break
             spot = fresh
             continue
+        if job.human.wait_at_rest and not stepped_back:
+            stepped_back = True
+            yield from go_rest(job)
         waited += job.dt
         yield Idle()
         if waited - looked >= LOOK_PERIOD_S - 1e-9:  # he glances at the box again, not every millisecond
