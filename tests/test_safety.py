@@ -377,6 +377,29 @@ def test_the_safety_camera_sees_the_co_worker_standing_at_the_bench_where_the_to
     world.close()
 
 
+@pytest.mark.parametrize("allowed", [0.1, 1.5, 0.0])
+def test_the_ssm_margin_check_fails_a_look_that_lets_the_arm_run_too_fast_for_the_true_separation(allowed):
+    """The judge's own check: his hand rests 0.8 m from the arm; a look that lets it run at 0.1 m/s keeps
+    S_p (less Z) under the true separation, one that lets it run at 1.5 m/s does not (a monitor that missed
+    him), and one that stops it is not judged."""
+    config = push_scene(at_s=100.0)  # at rest till then
+    runner = new_runner(config)
+    runner.hold(0.1)
+    world, controller = runner.world, runner.controller
+    monitor = SimpleNamespace(look_count=0, frame_time_s=0.0, commanded_m_per_s=0.0)
+    judge = SafetyJudge(world, config, controller, monitor)
+    world.data.qvel[world.robot._dof_idx] = [0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # the arm turning
+    monitor.look_count, monitor.frame_time_s, monitor.commanded_m_per_s = 1, world.time_s, allowed
+    judge()
+    if allowed == 0.0:
+        assert judge.ssm_margin is None
+    else:
+        margin, _, separation, speed = judge.ssm_margin
+        assert 0.6 < separation < 1.0 and speed == allowed
+        assert (margin >= 0.0) is (allowed < 1.0), margin
+    world.close()
+
+
 def test_the_reflex_latency_check_fails_a_late_reflex():
     """The judge's own check, on a broken input: a reflex 30 ms after the crossing is not an answer."""
     episode = ContactEpisode("hand", 1.0, 1.5, crossed_s=1.010)
