@@ -68,7 +68,7 @@ class ControllerConfig(StrictModel):
         franka.TAU_RATE_MAX
     )
     """Limit of the change of commanded torque [N m/s]; at most Franka's 1000 N m/s."""
-    damping_velocity_filter_s: Annotated[float, Field(ge=0.0, le=0.02, allow_inf_nan=False)] = 0.003
+    damping_velocity_filter_s: Annotated[float, Field(ge=0.0, le=0.02, allow_inf_nan=False)] = 0.002
     """Time constant of the first-order low-pass on the joint velocities the law's damping acts on
     (Cartesian and nullspace; docs/control.md) [s]; 0: the measured velocities. An impact changes the
     arm's velocity within a tick, and the full damping would change its torque faster than the rate limit."""
