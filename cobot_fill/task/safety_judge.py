@@ -87,13 +87,12 @@ class SafetyReport(ReportModel):
     min_separation_m: float | None = Field(description="the smallest separation the monitor measured [m]")
     ssm_least_margin_m: float | None = Field(
         default=None, description="ground truth, at the monitor's looks that let the arm move, while it moved faster "
-                                  "than 1 cm/s: the "
-                                  "least S - (S_p(v) - Z), S his capsules' distance from the arm's surface, v the "
-                                  "larger of the TCP's measured speed and the speed the look allowed, S_p ISO/TS "
-                                  "15066's protective separation distance, Z its allowance for the monitor's "
+                                  "than 1 cm/s: the least S - (S_p(v) - Z), S his capsules' distance from the arm's "
+                                  "surface when the look's frames were taken, v the speed the look allowed, S_p "
+                                  "ISO/TS 15066's protective separation distance, Z its allowance for the monitor's "
                                   "error (None: never near a moving arm) [m]")
     ssm_least_margin_at: tuple[float, float, float] | None = Field(
-        default=None, description="(time [s], S [m], v [m/s]) of that least margin")
+        default=None, description="(time of the look's frames [s], S [m], v [m/s]) of that least margin")
     pfl_speed_m_per_s: float | None = Field(default=None, description="power and force limiting's cap near him "
                                                                       "(ISO/TS 15066 Annex A) [m/s]")
     reflex_torque_demand: TorqueDemandReport = Field(
@@ -128,12 +127,12 @@ class SafetyJudge:
         self._truth: deque[tuple[float, float]] = deque(maxlen=32)  # (time [s], true S [m]), the last ones
         self.ssm_margin: tuple[float, float, float, float] | None = None
         """(S - (S_p(v) - Z), time [s], S [m], v [m/s]) where, at a look of the monitor, the true separation
-        S of his capsules from the arm's skeleton (less ``ssm_robot_radius_m``) came nearest to what ISO/TS
-        15066 requires while the arm moved (v faster than 1 cm/s) and the look let it go on (a look that
-        stops it starts the stop S_p at the looks before it allowed for): S_p at the speed v the arm may run at
-        until the next look (the larger of the TCP's measured speed and the speed that look allowed the
-        motion), less the allowance Z = Z_d + Z_r S_p holds for the monitor's own error. Speed and separation
-        monitoring kept to when it is >= 0."""
+        S of his capsules from the arm's skeleton (less ``ssm_robot_radius_m``) when the look's frames were
+        taken came nearest to what ISO/TS 15066 requires, while the arm moved (faster than 1 cm/s) and the
+        look let it go on (a look that stops it starts the stop S_p at the looks before it allowed for): S_p
+        at the speed v that look allowed the motion until the next one (without a monitor: the TCP's
+        measured speed, every :data:`EVERY_TICKS`), less the allowance Z = Z_d + Z_r S_p holds for the
+        monitor's own error. Speed and separation monitoring kept to when it is >= 0."""
         self._margin = safety.monitor_margin_m
         self._tick = 0
         self.inside: list[list[float]] = []
