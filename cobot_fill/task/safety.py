@@ -24,8 +24,6 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
 from cobot_fill import iso_ts_15066 as iso
 from cobot_fill.config.models import ScenarioConfig
 from cobot_fill.perception.presence import in_zone, non_robot_points, separation_m
@@ -128,16 +126,9 @@ class PresenceMonitor:
         if box is None:
             return self.scale  # no box known yet: nothing to watch
         safety = self.safety
-        width, height = safety.monitor_resolution_px
-        camera = self.world.camera
-        frame = camera.capture_depth(width, height)
-        camera.prefetch_depth(width, height, now + self.period_s)  # the next look's frame, rendered meanwhile
-        self.frame_time_s = frame.time_s
-        self.frames += 1
         self.look_count += 1
         skeleton = self.controller.dynamics.skeleton()
-        points = non_robot_points(frame, float(box.box_in_robot[2, 3]), min_height_m=self._min_height,
-                                  robot_skeleton=skeleton, robot_radius_m=ROBOT_FILTER_RADIUS_M)
+        points, self.frame_time_s = self._look(self.world.camera, safety.monitor_resolution_px, box, skeleton, now)
         zone = in_zone(points, box.box_in_robot, self._inner, safety.monitor_margin_m)
         pixels = int(zone.sum()) if len(points) else 0
         if pixels >= safety.monitor_min_pixels:
@@ -150,8 +141,11 @@ class PresenceMonitor:
             self.pauses[-1].end_s = now
         scale = 1.0
         if safety.ssm:
-            self.separation_m = min(self._separation(points, skeleton),
-                                    self._separation(self._cell_points(box, skeleton, now), skeleton))
+            self.separation_m = self._separation(points, skeleton)
+            cell = self.world.safety_camera
+            if cell is not None:  # over the whole cell: the co-worker at the bench, out of the top camera's view
+                cell_points, _ = self._look(cell, (cell.config.width_px, cell.config.height_px), box, skeleton, now)
+                self.separation_m = min(self.separation_m, self._separation(cell_points, skeleton))
             self.min_separation_m = min(self.min_separation_m, self.separation_m)
             allowed = self.ssm.allowed_speed_m_per_s(self.separation_m)
             if math.isfinite(allowed):
@@ -168,17 +162,15 @@ class PresenceMonitor:
         return separation_m(points, skeleton, surface_radius_m=self.safety.ssm_robot_radius_m,
                             min_points=self.safety.monitor_min_pixels)
 
-    def _cell_points(self, box, skeleton, now: float):
-        """What the safety camera sees rise above the items that is not the robot (none without it)."""
-        camera = self.world.safety_camera
-        if camera is None:
-            return np.zeros((0, 3))
-        size = (camera.config.width_px, camera.config.height_px)
+    def _look(self, camera, size: tuple[int, int], box, skeleton, now: float):
+        """What ``camera``'s depth frame of ``size`` shows rising above the items that is not the robot (N x 3,
+        in R), and the sim time the frame shows [s]; the next look's frame is rendered meanwhile."""
         frame = camera.capture_depth(*size)
         camera.prefetch_depth(*size, now + self.period_s)
         self.frames += 1
-        return non_robot_points(frame, float(box.box_in_robot[2, 3]), min_height_m=self._min_height,
-                                robot_skeleton=skeleton, robot_radius_m=ROBOT_FILTER_RADIUS_M)
+        points = non_robot_points(frame, float(box.box_in_robot[2, 3]), min_height_m=self._min_height,
+                                  robot_skeleton=skeleton, robot_radius_m=ROBOT_FILTER_RADIUS_M)
+        return points, frame.time_s
 
     @property
     def paused_s(self) -> float:

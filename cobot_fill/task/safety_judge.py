@@ -174,8 +174,8 @@ class SafetyJudge:
         self._in = inside
 
     def _book_margin(self, now: float, separation: float) -> None:
-        """Keep the least S - (S_p(v) - Z) while the arm moves (v: the TCP's measured speed, or the speed
-        the monitor's look allowed when higher)."""
+        """Keep the least S - (S_p(v) - Z) while the arm moves (v: the speed the monitor's look allowed; the
+        TCP's measured speed without a monitor or without separation monitoring)."""
         dynamics = self.controller.dynamics
         speed = float(np.linalg.norm(dynamics.tcp_jacobian[:3] @ self.world.robot.read_state().dq))
         if speed < 0.01:
