@@ -21,6 +21,7 @@ from cobot_fill.sim.human import RobotStatus
 from cobot_fill.task.box_filling import BoxFillingTask
 from cobot_fill.task.events import PlacedEvent
 from cobot_fill.task.feasibility import check_scenario
+from cobot_fill.task.ledger import ItemLedgerWatch
 from cobot_fill.task.place_force_judge import PlaceForceJudge
 from cobot_fill.task.record import TaskRecord
 from cobot_fill.task.report import PlacementJudge
@@ -58,6 +59,10 @@ class Cell:
         """The held item's contact force while placing (ground truth, for the report)."""
         self.runner.tick_hooks.append(self.force_judge)
         self.task.observers.append(self.force_judge.observe)
+        self.ledger = ItemLedgerWatch(self.world, config)
+        """Who held every item and where it went (ground truth, for the report's ``items``)."""
+        self.runner.tick_hooks.append(self.ledger)
+        self.task.observers.append(self.ledger.observe)
         self.safety_judge: SafetyJudge | None = None
         """When the human was in the monitored volume (ground truth, for the report)."""
         if self.human is not None:

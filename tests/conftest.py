@@ -75,9 +75,9 @@ def random_occupancy(seed: int, shape: tuple[int, int], fill: float) -> np.ndarr
 #: the parallel suite does not end waiting on one of them (``--dist loadscope`` in pyproject.toml keeps each
 #: module on one worker, so its fixture runs once; ``--no-loadscope-reorder`` keeps this order, where xdist
 #: would start the modules with the most tests first and these two scenarios last).
-SLOW_FIRST = ("test_scenarios.py", "test_collaboration.py", "test_sweep.py", "test_exp_stiffness_modes.py",
-              "test_mixed.py", "test_report.py", "test_perception.py", "test_layer_run.py", "test_numba_cache.py",
-              "test_replay.py")
+SLOW_FIRST = ("test_scenarios.py", "test_collaboration.py", "test_fault_runs.py", "test_sweep.py",
+              "test_exp_stiffness_modes.py", "test_mixed.py", "test_report.py", "test_perception.py",
+              "test_layer_run.py", "test_numba_cache.py", "test_replay.py")
 
 
 @pytest.fixture(autouse=True)
@@ -101,3 +101,40 @@ def pytest_collection_modifyitems(session, config, items):
         return SLOW_FIRST.index(name) if name in SLOW_FIRST else len(SLOW_FIRST)
 
     items.sort(key=rank)  # stable: the order within a module is kept
+
+
+#: Every item ledger (``task/ledger.py``) a report built in this process since the last check: the suite's
+#: account of every item in every scenario it runs (:func:`_every_item_accounted_for`).
+_LEDGERS: list = []
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _watch_ledgers():
+    """Wrap the report's one call that builds its ``items`` ledger, for the whole session, so that every report
+    any test or fixture builds (a module's scenario fixture included) has its ledger kept for the check."""
+    from cobot_fill.task import ledger
+
+    account = ledger.account
+
+    def keep(watch, placements):
+        result = account(watch, placements)
+        _LEDGERS.append((watch.config.name, watch.config.seed, result))
+        return result
+
+    ledger.account = keep
+    yield
+    ledger.account = account
+
+
+@pytest.fixture(autouse=True)
+def _every_item_accounted_for(request):
+    """After each test: every run whose report was built since the last test (by the test or by a fixture it
+    set up) accounts for every item. A test that means to lose one marks itself ``ledger_may_lose``."""
+    yield
+    built, _LEDGERS[:] = list(_LEDGERS), []
+    if request.node.get_closest_marker("ledger_may_lose") is not None:
+        return
+    lost = [(name, seed, a.item, a.unaccounted_why) for name, seed, ledger in built for a in ledger.items
+            if not a.accounted]
+    if lost:
+        pytest.fail(f"items unaccounted for (task/ledger.py): {lost}")

@@ -177,7 +177,7 @@ def test_cli_run_writes_a_report(tmp_path, capsys):
 
 def test_an_item_pulled_out_of_the_gripper_is_recorded_as_lost_and_the_next_one_comes():
     """While the hand carries the first item towards the box, a 'human' yanks it out (200 N on the item
-    for 0.2 s); the FSM records it lost and goes on with the next item."""
+    for 0.2 s); the FSM sees it slip, looks for it on the bench and goes on with the next item."""
     task = Cell(small_scene())
     world = task.world
     item = world.model.body("item_0").id
@@ -197,10 +197,12 @@ def test_an_item_pulled_out_of_the_gripper_is_recorded_as_lost_and_the_next_one_
     task.runner.tick_hooks.append(yank)
     task.run(max_sim_s=200.0)
     assert pulled["at"] is not None
-    assert task.record.failures["item lost"] == 1
-    assert task.record.placed == 1  # the second item made it
+    # Seen as it happened, in the carry (task/recovery.py's carry watch), not at the put-down.
+    assert task.record.failures["item slipped from the fingers"] == 1 and task.record.failures["item lost"] == 0
+    picked_again = len(task.task.recoveries)
+    assert task.record.placed == 1 + picked_again  # the second item made it, and the first if picked up again
     inside, _, _ = items_in_box(world, task.config)
-    assert inside == 1
+    assert inside == 1 + picked_again
 
 
 def test_the_arm_waits_aside_when_the_box_is_under_it_at_home():

@@ -3,8 +3,8 @@
 - control, planning, strategy and perception never reach mujoco, the simulator (``sim``) or the task;
 - the simulator never reaches the controller (``control``) nor Pinocchio;
 - the FSM's module (``task/box_filling.py``) never reaches the simulator, mujoco or the ground-truth judges
-  (``task/report.py``'s placement judge, ``task/safety_judge.py``): it decides from perception, the robot's
-  own state and its clock;
+  (``task/report.py``'s placement judge, ``task/safety_judge.py``, the item ledger ``task/ledger.py``): it
+  decides from perception, the robot's own state and its clock;
 - viz (rerun) reaches none of the layers.
 
 An import counts wherever it is written (inside a function too: it runs when the function does), and
@@ -101,7 +101,7 @@ RULES = [
     (_under("cobot_fill.sim"), _under("cobot_fill.control", "pinocchio"), "the simulator reaches the controller"),
     (_under("cobot_fill.task.box_filling"),
      _under("cobot_fill.sim", "mujoco", "cobot_fill.task.report", "cobot_fill.task.placement_judge",
-            "cobot_fill.task.safety_judge"),
+            "cobot_fill.task.safety_judge", "cobot_fill.task.ledger"),
      "the FSM reaches the simulator or a ground-truth judge"),
     (_under("cobot_fill.viz"), _under("mujoco", *(f"cobot_fill.{layer}" for layer in
                                                   ("control", "planning", "strategy", "perception", "sim", "task"))),

@@ -12,6 +12,7 @@ with a message that names the key (:class:`ConfigError`). One module per section
 - :mod:`~cobot_fill.config.safety`: ``[safety]`` (presence monitor, speed and separation, collision reflex);
 - :mod:`~cobot_fill.config.human`: ``[human]`` and ``[[human.actions]]``;
   :mod:`~cobot_fill.config.human_timing`: ``[human.timing]``;
+- :mod:`~cobot_fill.config.faults`: ``[faults]`` (faults injected on purpose: camera, gripper);
 - :mod:`~cobot_fill.config.viz`: ``[viz]`` (the rerun recording);
 - :mod:`~cobot_fill.config.scene`: ``[scene]`` (bench, box, conveyor, camera, items in the box at the start);
   :mod:`~cobot_fill.config.items`: ``[scene.items]`` (the kinds of items);
@@ -25,6 +26,7 @@ clearance over the walls) are :mod:`cobot_fill.grasp`'s, on the hand's numbers i
 
 from cobot_fill.config.base import Finite, NonNegative, Positive, StrictModel, Vec3Positive
 from cobot_fill.config.controller import ControllerConfig, ObserverConfig, PlanningConfig
+from cobot_fill.config.faults import CameraFaultsConfig, FaultsConfig, GripperFaultsConfig
 from cobot_fill.config.human import HumanActionConfig, HumanActionKind, HumanConfig
 from cobot_fill.config.human_timing import HumanTimingConfig
 from cobot_fill.config.item_stream import kind_stream
@@ -59,6 +61,9 @@ __all__ = [
     "HAND_OVER_WALL_M",
     "MIN_GRASP_DEPTH_M",
     "AdditionsConfig",
+    "CameraFaultsConfig",
+    "FaultsConfig",
+    "GripperFaultsConfig",
     "BenchConfig",
     "BoxConfig",
     "CameraConfig",

@@ -47,6 +47,12 @@ class PerceptionConfig(StrictModel):
     4 frames."""
     marker_refine_with_depth: bool = True
     """Refine the ArUco pose with the depth over the marker (distance and normal)."""
+    max_invalid_fraction: Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)] = 0.2
+    """A frame with more of its depth pixels invalid (NaN, 0) than this is not used: the camera looks again
+    (``perception/frame_check.py``; the noise model's missing pixels are 1 %)."""
+    look_again_s: Annotated[float, Field(gt=0, le=120, allow_inf_nan=False)] = 10.0
+    """How long the camera keeps looking again, a frame period at a time, for a frame fit to use (not stale,
+    frozen or holed) or, from home, for the conveyor's marker [s] of sim time."""
     error: PerceptionErrorConfig = PerceptionErrorConfig()
     """Injected errors (default none): :class:`PerceptionErrorConfig`."""
 

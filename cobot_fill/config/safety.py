@@ -27,6 +27,10 @@ class SafetyConfig(StrictModel):
     """Pixels above the items in the zone, off the robot, that count as a person [-]."""
     monitor_clear_s: Positive = 1.0
     """Resume after the zone has been seen clear for this long [s]."""
+    monitor_blind_stop_s: Positive = 0.3
+    """A monitor whose frames are unfit (stale, frozen, holed: ``perception/frame_check.py``) for longer than
+    this stops the arm [s]; until then each blind look lets it run only as fast as the last fresh look's
+    separation, less what the person and the arm may have closed since, allows."""
     pause_ramp_s: Positive = 0.1
     """A paused motion slows to rest (and later back to speed) over this time [s], or longer: ..."""
     stop_deceleration_m_per_s2: Positive = 2.0

@@ -15,6 +15,7 @@ from pydantic import Field, model_validator
 from cobot_fill import franka, grasp
 from cobot_fill.config.base import StrictModel
 from cobot_fill.config.controller import ControllerConfig, ObserverConfig, PlanningConfig
+from cobot_fill.config.faults import FaultsConfig
 from cobot_fill.config.human import HumanConfig
 from cobot_fill.config.perception import PerceptionConfig
 from cobot_fill.config.robot import GripperConfig, RobotConfig
@@ -42,6 +43,7 @@ class ScenarioConfig(StrictModel):
     human: HumanConfig = HumanConfig()
     viz: VizConfig = VizConfig()
     scene: SceneConfig = SceneConfig()
+    faults: FaultsConfig = FaultsConfig()
 
     @property
     def layered(self) -> bool:

@@ -21,6 +21,11 @@ P's plane:
 - **Size.** From the second moments, which the pixels sample without bias: a uniform rectangle of side
   L has variance L^2 / 12 along it, a disc of radius r has r^2 / 4 along any axis.
 - **Centre** the points' mean, **height** the median of the top face's heights.
+- **Lying.** An item lying on a curved side (a cylinder fallen over) shows a top face that is only a strip
+  along its axis: fewer than ``curved_top_fraction`` (0.7) of the pixels above the plane are within the top
+  band (a flat top seen from above is 0.85 and more, the rest the sides' sliver). Its axis is then the
+  strip's long axis, its sizes and centre those of every pixel above the plane, and the fingers close along
+  the axis, on its flat ends (``BeltItem.lying``).
 
 :func:`match_kind` then names the catalogue kind (config) the measurement is, within a tolerance.
 """
@@ -55,13 +60,18 @@ class BeltItem:
     top_center_in_robot: NDArray[np.float64]
     yaw_rad: float
     pixels: int
+    lying: bool = False
+    """It lies on a curved side (a cylinder on its side: its top face is a strip along its axis, the module's
+    "Lying"): ``width_m`` is then its extent along that axis, where the fingers close on its flat ends, and
+    may exceed ``length_m``, its extent across (a diameter); ``yaw_rad`` is that of the across direction."""
 
 
 class BeltItemDetector:
     """Measures the item at the pick station from a depth frame and the pick pose (see the module)."""
 
     def __init__(self, *, search_radius_m: float = 0.10, min_height_m: float = 0.015, max_height_m: float = 0.20,
-                 top_band_m: float = 0.005, rectangle_fill: float = 0.9, min_pixels: int = 60) -> None:
+                 top_band_m: float = 0.005, rectangle_fill: float = 0.9, min_pixels: int = 60,
+                 curved_top_fraction: float = 0.7) -> None:
         if not (0.0 < min_height_m < max_height_m):
             raise ValueError(f"need 0 < min_height_m < max_height_m, got {min_height_m}, {max_height_m}")
         if not (math.pi / 4 < rectangle_fill < 1.0):
@@ -72,6 +82,7 @@ class BeltItemDetector:
         self.top_band = top_band_m
         self.rectangle_fill = rectangle_fill
         self.min_pixels = min_pixels
+        self.curved_top_fraction = curved_top_fraction
 
     def _roi(self, frame: RGBDFrame, pick_in_robot: NDArray[np.float64]) -> tuple[slice, slice]:
         """The image rectangle that holds the search square around the station, up to ``max_height``."""
@@ -83,8 +94,11 @@ class BeltItemDetector:
         u1, v1 = np.ceil(np.nanmax(pixels, axis=0)).astype(int)
         return slice(max(v0, 0), min(v1 + 1, height)), slice(max(u0, 0), min(u1 + 1, width))
 
-    def detect(self, frame: RGBDFrame, pick_in_robot: NDArray[np.float64]) -> BeltItem | None:
-        """The item at the station, or None when fewer than ``min_pixels`` of its top face are seen."""
+    def detect(self, frame: RGBDFrame, pick_in_robot: NDArray[np.float64], *,
+               upstream_m: float | None = None) -> BeltItem | None:
+        """The item at the station, or None when fewer than ``min_pixels`` of its top face are seen.
+        ``upstream_m``: only the pixels less than that upstream of the station (P's x above -``upstream_m``),
+        to leave out an item touching the station's from behind."""
         rows, cols = self._roi(frame, pick_in_robot)
         depth = frame.depth[rows, cols]
         valid = depth > 0.0
@@ -95,6 +109,8 @@ class BeltItemDetector:
             camera[:3, 3] - pick_in_robot[:3, 3])
         near = valid & (np.hypot(local[..., 0], local[..., 1]) <= self.search_radius) & (
             local[..., 2] > self.min_height) & (local[..., 2] < self.max_height)
+        if upstream_m is not None:
+            near &= local[..., 0] > -upstream_m
         if int(near.sum()) < self.min_pixels:
             return None
         top_z = float(np.percentile(local[..., 2][near], 95))
@@ -102,6 +118,8 @@ class BeltItemDetector:
         top = local[top_mask]
         if len(top) < self.min_pixels:
             return None
+        if len(top) < self.curved_top_fraction * int(near.sum()):
+            return self._lying(local[near], top, pick_in_robot)
         # The camera sees a sliver of the item's sides along the two sides that face it, at the top
         # face's height within the band: one pixel of erosion takes it off, evenly all round.
         # (The noise drops pixels out of the band here and there: those holes are closed first.)
@@ -142,6 +160,25 @@ class BeltItemDetector:
             x_axis = pick_in_robot[:3, :3] @ np.array([math.cos(yaw_p), math.sin(yaw_p), 0.0])
             yaw = wrap_half_turn(math.atan2(x_axis[1], x_axis[0]))
         return BeltItem(shape, length, width, height, center_r, yaw, len(top))
+
+
+    @staticmethod
+    def _lying(outline: NDArray[np.float64], top: NDArray[np.float64], pick_in_robot: NDArray[np.float64]) -> BeltItem:
+        """An item on a curved side (the module's "Lying"): ``outline`` every point above the plane, ``top``
+        those of the top band, both in P."""
+        strip = top[:, :2] - top[:, :2].mean(axis=0)
+        axis = np.linalg.eigh(strip.T @ strip)[1][:, 1]  # the strip's long axis: the item's axis
+        xy = outline[:, :2]
+        center = xy.mean(axis=0)
+        centred = xy - center
+        across_axis = np.array([-axis[1], axis[0]])
+        along = math.sqrt(12.0 * float((centred @ axis).var()))
+        across = math.sqrt(12.0 * float((centred @ across_axis).var()))
+        height = float(np.median(top[:, 2]))
+        center_r = pick_in_robot[:3, :3] @ np.array([center[0], center[1], height]) + pick_in_robot[:3, 3]
+        across_r = pick_in_robot[:3, :3] @ np.array([across_axis[0], across_axis[1], 0.0])
+        yaw = wrap_half_turn(math.atan2(across_r[1], across_r[0]))
+        return BeltItem("rectangle", across, along, height, center_r, yaw, len(top), lying=True)
 
 
 def wrap_half_turn(angle: float) -> float:

@@ -81,6 +81,16 @@ class Perception:
         """The item waiting at the pick station the marker gives, measured from the frame's depth."""
         return self.belt_item_detector.detect(frame, marker.pick_in_robot)
 
+    def measure_front_item(self, frame: RGBDFrame, marker: MarkerDetection) -> tuple[BeltItem, int] | None:
+        """When what stands at the station matches no kind: the item at the station measured alone, as each
+        kind in turn would stand there (pixels upstream of its own half length, and 3 mm, left out: another
+        item touching it from behind), and the first kind it then matches; None when none does."""
+        for index, kind in enumerate(self.kinds):
+            item = self.belt_item_detector.detect(frame, marker.pick_in_robot, upstream_m=kind.length_m / 2 + 0.003)
+            if item is not None and match_kind(item, [kind]) == 0:
+                return item, index
+        return None
+
     def match_kind(self, item: BeltItem) -> int | None:
         """The catalogue kind (``scene.items.item_kinds``) the measured item is, or None."""
         return match_kind(item, self.kinds)

@@ -40,7 +40,7 @@ class SimCamera:
     """Renders frames of the camera ``name`` of a World's model."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, config: CameraConfig, *, noise_seed: int = 0,
-                 name: str = CAMERA_NAME, noise_stream: int = 0) -> None:
+                 name: str = CAMERA_NAME, noise_stream: int = 0, faults=None) -> None:
         """``noise_seed``: the seed of every frame's noise (a frame's draws come from it and the frame's slot:
         rendering a frame's RGB — only when read: the conveyor's marker, Alg. 2's items, a recording — or
         not, ahead or in line, changes no draw of the run); ``noise_stream``: a second camera's own draws (its
@@ -49,6 +49,8 @@ class SimCamera:
         self.data = data
         self.config = config
         self.noise_seed = noise_seed
+        self.faults = faults
+        """The frames' injected faults (:class:`~cobot_fill.sim.faults.CameraFaults`; None: none)."""
         self._key_prefix: tuple[int, ...] = () if noise_stream == 0 else (100 + noise_stream,)
         self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
         if self.camera_id < 0:
@@ -154,6 +156,8 @@ class SimCamera:
         color = color_job.result() if color_job is not None else np.zeros((size[1], size[0], 3), dtype=np.uint8)
         self.render_time_s += time.perf_counter() - start
         frame = RGBDFrame(color, depth, snapshot[0] * self.period_s, self.camera_model)
+        if self.faults is not None:
+            frame = self.faults.deliver(slot, frame)
         self._cache = (slot, frame, rgb)
         self.renders += 1
         return frame
@@ -191,6 +195,8 @@ class SimCamera:
         self.depth_render_time_s += time.perf_counter() - start
         self.depth_renders += 1
         frame = RGBDFrame(np.zeros((height_px, width_px, 3), dtype=np.uint8), depth, time_s, model)
+        if self.faults is not None:
+            frame = self.faults.deliver(slot, frame)
         self._depth_cache = (key, frame)
         return frame
 

@@ -28,6 +28,14 @@ from cobot_fill.sim.scene import PICK_SITE
 FEEDER_MAX_X = -0.3
 
 
+def _multiply(a, b) -> list[float]:
+    """The quaternion product a b (w, x, y, z)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return [aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw]
+
+
 class Conveyor:
     """The feeding logic, run every physics tick by the World (:meth:`step`)."""
 
@@ -52,6 +60,11 @@ class Conveyor:
         self._qpos = [int(model.jnt_qposadr[j]) for j in self._joints]
         self._dof = [int(model.jnt_dofadr[j]) for j in self._joints]
         self._lengths = [catalogue[k].length_m for k in kinds]
+        # Lying on its side: a carton on a long side (half its width up), a cylinder on its round side.
+        self._side_half_heights = [(kind.width_m if kind.shape == "carton" else kind.length_m) / 2
+                                   for kind in (catalogue[k] for k in kinds)]
+        self.faults = None
+        """The belt's injected faults (:class:`~cobot_fill.sim.faults.BeltFaults`; None: none), set by the World."""
         # Where each item waited in the feeder (item k in slot k - 1; the first, at the station from the
         # start, is given the slot after the last).
         count = scene.items.count
@@ -74,6 +87,7 @@ class Conveyor:
         """The item brought last is being carried on past the station (:meth:`pass_on`)."""
         self.passed: list[int] = []
         """The items carried on past the station, in order (indices into the stream)."""
+        self._queued: int | None = None  # a fault's item already on the belt, touching the one at the station
 
     @property
     def remaining(self) -> int:
@@ -141,6 +155,8 @@ class Conveyor:
                 if remaining <= 0.0005:
                     self.moving = False
                     qvel[dof:dof + 6] = 0.0
+                    if self.faults is not None and self.faults.touching(self.current):
+                        self._bring_touching(self.current)
                 else:
                     speed = min(self.config.speed_m_per_s, remaining / dt)
                     qvel[dof] = speed * c
@@ -153,6 +169,11 @@ class Conveyor:
             if math.hypot(dx, dy) < self.clearance:
                 return  # still waiting at the station
             self.current = None
+        if self._queued is not None:  # already on the belt (it arrived touching the last): carried to the station
+            self.current, self._queued, self.moving = self._queued, None, True
+            return
+        if self.faults is not None and self.faults.gap(float(self.data.time)):
+            return
         # The next item still in the feeder (an item moved elsewhere by hand is skipped).
         while self.next_index < self.items.count and not self._in_feeder(self.next_index):
             self.next_index += 1
@@ -165,9 +186,36 @@ class Conveyor:
         start = station - (self.config.length_m - 0.1) * self._direction()
         start[0] -= self._sin_yaw * self._across[index]
         start[1] += self._cos_yaw * self._across[index]
-        start[2] = station[2] + self._half_heights[index] + 1e-4
-        q, dof = self._qpos[index], self._dof[index]
-        qpos[q:q + 7] = [*start, *self._quats[index]]
-        qvel[dof:dof + 6] = 0.0
+        self._put_on_belt(index, start)
         self.current = index
         self.moving = True
+
+    def _put_on_belt(self, index: int, at: np.ndarray) -> None:
+        """Item ``index`` at rest on the belt at ``at`` (x, y; its height set here), as it lies on it: upright,
+        or on its side (a fault)."""
+        station = self._data_site_xpos[self.site_id]
+        quat = self._quats[index]
+        half = self._half_heights[index]
+        if self.faults is not None and self.faults.on_side(index, float(self.data.time)):
+            half = self._side_half_heights[index]  # turned a quarter about its length, along the belt
+            quat = _multiply(quat, [math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0])
+        q, dof = self._qpos[index], self._dof[index]
+        self._data_qpos[q:q + 7] = [at[0], at[1], float(station[2]) + half + 1e-4, *quat]
+        self._data_qvel[dof:dof + 6] = 0.0
+
+    def _bring_touching(self, index: int) -> None:
+        """A fault: the next item of the feeder put on the belt right behind item ``index`` at the station,
+        touching it; it is brought to the station once that is free."""
+        while self.next_index < self.items.count and not self._in_feeder(self.next_index):
+            self.next_index += 1
+        if self.next_index >= self.items.count:
+            return
+        following = self.next_index
+        self.next_index += 1
+        self.delivered += 1
+        q = self._qpos[index]
+        behind = np.array(self._data_qpos[q:q + 3]) - (self._lengths[index] + self._lengths[following]) / 2 \
+            * self._direction() - 0.001 * self._direction()
+        self._put_on_belt(following, behind)
+        self._queued = following
+        self.faults.note(float(self.data.time), "arrived touching", following)

@@ -68,6 +68,10 @@ class Gripper:
         self._force = self._force_max
         self._grasp_width = 0.0
         self._eps_inner = self._eps_outer = 0.0
+        self._give_way_ticks = 0
+        self._force_before = self._force
+        self.commands = 0
+        """Commands given so far (a fault injector tells a new one by it)."""
 
     @property
     def width_m(self) -> float:
@@ -106,6 +110,7 @@ class Gripper:
             raise ValueError(f"speed {speed_m_per_s} m/s is outside (0, 0.2]")
         if not 0.0 < force_n <= self._force_max:
             raise ValueError(f"grasp force {force_n} N is outside (0, {self._force_max}]")
+        self.commands += 1
         self._mode = mode
         self._reference = self.width_m
         self._target = target_m
@@ -134,8 +139,24 @@ class Gripper:
         self._grasp_width = width_m
         self._eps_inner, self._eps_outer = epsilon_inner_m, epsilon_outer_m
 
+    def give_way(self, duration_s: float) -> None:
+        """A fault (``sim/faults.py``): the fingers stop squeezing for ``duration_s`` (their force limit near 0),
+        then squeeze again as commanded; a held item slides out under its weight meanwhile."""
+        if self._give_way_ticks == 0:
+            self._force_before = self._force
+        self._force = 1e-3
+        self._give_way_ticks = max(1, round(duration_s / self._dt))
+
+    def stay(self) -> None:
+        """A fault (``sim/faults.py``): the last command is lost; the fingers stay where they are."""
+        self._target = self._reference = self.width_m
+
     def apply(self) -> None:
         """One tick of the hand's servo: write the finger forces into ``data.ctrl``."""
+        if self._give_way_ticks:
+            self._give_way_ticks -= 1
+            if self._give_way_ticks == 0:
+                self._force = self._force_before
         step = self._speed * self._dt
         self._reference += min(max(self._target - self._reference, -step), step)
         _finger_servo(self._data_qpos, self._data_qvel, self._data_ctrl, self._q0, self._v0, self._a0, self._q1,

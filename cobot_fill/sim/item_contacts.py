@@ -37,6 +37,10 @@ class HeldItemContacts:
         box = model.body(box_body).id
         self._is_box_or_item = (self._item_of_geom >= 0) | np.array([is_below(model, int(b), box)
                                                                      for b in model.geom_bodyid])
+        left, right = model.body("left_finger").id, model.body("right_finger").id
+        self._finger_of_geom = np.zeros(model.ngeom, dtype=np.int8)  # 1: the left finger's, 2: the right's
+        self._finger_of_geom[[is_below(model, int(b), left) for b in model.geom_bodyid]] = 1
+        self._finger_of_geom[[is_below(model, int(b), right) for b in model.geom_bodyid]] = 2
         self._force = np.zeros(6)
         self._elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
 
@@ -45,6 +49,24 @@ class HeldItemContacts:
         if self.data.ncon == 0:
             return -1
         return int(_held(self.data.contact.geom, self._item_of_geom, self._is_hand))
+
+    def pinched_item(self) -> int:
+        """The body id of the item both fingers touch (-1: none): the item in the hand's grasp, not one its
+        fingertips brush in passing."""
+        ncon = self.data.ncon
+        if ncon == 0:
+            return -1
+        geoms = self.data.contact.geom[:ncon]
+        items = self._item_of_geom[geoms]
+        fingers = self._finger_of_geom[geoms[:, ::-1]]  # the finger (if any) each item geom meets
+        touched = (items >= 0) & (fingers > 0)
+        if not touched.any():
+            return -1
+        for body in np.unique(items[touched]):
+            sides = fingers[touched & (items == body)]
+            if (sides == 1).any() and (sides == 2).any():
+                return int(body)
+        return -1
 
     def force_n(self) -> float:
         """The held item's contact force now [N] (0: nothing held)."""

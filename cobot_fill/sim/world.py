@@ -21,9 +21,11 @@ from cobot_fill.sim import scene as scene_mod
 from cobot_fill.sim.camera import SimCamera
 from cobot_fill.sim.conveyor import Conveyor
 from cobot_fill.sim.exceptions import SimError
+from cobot_fill.sim.faults import Faults, marker_box_px
 from cobot_fill.sim.gripper import Gripper
 from cobot_fill.sim.human import HumanAgent
-from cobot_fill.sim.names import SAFETY_CAMERA_NAME
+from cobot_fill.sim.item_contacts import HeldItemContacts
+from cobot_fill.sim.names import MARKER_GEOM, SAFETY_CAMERA_NAME
 from cobot_fill.sim.robot import PandaInterface
 
 TIMESTEP_S = 0.001
@@ -83,7 +85,17 @@ class World:
         if config.human.enabled:
             self.human = HumanAgent(self.model, self.data, config, self.rng)
             forward_all(self.model, self.data)
-        self.camera = SimCamera(self.model, self.data, config.scene.camera, noise_seed=self._seed)
+        self.faults = Faults(config.faults, self._seed)
+        """The injected faults (``[faults]``) and the log of those that happened (ground truth)."""
+        self.conveyor.faults = self.faults.belt()
+        marker = self.model.geom(MARKER_GEOM).id
+        top = config.scene.camera
+        faults = self.faults.camera(1.0 / top.rate_hz, top.width_px,
+                                    lambda frame: marker_box_px(self.model, self.data, marker, frame))
+        self.camera = SimCamera(self.model, self.data, top, noise_seed=self._seed, faults=faults)
+        contacts = HeldItemContacts(self.model, self.data, self.item_names())
+        index_of = {self.model.body(name).id: k for k, name in enumerate(self.item_names())}
+        self.faults.attach(self, lambda: index_of.get(contacts.pinched_item()))
         if config.scene.safety_camera.enabled:
             self.safety_camera = SimCamera(self.model, self.data, config.scene.safety_camera, noise_seed=self._seed,
                                            name=SAFETY_CAMERA_NAME, noise_stream=1)
@@ -132,7 +144,10 @@ class World:
         """Advance ``n`` physics ticks of 1 ms (the hand's servo runs every tick)."""
         dt = self.model.opt.timestep
         human = self.human
+        faults = self.faults if self.faults.stepping else None
         for _ in range(n):
+            if faults is not None:
+                faults.step(float(self.data.time))
             self.gripper.apply()
             self.conveyor.step(dt)
             start = time.perf_counter()
@@ -208,6 +223,13 @@ class World:
         """Every item: the conveyor's, those in the box at the start, the human's supply."""
         return [f"{items_mod.ITEM_PREFIX}{k}" for k in range(sum(items_mod.item_counts(self.config.scene,
                                                                                          self.config.human)))]
+
+    def item_poses(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(positions (n, 3) [m], rotations (n, 3, 3)) of every item (:meth:`item_names`' order) in R, at once."""
+        ids = getattr(self, "_item_ids", None)
+        if ids is None:
+            ids = self._item_ids = np.array([self.model.body(name).id for name in self.item_names()], dtype=int)
+        return self.data.xpos[ids].copy(), self.data.xmat[ids].reshape(-1, 3, 3).copy()
 
     def arm_constraint_torque(self) -> NDArray[np.float64]:
         """MuJoCo's constraint forces on the 7 arm joints [N m] (contacts and limits): the test oracle of

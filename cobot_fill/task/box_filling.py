@@ -38,12 +38,13 @@ from cobot_fill.task.placing import PlaceHandlers
 from cobot_fill.task.poses import DOWN, hand_rotation
 from cobot_fill.task.primitives import pick, put_down, tcp_height_above_item_bottom
 from cobot_fill.task.record import Iteration, TaskRecord
+from cobot_fill.task.recovery import CarryWatch, RecoveryHandlers
 from cobot_fill.task.reorganizing import ReorganizeHandlers
 from cobot_fill.task.runner import CellRunner
 from cobot_fill.task.safety import PresenceMonitor
 
 
-class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
+class BoxFillingTask(PlaceHandlers, ReorganizeHandlers, RecoveryHandlers):
     """The FSM model: its ``state`` is one of :data:`STATES`; :meth:`run` drives it to ``done``.
 
     ``runner`` joins the controller and the cell; the task uses the cell's camera, gripper, belt sensor
@@ -64,7 +65,8 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
                                after_state_change="_log_transition")
         self.home_position = runner.target.position.copy()
         self.look = Looking(self.perception, runner, runner.world.camera, rgb_for_items=self.reorganizing,
-                            notify=self._notify)
+                            notify=self._notify, max_invalid_fraction=config.perception.max_invalid_fraction,
+                            look_again_s=config.perception.look_again_s)
         self.box_geometry = BoxGeometry.from_config(config.scene.box)
         """The box as the cell knows it a priori (its pose is perceived)."""
         self._place_context = PlaceContext.of(config)
@@ -91,6 +93,8 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
         (``additions.give_up_blocked_goals``): planned as occupied."""
         self.observers: list = []
         """Called ``observer(task, event)`` for every event (the judges, the recording, tests)."""
+        self.carry = CarryWatch(runner, self._notify)  # a slip seen when it happens (task/recovery.py)
+        self.recoveries: list[float] = []  # each dropped item picked up again: how long after its slip [s]
         self.wall_time_s = 0.0
         self.max_sim_s: float | None = None  # the last run()'s limit (the report's provenance)
         self.strategy_time_s = 0.0  # wall time in the placing strategy [s]
@@ -211,6 +215,9 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
             self._go_home()
             self.no_more_items()
             return
+        if self.carry.slip is not None and self._pick_dropped():
+            self.picked()
+            return
         if not self.conveyor.item_waiting():
             self._go_home()  # wait there, not over the box
         with self.runner.phase("wait_for_item"):
@@ -239,31 +246,10 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
             self._pick_failed(result.cause)
             return
         self._retries["pick"] = 0
+        self.carry.arm(held)
         if not early:
             self._go_home()
         self.picked()
-
-    def _measured_on_belt(self):
-        """The item on the belt as measured at the pick station, or None after a retry (or giving up)."""
-        detection, measured = self.look.belt()
-        if detection is None and np.linalg.norm(self.runner.tcp_position - self.home_position) > 0.005:
-            self._go_home()  # straight from the last place: the arm may hide the marker
-            detection, measured = self.look.belt()
-        for key, missing, cause in (("marker", detection is None, Cause.MARKER_NOT_FOUND),
-                                    ("item", measured is None, Cause.ITEM_NOT_SEEN)):
-            if missing:
-                self.record.iterations.pop()
-                self._retry_or_give_up(key, cause, "retry_pick")
-                return None
-            self._retries[key] = 0
-        return measured
-
-    def _kind_of(self, measured):
-        kind = self.perception.match_kind(measured)
-        if kind is None:
-            self._note(f"a {measured.shape} of {measured.length_m:.3f} x {measured.width_m:.3f} x "
-                       f"{measured.height_m:.3f} m matches no kind: its measured sizes are used")
-        return kind
 
     def _look_while_grasping(self) -> bool:
         """The early look at the box; True: let the item go on the belt (:mod:`cobot_fill.task.passing`)."""
@@ -309,12 +295,14 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
             return self.look.fuse(frame, box, self._disturbances)
 
     def _do_move_to_start_pose(self) -> None:
+        if self._slipped():
+            return
         if not self._holding():
             self._item_lost()
             return
         paused = self.monitor is not None and self.monitor.paused
         look = self.look.take_early(self._disturbances(), monitor_paused=paused) or self._observe_box("retry_start")
-        if look is None:
+        if look is None or self._slipped():
             return
         if not self._static(look.update.static):
             self.scene_not_static()
@@ -325,6 +313,8 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
             self.full()
             return
         self._full_since = None
+        if self._slipped():
+            return
         result = self._put_down(plan, look.box, contact_map)
         if result is not None:
             self._plan, self._box = plan, look.box
@@ -412,7 +402,8 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers):
         self._retry_or_give_up("lower", Cause.START_POSE_BLOCKED, "retry_start")
 
     def _item_lost(self) -> None:
-        self._fail(Cause.ITEM_LOST)
+        self._fail(Cause.ITEM_SLIPPED if self.carry.pending else Cause.ITEM_LOST)  # the slip seen in the carry
+        self.carry.pending = False
         self.gripper.open()
         self._placing = False
         if self.record.iterations:

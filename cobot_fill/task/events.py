@@ -41,6 +41,15 @@ class PerceptionEvent:
 
 
 @dataclass(frozen=True)
+class SlipEvent:
+    """The robot saw the item it carried leave its fingers (the fingers closed past the item's width, or the
+    observer lost the item's weight at the hand): when [s] and how it was seen."""
+
+    time_s: float
+    cause: str
+
+
+@dataclass(frozen=True)
 class PlanEvent:
     """A plan of the placing strategy: the grid it planned on (OG, or OG* when reorganizing), the fused
     occupancy grid OG itself, the placement (None: no free subgrid), and, when reorganizing, the item

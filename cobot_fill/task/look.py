@@ -10,6 +10,7 @@ script is not one of them: a real robot cannot read it.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ import numpy as np
 from cobot_fill.perception import Perception
 from cobot_fill.perception.box_detection import BoxDetection
 from cobot_fill.perception.camera import RGBDFrame
+from cobot_fill.perception.frame_check import FrameCheck, without_nan
 from cobot_fill.strategy import BoxGeometry
 from cobot_fill.task.events import PerceptionEvent
 from cobot_fill.task.poses import box_under_arm, observe_position
@@ -79,7 +81,8 @@ class Looking:
     ``notify(event)`` passes each :class:`PerceptionEvent` to the task's observers."""
 
     def __init__(self, perception: Perception, runner, camera, *, rgb_for_items: bool,
-                 notify: Callable[[Any], None]) -> None:
+                 notify: Callable[[Any], None], max_invalid_fraction: float = 0.2, look_again_s: float = 10.0) -> None:
+        """``max_invalid_fraction``, ``look_again_s``: ``perception``'s keys of the same names."""
         self.perception = perception
         self.runner = runner
         self.camera = camera
@@ -92,6 +95,20 @@ class Looking:
         """The last box seen from the observe position: it chooses where the arm waits to look."""
         self.early: BoxLook | None = None
         """The look at the box taken during the last pick (``additions.plan_during_pick``)."""
+        noise = camera.config.noise
+        self.check = FrameCheck(camera.period_s, noise.latency_frames,
+                                max_invalid_fraction=max_invalid_fraction)
+        """Every frame's check before perception reads it (stale, frozen, holed: look again)."""
+        self.look_again_s = look_again_s
+        self.last_station = None
+        """The last marker detection (the pick station: where the belt is), and the frame it was seen in."""
+        self.last_frame: RGBDFrame | None = None
+        self.unfit_used = 0
+        """Frames used although unfit: none fit came within ``perception.look_again_s``."""
+        self.waited_s = 0.0
+        """Sim time spent looking again for a fit frame [s]."""
+        self.marker_waits_s: list[float] = []
+        """Each look again from home for the marker: how long until it was seen (or given up) [s]."""
 
     def perceive(self, method, *args):
         """``method(*args)`` with its wall time counted in :attr:`time_s`."""
@@ -102,8 +119,20 @@ class Looking:
             self.time_s += time.perf_counter() - start
 
     def frame(self, *, rgb: bool = True) -> RGBDFrame:
-        """The camera's frame now (``rgb`` False: its depth image alone, for the box and the grid)."""
-        return self.camera.capture(rgb=rgb)
+        """The camera's newest frame fit to use (``rgb`` False: its depth image alone, for the box and the grid):
+        one that :class:`~cobot_fill.perception.frame_check.FrameCheck` finds unfit is looked at again a frame
+        period later, for up to ``perception.look_again_s`` (then the last one is used, counted in
+        :attr:`unfit_used`). Its NaN depth pixels read 0 (invalid)."""
+        runner = self.runner
+        start = runner.now
+        while True:
+            frame = self.camera.capture(rgb=rgb)
+            fit = self.check.verdict(frame, runner.now) is None
+            if fit or runner.now >= start + self.look_again_s:
+                self.unfit_used += not fit
+                self.waited_s += runner.now - start
+                return without_nan(frame)
+            runner.hold(math.ceil(self.camera.period_s / runner.timestep_s) * runner.timestep_s)  # the next frame
 
     def frames(self, count: int) -> list[RGBDFrame]:
         """``count`` consecutive frames, holding the robot between them (frames at the camera's rate); the
@@ -111,7 +140,7 @@ class Looking:
         frames = []
         camera, runner = self.camera, self.runner
         period = camera.period_s
-        hold_s = round(period / runner.timestep_s) * runner.timestep_s
+        hold_s = math.ceil(period / runner.timestep_s) * runner.timestep_s  # a new frame each time
         for k in range(count):
             # The frame's depth renders while the robot holds (the render thread).
             camera.prefetch_depth(camera.config.width_px, camera.config.height_px, runner.now + hold_s)
@@ -119,14 +148,24 @@ class Looking:
             frames.append(self.frame(rgb=self.rgb_for_items and k == count - 1))
         return frames
 
-    def belt(self):
+    def belt(self, *, keep_looking: bool = False, wait_s: float = 0.5):
         """(the pick station from the ArUco marker, the item measured there) in one frame; either None when
-        not seen."""
-        frame = self.frame()
-        detection = self.perceive(self.perception.locate_conveyor, frame)
-        if detection is None:
-            return None, None
-        return detection, self.perceive(self.perception.measure_belt_item, frame, detection)
+        not seen. ``keep_looking``: look again every ``wait_s`` while the marker is not seen, for up to
+        ``perception.look_again_s`` (the arm out of the way: something else covers it)."""
+        start = self.runner.now
+        while True:
+            frame = self.frame()
+            detection = self.perceive(self.perception.locate_conveyor, frame)
+            if detection is not None:
+                self.last_station, self.last_frame = detection, frame
+                if keep_looking:
+                    self.marker_waits_s.append(self.runner.now - start)
+                return detection, self.perceive(self.perception.measure_belt_item, frame, detection)
+            if not keep_looking or self.runner.now >= start + self.look_again_s:
+                if keep_looking:
+                    self.marker_waits_s.append(self.runner.now - start)
+                return None, None
+            self.runner.hold(wait_s)
 
     def fuse(self, frame: RGBDFrame, box: BoxDetection, disturbances: Callable[[], Disturbances]) -> BoxLook:
         """The grid updated from fused frames in the box ``box`` was detected in (``frame``), stamped with

@@ -18,6 +18,7 @@ class PlaceHandlers:
     """The *Place* state of the box-filling FSM (mixed into its task)."""
 
     def _do_place(self) -> None:
+        self.carry.disarm()  # over the box: the slide and the release watch the item from here
         if not self._holding():
             self._item_lost()
             return

@@ -19,6 +19,8 @@ from cobot_fill.strategy import BoxGeometry
 from cobot_fill.strategy.bound import scenario_bounds
 from cobot_fill.strategy.reference_packer import PackResult, fill_vs_greedy, reference_pack
 from cobot_fill.strategy.rules import Scoring
+from cobot_fill.task import ledger as ledger_mod
+from cobot_fill.task.ledger import FaultReport, ItemLedger, fault_report
 from cobot_fill.task.place_context import kind_footprints, layering_of, min_gap_cells
 from cobot_fill.task.placement_judge import (
     ON_FLOOR_TOLERANCE_M,
@@ -171,6 +173,10 @@ class RunReport(ReportModel):
     layers: list[LayerReport] = Field(default=[], description="fill and placement success per layer (a box filled "
                                                               "in layers; empty on one layer)")
     placements: list[PlacementResult]
+    items: ItemLedger = Field(description="every item the run created: where it is at the end (ground truth) and "
+                                          "the events that took it there (task/ledger.py)")
+    faults: FaultReport = Field(description="faults injected ([faults]) and what the robot saw of them "
+                                            "(docs/faults.md)")
     placement_failures: dict[str, int] = Field(description="failed placements by kind of cause")
     failures: dict[str, int] = Field(description="every failure the FSM met, by cause, recovered ones included")
     cycle_time_s: CycleTimes
@@ -392,7 +398,8 @@ def build_report(task) -> RunReport:
         placement_success=succeeded, placement_success_ratio=succeeded / len(placements) if placements else None,
         slides_bounded=sum(bool(p.slide_bounded_axes) for p in placements),
         layers=layer_reports(world, config, placements, greedy, bound),
-        placements=placements, placement_failures=dict(sorted(placement_failures.items())),
+        placements=placements, items=item_ledger(task, placements), faults=fault_report(task),
+        placement_failures=dict(sorted(placement_failures.items())),
         failures=dict(sorted(record.failures.items())),
         cycle_time_s=CycleTimes(mean=float(np.mean(cycle_times)) if cycle_times else None,
                                 max=float(np.max(cycle_times)) if cycle_times else None, per_item=cycle_times),
@@ -420,6 +427,11 @@ def build_report(task) -> RunReport:
                                 marker_dxy_m=e.marker_dxy_m, flipped_cells=e.flipped_cells)
             for e in task.perception.errors.drawn],
         config=config, provenance=provenance(config.model_dump(mode="json"), max_sim_s=task.max_sim_s))
+
+
+def item_ledger(task, placements: list[PlacementResult]) -> ItemLedger:
+    """The report's ``items``: the cell's ledger watch's account (the test suite checks every one it builds)."""
+    return ledger_mod.account(task.ledger, placements)
 
 
 def report_json_schema() -> dict:

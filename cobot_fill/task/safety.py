@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 from cobot_fill import iso_ts_15066 as iso
 from cobot_fill.config.models import ScenarioConfig
+from cobot_fill.perception.frame_check import FrameCheck
 from cobot_fill.perception.presence import in_zone, non_robot_points, separation_m
 
 #: Above the box floor, what rises higher than the items by this much is not an item [m] (6 cm: an
@@ -112,6 +113,14 @@ class PresenceMonitor:
         """The most the last look let the motion run [m/s] (its scale times its peak; 0 paused; inf: not
         separation monitoring)."""
         self.looks: list[SeparationLook] = []
+        camera = world.camera
+        self.frame_check = FrameCheck(camera.period_s, camera.config.noise.latency_frames,
+                                      max_invalid_fraction=config.perception.max_invalid_fraction)
+        """The top camera's frames checked before the monitor reads them (stale, frozen, holed)."""
+        self._unfit: str | None = None
+        self._fresh_s = 0.0
+        self.blind_looks = 0
+        """Looks whose top-camera frame was unfit (:meth:`_blind`)."""
         """The looks that saw someone (S finite), for the report."""
         box = config.scene.box
         self._inner = (box.inner_length_m, box.inner_width_m)
@@ -129,6 +138,9 @@ class PresenceMonitor:
         self.look_count += 1
         skeleton = self.controller.dynamics.skeleton()
         points, self.frame_time_s = self._look(self.world.camera, safety.monitor_resolution_px, box, skeleton, now)
+        if self._unfit is not None:
+            return self._blind(now)
+        self._fresh_s = now
         zone = in_zone(points, box.box_in_robot, self._inner, safety.monitor_margin_m)
         pixels = int(zone.sum()) if len(points) else 0
         if pixels >= safety.monitor_min_pixels:
@@ -158,6 +170,21 @@ class PresenceMonitor:
         self.scale = 0.0 if self.paused else scale
         return self.scale
 
+    def _blind(self, now: float) -> float:
+        """A look whose frame is unfit (``perception/frame_check.py``): the arm stops once the monitor has been
+        blind for ``safety.monitor_blind_stop_s``; until then it runs at most as fast as the last fresh look's
+        separation allows, less what the person (v_h) and the arm may have closed since."""
+        self.blind_looks += 1
+        blind_s = now - self._fresh_s
+        if self.paused or blind_s > self.safety.monitor_blind_stop_s:
+            self.scale = 0.0
+            return 0.0
+        if self.safety.ssm and math.isfinite(self.separation_m):
+            closed = (self.ssm.human_speed_m_per_s + max(self.commanded_m_per_s, 0.0)) * blind_s
+            allowed = min(self.ssm.allowed_speed_m_per_s(self.separation_m - closed), self.pfl_speed_m_per_s)
+            self.scale = min(self.scale, ssm_scale(allowed, self.motion_speed()))
+        return self.scale
+
     def _separation(self, points, skeleton) -> float:
         return separation_m(points, skeleton, surface_radius_m=self.safety.ssm_robot_radius_m,
                             min_points=self.safety.monitor_min_pixels)
@@ -168,6 +195,8 @@ class PresenceMonitor:
         frame = camera.capture_depth(*size)
         camera.prefetch_depth(*size, now + self.period_s)
         self.frames += 1
+        if camera is self.world.camera:
+            self._unfit = self.frame_check.verdict(frame, now)
         points = non_robot_points(frame, float(box.box_in_robot[2, 3]), min_height_m=self._min_height,
                                   robot_skeleton=skeleton, robot_radius_m=ROBOT_FILTER_RADIUS_M)
         return points, frame.time_s

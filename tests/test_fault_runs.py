@@ -1,0 +1,145 @@
+"""Faults on purpose in whole runs (``docs/faults.md``): a slip seen in the carry and the item picked up again,
+an item arriving on its side, two arriving touching, a gap in the belt, fingers that do not close, an item
+knocked in the box; each, where it has one, with its detection switched off to show the check fails."""
+
+from __future__ import annotations
+
+import pytest
+
+from cobot_fill.cell import Cell
+from cobot_fill.config import parse_scenario
+from cobot_fill.perception import Perception
+from cobot_fill.perception.belt_item import BeltItemDetector
+from cobot_fill.sim.faults import episodes
+from cobot_fill.task import recovery
+from cobot_fill.task.report import build_report
+
+
+def _one_carry(**faults) -> Cell:
+    config = parse_scenario({"scene": {"items": {"count": 1}}, "faults": {"gripper": faults}})
+    cell = Cell(config)
+    cell.run(max_sim_s=14.0)
+    return cell
+
+
+@pytest.mark.ledger_may_lose
+def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_says_so(monkeypatch):
+    cell = _one_carry(slip_probability=1.0)  # every carry slips: the item picked up again slips again
+    slips = [e for e in cell.world.faults.log if e.kind == "slipped (fault)"]
+    assert slips and all(e.item == 0 for e in slips)
+    report = build_report(cell)
+    ledger = report.items
+    assert ledger.slips == len(slips) == ledger.slips_seen and ledger.unaccounted == 0
+    events = ledger.items[0].events
+    seen = [e.time_s for e in events if e.event == "slip seen by the robot"]
+    assert len(seen) == len(slips) and all(0.0 <= t - e.time_s < 0.5 for t, e in zip(seen, slips, strict=True))
+    assert report.failures.get("item slipped from the fingers", 0) >= 1  # the carry ended on it
+    # Picked up again from the bench, by the robot, after the first slip.
+    assert cell.task.recoveries and cell.task.recoveries[0] < 10.0
+    assert any(e.event == "picked by the robot" and e.region == "bench" and e.time_s > slips[0].time_s
+               for e in events)
+    # The check of the check: without the carry watch the slip goes unseen and the ledger says so.
+    monkeypatch.setattr(recovery.CarryWatch, "__call__", lambda self: None)
+    blind = build_report(_one_carry(slip_probability=1.0)).items
+    assert blind.slips >= 1 and blind.slips_seen == 0 and blind.unaccounted == 1
+    assert "never saw it" in blind.items[0].unaccounted_why
+
+
+@pytest.mark.ledger_may_lose
+def test_the_ledger_flags_an_item_that_left_the_box_with_nobody_holding_it():
+    config = parse_scenario({"scene": {"items": {"count": 0}, "box_items_xy_m": [[0.05, 0.05]]},
+                             "task": {"item_wait_s": 0.5}})
+    cell = Cell(config)
+    cell.runner.hold(0.5)
+    watch = cell.ledger
+    name = cell.world.item_names()[0]
+    assert watch.regions() == ["box"]
+    before = build_report(cell).items
+    assert before.unaccounted == 0 and before.items[0].place == "in the box elsewhere"
+    assert before.items[0].origin == "in the box at the start"
+    cell.world.set_free_body_pose(name, (0.3, -0.35, 0.031))  # onto the bench, by no one's hand
+    cell.runner.hold(5.0)
+    after = build_report(cell).items
+    assert after.items[0].place == "on the bench" and not after.items[0].accounted
+    assert "with nobody holding it" in after.items[0].unaccounted_why
+
+
+def _run(max_sim_s: float, **sections) -> Cell:
+    cell = Cell(parse_scenario(sections))
+    cell.run(max_sim_s=max_sim_s)
+    return cell
+
+
+def _faults_of(cell: Cell, kind: str) -> list:
+    return [e for e in cell.world.faults.log if e.kind == kind]
+
+
+def _noted(cell: Cell, text: str) -> bool:
+    return any(text in note for _, _, note in cell.task.record.transitions)
+
+
+def test_an_item_arriving_on_its_side_is_measured_lying_and_boxed(monkeypatch):
+    sections = {"scene": {"items": {"count": 2}}, "faults": {"belt": {"on_side_probability": 1.0}}}
+    cell = _run(40.0, **sections)
+    assert [e.item for e in _faults_of(cell, "arrived on its side")] == [1]  # item 0 waits at the station
+    report = build_report(cell)
+    assert report.items_placed_robot == 2 and report.items.places.get("in the box at its goal") == 2
+    # The check of the check: measured as if upright (its top a strip), the fingers miss it.
+    monkeypatch.setattr(BeltItemDetector, "__init__", _never_lying(BeltItemDetector.__init__))
+    blind = build_report(_run(40.0, **sections))
+    assert blind.items_placed_robot < 2 and blind.failures.get("grasp failed", 0) >= 1
+
+
+def _never_lying(init):
+    def wrapped(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        self.curved_top_fraction = 0.0
+    return wrapped
+
+
+def test_two_items_arriving_touching_are_picked_one_at_a_time(monkeypatch):
+    sections = {"scene": {"items": {"count": 3}}, "faults": {"belt": {"touching_probability": 1.0}}}
+    cell = _run(45.0, **sections)
+    assert [e.item for e in _faults_of(cell, "arrived touching")][:1] == [2]  # behind item 1
+    report = build_report(cell)
+    assert report.items_placed_robot == 3 and report.placement_success == 3
+    assert _noted(cell, "items touching at the station")
+    monkeypatch.setattr(Perception, "measure_front_item", lambda self, frame, marker: None)
+    blind = build_report(_run(45.0, **sections))
+    assert blind.items_placed_robot < 3 and any("wider than the hand" in k for k in blind.failures)
+
+
+def test_a_belt_gap_is_waited_out(monkeypatch):
+    sections = {"scene": {"items": {"count": 2}}, "faults": {"belt": {"gap_per_min": 60.0, "gap_s": 25.0}},
+                "task": {"item_wait_s": 40.0}}
+    start, end = episodes(0, 6, 60.0, 25.0)[0]
+    cell = _run(60.0, **sections)
+    assert _faults_of(cell, "belt gap") and build_report(cell).items_placed_robot == 2
+    assert cell.runner.phase.times()["wait_for_item"] > 10.0
+    # Waiting less than the gap lasts, the run ends with an item still in the feeder (and accounted for).
+    sections["task"]["item_wait_s"] = 5.0
+    short = build_report(_run(60.0, **sections))
+    assert short.end_reason == "no more items" and short.items_placed_robot == 1
+    assert short.items.places.get("in the feeder") == 1 and short.items.unaccounted == 0
+    assert end - start == 25.0
+
+
+def test_fingers_that_do_not_close_are_seen_and_the_pick_tried_again():
+    # Seed 2 draws the first grasp's fault and not the second's (sim/faults.py's spawn key (50, 9, grasp)).
+    cell = _run(30.0, seed=2, scene={"items": {"count": 1}}, faults={"gripper": {"close_fail_probability": 0.5}})
+    assert len(_faults_of(cell, "fingers did not close")) == 1
+    report = build_report(cell)
+    assert report.failures.get("grasp failed") == 1 and report.items_placed_robot == 1
+    assert report.placement_success == 1
+
+
+def test_an_item_knocked_in_the_box_is_planned_around():
+    xy = [[0.035 + 0.07 * i, 0.04 + 0.08 * j] for j in range(2) for i in range(3)]
+    cell = _run(40.0, scene={"items": {"count": 2}, "box_items_xy_m": xy}, faults={"box": {"knock_per_min": 6.0}})
+    knocked = _faults_of(cell, "knocked (fault)")
+    assert knocked
+    report = build_report(cell)
+    assert report.items.unaccounted == 0 and report.items_placed_robot == 2
+    assert all(p.success for p in report.placements)  # the knocked item seen where it went: no goal on it
+    item = report.items.items[knocked[0].item]
+    assert any(e.event == "knocked (fault)" for e in item.events)

@@ -1,0 +1,125 @@
+"""Faults on purpose (``[faults]``, ``docs/faults.md``): the simulator's injectors, perception's checks of its
+own frames, the carry watch that sees a slip, and the item ledger that accounts for every item. Each check is
+shown failing when its detection is switched off."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cobot_fill.cell import Cell
+from cobot_fill.config import ConfigError, parse_scenario
+from cobot_fill.perception.camera import CameraModel, RGBDFrame
+from cobot_fill.perception.frame_check import FROZEN, HOLED, STALE, FrameCheck, without_nan
+from cobot_fill.sim.faults import CameraFaults, episodes
+
+PERIOD = 1.0 / 30.0
+
+
+def _frame(t: float, seed: int, size=(48, 64)) -> RGBDFrame:
+    rng = np.random.default_rng(seed)
+    depth = (1.0 + 0.01 * rng.standard_normal(size)).astype(np.float32)
+    camera = CameraModel.from_fovy(45.0, size[1], size[0], np.eye(4))
+    return RGBDFrame(np.full((*size, 3), 200, np.uint8), depth, t, camera)
+
+
+def test_faults_are_off_by_default_and_refuse_bad_values():
+    config = parse_scenario({})
+    assert not config.faults.enabled
+    for bad in ({"camera": {"dropped_frame_rate": 1.0}}, {"gripper": {"slip_probability": -0.1}},
+                {"camera": {"hole_rate": float("nan")}}, {"camera": {"unknown": 1}}):
+        with pytest.raises(ConfigError, match="faults"):
+            parse_scenario({"faults": bad})
+
+
+def test_the_frame_check_finds_stale_frozen_and_holed_frames_and_passes_fresh_ones():
+    check = FrameCheck(PERIOD, 1, max_invalid_fraction=0.2)
+    first = _frame(1.0, 0)
+    assert check.verdict(first, 1.0 + 1.5 * PERIOD) is None  # a frame of latency and a part of a period old
+    second = _frame(1.0 + PERIOD, 1)
+    assert check.verdict(second, 1.0 + 2.5 * PERIOD) is None
+    assert check.verdict(first, 1.0 + 3.5 * PERIOD) == STALE  # handed out again two periods on: dropped
+    frozen = RGBDFrame(second.rgb, second.depth.copy(), 1.0 + 3 * PERIOD, second.camera)
+    assert check.verdict(frozen, 1.0 + 4.0 * PERIOD) == FROZEN  # new stamp, the same pixels
+    holed = _frame(1.0 + 4 * PERIOD, 2)
+    holed.depth[:20, :] = np.nan  # 42 % of the pixels
+    assert check.verdict(holed, 1.0 + 5.0 * PERIOD) == HOLED
+    few = _frame(1.0 + 5 * PERIOD, 3)
+    few.depth[:2, :2] = np.nan
+    assert check.verdict(few, 1.0 + 6.0 * PERIOD) is None
+    assert (without_nan(few).depth[:2, :2] == 0.0).all() and np.isfinite(without_nan(few).depth).all()
+    assert check.rejected == {STALE: 1, FROZEN: 1, HOLED: 1}
+
+
+def test_camera_faults_drop_freeze_hole_and_occlude_frames_reproducibly():
+    config = parse_scenario({"faults": {"camera": {"dropped_frame_rate": 0.3, "hole_rate": 0.5, "frozen_per_min": 6,
+                                                   "frozen_s": 1.0, "marker_occluded_per_min": 6}}}).faults.camera
+    runs = []
+    for _ in range(2):
+        log = []
+        faults = CameraFaults(config, 7, PERIOD, log, 64, marker_box_px=lambda frame: (10, 10, 20, 20))
+        delivered = [faults.deliver(slot, _frame(slot * PERIOD, slot)) for slot in range(1, 1800)]
+        runs.append((delivered, log))
+    (delivered, log), (again, _) = runs
+    assert all(np.array_equal(a.depth, b.depth, equal_nan=True) and a.time_s == b.time_s
+               for a, b in zip(delivered, again, strict=True))
+    kinds = {e.kind for e in log}
+    assert kinds == {"frame dropped", "depth holes", "camera frozen", "marker occluded"}
+    stale = sum(f.time_s < (slot + 1) * PERIOD - 1e-9 for slot, f in enumerate(delivered))
+    assert 0.2 < stale / len(delivered) < 0.45  # dropped (30 % of the rest) and nothing else old
+    start, end = episodes(7, 1, 6, 1.0)[0]
+    inside = [f for f in delivered if start + PERIOD <= f.time_s < end]
+    assert inside and all(f.depth is inside[0].depth for f in inside)  # frozen: one frame, new stamps
+    occluded = episodes(7, 2, 6, 3.0)[0]
+    shown = [f for f in delivered if occluded[0] <= f.time_s < occluded[1] and f.rgb is not None]
+    assert any((f.rgb[10:20, 10:20] == 128).all() for f in shown)
+
+
+def _looking(camera_faults: dict, **scene):
+    config = parse_scenario({"scene": {"items": {"count": 1}, **scene}, "faults": {"camera": camera_faults}})
+    cell = Cell(config)
+    return cell, cell.task.look
+
+
+def test_an_occluded_marker_is_looked_for_again_until_it_shows(monkeypatch):
+    cell, look = _looking({"marker_occluded_per_min": 20, "marker_occluded_s": 3.0})
+    start, end = episodes(0, 2, 20, 3.0)[0]
+    cell.runner.hold(start + 0.2)
+    assert look.belt() == (None, None)  # covered: not seen
+    detection, measured = look.belt(keep_looking=True, wait_s=0.5)
+    assert detection is not None and measured is not None and end <= cell.runner.now < end + 0.6
+    assert any(e.kind == "marker occluded" for e in cell.world.faults.log)
+
+
+def test_a_frozen_stream_is_seen_and_waited_out(monkeypatch):
+    cell, look = _looking({"frozen_per_min": 20, "frozen_s": 1.0})
+    start, end = episodes(0, 1, 20, 1.0)[0]
+    cell.runner.hold(start - 0.1)
+    before = look.frame(rgb=False)
+    cell.runner.hold(0.3)  # inside the freeze
+    fresh = look.frame(rgb=False)
+    assert look.check.rejected["frozen frame"] >= 1 and fresh.time_s >= end - 0.05
+    assert not np.array_equal(fresh.depth, before.depth)
+    # The check of the check: without it, the frozen frame is used as it comes.
+    cell2, look2 = _looking({"frozen_per_min": 20, "frozen_s": 1.0})
+    monkeypatch.setattr(FrameCheck, "verdict", lambda self, frame, now: None)
+    cell2.runner.hold(start - 0.1)
+    before = look2.frame(rgb=False)
+    cell2.runner.hold(0.3)
+    assert np.array_equal(look2.frame(rgb=False).depth, before.depth)
+
+
+def test_dropped_and_holed_frames_are_not_fused(monkeypatch):
+    faults = {"dropped_frame_rate": 0.5, "hole_rate": 0.5, "holes_per_frame": 12, "hole_size_px": 120}
+    cell, look = _looking(faults)
+    cell.runner.hold(1.0)
+    frames = look.frames(6)
+    stamps = [f.time_s for f in frames]
+    assert len(set(stamps)) == 6 and look.check.rejected["stale frame"] >= 1
+    assert look.check.rejected["depth holes"] >= 1
+    assert all(np.isfinite(f.depth).all() and (f.depth > 0).mean() > 0.8 for f in frames)
+    monkeypatch.setattr(FrameCheck, "verdict", lambda self, frame, now: None)
+    cell2, look2 = _looking(faults)
+    cell2.runner.hold(1.0)
+    unchecked = look2.frames(6)
+    assert len({f.time_s for f in unchecked}) < 6 or min((f.depth > 0).mean() for f in unchecked) < 0.8
