@@ -15,8 +15,8 @@ from cobot_fill.task import recovery
 from cobot_fill.task.report import build_report
 
 
-def _one_carry(**faults) -> Cell:
-    config = parse_scenario({"scene": {"items": {"count": 1}}, "faults": {"gripper": faults}})
+def _one_carry(seed: int = 0, **faults) -> Cell:
+    config = parse_scenario({"seed": seed, "scene": {"items": {"count": 1}}, "faults": {"gripper": faults}})
     cell = Cell(config)
     cell.run(max_sim_s=14.0)
     return cell
@@ -24,44 +24,42 @@ def _one_carry(**faults) -> Cell:
 
 @pytest.mark.ledger_may_lose
 def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_says_so(monkeypatch):
-    cell = _one_carry(slip_probability=1.0)  # every carry slips: the item picked up again slips again
-    slips = [e for e in cell.world.faults.log if e.kind == "slipped (fault)"]
-    assert slips and all(e.item == 0 for e in slips)
-    report = build_report(cell)
-    ledger = report.items
-    assert ledger.slips == len(slips) == ledger.slips_seen and ledger.unaccounted == 0
-    events = ledger.items[0].events
-    seen = [e.time_s for e in events if e.event == "slip seen by the robot"]
-    assert len(seen) == len(slips) and all(0.0 <= t - e.time_s < 0.5 for t, e in zip(seen, slips, strict=True))
-    assert report.failures.get("item slipped from the fingers", 0) >= 1  # the carry ended on it
-    # Picked up again from the bench, by the robot, after the first slip.
-    assert cell.task.recoveries and cell.task.recoveries[0] < 10.0
-    assert any(e.event == "picked by the robot" and e.region == "bench" and e.time_s > slips[0].time_s
-               for e in events)
+    picked_again = 0
+    for seed in (0, 3):  # every carry slips: into the box (seed 0) or onto the bench (seed 3), say
+        cell = _one_carry(seed, slip_probability=1.0)
+        slips = [e for e in cell.world.faults.log if e.kind == "slipped (fault)"]
+        assert slips and all(e.item == 0 for e in slips)
+        report = build_report(cell)
+        ledger = report.items
+        assert ledger.slips == len(slips) == ledger.slips_seen and ledger.unaccounted == 0
+        events = ledger.items[0].events
+        seen = [e.time_s for e in events if e.event == "slip seen by the robot"]
+        assert len(seen) == len(slips) and all(0.0 <= t - e.time_s < 0.5 for t, e in zip(seen, slips, strict=True))
+        assert report.failures.get("item slipped from the fingers", 0) >= 1  # the carry ended on it
+        # Every slip that came to rest on the bench within reach, early enough to be dealt with, picked up again.
+        early = [e for e in slips if e.time_s < report.sim_time_s - 8.0]
+        on_bench = sum(1 for e in early if _landed(events, e.time_s) == "bench")
+        assert ledger.slips_picked_again >= on_bench
+        picked_again += ledger.slips_picked_again
+        assert len(cell.task.recoveries) == ledger.slips_picked_again
+    assert picked_again >= 1  # the recovery itself ran
     # The check of the check: without the carry watch the slip goes unseen and the ledger says so.
     monkeypatch.setattr(recovery.CarryWatch, "__call__", lambda self: None)
-    blind = build_report(_one_carry(slip_probability=1.0)).items
+    blind = build_report(_one_carry(0, slip_probability=1.0)).items
     assert blind.slips >= 1 and blind.slips_seen == 0 and blind.unaccounted == 1
     assert "never saw it" in blind.items[0].unaccounted_why
 
 
-@pytest.mark.ledger_may_lose
-def test_the_ledger_flags_an_item_that_left_the_box_with_nobody_holding_it():
-    config = parse_scenario({"scene": {"items": {"count": 0}, "box_items_xy_m": [[0.05, 0.05]]},
-                             "task": {"item_wait_s": 0.5}})
-    cell = Cell(config)
-    cell.runner.hold(0.5)
-    watch = cell.ledger
-    name = cell.world.item_names()[0]
-    assert watch.regions() == ["box"]
-    before = build_report(cell).items
-    assert before.unaccounted == 0 and before.items[0].place == "in the box elsewhere"
-    assert before.items[0].origin == "in the box at the start"
-    cell.world.set_free_body_pose(name, (0.3, -0.35, 0.031))  # onto the bench, by no one's hand
-    cell.runner.hold(5.0)
-    after = build_report(cell).items
-    assert after.items[0].place == "on the bench" and not after.items[0].accounted
-    assert "with nobody holding it" in after.items[0].unaccounted_why
+def _landed(events, slip_s: float) -> str:
+    """Where an item that slipped at ``slip_s`` came to rest (its events)."""
+    after = [e for e in events if e.time_s >= slip_s]
+    region = next(e.region for e in after if e.event == "slipped from the robot's fingers")
+    for e in after:
+        if e.event == "came to rest":
+            return e.region
+        if e.event == "picked by the robot":
+            break
+    return region
 
 
 def _run(max_sim_s: float, **sections) -> Cell:

@@ -184,6 +184,10 @@ class RunSummary(BaseModel):
     max_final_tilt_deg: float | None = Field(default=None, description="the largest tilt of a placed item at the end")
     dropped: int | None = Field(default=None, description="placed items whose bottom was more than 8 mm lower at "
                                                           "the end than when they settled (pushed off their surface)")
+    item_places: dict[str, int] | None = Field(default=None, description="the item ledger's items by place at the end")
+    items_unaccounted: int | None = Field(default=None, description="items the ledger could not account for")
+    faults: dict[str, Any] | None = Field(default=None, description="the report's faults section (docs/faults.md) "
+                                                                   "and the ledger's slips")
 
     @model_validator(mode="before")
     @classmethod
@@ -234,7 +238,11 @@ class RunSummary(BaseModel):
                    max_final_tilt_deg=max((p.final_tilt_deg for p in report.placements
                                            if p.final_tilt_deg is not None), default=None),
                    dropped=sum(p.final_bottom_m < p.settled_bottom_m - DROP_M for p in report.placements
-                               if p.final_bottom_m is not None and p.settled_bottom_m is not None))
+                               if p.final_bottom_m is not None and p.settled_bottom_m is not None),
+                   item_places=report.items.places, items_unaccounted=report.items.unaccounted,
+                   faults={**report.faults.model_dump(mode="json"),
+                           **report.items.model_dump(mode="json", include={"slips", "slips_seen", "slips_landed",
+                                                                           "slips_picked_again"})})
 
 
 #: Keys a summary (and its layers) had under older names: the greedy reference packer was the "ideal".

@@ -9,19 +9,24 @@ standing on the bench.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
 
-from cobot_fill.perception.belt_item import BeltItem, BeltItemDetector
+from cobot_fill.perception.belt_item import BeltItem, BeltItemDetector, wrap_half_turn
 from cobot_fill.perception.camera import RGBDFrame
 from cobot_fill.strategy import BoxGeometry
 
 #: How far from where it fell the item is looked for [m] (it may bounce and roll).
 SEARCH_RADIUS_M = 0.25
-#: The margin around the box's outline and the belt masked out with them [m].
+#: The margins around the box's outline (its detection is good to a few millimetres; an item lying against
+#: the box must keep its outline) and around the belt masked out with them [m].
+BOX_MASK_MARGIN_M = 0.006
 MASK_MARGIN_M = 0.02
+#: How far past the pick station the belt's mask reaches [m]: the belt's end and the marker's stand.
+BELT_DOWNSTREAM_M = 0.30
 
 
 def masked(frame: RGBDFrame, *, box_in_robot: NDArray[np.float64] | None, box: BoxGeometry,
@@ -36,10 +41,10 @@ def masked(frame: RGBDFrame, *, box_in_robot: NDArray[np.float64] | None, box: B
     if box_in_robot is not None:
         wall = box.wall_thickness_m or 0.0
         local = BoxGeometry.to_box(world, box_in_robot)
-        drop |= box.contains(local, wall + MASK_MARGIN_M)
+        drop |= box.contains(local, wall + BOX_MASK_MARGIN_M)
     if pick_in_robot is not None:
         along = (world - pick_in_robot[:3, 3]) @ pick_in_robot[:3, :3]
-        drop |= ((along[:, 0] > -belt_length_m) & (along[:, 0] < 0.15)
+        drop |= ((along[:, 0] > -belt_length_m) & (along[:, 0] < BELT_DOWNSTREAM_M)
                  & (np.abs(along[:, 1]) < belt_width_m / 2 + MASK_MARGIN_M))
     out = np.where(valid & ~drop.reshape(depth.shape), depth, np.float32(0.0)).astype(np.float32)
     return replace(frame, depth=out)
@@ -57,4 +62,36 @@ def find_dropped(frame: RGBDFrame, near_xy: tuple[float, float], *, box_in_robot
     return BeltItemDetector(search_radius_m=SEARCH_RADIUS_M, max_height_m=max_height_m).detect(clean, bench)
 
 
-__all__ = ["SEARCH_RADIUS_M", "find_dropped", "masked"]
+def room_for_fingers(frame: RGBDFrame, item: BeltItem, *, clearance_m: float = 0.02, above_m: float = 0.01) -> bool:
+    """Whether the fingers have room either side of ``item`` across its width (where they close): nothing
+    higher than ``above_m`` over the bench in the frame's depth at ``clearance_m`` beyond each side (the box's
+    wall or a neighbour would stop a finger)."""
+    c, s = math.cos(item.yaw_rad), math.sin(item.yaw_rad)
+    across = np.array([-s, c])
+    center = item.top_center_in_robot[:2]
+    points = np.array([[*(center + side * (item.width_m / 2 + clearance_m) * across), 0.0] for side in (-1, 1)])
+    pixels = np.round(frame.camera.project(points)).astype(int)
+    heights = frame.camera.height_image(frame.depth)
+    height, width = heights.shape
+    for u, v in pixels:
+        if not (0 <= u < width and 0 <= v < height):
+            return False
+        patch = heights[max(v - 2, 0):v + 3, max(u - 2, 0):u + 3]
+        if np.nanmax(patch, initial=-np.inf) > above_m:
+            return False
+    return True
+
+
+def turned_across(item: BeltItem, pad_m: float = 0.005) -> tuple[BeltItem, float]:
+    """A lying item (``BeltItem.lying``) to be held across its round side instead of by its ends: (the item as
+    the fingers then see it, a quarter turn away and as wide as its diameter, the grasp depth below its top
+    that puts the fingertips ``pad_m`` below its axis). Squeezed above its axis a round side pushes the fingers
+    up; at the axis it holds."""
+    radius = item.height_m / 2
+    depth = radius + pad_m
+    chord = 2.0 * math.sqrt(max(radius ** 2 - pad_m ** 2, 0.0))
+    turned = replace(item, length_m=item.width_m, width_m=chord, yaw_rad=wrap_half_turn(item.yaw_rad + math.pi / 2))
+    return turned, depth
+
+
+__all__ = ["SEARCH_RADIUS_M", "find_dropped", "masked", "room_for_fingers", "turned_across"]

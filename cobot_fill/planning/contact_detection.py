@@ -307,6 +307,14 @@ class ContactDetectionMotion(Motion):
         collision reflex expects a force there (``ControlLoop.reflex_level``); the same array every call."""
         return self._expected
 
+    def stop(self, reason: str) -> None:
+        """End the motion at once, as a failure for ``reason``: the target stops as on a contact (quickly,
+        within the rate limit) and the motion's event follows (the task saw something that makes it pointless:
+        the held item slipped)."""
+        if self._outcome is None:
+            self._outcome = MotionOutcome.FAILED
+            self._reason = reason
+
     def start(self, feedback: MotionFeedback) -> None:
         """Start — or start again after a reflex — from rest at the held pose."""
         self._t0 = self._last_time = feedback.time_s

@@ -36,8 +36,9 @@ SLIP_GIVE_WAY_S = 0.25
 #: the box's half diagonal, about 0.2 m).
 KNOCK_S = 0.15
 KNOCK_AWAY_M = 0.15
-#: A carry's slip happens this long after the grasp closed, drawn uniformly [s]: on the way to the box.
-SLIP_AFTER_S = (0.4, 2.5)
+#: A carry's slip happens this long after the grasp closed, drawn uniformly [s]: on the way to the box (the
+#: lift at the pick takes about 1 s; a slip drawn after the item's release does not happen).
+SLIP_AFTER_S = (1.0, 3.0)
 
 
 @dataclass(frozen=True)

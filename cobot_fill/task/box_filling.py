@@ -93,7 +93,7 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers, RecoveryHandlers):
         (``additions.give_up_blocked_goals``): planned as occupied."""
         self.observers: list = []
         """Called ``observer(task, event)`` for every event (the judges, the recording, tests)."""
-        self.carry = CarryWatch(runner, self._notify)  # a slip seen when it happens (task/recovery.py)
+        self.carry = CarryWatch(runner, self._notify, lambda: self._held)  # a slip seen when it happens
         self.recoveries: list[float] = []  # each dropped item picked up again: how long after its slip [s]
         self.wall_time_s = 0.0
         self.max_sim_s: float | None = None  # the last run()'s limit (the report's provenance)
@@ -246,7 +246,6 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers, RecoveryHandlers):
             self._pick_failed(result.cause)
             return
         self._retries["pick"] = 0
-        self.carry.arm(held)
         if not early:
             self._go_home()
         self.picked()
@@ -369,7 +368,7 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers, RecoveryHandlers):
         self.record.transitions += [(time_s, self.state, note) for time_s, note in result.notes]
         if result.slip_m > 0.0:
             self._fail(Cause.ITEM_SLID_IN_HAND)  # recovered: it stands on the floor, placed as planned
-        if result.cause == Cause.ITEM_LOST:
+        if result.cause == Cause.ITEM_LOST or self.carry.pending:  # (a slip in the put-down stopped it)
             self._item_lost()
             return None
         self._jam = ""

@@ -42,6 +42,11 @@ HOLD_SAMPLES = 3
 let-go)."""
 REGION_SAMPLES = 4
 """Reads in a row that confirm a new region (0.2 s)."""
+CLOSED_M = 0.005
+"""Fingers closer than this [m] hold nothing between them."""
+IN_HAND_M = 0.05
+"""An item this near the TCP, the gripper grasping, is in the hand even when a finger has lost its contact [m]
+(the item's centre is 1-4 cm from the TCP in the grasp; one that slipped falls away)."""
 SETTLE_S = 3.0
 """How long after a let-go the item may still be falling, sliding or tipping into its region [s]."""
 SLIP_SEEN_WITHIN_S = 1.0
@@ -195,8 +200,8 @@ class ItemLedgerWatch:
         """Who holds which item now: {item index: one of :data:`HOLDERS`}."""
         world = self.world
         held: dict[int, str] = {}
-        body = self._contacts.pinched_item()
-        if body >= 0:
+        body = self._contacts.pinched_item() if world.gripper.width_m > CLOSED_M else -1
+        if body >= 0:  # (closed fingers pressed on an item touch it both, holding nothing)
             held[self._index_of_body[body]] = "robot"
         human = world.human
         if human is not None and human.hand.carrying in self.names:
@@ -223,6 +228,8 @@ class ItemLedgerWatch:
         held = self.holders()
         for k, track in enumerate(self._tracks):
             holder = held.get(k)
+            if holder is None and track.holder == "robot" and self._still_in_hand(k):
+                holder = "robot"  # a finger's contact lost in a slide or a seat, the item where the hand holds it
             if holder == track.holder:
                 track.candidate, track.candidate_reads = None, 0
                 continue
@@ -231,6 +238,14 @@ class ItemLedgerWatch:
             track.candidate_reads += 1
             if track.candidate_reads >= HOLD_SAMPLES:
                 self._hand_over(k, track, holder, now - (HOLD_SAMPLES - 1) * HOLD_EVERY * self.world.timestep_s)
+
+    def _still_in_hand(self, k: int) -> bool:
+        """Whether item ``k``, no longer touched by both fingers, is still held: the gripper still grasping and
+        the item within :data:`IN_HAND_M` of the TCP (a slip has it fall away; a release opens the fingers)."""
+        if self.world.gripper.state().mode.value != "grasp":
+            return False
+        position, _ = self.world.body_pose(self.names[k])
+        return math.dist(position, self.world.tcp_pose()[0]) < IN_HAND_M
 
     def _hand_over(self, k: int, track: _Track, holder: str | None, when: float) -> None:
         before, track.holder = track.holder, holder

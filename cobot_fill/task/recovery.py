@@ -3,8 +3,9 @@ picked up again when the robot can reach and see it.
 
 :class:`CarryWatch` watches the carry from the grasp to the put-down every tick, with what a real Franka Hand
 reports: its fingers' width against the grasped item's (``is_grasped`` of franka_gripper, a grasp tolerance
-either way). Three ticks out of it in a row are a slip, seen at once (:class:`~cobot_fill.task.events.SlipEvent`)
-where the TCP then was; the FSM ends the carry at its next step and goes back to pick. There
+either way), from the grasp's lift on. Three ticks out of it in a row, the fingers still told to grasp, are a
+slip, seen at once (:class:`~cobot_fill.task.events.SlipEvent`) where the TCP then was; the FSM ends the carry
+at its next step and goes back to pick. There
 :class:`RecoveryHandlers` looks for the item on the bench near where it fell
 (:func:`~cobot_fill.perception.dropped_item.find_dropped`) and picks it, as from the belt; an item it cannot see
 there (it fell into the box, onto the belt, off the bench) or cannot reach is reported and left.
@@ -17,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cobot_fill.perception.dropped_item import find_dropped
+from cobot_fill.perception.dropped_item import find_dropped, room_for_fingers, turned_across
+from cobot_fill.planning import ContactDetectionMotion
 from cobot_fill.task.causes import Cause
 from cobot_fill.task.events import SlipEvent
 from cobot_fill.task.held_item import HeldItem, held_item_for
@@ -27,26 +29,33 @@ from cobot_fill.task.record import Iteration
 
 #: Ticks in a row the fingers' width must be out of the grasp's tolerance to be a slip.
 SLIP_TICKS = 3
+#: How far the sizes of what is found on the bench may be from the carried item's [m] (the camera sees a
+#: fallen item's sides, and it may lean).
+SIZE_TOLERANCE_M = 0.015
 #: The farthest from the robot's base axis an item on the bench is picked again [m] (inside the reach).
 PICK_REACH_M = 0.80
 
 
 @dataclass(frozen=True)
 class Slip:
-    """A slip the robot saw: when [s], where the TCP was (in R [m]), and the item it held."""
+    """A slip the robot saw: when [s], where the TCP was (in R [m]), and the item it carried (None: unknown)."""
 
     time_s: float
     tcp_xy: tuple[float, float]
-    held: HeldItem
+    held: HeldItem | None = None
 
 
 class CarryWatch:
-    """A tick hook: armed with the held item from the grasp to the put-down, it sees a slip when it happens."""
+    """A tick hook that sees a slip when it happens: armed by every grasp that closes on an item (the gripper's
+    ``is_grasped`` turning true: from the lift at the pick on), disarmed at the put-down (:meth:`disarm`) and
+    by any command that opens the fingers."""
 
-    def __init__(self, runner, notify) -> None:
-        self.runner, self.notify = runner, notify
+    def __init__(self, runner, notify, held=lambda: None) -> None:
+        """``held()``: the item the task believes it carries (the slip's record of what to look for)."""
+        self.runner, self.notify, self.held = runner, notify, held
         self.gripper = runner.world.gripper
-        self.held: HeldItem | None = None
+        self.armed = False
+        self._was_grasped = False
         self._out = 0
         self.slip: Slip | None = None
         """The last slip seen and not yet looked for (:meth:`take`)."""
@@ -54,24 +63,33 @@ class CarryWatch:
         """A slip seen whose carry the FSM has not ended yet."""
         runner.tick_hooks.append(self)
 
-    def arm(self, held: HeldItem) -> None:
-        self.held, self._out = held, 0
-
     def disarm(self) -> None:
-        self.held = None
+        """The carry ends here (the item is at the box): the place watches it from now."""
+        self.armed = False
 
     def __call__(self) -> None:
-        if self.held is None:
+        if self.pending:  # lowering or sliding nothing, until the FSM ends the carry: stop there
+            motion = self.runner.motion
+            if isinstance(motion, ContactDetectionMotion):
+                motion.stop("the held item slipped from the fingers")
+        grasped = self.gripper.grasped
+        if grasped and not self._was_grasped:
+            self.armed, self._out = True, 0
+        self._was_grasped = grasped
+        if not self.armed:
             return
-        if self.gripper.grasped:
+        if grasped:
             self._out = 0
+            return
+        if self.gripper.state().mode.value != "grasp":  # told to open: a release, not a slip
+            self.armed = False
             return
         self._out += 1
         if self._out >= SLIP_TICKS:
             now = self.runner.now
             x, y = self.runner.tcp_position[:2]
-            self.slip = Slip(now, (float(x), float(y)), self.held)
-            self.held, self.pending = None, True
+            self.slip = Slip(now, (float(x), float(y)), self.held())
+            self.armed, self.pending = False, True
             self.notify(SlipEvent(now, "the fingers' width left the grasped item's"))
 
     def take(self) -> Slip | None:
@@ -138,6 +156,8 @@ class RecoveryHandlers:
             box=self.box_geometry, pick_in_robot=None if station is None else station.pick_in_robot,
             belt_length_m=cfg.scene.conveyor.length_m, belt_width_m=cfg.scene.conveyor.width_m,
             max_height_m=max(max(k.length_m, k.height) for k in cfg.scene.items.item_kinds) + 0.02))
+        if found is not None and slip.held is not None and not _same_sizes(found, slip.held):
+            found = None  # something else lies there: not the item that fell
         if found is None:
             self._fail(Cause.DROPPED_NOT_FOUND)
             self._note("a dropped item was not seen on the bench: left where it fell")
@@ -146,12 +166,17 @@ class RecoveryHandlers:
             self._fail(Cause.DROPPED_OUT_OF_REACH)
             self._note("a dropped item lies out of reach: left where it fell")
             return False
+        depth = None
+        if found.lying and not room_for_fingers(frame, found):  # its ends against a wall: held across instead
+            found, depth = turned_across(found)
+            self._note("a dropped item lies with an end against something: held across its round side")
         held = held_item_for(cfg, found, self._kind_of(found))
+        depth = held.grasp_depth_m(cfg) if depth is None else depth
         self.record.iterations.append(Iteration(self.now))
         self.perception.begin_iteration()
         rotation = hand_rotation(held.finger_axis(held.yaw_rad)) if held.is_carton else DOWN
         result = pick(self.runner, held.center_in_robot, rotation, item_width_m=held.width_m,
-                      item_height_m=held.height_m, grasp_depth_m=held.grasp_depth_m(cfg), guard_m=self._guard_m())
+                      item_height_m=held.height_m, grasp_depth_m=depth, guard_m=self._guard_m())
         if not result.ok:
             self.record.iterations.pop()
             self._fail(Cause.DROPPED_NOT_PICKED)
@@ -159,11 +184,18 @@ class RecoveryHandlers:
             self.gripper.open()
             return False
         self._held = held
-        self.carry.arm(held)
         self._note(f"picked a dropped item up again {self.now - slip.time_s:.1f} s after it slipped")
         self.recoveries.append(self.now - slip.time_s)
         self._go_home()
         return True
+
+
+def _same_sizes(found, held: HeldItem) -> bool:
+    """Whether what was found on the bench has the carried item's sizes, whichever side it lies on (within
+    :data:`SIZE_TOLERANCE_M`, its extents sorted)."""
+    seen = sorted((found.length_m, found.width_m, found.height_m))
+    known = sorted((held.length_m, held.width_m, held.height_m))
+    return all(abs(a - b) <= SIZE_TOLERANCE_M for a, b in zip(seen, known, strict=True))
 
 
 __all__ = ["PICK_REACH_M", "SLIP_TICKS", "CarryWatch", "RecoveryHandlers", "Slip"]
