@@ -4,7 +4,9 @@
    +-5 mm (3 sigma of the depth noise at the rim) around the known wall-top height (the floor, the tops
    of the contents and anything tall — the arm, a hand — fall out; the few pixels of item sides in the
    band are outliers of the fit).
-2. Segmentation: connected components of those pixels in the image (after a small closing).
+2. Segmentation: connected components of those pixels in the image (after a small closing). Of each, only
+   the band a wall thick (and 4 mm) inside its enclosing rectangle's edges is the rim: items whose tops
+   stand as high as the rim join it in the height band, inside it.
 3. Per cluster: the centre and axes of its xy points' smallest enclosing rectangle, refined by a robust (Huber)
    least-squares fit of the rim's rectangle (known size) to the points, so a partly occluded rim does
    not bias the centre.
@@ -40,6 +42,22 @@ class BoxDetection:
     corners_xy: NDArray[np.float64]
     rim_points: int
     fit_rms_m: float
+
+
+#: How far inside the wall's inner edge the outline's band reaches [m] (the depth noise at the rim, and the
+#: corners' rounding in the image).
+RIM_BAND_M = 0.004
+
+
+def _outline_band(xy: NDArray[np.float64], center: NDArray[np.float64], angle_rad: float,
+                  half_sides: tuple[float, float], depth_m: float) -> NDArray[np.float64]:
+    """The points of ``xy`` within ``depth_m`` inside the edges of the rectangle (``center``, turned by
+    ``angle_rad``, ``half_sides``) that encloses them."""
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    d = xy - center
+    qx, qy = np.abs(c * d[:, 0] + s * d[:, 1]), np.abs(-s * d[:, 0] + c * d[:, 1])
+    inset = np.minimum(half_sides[0] - qx, half_sides[1] - qy)
+    return xy[inset <= depth_m]
 
 
 def _wrap(angle: float) -> float:
@@ -106,6 +124,11 @@ class BoxDetector:
         extents = np.sort([side_0, side_1])
         expected = np.sort([2 * outer_a, 2 * outer_b])
         if np.any(extents > 1.3 * expected + 0.03) or np.any(extents < 0.6 * expected):
+            return None
+        # The rim is the outline's band a wall thick: what lies further in (the tops of items as high as the
+        # rim, which join it in the height band, or their sides) is not the rim.
+        xy = _outline_band(xy, center, math.radians(angle_deg), (side_0 / 2, side_1 / 2), self.wall + RIM_BAND_M)
+        if xy.shape[0] < 100:
             return None
         sample = xy if xy.shape[0] <= self.max_points else xy[self._rng.choice(xy.shape[0], self.max_points,
                                                                                replace=False)]

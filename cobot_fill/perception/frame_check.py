@@ -25,9 +25,10 @@ class FrameCheck:
     its size)."""
 
     def __init__(self, period_s: float, latency_frames: int, *, max_invalid_fraction: float) -> None:
-        self.max_age_s = (latency_frames + 1) * period_s - 1e-9
-        """The age at delivery from which a frame is stale [s]: a fresh one shows the scene its latency and
-        less than one more frame period ago (the slot it was taken in has not ended)."""
+        self.max_age_s = (latency_frames + 1) * period_s + 1.5e-3
+        """The age at delivery beyond which a frame is stale [s]: a fresh one shows the scene its latency and
+        less than one more frame period ago, and a tick (asked for in the tick a new frame is taken, the last
+        one is still the newest)."""
         self.max_invalid_fraction = max_invalid_fraction
         self._last: dict[tuple[int, int], tuple[RGBDFrame, str | None]] = {}  # the last frame of a size, its verdict
         self.rejected: dict[str, int] = {STALE: 0, FROZEN: 0, HOLED: 0}
@@ -42,7 +43,7 @@ class FrameCheck:
         return why
 
     def _why(self, frame: RGBDFrame, now_s: float) -> str | None:
-        if now_s - frame.time_s >= self.max_age_s:
+        if now_s - frame.time_s > self.max_age_s:
             return STALE
         size = frame.depth.shape
         last = self._last.get(size)

@@ -144,8 +144,12 @@ class Looking:
         for k in range(count):
             # The frame's depth renders while the robot holds (the render thread).
             camera.prefetch_depth(camera.config.width_px, camera.config.height_px, runner.now + hold_s)
-            runner.hold(period)
-            frames.append(self.frame(rgb=self.rgb_for_items and k == count - 1))
+            runner.hold(hold_s)
+            frame = self.frame(rgb=self.rgb_for_items and k == count - 1)
+            while frames and frame.time_s <= frames[-1].time_s and runner.now < frames[-1].time_s + self.look_again_s:
+                runner.hold(runner.timestep_s)  # the last one handed out again (a dropped frame): the next
+                frame = self.frame(rgb=self.rgb_for_items and k == count - 1)
+            frames.append(frame)
         return frames
 
     def belt(self, *, keep_looking: bool = False, wait_s: float = 0.5):
