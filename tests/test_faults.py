@@ -125,10 +125,11 @@ def test_dropped_and_holed_frames_are_not_fused(monkeypatch):
     assert len({f.time_s for f in unchecked}) < 6 or min((f.depth > 0).mean() for f in unchecked) < 0.8
 
 
-def _box_looks(item_height_m: float, looks: int = 10) -> int:
+def _box_looks(item_height_m: float, looks: int = 10) -> tuple[int, str]:
     """How many of ``looks`` frames find the default box filled with 20 items of ``item_height_m`` standing on
     its floor. (Items whose tops are level with the rim of a box of one layer are refused by the config; a box
-    filled in layers has them. The kind's height is set past that check here, for the detector alone.)"""
+    filled in layers has them. The kind's height is set past that check here, for the detector alone.) And
+    why the last look found none (the detector's ``miss``)."""
     from cobot_fill.perception.box_detection import BoxDetector
     from cobot_fill.sim.world import World
     from cobot_fill.strategy.box import BoxGeometry
@@ -146,15 +147,16 @@ def _box_looks(item_height_m: float, looks: int = 10) -> int:
         found += box is not None and np.hypot(box.center_xy[0] - config.scene.box.center_x_m,
                                                box.center_xy[1] - config.scene.box.center_y_m) < 0.003
     world.close()
-    return found
+    return found, detector.miss
 
 
 def test_the_box_is_found_at_every_look_with_its_items_level_with_its_rim_or_above_it(monkeypatch):
     wall = parse_scenario({}).scene.box.wall_height_m
     for height in (wall - 0.005, wall, wall + 0.003, wall + 0.02):  # tops 5 mm under the rim, level, above
-        assert _box_looks(height) == 10, height
+        assert _box_looks(height) == (10, ""), height
     # The check of the check: the whole cluster taken for the rim, items level with it hide the box.
     from cobot_fill.perception import box_detection
 
     monkeypatch.setattr(box_detection, "_outline_band", lambda xy, *args: xy)
-    assert _box_looks(wall, looks=3) == 0
+    found, why = _box_looks(wall, looks=3)
+    assert found == 0 and "on the fitted rim" in why  # the report's faults.box_misses say so

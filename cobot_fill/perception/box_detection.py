@@ -87,6 +87,10 @@ class BoxDetector:
         self.max_points = max_points
         self._symmetry = math.pi / 2 if box.is_square else math.pi
         self._rng = np.random.default_rng(0)  # subsampling only; fixed for determinism
+        self.miss = ""
+        """Why the last :meth:`detect` found no box (empty: it found one): what the camera saw instead, the three
+        largest clusters in the rim's height band and why each is not the box."""
+        self._why = ""
 
     def detect(self, frame: RGBDFrame, previous: BoxDetection | None = None) -> BoxDetection | None:
         """The box in ``frame``, or None when no cluster has the box's shape."""
@@ -99,21 +103,33 @@ class BoxDetector:
         band_xy = camera.deproject(frame.depth, band)[:, :2]
         band_labels = labels[band & (frame.depth > 0)]
         best: BoxDetection | None = None
+        misses: list[tuple[int, str]] = []
         for label in range(1, count):
             if stats[label, cv2.CC_STAT_AREA] < 50:
                 continue
             xy = band_xy[band_labels == label]
+            self._why = ""
             detection = self._fit_cluster(xy, frame, previous)
             if detection is not None and (best is None or detection.rim_points > best.rim_points):
                 best = detection
+            if detection is None:
+                misses.append((xy.shape[0], self._why))
+        misses.sort(reverse=True)
+        self.miss = "" if best is not None else "; ".join(
+            f"a cluster of {n} points: {why}" for n, why in misses[:3]) or \
+            f"no cluster of 50 pixels in the rim's height band ({int(band.sum())} pixels in it)"
         return best
+
+    def _reject(self, why: str) -> None:
+        """A cluster is not the box, because ``why`` (kept for :attr:`miss`)."""
+        self._why = why
 
     def _fit_cluster(self, xy: NDArray[np.float64], frame: RGBDFrame,
                      previous: BoxDetection | None) -> BoxDetection | None:
         a, b = self.length / 2 + self.wall / 2, self.width / 2 + self.wall / 2  # rim centre line
         outer_a, outer_b = self.length / 2 + self.wall, self.width / 2 + self.wall
         if xy.shape[0] < 100:
-            return None
+            return self._reject("fewer than 100 points")
         # The cluster's smallest enclosing rectangle: the rim's outline, whatever lies inside it. (Its PCA
         # axes are not: the edges of items standing above the rim add points inside it that turn the axes
         # of a nearly square cluster towards its diagonals.)
@@ -124,12 +140,13 @@ class BoxDetector:
         extents = np.sort([side_0, side_1])
         expected = np.sort([2 * outer_a, 2 * outer_b])
         if np.any(extents > 1.3 * expected + 0.03) or np.any(extents < 0.6 * expected):
-            return None
+            return self._reject(f"{extents[1] * 1e3:.0f} x {extents[0] * 1e3:.0f} mm, not the box's "
+                                f"{expected[1] * 1e3:.0f} x {expected[0] * 1e3:.0f} mm")
         # The rim is the outline's band a wall thick: what lies further in (the tops of items as high as the
         # rim, which join it in the height band, or their sides) is not the rim.
         xy = _outline_band(xy, center, math.radians(angle_deg), (side_0 / 2, side_1 / 2), self.wall + RIM_BAND_M)
         if xy.shape[0] < 100:
-            return None
+            return self._reject(f"fewer than 100 points in its outline's band ({xy.shape[0]})")
         sample = xy if xy.shape[0] <= self.max_points else xy[self._rng.choice(xy.shape[0], self.max_points,
                                                                                replace=False)]
 
@@ -158,21 +175,21 @@ class BoxDetector:
         # Positive detection: rim points near every candidate corner, and every corner in the image.
         for corner in corners:
             if np.count_nonzero(np.hypot(*(xy - corner).T) < self.corner_radius) < self.min_corner_points:
-                return None
+                return self._reject(f"a corner without rim points, at ({corner[0]:.3f}, {corner[1]:.3f}) m")
         pixels = frame.camera.project(np.column_stack([corners, np.full(4, self.top_z)]))
         camera = frame.camera
         if not np.all(np.isfinite(pixels)) or np.any(pixels < 2) or np.any(pixels[:, 0] > camera.width_px - 3) or \
                 np.any(pixels[:, 1] > camera.height_px - 3):
-            return None
+            return self._reject("a corner out of the image")
         # Robust acceptance: most points lie on the fitted rim (item sides that fall in the height band
         # are outliers), and those that do fit it tightly.
         residual = np.abs(residuals(best_fit.x))
         inliers = residual < 0.006
         if inliers.mean() < 0.5:
-            return None
+            return self._reject(f"{inliers.mean():.0%} of its points on the fitted rim (at least 50 %)")
         rms = float(np.sqrt(np.mean(residual[inliers] ** 2)))
         if rms > 0.004:
-            return None
+            return self._reject(f"the rim's fit {rms * 1e3:.1f} mm RMS (at most 4 mm)")
         box_in_robot = self.box.pose_in_robot((cx, cy), yaw, self.bench_z + self.floor)
         return BoxDetection(box_in_robot, (float(cx), float(cy)), float(yaw), corners, int(xy.shape[0]), rms)
 

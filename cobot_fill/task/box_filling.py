@@ -232,7 +232,7 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers, RecoveryHandlers):
             return
         self._held = held = held_item_for(cfg, measured, self._kind_of(measured))
         if self.perception.last_box is None:  # the presence monitor needs to know where the box is
-            self.look.perceive(self.perception.detect_box, self.look.frame(rgb=False))
+            self.look.detect_box(self.look.frame(rgb=False))
         rotation = hand_rotation(held.finger_axis(held.yaw_rad)) if held.is_carton else DOWN
         early = cfg.additions.plan_during_pick
         self.look.early = None

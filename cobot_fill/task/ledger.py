@@ -115,6 +115,8 @@ class FaultReport(ReportModel):
     marker_waits_s: list[float] = Field(description="each look again from home for the marker: how long [s]")
     dropped_recovery_s: list[float] = Field(description="each dropped item picked up again: how long after its "
                                                         "slip [s]")
+    box_misses: list[tuple[float, str]] = Field(default=[], description="each look that found no box (the first 50): "
+                                                                       "when [s], and what the camera saw instead")
 
 
 def fault_report(task) -> FaultReport:
@@ -126,7 +128,8 @@ def fault_report(task) -> FaultReport:
     return FaultReport(injected=dict(sorted(Counter(e.kind for e in task.world.faults.log).items())),
                        frames_rejected=dict(sorted(rejected.items())), frames_waited_s=look.waited_s,
                        unfit_frames_used=look.unfit_used, blind_looks=0 if monitor is None else monitor.blind_looks,
-                       marker_waits_s=list(look.marker_waits_s), dropped_recovery_s=list(task.task.recoveries))
+                       marker_waits_s=list(look.marker_waits_s), dropped_recovery_s=list(task.task.recoveries),
+                       box_misses=list(look.box_misses))
 
 
 @dataclass

@@ -74,6 +74,10 @@ class BoxLook:
         return self.taken == now and not monitor_paused
 
 
+#: The looks that found no box a run keeps, with what the camera saw.
+MAX_BOX_MISSES = 50
+
+
 class Looking:
     """The camera and perception as the FSM uses them, with the wall time perception takes.
 
@@ -107,6 +111,9 @@ class Looking:
         """Frames used although unfit: none fit came within ``perception.look_again_s``."""
         self.waited_s = 0.0
         """Sim time spent looking again for a fit frame [s]."""
+        self.box_misses: list[tuple[float, str]] = []
+        """Each look that found no box: when [s], and why (the detector's :attr:`miss`), the first
+        :data:`MAX_BOX_MISSES`."""
         self.marker_waits_s: list[float] = []
         """Each look again from home for the marker: how long until it was seen (or given up) [s]."""
 
@@ -152,6 +159,14 @@ class Looking:
             frames.append(frame)
         return frames
 
+    def detect_box(self, frame: RGBDFrame) -> BoxDetection | None:
+        """The box in ``frame`` (perception's), or None with what the camera saw instead kept in
+        :attr:`box_misses`."""
+        box = self.perceive(self.perception.detect_box, frame)
+        if box is None and len(self.box_misses) < MAX_BOX_MISSES:
+            self.box_misses.append((self.runner.now, self.perception.box_detector.miss))
+        return box
+
     def belt(self, *, keep_looking: bool = False, wait_s: float = 0.5):
         """(the pick station from the ArUco marker, the item measured there) in one frame; either None when
         not seen. ``keep_looking``: look again every ``wait_s`` while the marker is not seen, for up to
@@ -186,7 +201,7 @@ class Looking:
         if box is None or box_under_arm(box.box_in_robot, box_geometry, self.runner.tcp_position[:2]):
             return
         frame = self.frame(rgb=False)
-        box = self.perceive(self.perception.detect_box, frame)
+        box = self.detect_box(frame)
         if box is None:
             return  # looked for again from the observe position
         self.early = self.fuse(frame, box, taken)
@@ -211,7 +226,7 @@ class Looking:
         for _ in range(2):
             go_to(self.observe_position(home, box_geometry))
             frame = self.frame(rgb=False)
-            box = self.perceive(self.perception.detect_box, frame)
+            box = self.detect_box(frame)
             if box is None:
                 return None
             seen()
