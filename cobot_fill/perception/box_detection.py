@@ -4,12 +4,13 @@
    +-5 mm (3 sigma of the depth noise at the rim) around the known wall-top height (the floor, the tops
    of the contents and anything tall — the arm, a hand — fall out; the few pixels of item sides in the
    band are outliers of the fit).
-2. Segmentation: connected components of those pixels in the image (after a small closing). Of each, only
-   the band a wall thick (and 4 mm) inside its enclosing rectangle's edges is the rim: items whose tops
-   stand as high as the rim join it in the height band, inside it.
+2. Segmentation: connected components of those pixels in the image (after a small closing).
 3. Per cluster: the centre and axes of its xy points' smallest enclosing rectangle, refined by a robust (Huber)
    least-squares fit of the rim's rectangle (known size) to the points, so a partly occluded rim does
    not bias the centre.
+   When more than 30 % of a cluster's points lie further inside than the band a wall thick (and 4 mm)
+   inside its enclosing rectangle, or most lie off the fitted rim, items whose tops stand as high as the
+   rim have joined it in the height band: the rim is fitted on that band alone.
 4. Four candidate outer corners from the known box size; a positive detection only when rim points lie
    near every corner and every corner is inside the image (a box half out of view is no detection).
 5. B: at the inner floor corner, x along the long inner side. The rectangle's 180 degree symmetry is
@@ -47,6 +48,10 @@ class BoxDetection:
 #: How far inside the wall's inner edge the outline's band reaches [m] (the depth noise at the rim, and the
 #: corners' rounding in the image).
 RIM_BAND_M = 0.004
+#: A cluster with more than this fraction of its points further in than the outline's band is a rim filled
+#: with items as high as it (an empty rim, or one with items standing above it, has only their sides' few
+#: pixels there).
+FILLED_FRACTION = 0.3
 
 
 def _outline_band(xy: NDArray[np.float64], center: NDArray[np.float64], angle_rad: float,
@@ -87,6 +92,7 @@ class BoxDetector:
         self.max_points = max_points
         self._symmetry = math.pi / 2 if box.is_square else math.pi
         self._rng = np.random.default_rng(0)  # subsampling only; fixed for determinism
+        self._fit_missed = False
         self.miss = ""
         """Why the last :meth:`detect` found no box (empty: it found one): what the camera saw instead, the three
         largest clusters in the rim's height band and why each is not the box."""
@@ -126,7 +132,6 @@ class BoxDetector:
 
     def _fit_cluster(self, xy: NDArray[np.float64], frame: RGBDFrame,
                      previous: BoxDetection | None) -> BoxDetection | None:
-        a, b = self.length / 2 + self.wall / 2, self.width / 2 + self.wall / 2  # rim centre line
         outer_a, outer_b = self.length / 2 + self.wall, self.width / 2 + self.wall
         if xy.shape[0] < 100:
             return self._reject("fewer than 100 points")
@@ -142,11 +147,24 @@ class BoxDetector:
         if np.any(extents > 1.3 * expected + 0.03) or np.any(extents < 0.6 * expected):
             return self._reject(f"{extents[1] * 1e3:.0f} x {extents[0] * 1e3:.0f} mm, not the box's "
                                 f"{expected[1] * 1e3:.0f} x {expected[0] * 1e3:.0f} mm")
-        # The rim is the outline's band a wall thick: what lies further in (the tops of items as high as the
-        # rim, which join it in the height band, or their sides) is not the rim.
-        xy = _outline_band(xy, center, math.radians(angle_deg), (side_0 / 2, side_1 / 2), self.wall + RIM_BAND_M)
-        if xy.shape[0] < 100:
-            return self._reject(f"fewer than 100 points in its outline's band ({xy.shape[0]})")
+        # The tops of items as high as the rim join it in the height band, inside it: the rim is then the
+        # outline's band a wall thick, fitted alone (when much lies further in, or the whole misses the rim).
+        band = _outline_band(xy, center, math.radians(angle_deg), (side_0 / 2, side_1 / 2), self.wall + RIM_BAND_M)
+        filled = band.shape[0] < (1.0 - FILLED_FRACTION) * xy.shape[0]
+        detection = None if filled else self._fit_rim(xy, center, yaw0, extents, frame, previous)
+        if detection is not None or not (filled or self._fit_missed):
+            return detection
+        if band.shape[0] < 100:
+            return self._reject(f"{self._why}; fewer than 100 points in its outline's band ({band.shape[0]})")
+        return self._fit_rim(band, center, yaw0, extents, frame, previous)
+
+    def _fit_rim(self, xy: NDArray[np.float64], center: NDArray[np.float64], yaw0: float, extents: NDArray[np.float64],
+                 frame: RGBDFrame, previous: BoxDetection | None) -> BoxDetection | None:
+        """The rim's rectangle fitted to ``xy`` from the enclosing rectangle's ``center`` and ``yaw0``, and its
+        acceptance (:attr:`_fit_missed`: too few points on the fitted rim, or the fit too loose)."""
+        a, b = self.length / 2 + self.wall / 2, self.width / 2 + self.wall / 2  # rim centre line
+        outer_a, outer_b = self.length / 2 + self.wall, self.width / 2 + self.wall
+        self._fit_missed = False
         sample = xy if xy.shape[0] <= self.max_points else xy[self._rng.choice(xy.shape[0], self.max_points,
                                                                                replace=False)]
 
@@ -186,9 +204,11 @@ class BoxDetector:
         residual = np.abs(residuals(best_fit.x))
         inliers = residual < 0.006
         if inliers.mean() < 0.5:
+            self._fit_missed = True
             return self._reject(f"{inliers.mean():.0%} of its points on the fitted rim (at least 50 %)")
         rms = float(np.sqrt(np.mean(residual[inliers] ** 2)))
         if rms > 0.004:
+            self._fit_missed = True
             return self._reject(f"the rim's fit {rms * 1e3:.1f} mm RMS (at most 4 mm)")
         box_in_robot = self.box.pose_in_robot((cx, cy), yaw, self.bench_z + self.floor)
         return BoxDetection(box_in_robot, (float(cx), float(cy)), float(yaw), corners, int(xy.shape[0]), rms)

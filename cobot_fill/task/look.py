@@ -147,11 +147,11 @@ class Looking:
         frames = []
         camera, runner = self.camera, self.runner
         period = camera.period_s
-        hold_s = math.ceil(period / runner.timestep_s) * runner.timestep_s  # a new frame each time
+        hold_s = round(period / runner.timestep_s) * runner.timestep_s
         for k in range(count):
             # The frame's depth renders while the robot holds (the render thread).
             camera.prefetch_depth(camera.config.width_px, camera.config.height_px, runner.now + hold_s)
-            runner.hold(hold_s)
+            runner.hold(period)
             frame = self.frame(rgb=self.rgb_for_items and k == count - 1)
             while frames and frame.time_s <= frames[-1].time_s and runner.now < frames[-1].time_s + self.look_again_s:
                 runner.hold(runner.timestep_s)  # the last one handed out again (a dropped frame): the next
