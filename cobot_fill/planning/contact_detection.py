@@ -308,12 +308,9 @@ class ContactDetectionMotion(Motion):
         return self._expected
 
     def stop(self, reason: str) -> None:
-        """End the motion at once, as a failure for ``reason``: the target stops as on a contact (quickly,
-        within the rate limit) and the motion's event follows (the task saw something that makes it pointless:
-        the held item slipped)."""
+        """End the motion as a failure for ``reason`` (the held item slipped): the target stops as on a contact."""
         if self._outcome is None:
-            self._outcome = MotionOutcome.FAILED
-            self._reason = reason
+            self._outcome, self._reason = MotionOutcome.FAILED, reason
 
     def start(self, feedback: MotionFeedback) -> None:
         """Start — or start again after a reflex — from rest at the held pose."""
