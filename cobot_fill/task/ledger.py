@@ -51,6 +51,9 @@ SETTLE_S = 3.0
 """How long after a let-go the item may still be falling, sliding or tipping into its region [s]."""
 SLIP_SEEN_WITHIN_S = 1.0
 """How soon after an item slips the robot must have seen it [s]."""
+SLIP_SEEN_BEFORE_S = 0.3
+"""How much earlier than this watcher the robot may see a slip [s]: the fingers close on nothing at once,
+while the watcher waits for the item to fall away from the hand (:data:`IN_HAND_M`)."""
 REACH_M = 0.855
 """The Panda's reach from its base's axis [m] (Franka's datasheet): beyond it on the bench is out of reach."""
 FLOOR_BELOW_M = -0.05
@@ -62,6 +65,10 @@ arm's reach, on the co-worker's side of the bench (his supply, where he sets ite
 reach (on the floor, or on the bench beyond :data:`REACH_M`), in the line's outfeed (passed on)."""
 HOLDERS = ("robot", "co-worker", "belt")
 SLIPPED = "slipped from the robot's fingers"
+SLID = "slid down in the robot's fingers"
+CAUGHT_AGAIN_S = 0.5
+"""An item the fingers hold again this soon after it slipped [s] was caught as they closed: it slid in the
+hand (the put-down finds it lower in the fingers), it never left it."""
 
 
 class LedgerEvent(ReportModel):
@@ -69,7 +76,8 @@ class LedgerEvent(ReportModel):
     event: str = Field(description="what happened: 'brought by the belt', 'picked by the robot', 'let go by the "
                                    "robot', 'slipped from the robot's fingers', 'slip seen by the robot', 'taken by "
                                    "the co-worker', 'set down by the co-worker', 'came to rest', 'moved with nobody "
-                                   "holding it', or a fault's name")
+                                   "holding it', 'slid down in the robot's fingers' (slipped and caught again), or a "
+                                   "fault's name")
     region: str = Field(description="where the item was then (one of ledger.REGIONS, or the hand holding it)")
 
 
@@ -262,6 +270,13 @@ class ItemLedgerWatch:
                     track.slips.append(when)
             elif before == "co-worker":
                 track.events.append((when, "set down by the co-worker", track.region))
+        if holder == "robot" and track.slips and when - track.slips[-1] <= CAUGHT_AGAIN_S \
+                and track.events and track.events[-1][1] == SLIPPED:
+            # Caught again by the closing fingers: it slid down in the hand, it never left it.
+            slipped_s, _, region = track.events.pop()
+            track.slips.pop()
+            track.events.append((slipped_s, SLID, region))
+            return
         if holder is not None:
             track.events.append((when, {"robot": "picked by the robot", "co-worker": "taken by the co-worker",
                                         "belt": "brought by the belt"}[holder], track.region))
@@ -314,7 +329,7 @@ class ItemLedgerWatch:
             unexplained = list(track.unexplained)
             for slip in track.slips:
                 slips += 1
-                if any(0.0 <= t - slip <= SLIP_SEEN_WITHIN_S for t in self.seen_slips):
+                if any(-SLIP_SEEN_BEFORE_S <= t - slip <= SLIP_SEEN_WITHIN_S for t in self.seen_slips):
                     seen += 1
                     events.append((slip, "slip seen by the robot", track.region))
                 else:
