@@ -73,8 +73,8 @@ class CarryWatch:
             if isinstance(motion, ContactDetectionMotion):
                 motion.stop("the held item slipped from the fingers")
         grasped = self.gripper.grasped
-        if grasped and not self._was_grasped:
-            self.armed, self._out = True, 0
+        if grasped and not self._was_grasped:  # a new carry (a slip still pending is over: reorganize mode)
+            self.armed, self._out, self.pending = True, 0, False
         self._was_grasped = grasped
         if not self.armed:
             return
