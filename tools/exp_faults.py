@@ -160,7 +160,8 @@ def main(argv: list[str] | None = None) -> int:
         if unknown:
             parser.error(f"unknown variants {sorted(unknown)}; known: {', '.join(chosen)}")
         chosen = {k: v for k, v in chosen.items() if k in args.variants.split(",")}
-    specs = [RunSpec(tuple(sorted(keys.items())), seed) for keys in chosen.values() for seed in range(args.seeds)]
+    specs = list({spec.run_id: spec for spec in (RunSpec(tuple(sorted(keys.items())), seed) for keys in chosen.values()
+                                                 for seed in range(args.seeds))}.values())  # slip_10 is slip_high
     records = run_tool_specs(specs, out=args.out, scenario=SCENARIO, tool="exp_faults", max_sim_s=MAX_SIM_S,
                              workers=args.workers, address=args.address, quiet=args.json)
     by_variant = {name: [r for r in records if dict(r.variant) == keys] for name, keys in chosen.items()}
