@@ -174,21 +174,27 @@ class Conveyor:
             return
         if self.faults is not None and self.faults.gap(float(self.data.time)):
             return
-        # The next item still in the feeder (an item moved elsewhere by hand is skipped).
-        while self.next_index < self.items.count and not self._in_feeder(self.next_index):
-            self.next_index += 1
-        if self.next_index >= self.items.count:
+        index = self._take_from_feeder()
+        if index is None:
             return
         # Put it on the belt's upstream end.
-        index = self.next_index
-        self.next_index += 1
-        self.delivered += 1
         start = station - (self.config.length_m - 0.1) * self._direction()
         start[0] -= self._sin_yaw * self._across[index]
         start[1] += self._cos_yaw * self._across[index]
         self._put_on_belt(index, start)
         self.current = index
         self.moving = True
+
+    def _take_from_feeder(self) -> int | None:
+        """The next item still in the feeder, taken out of it (an item moved elsewhere by hand is skipped);
+        None when the feeder is empty."""
+        while self.next_index < self.items.count and not self._in_feeder(self.next_index):
+            self.next_index += 1
+        if self.next_index >= self.items.count:
+            return None
+        self.next_index += 1
+        self.delivered += 1
+        return self.next_index - 1
 
     def _put_on_belt(self, index: int, at: np.ndarray) -> None:
         """Item ``index`` at rest on the belt at ``at`` (x, y; its height set here), as it lies on it: upright,
@@ -206,13 +212,9 @@ class Conveyor:
     def _bring_touching(self, index: int) -> None:
         """A fault: the next item of the feeder put on the belt right behind item ``index`` at the station,
         touching it; it is brought to the station once that is free."""
-        while self.next_index < self.items.count and not self._in_feeder(self.next_index):
-            self.next_index += 1
-        if self.next_index >= self.items.count:
+        following = self._take_from_feeder()
+        if following is None:
             return
-        following = self.next_index
-        self.next_index += 1
-        self.delivered += 1
         q = self._qpos[index]
         behind = np.array(self._data_qpos[q:q + 3]) - (self._lengths[index] + self._lengths[following]) / 2 \
             * self._direction() - 0.001 * self._direction()

@@ -70,6 +70,11 @@ def episodes(seed: int, key: int, per_min: float, duration_s: float) -> list[tup
         t += duration_s
 
 
+def _during(spans: list[tuple[float, float]], t: float) -> tuple[float, float] | None:
+    """The episode of ``spans`` that ``t`` lies in, or None."""
+    return next((span for span in spans if span[0] <= t < span[1]), None)
+
+
 class CameraFaults:
     """The faults of one camera's frames (:class:`~cobot_fill.config.faults.CameraFaultsConfig`)."""
 
@@ -89,10 +94,6 @@ class CameraFaults:
         self.dropped = self.holed = 0
         """Frames dropped, frames with holes, delivered so far."""
 
-    @staticmethod
-    def _during(spans: list[tuple[float, float]], t: float) -> tuple[float, float] | None:
-        return next((span for span in spans if span[0] <= t < span[1]), None)
-
     def _note(self, kind: str, slot: int, time_s: float, detail: str = "") -> None:
         if (kind, slot) not in self._logged:
             self._logged.add((kind, slot))
@@ -102,7 +103,7 @@ class CameraFaults:
         """The frame the consumer gets for the camera's frame ``frame`` of ``slot``."""
         size = frame.depth.shape
         config = self.config
-        frozen = self._during(self.frozen, frame.time_s)
+        frozen = _during(self.frozen, frame.time_s)
         if frozen is not None:
             start, held = self._frozen_on.get(size, (None, None))
             if start != frozen[0]:
@@ -119,7 +120,7 @@ class CameraFaults:
             return self._last[size]
         if draws[1] < config.hole_rate:
             frame = self._holes(slot, frame)
-        if self._during(self.occluded, frame.time_s) is not None and frame.rgb.any():
+        if _during(self.occluded, frame.time_s) is not None and frame.rgb.any():
             frame = self._occlude(frame)
         self._last[size] = frame
         return frame
@@ -144,7 +145,7 @@ class CameraFaults:
         u0, v0, u1, v1 = self._marker_box_px(frame)
         rgb = frame.rgb.copy()
         rgb[max(v0, 0):max(v1, 0), max(u0, 0):max(u1, 0)] = 128
-        span = self._during(self.occluded, frame.time_s)
+        span = _during(self.occluded, frame.time_s)
         self._note("marker occluded", int(round(span[0] / self.period_s)), span[0],
                    f"for {self.config.marker_occluded_s:.1f} s")
         return RGBDFrame(rgb, frame.depth, frame.time_s, frame.camera)
@@ -203,7 +204,7 @@ class BeltFaults:
 
     def gap(self, time_s: float) -> bool:
         """Whether the belt brings nothing now (a gap episode)."""
-        span = CameraFaults._during(self.gaps, time_s)
+        span = _during(self.gaps, time_s)
         if span is None:
             return False
         if span[0] not in self._noted_gaps:

@@ -305,8 +305,7 @@ class ItemLedgerWatch:
 
     def _faulted(self, k: int, since: float) -> bool:
         """Whether an injected fault moved item ``k`` within :data:`SETTLE_S` before ``since``."""
-        faults = getattr(self.world, "faults", None)
-        return faults is not None and any(e.item == k and 0.0 <= since - e.time_s <= SETTLE_S for e in faults.log)
+        return any(e.item == k and 0.0 <= since - e.time_s <= SETTLE_S for e in self.world.faults.log)
 
     # ----- the account -----
 
@@ -318,14 +317,13 @@ class ItemLedgerWatch:
         box_in_robot = true_box_in_robot(self.world)
         kinds = body_kinds_of(self.world, self.config)
         goals = {p.item: p.goal_xy_m for p in placements if p.item is not None}
-        faults = getattr(self.world, "faults", None)
+        faults = self.world.faults
         accounts = []
         slips = seen = again = 0
         landed: Counter = Counter()
         for k, (name, track) in enumerate(zip(self.names, self._tracks, strict=True)):
             events = list(track.events)
-            if faults is not None:
-                events += [(e.time_s, e.kind, track.region) for e in faults.log if e.item == k]
+            events += [(e.time_s, e.kind, track.region) for e in faults.log if e.item == k]
             unexplained = list(track.unexplained)
             for slip in track.slips:
                 slips += 1
@@ -375,7 +373,7 @@ def _after_slip(events: list[tuple[float, str, str]], slip_s: float) -> tuple[st
             region = where
         elif event == "picked by the robot":
             return region, where == region
-        elif event not in (SLIPPED,):
+        elif event != SLIPPED:
             break
     return region, False
 
