@@ -4,6 +4,10 @@ knocked in the box; each, where it has one, with its detection switched off to s
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+import cv2
+import numpy as np
 import pytest
 
 from cobot_fill.cell import Cell
@@ -11,7 +15,9 @@ from cobot_fill.config import parse_scenario
 from cobot_fill.perception import Perception
 from cobot_fill.perception.belt_item import BeltItemDetector
 from cobot_fill.sim.faults import episodes
+from cobot_fill.sim.gripper import Gripper, GripperMode
 from cobot_fill.task import recovery
+from cobot_fill.task.look import Looking
 from cobot_fill.task.report import build_report
 
 
@@ -24,7 +30,7 @@ def _one_carry(seed: int = 0, **faults) -> Cell:
 
 @pytest.mark.ledger_may_lose
 def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_says_so(monkeypatch):
-    picked_again = 0
+    picked_again, landed = 0, set()
     for seed in (0, 3):  # every carry slips: into the box (seed 0) or onto the bench (seed 3), say
         cell = _one_carry(seed, slip_probability=1.0)
         slips = [e for e in cell.world.faults.log if e.kind == "slipped (fault)"]
@@ -36,14 +42,20 @@ def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_
         seen = [e.time_s for e in events if e.event == "slip seen by the robot"]
         assert len(seen) == len(slips) and all(0.0 <= t - e.time_s < 0.5 for t, e in zip(seen, slips, strict=True))
         assert report.failures.get("item slipped from the fingers", 0) >= 1  # the carry ended on it
-        # Every slip that came to rest on the bench within reach, early enough to be dealt with, picked up again.
-        early = [e for e in slips if e.time_s < report.sim_time_s - 8.0]
-        on_bench = sum(1 for e in early if _landed(events, e.time_s) == "bench")
-        assert ledger.slips_picked_again >= on_bench
+        # Every slip that came to rest on the bench or in the (empty) box, early enough to be dealt with, picked
+        # up again.
+        early = [_landed(events, e.time_s) for e in slips if e.time_s < report.sim_time_s - 8.0]
+        assert ledger.slips_picked_again >= sum(1 for where in early if where in ("bench", "box"))
+        landed.update(early)
         picked_again += ledger.slips_picked_again
         assert len(cell.task.recoveries) == ledger.slips_picked_again
-    assert picked_again >= 1  # the recovery itself ran
-    # The check of the check: without the carry watch the slip goes unseen and the ledger says so.
+    assert picked_again >= 2 and {"bench", "box"} <= landed  # the recovery itself ran, from both
+    # The checks of the check: not looking in the box, the item fallen there (seed 0) is left; without the carry
+    # watch the slip goes unseen and the ledger says so.
+    monkeypatch.setattr(recovery, "find_in_box", lambda *args, **kwargs: None)
+    unseen = build_report(_one_carry(0, slip_probability=1.0))
+    assert unseen.items.slips_picked_again == 0 and unseen.failures.get("dropped item not seen on the bench or in "
+                                                                        "the box") == 1
     monkeypatch.setattr(recovery.CarryWatch, "__call__", lambda self: None)
     blind = build_report(_one_carry(0, slip_probability=1.0)).items
     assert blind.slips >= 1 and blind.slips_seen == 0 and blind.unaccounted == 1
@@ -122,22 +134,74 @@ def test_a_belt_gap_is_waited_out(monkeypatch):
     assert end - start == 25.0
 
 
-def test_fingers_that_do_not_close_are_seen_and_the_pick_tried_again():
+def test_fingers_that_do_not_close_are_seen_and_the_pick_tried_again(monkeypatch):
     # Seed 2 draws the first grasp's fault and not the second's (sim/faults.py's spawn key (50, 9, grasp)).
-    cell = _run(30.0, seed=2, scene={"items": {"count": 1}}, faults={"gripper": {"close_fail_probability": 0.5}})
+    sections = {"seed": 2, "scene": {"items": {"count": 1}}, "faults": {"gripper": {"close_fail_probability": 0.5}}}
+    cell = _run(30.0, **sections)
     assert len(_faults_of(cell, "fingers did not close")) == 1
     report = build_report(cell)
     assert report.failures.get("grasp failed") == 1 and report.items_placed_robot == 1
     assert report.placement_success == 1
+    # The check of the check: a hand that says "grasped" whenever told to grasp (no width check) carries its
+    # empty fingers to the box and puts nothing down there.
+    monkeypatch.setattr(Gripper, "_grasped", lambda self, width: self._mode is GripperMode.GRASP)
+    blind = build_report(_run(30.0, **sections))
+    assert "grasp failed" not in blind.failures and blind.items_placed_robot > blind.placement_success
 
 
-def test_an_item_knocked_in_the_box_is_planned_around():
-    xy = [[0.035 + 0.07 * i, 0.04 + 0.08 * j] for j in range(2) for i in range(3)]
-    cell = _run(40.0, scene={"items": {"count": 2}, "box_items_xy_m": xy}, faults={"box": {"knock_per_min": 6.0}})
+def test_an_item_knocked_in_the_box_is_planned_around(monkeypatch):
+    sections = {"scene": {"items": {"count": 3}, "box_items_xy_m": [[0.12, 0.12]]},
+                "faults": {"box": {"knock_per_min": 6.0}}}
+    cell = _run(62.0, **sections)
     knocked = _faults_of(cell, "knocked (fault)")
     assert knocked
     report = build_report(cell)
-    assert report.items.unaccounted == 0 and report.items_placed_robot == 2
+    assert report.items.unaccounted == 0 and report.items_placed_robot == 3
     assert all(p.success for p in report.placements)  # the knocked item seen where it went: no goal on it
     item = report.items.items[knocked[0].item]
     assert any(e.event == "knocked (fault)" for e in item.events)
+    # The check of the check: a camera that shows the first knocked item as it stood before the knock, the robot
+    # puts an item down on it (seed 0: where it fell lies a later goal).
+    _blind_to_the_first_knock(monkeypatch)
+    blind = build_report(_run(62.0, **sections))
+    assert blind.items_placed_robot < 3 and blind.failures.get("start pose blocked", 0) >= 1
+
+
+def _blind_to_the_first_knock(monkeypatch) -> None:
+    """Every frame after the first knock shows the knocked item's pixels (where it stood, and where it is) as
+    the last look at the box before the knock saw them (ground truth: the item's pose and sizes)."""
+    seen: dict[str, object] = {}
+    frame, fuse = Looking.frame, Looking.fuse
+
+    def knocks(looking):
+        return [e for e in looking.runner.world.faults.log if e.kind == "knocked (fault)"]
+
+    def blind_fuse(self, *args):
+        look = fuse(self, *args)
+        if not knocks(self):
+            seen["before"] = look.frames[-1]
+        return look
+
+    def blind_frame(self, *, rgb=True):
+        shot = frame(self, rgb=rgb)
+        world = self.runner.world
+        done = knocks(self)
+        if not done:
+            seen["poses"] = world.item_poses()
+            return shot
+        if "before" not in seen:
+            return shot
+        k = done[0].item
+        kind = world.config.scene.items.item_kinds[0]
+        r, h = kind.length_m / 2, kind.height
+        corners = np.array([[x, y, z] for x in (-r, r) for y in (-r, r) for z in (-h / 2, h / 2)])
+        (positions, rotations), (now_at, now_turned) = seen["poses"], world.item_poses()
+        mask = np.zeros(shot.depth.shape, np.uint8)
+        for position, rotation in ((positions[k], rotations[k]), (now_at[k], now_turned[k])):
+            pixels = np.round(shot.camera.project(corners @ rotation.T + position)).astype(np.int32)
+            cv2.fillConvexPoly(mask, cv2.convexHull(pixels), 1)
+        mask = cv2.dilate(mask, np.ones((7, 7), np.uint8)).astype(bool)
+        return replace(shot, depth=np.where(mask, seen["before"].depth, shot.depth).astype(np.float32))
+
+    monkeypatch.setattr(Looking, "fuse", blind_fuse)
+    monkeypatch.setattr(Looking, "frame", blind_frame)

@@ -9,9 +9,14 @@ import pytest
 
 from cobot_fill.cell import Cell
 from cobot_fill.config import ConfigError, parse_scenario
+from cobot_fill.experiments import perception_eval as ev
+from cobot_fill.perception import dropped_item
 from cobot_fill.perception.camera import CameraModel, RGBDFrame
+from cobot_fill.perception.dropped_item import find_in_box
 from cobot_fill.perception.frame_check import FROZEN, HOLED, STALE, FrameCheck, without_nan
+from cobot_fill.sim import World
 from cobot_fill.sim.faults import CameraFaults, episodes
+from cobot_fill.strategy import BoxGeometry
 
 PERIOD = 1.0 / 30.0
 
@@ -160,3 +165,47 @@ def test_the_box_is_found_at_every_look_with_its_items_level_with_its_rim_or_abo
     monkeypatch.setattr(box_detection, "_outline_band", lambda xy, *args: xy)
     found, why = _box_looks(wall, looks=3)
     assert found == 0 and "on the fitted rim" in why  # the report's faults.box_misses say so
+
+
+def _box_before_and_after(*poses):
+    """(frame before, frames after item 0 is put at each of ``poses`` (position in B, quat), box_in_robot, box
+    geometry, the kind) in a box holding two items, the camera's noise on."""
+    config = ev.perception_config(noise=True, items=1, box_items_xy_m=[[0.04, 0.04], [0.11, 0.04]])
+    world = World(config)
+    world.conveyor.enabled = False
+    origin, rotation = world.site_pose("box_frame")
+    box_in_robot = np.eye(4)
+    box_in_robot[:3, :3], box_in_robot[:3, 3] = rotation, origin
+    before = ev.fresh_frame(world)
+    after = []
+    for position, quat in poses:
+        world.set_free_body_pose("item_0", rotation @ np.asarray(position) + origin, quat)
+        after.append(ev.fresh_frame(world))
+    return before, after, box_in_robot, BoxGeometry.from_config(config.scene.box), config.scene.items.item_kinds[0]
+
+
+def test_an_item_fallen_into_the_box_is_found_standing_or_lying_and_not_on_another(monkeypatch):
+    kind = parse_scenario({}).scene.items.item_kinds[0]
+    r, h = kind.length_m / 2, kind.height
+    lying = (np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0)  # a quarter turn about B's x: its axis along y
+    before, (standing, down, on_top), box_in_robot, box, kind = _box_before_and_after(
+        ((0.22, 0.15, h / 2), (1.0, 0.0, 0.0, 0.0)), ((0.20, 0.15, r), lying), ((0.04, 0.04 + 0.01, h + r), lying))
+    near = tuple((box_in_robot @ [0.2, 0.12, 0.0, 1.0])[:2])
+
+    def find(after, near_xy=near):
+        return find_in_box(before, after, near_xy, box_in_robot=box_in_robot, box=box, max_height_m=0.2)
+
+    up = find(standing)
+    assert up is not None and up.shape == "circle" and not up.lying
+    assert abs(up.length_m - kind.length_m) < 0.004 and abs(up.height_m - h) < 0.003
+    center = (box_in_robot @ [0.22, 0.15, h, 1.0])[:3]
+    assert np.linalg.norm(up.top_center_in_robot[:2] - center[:2]) < 0.003
+    flat = find(down)
+    assert flat is not None and flat.lying
+    assert abs(flat.width_m - h) < 0.008 and abs(flat.height_m - 2 * r) < 0.004  # along its axis; its diameter
+    high = find(on_top, tuple((box_in_robot @ [0.04, 0.05, 0.0, 1.0])[:2]))
+    assert high is not None and high.height_m > 2 * r + 0.03  # on another item: too tall to be taken for it
+    assert find(before) is None  # nothing rose
+    # The check of the check: asking for more rise than an item has, the fallen item is not seen.
+    monkeypatch.setattr(dropped_item, "MIN_RISE_M", 0.5)
+    assert find(standing) is None

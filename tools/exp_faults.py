@@ -54,6 +54,8 @@ KIND = {"dropped_frames": "frame dropped", "frozen_camera": "camera frozen", "de
         "on_its_side": "arrived on its side", "touching": "arrived touching", "belt_gap": "belt gap",
         "knocked": "knocked (fault)"}
 RATES = ("low", "high")
+#: The failure a slipped item left in the box for want of room for the fingers says (``task/causes.py``).
+NO_ROOM = "dropped item in the box with no room for the fingers"
 
 
 def variants() -> dict[str, dict[str, str]]:
@@ -108,6 +110,8 @@ def _row(name: str, records: list) -> dict:
             "injected": dict(injected), "ends": dict(ends),
             "slips": sum((s.get("faults") or {}).get("slips", 0) for s in done),
             "slips_on_bench": sum((s.get("faults") or {}).get("slips_landed", {}).get("bench", 0) for s in done),
+            "slips_in_box": sum((s.get("faults") or {}).get("slips_landed", {}).get("box", 0) for s in done),
+            "slips_no_room": sum((s.get("failures") or {}).get(NO_ROOM, 0) for s in done),
             "slips_picked_again": sum((s.get("faults") or {}).get("slips_picked_again", 0) for s in done),
             "recovery_s": {k: _mean(v) for k, v in waits.items()}}
 
@@ -128,8 +132,8 @@ def acceptance(rows: dict[str, dict], records: dict[str, list]) -> dict[str, Ver
         all(r.ok and (r.summary or {}).get("items_unaccounted") == 0 for r in everything) if everything else None)
     if measured("slip_10"):
         row = rows["slip_10"]
-        checks["slips at 10 %: every one on the bench picked up again"] = verdict_of(
-            row["slips_picked_again"] >= row["slips_on_bench"])
+        checks["slips at 10 %: every one on the bench or in the box (with room for the fingers) picked up again"] = \
+            verdict_of(row["slips_picked_again"] >= row["slips_on_bench"] + row["slips_in_box"] - row["slips_no_room"])
         checks["slips at 10 %: fill >= 0.95 of the bound"] = verdict_of((row["fill_vs_bound"] or 0.0) >= 0.95)
     else:
         checks["slips at 10 %"] = verdict_of(None)
@@ -177,6 +181,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{r['variant']:>24}: {r['runs']} runs, fill/bound {fill}, placement success {success}, not in the "
                   f"box {r['not_in_box'] or 'none'}, unaccounted {r['unaccounted']}, injected {r['injected'] or 'none'}"
                   f", recovery {times or 'n/a'}, slips {r['slips']} ({r['slips_on_bench']} on the bench, "
+                  f"{r['slips_in_box']} in the box, {r['slips_no_room']} of them without room, "
                   f"{r['slips_picked_again']} picked again), ends {r['ends']}"
                   + (f", ERRORS {r['errors']}" if r["errors"] else ""))
     return report_verdicts(checks, json_mode=args.json)

@@ -1,10 +1,13 @@
-"""An item that fell on the bench (``docs/faults.md``): found in one depth frame near where it fell, and
-measured as the belt's items are (:class:`~cobot_fill.perception.belt_item.BeltItemDetector`, on the bench
-plane z = 0 of R instead of the belt's).
+"""An item that fell (``docs/faults.md``), found near where it fell and measured as the belt's items are
+(:class:`~cobot_fill.perception.belt_item.BeltItemDetector`, on another plane than the belt's):
 
-What is not the bench is masked out first: the box (its outer outline, from its detection, grown by a margin)
-and the belt (a rectangle along it from the pick station the marker gives), whose tops would read as items
-standing on the bench.
+- on the bench (:func:`find_dropped`), in one depth frame, on the bench plane z = 0 of R. What is not the bench
+  is masked out first: the box (its outer outline, from its detection, grown by a margin) and the belt (a
+  rectangle along it from the pick station the marker gives), whose tops would read as items on the bench;
+- in the box (:func:`find_in_box`), from two frames of the fixed camera, one from before it fell and one
+  after: the pixels over the box's inner floor that read at least :data:`MIN_RISE_M` higher than before are
+  the fallen item's, measured above the box's floor. Fallen on another item, it reads too tall for its kind
+  and is not taken for it.
 """
 
 from __future__ import annotations
@@ -27,6 +30,9 @@ BOX_MASK_MARGIN_M = 0.006
 MASK_MARGIN_M = 0.02
 #: How far past the pick station the belt's mask reaches [m]: the belt's end and the marker's stand.
 BELT_DOWNSTREAM_M = 0.30
+#: How much higher than before a pixel must read to be the fallen item's [m]: the depth's noise is a
+#: millimetre or two, the lowest item lying down 3 cm and more.
+MIN_RISE_M = 0.012
 
 
 def masked(frame: RGBDFrame, *, box_in_robot: NDArray[np.float64] | None, box: BoxGeometry,
@@ -62,14 +68,34 @@ def find_dropped(frame: RGBDFrame, near_xy: tuple[float, float], *, box_in_robot
     return BeltItemDetector(search_radius_m=SEARCH_RADIUS_M, max_height_m=max_height_m).detect(clean, bench)
 
 
-def room_for_fingers(frame: RGBDFrame, item: BeltItem, *, clearance_m: float = 0.02, above_m: float = 0.01) -> bool:
+def find_in_box(before: RGBDFrame, after: RGBDFrame, near_xy: tuple[float, float], *,
+                box_in_robot: NDArray[np.float64], box: BoxGeometry, max_height_m: float) -> BeltItem | None:
+    """The item that fell into the box at ``box_in_robot`` (T_B^R, origin on its inner floor) between the
+    frames ``before`` and ``after`` of the same camera, within :data:`SEARCH_RADIUS_M` of ``near_xy`` (in R
+    [m]), measured above the box's floor; None when nothing there rose by :data:`MIN_RISE_M`."""
+    if before.depth.shape != after.depth.shape:
+        raise ValueError(f"frames of different sizes: {before.depth.shape} and {after.depth.shape}")
+    camera = after.camera
+    rose = (camera.height_image(after.depth) - camera.height_image(before.depth)) >= MIN_RISE_M  # NaN: False
+    rays = camera.rays.reshape(-1, 3)
+    world = (rays * after.depth.reshape(-1, 1)) @ camera.camera_in_robot[:3, :3].T + camera.camera_in_robot[:3, 3]
+    inside = box.contains(BoxGeometry.to_box(world, box_in_robot), -0.002).reshape(after.depth.shape)
+    kept = replace(after, depth=np.where(rose & inside, after.depth, np.float32(0.0)).astype(np.float32))
+    floor = box_in_robot.copy()
+    floor[:2, 3] = near_xy
+    return BeltItemDetector(search_radius_m=SEARCH_RADIUS_M, max_height_m=max_height_m).detect(kept, floor)
+
+
+def room_for_fingers(frame: RGBDFrame, item: BeltItem, *, clearance_m: float = 0.02, above_m: float = 0.01,
+                     floor_z: float = 0.0) -> bool:
     """Whether the fingers have room either side of ``item`` across its width (where they close): nothing
-    higher than ``above_m`` over the bench in the frame's depth at ``clearance_m`` beyond each side (the box's
-    wall or a neighbour would stop a finger)."""
+    higher than ``above_m`` over the floor it lies on (z = ``floor_z`` in R: the bench's 0, or the box's inner
+    floor) in the frame's depth at ``clearance_m`` beyond each side (the box's wall or a neighbour would stop a
+    finger)."""
     c, s = math.cos(item.yaw_rad), math.sin(item.yaw_rad)
     across = np.array([-s, c])
     center = item.top_center_in_robot[:2]
-    points = np.array([[*(center + side * (item.width_m / 2 + clearance_m) * across), 0.0] for side in (-1, 1)])
+    points = np.array([[*(center + side * (item.width_m / 2 + clearance_m) * across), floor_z] for side in (-1, 1)])
     pixels = np.round(frame.camera.project(points)).astype(int)
     heights = frame.camera.height_image(frame.depth)
     height, width = heights.shape
@@ -77,7 +103,7 @@ def room_for_fingers(frame: RGBDFrame, item: BeltItem, *, clearance_m: float = 0
         if not (0 <= u < width and 0 <= v < height):
             return False
         patch = heights[max(v - 2, 0):v + 3, max(u - 2, 0):u + 3]
-        if np.nanmax(patch, initial=-np.inf) > above_m:
+        if np.nanmax(patch, initial=-np.inf) > floor_z + above_m:
             return False
     return True
 
@@ -94,4 +120,5 @@ def turned_across(item: BeltItem, pad_m: float = 0.005) -> tuple[BeltItem, float
     return turned, depth
 
 
-__all__ = ["SEARCH_RADIUS_M", "find_dropped", "masked", "room_for_fingers", "turned_across"]
+__all__ = ["MIN_RISE_M", "SEARCH_RADIUS_M", "find_dropped", "find_in_box", "masked", "room_for_fingers",
+           "turned_across"]

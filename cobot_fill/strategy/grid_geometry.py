@@ -346,28 +346,38 @@ def pick_finger_axis(item_xy: tuple[float, float], others_xy, radius_m: float, i
                      *, steps: int = 12) -> np.ndarray:
     """The finger axis (unit 2-vector in B) for picking the item at ``item_xy`` out of the box: of
     ``steps`` directions over 180 deg, the one whose open finger pads keep farthest from the other items
-    (``others_xy``, centres) and the walls."""
-    length, width = inner_size_m
+    (``others_xy``, centres) and the walls (:func:`pick_clearance_m`)."""
     best, best_clearance = np.array([1.0, 0.0]), -math.inf
-    center = np.asarray(item_xy, dtype=float)
-    others = np.asarray(others_xy, dtype=float).reshape(-1, 2)
     for k in range(steps):
         angle = math.pi * k / steps
         axis = np.array([math.cos(angle), math.sin(angle)])
-        across = np.array([-axis[1], axis[0]])
-        pads = np.array([center + sign * PAD_OUTER_M * axis + side * PAD_HALF_WIDTH_M * across
-                         for sign in (-1.0, 1.0) for side in (-1.0, 0.0, 1.0)])
-        clearance = float(min(pads[:, 0].min(), (length - pads[:, 0]).min(), pads[:, 1].min(),
-                              (width - pads[:, 1]).min()))
-        if len(others):
-            distances = np.linalg.norm(pads[:, None, :] - others[None, :, :], axis=2) - radius_m
-            clearance = min(clearance, float(distances.min()))
+        clearance = pick_clearance_m(item_xy, axis, others_xy, radius_m, inner_size_m)
         if clearance > best_clearance + 1e-9:
             best, best_clearance = axis, clearance
     return best
 
 
+def pick_clearance_m(item_xy: tuple[float, float], axis: np.ndarray, others_xy, radius_m: float,
+                     inner_size_m: tuple[float, float]) -> float:
+    """How far the open finger pads (:data:`PAD_OUTER_M`, :data:`PAD_HALF_WIDTH_M`) of a hand over the item at
+    ``item_xy`` with its fingers along ``axis`` (in B) keep from the walls of a box of ``inner_size_m`` and from
+    the other items (``others_xy``, centres, each ``radius_m`` round) [m]; negative: a pad would land on one."""
+    length, width = inner_size_m
+    center = np.asarray(item_xy, dtype=float)
+    axis = np.asarray(axis, dtype=float)
+    across = np.array([-axis[1], axis[0]])
+    pads = np.array([center + sign * PAD_OUTER_M * axis + side * PAD_HALF_WIDTH_M * across
+                     for sign in (-1.0, 1.0) for side in (-1.0, 0.0, 1.0)])
+    clearance = float(min(pads[:, 0].min(), (length - pads[:, 0]).min(), pads[:, 1].min(),
+                          (width - pads[:, 1]).min()))
+    others = np.asarray(others_xy, dtype=float).reshape(-1, 2)
+    if len(others):
+        distances = np.linalg.norm(pads[:, None, :] - others[None, :, :], axis=2) - radius_m
+        clearance = min(clearance, float(distances.min()))
+    return clearance
+
+
 __all__ = ["PAD_HALF_WIDTH_M", "PAD_OUTER_M", "STANDS_ABOVE_M", "blocked_sides", "close_single_cell_gaps",
-           "expected_center_in_box", "expected_center_on_heights",
-           "finger_axis_in_box", "pick_finger_axis", "plate_points", "plate_reach_m", "seat_direction_in_box",
-           "start_clearance_shift", "surface_under", "surface_under_plates"]
+           "expected_center_in_box", "expected_center_on_heights", "finger_axis_in_box", "pick_clearance_m",
+           "pick_finger_axis", "plate_points", "plate_reach_m", "seat_direction_in_box", "start_clearance_shift",
+           "surface_under", "surface_under_plates"]

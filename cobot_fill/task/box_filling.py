@@ -94,6 +94,7 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers, RecoveryHandlers):
         self.observers: list = []
         """Called ``observer(task, event)`` for every event (the judges, the recording, tests)."""
         self.carry = CarryWatch(runner, self._notify, lambda: self._held)  # a slip seen when it happens
+        self._carry_look: BoxLook | None = None  # the carry's look at the box (an item fallen in it: what rose)
         self.recoveries: list[float] = []  # each dropped item picked up again: how long after its slip [s]
         self.wall_time_s = 0.0
         self.max_sim_s: float | None = None  # the last run()'s limit (the report's provenance)
@@ -235,7 +236,7 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers, RecoveryHandlers):
             self.look.detect_box(self.look.frame(rgb=False))
         rotation = hand_rotation(held.finger_axis(held.yaw_rad)) if held.is_carton else DOWN
         early = cfg.additions.plan_during_pick
-        self.look.early = None
+        self.look.early = self._carry_look = None
         result = pick(self.runner, held.center_in_robot, rotation, item_width_m=held.width_m,
                       item_height_m=held.height_m, grasp_depth_m=held.grasp_depth_m(cfg), guard_m=self._guard_m(),
                       while_grasping=self._look_while_grasping if early or cfg.additions.pass_unfit_items else None)
@@ -301,6 +302,7 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers, RecoveryHandlers):
             return
         paused = self.monitor is not None and self.monitor.paused
         look = self.look.take_early(self._disturbances(), monitor_paused=paused) or self._observe_box("retry_start")
+        self._carry_look = look or self._carry_look
         if look is None or self._slipped():
             return
         if not self._static(look.update.static):

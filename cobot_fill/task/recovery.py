@@ -1,5 +1,5 @@
-"""An item lost on the way to the box (``docs/faults.md``): seen when it slips, looked for where it fell and
-picked up again when the robot can reach and see it.
+"""An item lost on the way to the box (``docs/faults.md``): seen when it slips, looked for where it fell (on
+the bench, then in the box) and picked up again when the robot can reach and see it.
 
 :class:`CarryWatch` watches the carry from the grasp to the put-down every tick, with what a real Franka Hand
 reports: its fingers' width against the grasped item's (``is_grasped`` of franka_gripper, a grasp tolerance
@@ -7,8 +7,10 @@ either way), from the grasp's lift on. Three ticks out of it in a row, the finge
 slip, seen at once (:class:`~cobot_fill.task.events.SlipEvent`) where the TCP then was; the FSM ends the carry
 at its next step and goes back to pick. There
 :class:`RecoveryHandlers` looks for the item on the bench near where it fell
-(:func:`~cobot_fill.perception.dropped_item.find_dropped`) and picks it, as from the belt; an item it cannot see
-there (it fell into the box, onto the belt, off the bench) or cannot reach is reported and left.
+(:func:`~cobot_fill.perception.dropped_item.find_dropped`), then in the box (what rose there since the last look
+at it before the slip, :func:`~cobot_fill.perception.dropped_item.find_in_box`), and picks it, as from the belt
+(in the box: the fingers turned clear of its neighbours). An item it cannot see there (on the belt, off the
+bench, fallen on another item) or cannot reach, or with no room for the fingers, is reported and left.
 """
 
 from __future__ import annotations
@@ -17,9 +19,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
-from cobot_fill.perception.dropped_item import find_dropped, room_for_fingers, turned_across
+from cobot_fill.perception.belt_item import BeltItem
+from cobot_fill.perception.dropped_item import find_dropped, find_in_box, room_for_fingers, turned_across
 from cobot_fill.planning import ContactDetectionMotion
+from cobot_fill.strategy.grid_geometry import pick_clearance_m, pick_finger_axis
 from cobot_fill.task.causes import Cause
 from cobot_fill.task.events import SlipEvent
 from cobot_fill.task.held_item import HeldItem, held_item_for
@@ -141,13 +146,52 @@ class RecoveryHandlers:
         return True
 
     def _pick_dropped(self) -> bool:
-        """Look for the item that slipped and pick it up again; True when it is in the hand again (the FSM then
-        carries it on as if picked from the belt)."""
+        """Look for the item that slipped, on the bench and then in the box, and pick it up again; True when it
+        is in the hand again (the FSM then carries it on as if picked from the belt)."""
         slip = self.carry.take()
         if slip is None:
             return False
         cfg = self.config
         self._go_home()
+        seen = self._dropped_on_bench(slip)
+        if seen is None:
+            seen = self._dropped_in_box(slip)
+        if not isinstance(seen, Sighting):
+            cause, where = seen or (Cause.DROPPED_NOT_FOUND, "not seen on the bench or in the box")
+            self._fail(cause)
+            self._note(f"a dropped item was {where}: left where it fell")
+            return False
+        found = seen.item
+        if math.hypot(*found.top_center_in_robot[:2]) > PICK_REACH_M:
+            self._fail(Cause.DROPPED_OUT_OF_REACH)
+            self._note("a dropped item lies out of reach: left where it fell")
+            return False
+        held = held_item_for(cfg, found, self._kind_of(found))
+        depth = held.grasp_depth_m(cfg) if seen.depth_m is None else seen.depth_m
+        self.record.iterations.append(Iteration(self.now))
+        self.perception.begin_iteration()
+        rotation = seen.rotation
+        if rotation is None:
+            rotation = hand_rotation(held.finger_axis(held.yaw_rad)) if held.is_carton else DOWN
+        result = pick(self.runner, held.center_in_robot, rotation, item_width_m=held.width_m,
+                      item_height_m=held.height_m, grasp_depth_m=depth, guard_m=self._guard_m(), in_box=seen.in_box)
+        if not result.ok:
+            self.record.iterations.pop()
+            self._fail(Cause.DROPPED_NOT_PICKED)
+            self._note(f"a dropped item could not be picked again ({result.cause}): left where it fell")
+            self.gripper.open()
+            self._go_up()
+            return False
+        self._held = held
+        where = "from the box" if seen.in_box else "from the bench"
+        self._note(f"picked a dropped item up again {where} {self.now - slip.time_s:.1f} s after it slipped")
+        self.recoveries.append(self.now - slip.time_s)
+        self._go_to(self.home_position, DOWN)  # the hand at its default yaw: turned, it would hide the box
+        return True
+
+    def _dropped_on_bench(self, slip: Slip) -> Sighting | None:
+        """The slipped item on the bench near where it fell, or None."""
+        cfg = self.config
         frame = self.look.frame(rgb=False)
         box = self.perception.last_box
         station = self.look.last_station
@@ -155,39 +199,80 @@ class RecoveryHandlers:
             frame, slip.tcp_xy, box_in_robot=None if box is None else box.box_in_robot,
             box=self.box_geometry, pick_in_robot=None if station is None else station.pick_in_robot,
             belt_length_m=cfg.scene.conveyor.length_m, belt_width_m=cfg.scene.conveyor.width_m,
-            max_height_m=max(max(k.length_m, k.height) for k in cfg.scene.items.item_kinds) + 0.02))
-        if found is not None and slip.held is not None and not _same_sizes(found, slip.held):
-            found = None  # something else lies there: not the item that fell
-        if found is None:
-            self._fail(Cause.DROPPED_NOT_FOUND)
-            self._note("a dropped item was not seen on the bench: left where it fell")
-            return False
-        if math.hypot(*found.top_center_in_robot[:2]) > PICK_REACH_M:
-            self._fail(Cause.DROPPED_OUT_OF_REACH)
-            self._note("a dropped item lies out of reach: left where it fell")
-            return False
-        depth = None
+            max_height_m=self._tallest_m()))
+        if found is None or (slip.held is not None and not _same_sizes(found, slip.held)):
+            return None  # none, or something else lies there: not the item that fell
         if found.lying and not room_for_fingers(frame, found):  # its ends against a wall: held across instead
-            found, depth = turned_across(found)
+            turned, depth = turned_across(found)
             self._note("a dropped item lies with an end against something: held across its round side")
-        held = held_item_for(cfg, found, self._kind_of(found))
-        depth = held.grasp_depth_m(cfg) if depth is None else depth
-        self.record.iterations.append(Iteration(self.now))
-        self.perception.begin_iteration()
-        rotation = hand_rotation(held.finger_axis(held.yaw_rad)) if held.is_carton else DOWN
-        result = pick(self.runner, held.center_in_robot, rotation, item_width_m=held.width_m,
-                      item_height_m=held.height_m, grasp_depth_m=depth, guard_m=self._guard_m())
-        if not result.ok:
-            self.record.iterations.pop()
-            self._fail(Cause.DROPPED_NOT_PICKED)
-            self._note(f"a dropped item could not be picked again ({result.cause}): left where it fell")
-            self.gripper.open()
-            return False
-        self._held = held
-        self._note(f"picked a dropped item up again {self.now - slip.time_s:.1f} s after it slipped")
-        self.recoveries.append(self.now - slip.time_s)
-        self._go_home()
-        return True
+            return Sighting(turned, None, depth, in_box=False)
+        return Sighting(found, None, None, in_box=False)
+
+    def _dropped_in_box(self, slip: Slip) -> Sighting | tuple[str, str] | None:
+        """The slipped item in the box: what rose there since the last look at the box before it fell
+        (:func:`~cobot_fill.perception.dropped_item.find_in_box`, from the observe position), with the hand's
+        rotation that keeps the fingers clear of its neighbours and the walls; (cause, why) when it lies with
+        no room for the fingers; None when not seen."""
+        before = self.look.early or self._carry_look
+        if before is None:
+            return None  # no look at the box since the last item went in: nothing to compare with
+        seen = self.look.box_from_observe(lambda position: self._go_to(position, DOWN), self.home_position,
+                                          self.box_geometry, lambda: None)
+        if seen is None or not _same_pose(seen[1].box_in_robot, before.box.box_in_robot, self.box_geometry.size_xy):
+            return None  # not found, or moved since: the two frames do not compare
+        frame, box = seen
+        found = self.look.perceive(lambda: find_in_box(before.frames[-1], frame, slip.tcp_xy,
+                                                       box_in_robot=box.box_in_robot, box=self.box_geometry,
+                                                       max_height_m=self._tallest_m()))
+        if found is None or (slip.held is not None and not _same_sizes(found, slip.held)):
+            return None
+        no_room = (Cause.DROPPED_NO_ROOM, "in the box with no room for the fingers")
+        floor_z = float(box.box_in_robot[2, 3])
+        if found.lying:
+            if room_for_fingers(frame, found, floor_z=floor_z):
+                return Sighting(found, None, None, in_box=True)
+            turned, depth = turned_across(found)
+            if room_for_fingers(frame, turned, floor_z=floor_z):
+                return Sighting(turned, None, depth, in_box=True)
+            return no_room
+        # Standing: the fingers go down between its neighbours (the items seen in the box) to the floor.
+        to_box = box.box_in_robot[:2, :2].T
+        center = to_box @ (found.top_center_in_robot[:2] - box.box_in_robot[:2, 3])
+        detected = self.look.perceive(self.perception.detect_items, frame, box)
+        others = [d.center_xy for d in detected if math.dist(d.center_xy, center) > found.width_m / 2]
+        radius = max((d.radius_m for d in detected), default=0.0)
+        size = self.box_geometry.size_xy
+        if found.shape == "circle":
+            axis = pick_finger_axis(tuple(center), others, radius, size)
+        else:
+            axis = to_box @ np.array([-math.sin(found.yaw_rad), math.cos(found.yaw_rad)])
+        if pick_clearance_m(tuple(center), axis, others, radius, size) < 0.0:
+            return no_room
+        return Sighting(found, hand_rotation(box.box_in_robot[:2, :2] @ axis), None, in_box=True)
+
+    def _tallest_m(self) -> float:
+        """How high over its floor a fallen item may read [m]: the longest side of any kind, and 2 cm."""
+        return max(max(k.length_m, k.height) for k in self.config.scene.items.item_kinds) + 0.02
+
+
+@dataclass(frozen=True)
+class Sighting:
+    """A dropped item seen where it fell: as measured, the hand's rotation to pick it (None: the held item's
+    own), how far below its top the fingertips close (None: its kind's), and whether it lies in the box (the
+    pick then goes down between its neighbours at the box's speed)."""
+
+    item: BeltItem
+    rotation: NDArray[np.float64] | None
+    depth_m: float | None
+    in_box: bool
+
+
+def _same_pose(a: NDArray[np.float64], b: NDArray[np.float64], size_xy: tuple[float, float], *,
+               tolerance_m: float = 0.005) -> bool:
+    """Whether two detections of a box of inner ``size_xy`` [m] put it at the same place (its inner floor's
+    corners within ``tolerance_m``)."""
+    corners = np.array([[x, y, 0.0, 1.0] for x in (0.0, size_xy[0]) for y in (0.0, size_xy[1])])
+    return float(np.abs((corners @ a.T - corners @ b.T)[:, :3]).max()) <= tolerance_m
 
 
 def _same_sizes(found, held: HeldItem) -> bool:
