@@ -108,7 +108,7 @@ class ItemLedger(ReportModel):
     slips_landed: dict[str, int] = Field(default={}, description="where the slipped items came to rest, by region "
                                                                 "(bench: on the bench within the arm's reach)")
     slips_picked_again: int = Field(default=0, description="slipped items the robot picked up again from where "
-                                                           "they came to rest")
+                                                           "they came to rest (the bench or the box)")
 
 
 class FaultReport(ReportModel):
