@@ -209,3 +209,24 @@ def test_an_item_fallen_into_the_box_is_found_standing_or_lying_and_not_on_anoth
     # The check of the check: asking for more rise than an item has, the fallen item is not seen.
     monkeypatch.setattr(dropped_item, "MIN_RISE_M", 0.5)
     assert find(standing) is None
+
+
+def test_an_item_fallen_by_the_robots_base_is_measured_alone(monkeypatch):
+    """The base's edge reads in the bench's height band within the search radius: the item is the blob nearest
+    where it fell, measured alone (and, with every blob kept, measured together with the base)."""
+    config = parse_scenario({"scene": {"items": {"count": 1}}})
+    world = World(config)
+    world.conveyor.enabled = False
+    kind = config.scene.items.item_kinds[0]
+    lying = (np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0)
+    args = {"box_in_robot": None, "box": BoxGeometry.from_config(config.scene.box), "pick_in_robot": None,
+            "belt_length_m": 1.0, "belt_width_m": 0.1, "max_height_m": 0.08}
+    for xy in ((0.30, 0.10), (0.28, 0.10), (0.27, 0.14)):
+        world.set_free_body_pose("item_0", np.array([*xy, kind.length_m / 2]), lying)
+        frame = ev.fresh_frame(world)
+        item = dropped_item.find_dropped(frame, (0.3, 0.0), **args)
+        assert item is not None and item.lying
+        assert abs(item.length_m - kind.length_m) < 0.005 and abs(item.width_m - kind.height) < 0.008
+    monkeypatch.setattr(dropped_item, "nearest_blob", lambda frame, *args, **kwargs: frame)
+    merged = dropped_item.find_dropped(frame, (0.3, 0.0), **args)
+    assert merged is None or merged.width_m > 0.2

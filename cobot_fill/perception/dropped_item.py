@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -63,9 +64,36 @@ def find_dropped(frame: RGBDFrame, near_xy: tuple[float, float], *, box_in_robot
     when none is seen there (off the box and the belt)."""
     clean = masked(frame, box_in_robot=box_in_robot, box=box, pick_in_robot=pick_in_robot,
                    belt_length_m=belt_length_m, belt_width_m=belt_width_m)
+    detector = BeltItemDetector(search_radius_m=SEARCH_RADIUS_M, max_height_m=max_height_m)
     bench = np.eye(4)
     bench[:2, 3] = near_xy
-    return BeltItemDetector(search_radius_m=SEARCH_RADIUS_M, max_height_m=max_height_m).detect(clean, bench)
+    return detector.detect(nearest_blob(clean, near_xy, min_height_m=detector.min_height,
+                                        max_height_m=max_height_m, min_pixels=detector.min_pixels), bench)
+
+
+def nearest_blob(frame: RGBDFrame, near_xy: tuple[float, float], *, min_height_m: float, max_height_m: float,
+                 min_pixels: int) -> RGBDFrame:
+    """``frame`` with the depth kept only on the blob (the image's connected pixels between ``min_height_m`` and
+    ``max_height_m`` above the bench, of ``min_pixels`` or more) whose centre lies nearest ``near_xy`` (in R
+    [m]); the rest invalid (0). The edge of something taller (the robot's base, a link low over the bench)
+    reads in that band too, and would join the item otherwise."""
+    camera = frame.camera
+    heights = camera.height_image(frame.depth)
+    band = ((heights > min_height_m) & (heights < max_height_m)).astype(np.uint8)  # NaN: out
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(band, connectivity=8)
+    rays = camera.rays.reshape(-1, 3)
+    world = (rays * frame.depth.reshape(-1, 1)) @ camera.camera_in_robot[:3, :3].T + camera.camera_in_robot[:3, 3]
+    flat = labels.reshape(-1)
+    best, best_distance = 0, math.inf
+    for label in range(1, count):
+        if stats[label, cv2.CC_STAT_AREA] < min_pixels:
+            continue
+        center = world[flat == label, :2].mean(axis=0)
+        distance = math.dist(center, near_xy)
+        if distance < best_distance:
+            best, best_distance = label, distance
+    keep = (labels == best) if best else np.zeros(labels.shape, dtype=bool)
+    return replace(frame, depth=np.where(keep, frame.depth, np.float32(0.0)).astype(np.float32))
 
 
 def find_in_box(before: RGBDFrame, after: RGBDFrame, near_xy: tuple[float, float], *,
@@ -120,5 +148,5 @@ def turned_across(item: BeltItem, pad_m: float = 0.005) -> tuple[BeltItem, float
     return turned, depth
 
 
-__all__ = ["MIN_RISE_M", "SEARCH_RADIUS_M", "find_dropped", "find_in_box", "masked", "room_for_fingers",
-           "turned_across"]
+__all__ = ["MIN_RISE_M", "SEARCH_RADIUS_M", "find_dropped", "find_in_box", "masked", "nearest_blob",
+           "room_for_fingers", "turned_across"]

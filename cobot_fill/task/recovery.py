@@ -153,9 +153,11 @@ class RecoveryHandlers:
             return False
         cfg = self.config
         self._go_home()
-        seen = self._dropped_on_bench(slip)
+        seen = self._dropped_on_bench(slip, self.look.frame(rgb=False))
         if seen is None:
-            seen = self._dropped_in_box(slip)
+            seen = self._dropped_seen_from_observe(slip)
+        if seen is None:
+            seen = self._dropped_seen_from_aside(slip)
         if not isinstance(seen, Sighting):
             cause, where = seen or (Cause.DROPPED_NOT_FOUND, "not seen on the bench or in the box")
             self._fail(cause)
@@ -189,10 +191,9 @@ class RecoveryHandlers:
         self._go_to(self.home_position, DOWN)  # the hand at its default yaw: turned, it would hide the box
         return True
 
-    def _dropped_on_bench(self, slip: Slip) -> Sighting | None:
-        """The slipped item on the bench near where it fell, or None."""
+    def _dropped_on_bench(self, slip: Slip, frame) -> Sighting | None:
+        """The slipped item on the bench near where it fell, in ``frame``, or None."""
         cfg = self.config
-        frame = self.look.frame(rgb=False)
         box = self.perception.last_box
         station = self.look.last_station
         found = self.look.perceive(lambda: find_dropped(
@@ -208,19 +209,23 @@ class RecoveryHandlers:
             return Sighting(turned, None, depth, in_box=False)
         return Sighting(found, None, None, in_box=False)
 
-    def _dropped_in_box(self, slip: Slip) -> Sighting | tuple[str, str] | None:
-        """The slipped item in the box: what rose there since the last look at the box before it fell
-        (:func:`~cobot_fill.perception.dropped_item.find_in_box`, from the observe position), with the hand's
-        rotation that keeps the fingers clear of its neighbours and the walls; (cause, why) when it lies with
-        no room for the fingers; None when not seen."""
-        before = self.look.early or self._carry_look
-        if before is None:
-            return None  # no look at the box since the last item went in: nothing to compare with
+    def _dropped_seen_from_observe(self, slip: Slip) -> Sighting | tuple[str, str] | None:
+        """The slipped item seen from the observe position (the arm out of the camera's view of the box): on the
+        bench (from home the arm may hide it), or in the box, what rose there since the last look at the box
+        before it fell (:func:`~cobot_fill.perception.dropped_item.find_in_box`), with the hand's rotation that
+        keeps the fingers clear of its neighbours and the walls; (cause, why) when it lies in the box with no
+        room for the fingers; None when not seen."""
         seen = self.look.box_from_observe(lambda position: self._go_to(position, DOWN), self.home_position,
                                           self.box_geometry, lambda: None)
-        if seen is None or not _same_pose(seen[1].box_in_robot, before.box.box_in_robot, self.box_geometry.size_xy):
-            return None  # not found, or moved since: the two frames do not compare
+        if seen is None:
+            return None
         frame, box = seen
+        on_bench = self._dropped_on_bench(slip, frame)
+        before = self.look.early or self._carry_look
+        if on_bench is not None or before is None:
+            return on_bench  # (no look at the box since the last item went in: nothing to compare with)
+        if not _same_pose(box.box_in_robot, before.box.box_in_robot, self.box_geometry.size_xy):
+            return None  # moved since: the two frames do not compare
         found = self.look.perceive(lambda: find_in_box(before.frames[-1], frame, slip.tcp_xy,
                                                        box_in_robot=box.box_in_robot, box=self.box_geometry,
                                                        max_height_m=self._tallest_m()))
@@ -249,6 +254,14 @@ class RecoveryHandlers:
         if pick_clearance_m(tuple(center), axis, others, radius, size) < 0.0:
             return no_room
         return Sighting(found, hand_rotation(box.box_in_robot[:2, :2] @ axis), None, in_box=True)
+
+    def _dropped_seen_from_aside(self, slip: Slip) -> Sighting | None:
+        """The slipped item on the bench seen with the arm turned a quarter turn about the base axis from home, to
+        the side farther from where it fell (fallen under the arm's way home, the arm there hides it)."""
+        home = self.home_position
+        sides = [np.array([home[1] * -s, home[0] * s, home[2]]) for s in (1.0, -1.0)]  # +90, -90 deg
+        self._go_to(max(sides, key=lambda p: math.dist(p[:2], slip.tcp_xy)), DOWN)
+        return self._dropped_on_bench(slip, self.look.frame(rgb=False))
 
     def _tallest_m(self) -> float:
         """How high over its floor a fallen item may read [m]: the longest side of any kind, and 2 cm."""
