@@ -41,6 +41,9 @@ def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_
         events = ledger.items[0].events
         seen = [e.time_s for e in events if e.event == "slip seen by the robot"]
         assert len(seen) == len(slips) and all(0.0 <= t - e.time_s < 0.5 for t, e in zip(seen, slips, strict=True))
+        # The load on the hand fell first: seen within 50 ms of the grip giving way, by the observer's load.
+        assert [why for _, why in cell.task.carry.seen] == [recovery.LOAD_CUE] * len(slips)
+        assert all(0.0 < t - e.time_s < 0.05 for (t, _), e in zip(cell.task.carry.seen, slips, strict=True))
         assert report.failures.get("item slipped from the fingers", 0) >= 1  # the carry ended on it
         # Every slip that came to rest on the bench or in the (empty) box, early enough to be dealt with, picked
         # up again.
@@ -56,6 +59,10 @@ def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_
     unseen = build_report(_one_carry(0, slip_probability=1.0))
     assert unseen.items.slips_picked_again == 0 and unseen.failures.get("dropped item not seen on the bench or in "
                                                                         "the box") == 1
+    monkeypatch.setattr(recovery.CarryWatch, "_load_gone", lambda self: False)  # the width alone: 0.25 s later
+    width = _one_carry(0, slip_probability=1.0)
+    first = next(e.time_s for e in width.world.faults.log if e.kind == "slipped (fault)")
+    assert width.task.carry.seen[0][1] == recovery.WIDTH_CUE and width.task.carry.seen[0][0] - first > 0.2
     monkeypatch.setattr(recovery.CarryWatch, "__call__", lambda self: None)
     blind = build_report(_one_carry(0, slip_probability=1.0)).items
     assert blind.slips >= 1 and blind.slips_seen == 0 and blind.unaccounted == 1

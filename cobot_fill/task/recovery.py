@@ -1,16 +1,20 @@
-"""An item lost on the way to the box (``docs/faults.md``): seen when it slips, looked for where it fell (on
-the bench, then in the box) and picked up again when the robot can reach and see it.
+"""An item lost on the way to the box (``docs/faults.md``): seen when it slips, looked for where it fell (on the
+bench, then in the box) and picked up again when the robot can reach and see it.
 
 :class:`CarryWatch` watches the carry from the grasp to the put-down every tick, with what a real Franka Hand
-reports: its fingers' width against the grasped item's (``is_grasped`` of franka_gripper, a grasp tolerance
-either way), from the grasp's lift on. Three ticks out of it in a row, the fingers still told to grasp, are a
-slip, seen at once (:class:`~cobot_fill.task.events.SlipEvent`) where the TCP then was; the FSM ends the carry
-at its next step and goes back to pick. There
-:class:`RecoveryHandlers` looks for the item on the bench near where it fell
-(:func:`~cobot_fill.perception.dropped_item.find_dropped`), then in the box (what rose there since the last look
-at it before the slip, :func:`~cobot_fill.perception.dropped_item.find_in_box`), and picks it, as from the belt
-(in the box: the fingers turned clear of its neighbours). An item it cannot see there (on the belt, off the
-bench, fallen on another item) or cannot reach, or with no room for the fingers, is reported and left.
+reports: its fingers' width against the grasped item's (``is_grasped`` of franka_gripper, a grasp tolerance either
+way), from the grasp's lift on, and the load on the hand the external-wrench observer gives (the held item's
+weight, F_ext z). Three ticks out of the grasp in a row, the fingers still told to grasp, are a slip; so are three
+ticks with the load under :data:`LOAD_FRACTION` of the load held and the fingers :data:`WIDTH_MOVED_M` closer or
+wider than they held it, outside a contact motion (a push on the arm moves no finger; an item set down on something
+bears its weight): the load falls within 40 ms of the grip giving way, the width leaves the grasp's tolerance only
+when the fingers have closed on nothing, 0.25 s later. Either is seen at once
+(:class:`~cobot_fill.task.events.SlipEvent`) where the TCP then was; the FSM ends the carry at its next step and
+goes back to pick. There :class:`RecoveryHandlers` looks for the item on the bench near where it fell
+(:func:`~cobot_fill.perception.dropped_item.find_dropped`), then in the box (what rose there since the last look at
+it before the slip, :func:`~cobot_fill.perception.dropped_item.find_in_box`), and picks it, as from the belt (in
+the box: the fingers turned clear of its neighbours). An item it cannot see there (on the belt, off the bench,
+fallen on another item) or cannot reach, or with no room for the fingers, is reported and left.
 """
 
 from __future__ import annotations
@@ -32,8 +36,19 @@ from cobot_fill.task.poses import DOWN, hand_rotation
 from cobot_fill.task.primitives import pick
 from cobot_fill.task.record import Iteration
 
-#: Ticks in a row the fingers' width must be out of the grasp's tolerance to be a slip.
+#: Ticks in a row the fingers' width must be out of the grasp's tolerance (or the load gone, below) to be a slip.
 SLIP_TICKS = 3
+#: The load on the hand (F_ext z) under this fraction of the load held, with the fingers moved, is a slip.
+LOAD_FRACTION = 0.3
+#: The least load held that the load cue watches [N] (about 50 g: lighter, only the width says).
+LOAD_MIN_N = 0.5
+#: How far the fingers must have moved from the width they held the item at, with the load gone [m].
+WIDTH_MOVED_M = 0.001
+#: The time constant the load held is followed with [s] (the lift's and the carry's accelerations averaged).
+LOAD_TAU_S = 0.2
+#: What each cue's slip says (:class:`~cobot_fill.task.events.SlipEvent`'s cause).
+WIDTH_CUE = "the fingers' width left the grasped item's"
+LOAD_CUE = "the load on the hand fell and the fingers moved"
 #: How far the sizes of what is found on the bench may be from the carried item's [m] (the camera sees a
 #: fallen item's sides, and it may lean).
 SIZE_TOLERANCE_M = 0.015
@@ -62,6 +77,11 @@ class CarryWatch:
         self.armed = False
         self._was_grasped = False
         self._out = 0
+        self._held_n = 0.0  # the load held, followed slowly [N]
+        self._held_width: float | None = None  # the fingers' width once the load is held [m]
+        self._alpha = runner.timestep_s / LOAD_TAU_S
+        self.seen: list[tuple[float, str]] = []
+        """Every slip seen: when [s], and by which cue."""
         self.slip: Slip | None = None
         """The last slip seen and not yet looked for (:meth:`take`)."""
         self.pending = False
@@ -80,10 +100,16 @@ class CarryWatch:
         grasped = self.gripper.grasped
         if grasped and not self._was_grasped:  # a new carry (a slip still pending is over: reorganize mode)
             self.armed, self._out, self.pending = True, 0, False
+            self._held_n, self._held_width = 0.0, None
         self._was_grasped = grasped
         if not self.armed:
             return
         if grasped:
+            if self._load_gone():
+                self._out += 1
+                if self._out >= SLIP_TICKS:
+                    self._seen(LOAD_CUE)
+                return
             self._out = 0
             return
         if self.gripper.state().mode.value != "grasp":  # told to open: a release, not a slip
@@ -91,11 +117,30 @@ class CarryWatch:
             return
         self._out += 1
         if self._out >= SLIP_TICKS:
-            now = self.runner.now
-            x, y = self.runner.tcp_position[:2]
-            self.slip = Slip(now, (float(x), float(y)), self.held())
-            self.armed, self.pending = False, True
-            self.notify(SlipEvent(now, "the fingers' width left the grasped item's"))
+            self._seen(WIDTH_CUE)
+
+    def _load_gone(self) -> bool:
+        """Whether the load on the hand is under :data:`LOAD_FRACTION` of the load held with the fingers moved
+        (the load held followed while it lasts). Not while a contact motion runs: the item set on the floor
+        or on something bears its own weight."""
+        if isinstance(self.runner.motion, ContactDetectionMotion):
+            return False
+        load = float(self.runner.controller.external_wrench()[2])
+        width = self.gripper.width_m
+        if self._held_n >= LOAD_MIN_N and load < LOAD_FRACTION * self._held_n:
+            return self._held_width is not None and abs(width - self._held_width) >= WIDTH_MOVED_M
+        self._held_n += self._alpha * (load - self._held_n)
+        if self._held_n >= LOAD_MIN_N and self._held_width is None:
+            self._held_width = width
+        return False
+
+    def _seen(self, why: str) -> None:
+        now = self.runner.now
+        x, y = self.runner.tcp_position[:2]
+        self.slip = Slip(now, (float(x), float(y)), self.held())
+        self.armed, self.pending = False, True
+        self.seen.append((now, why))
+        self.notify(SlipEvent(now, why))
 
     def take(self) -> Slip | None:
         slip, self.slip = self.slip, None
