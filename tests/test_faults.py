@@ -230,3 +230,28 @@ def test_an_item_fallen_by_the_robots_base_is_measured_alone(monkeypatch):
     monkeypatch.setattr(dropped_item, "nearest_blob", lambda frame, *args, **kwargs: frame)
     merged = dropped_item.find_dropped(frame, (0.3, 0.0), **args)
     assert merged is None or merged.width_m > 0.2
+
+
+def test_the_box_is_found_with_an_item_standing_on_a_corner_of_its_rim(monkeypatch):
+    """An item that slipped onto the rim's corner hides it: the corner covered (the depth there above the rim's
+    band), the other three corners place the box; an empty corner would not do (the check of the check: the
+    cover not accepted, the box is not found, and the miss says which corner)."""
+    from cobot_fill.perception.box_detection import BoxDetector
+
+    config = ev.perception_config(noise=True, items=1)
+    world = World(config)
+    world.conveyor.enabled = False
+    origin, rotation = world.site_pose("box_frame")
+    box = config.scene.box
+    kind = config.scene.items.item_kinds[0]
+    for corner in ((-box.wall_thickness_m / 2, -box.wall_thickness_m / 2),
+                   (box.inner_length_m + box.wall_thickness_m / 2, box.inner_width_m + box.wall_thickness_m / 2)):
+        on_rim = [*corner, box.wall_height_m + kind.height / 2 + 1e-4]
+        world.set_free_body_pose("item_0", rotation @ np.array(on_rim) + origin)
+        frame = ev.fresh_frame(world)
+        detector = BoxDetector(box=BoxGeometry.from_config(box))
+        found = detector.detect(frame)
+        assert found is not None, detector.miss
+        assert np.hypot(found.center_xy[0] - box.center_x_m, found.center_xy[1] - box.center_y_m) < 0.003
+    monkeypatch.setattr(BoxDetector, "_covered", lambda self, frame, corner: False)
+    assert detector.detect(frame) is None and "a corner without rim points" in detector.miss

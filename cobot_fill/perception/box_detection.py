@@ -12,7 +12,9 @@
    inside its enclosing rectangle, or most lie off the fitted rim, items whose tops stand as high as the
    rim have joined it in the height band: the rim is fitted on that band alone.
 4. Four candidate outer corners from the known box size; a positive detection only when rim points lie
-   near every corner and every corner is inside the image (a box half out of view is no detection).
+   near every corner and every corner is inside the image (a box half out of view is no detection). One
+   corner may lack them when something stands on it (the depth there reads above the rim's band: an item
+   set down on the rim's corner); an empty corner may not.
 5. B: at the inner floor corner, x along the long inner side. The rectangle's 180 degree symmetry is
    resolved consistently: yaw in (-pi/2, pi/2] (x pointing away from the robot), or, given the previous
    detection, the choice closest to it, so the corner does not jump between frames.
@@ -190,9 +192,14 @@ class BoxDetector:
         rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
         corners = np.array([[outer_a, outer_b], [-outer_a, outer_b], [-outer_a, -outer_b], [outer_a, -outer_b]])
         corners = corners @ rotation.T + [cx, cy]
-        # Positive detection: rim points near every candidate corner, and every corner in the image.
+        # Positive detection: rim points near every candidate corner (one may be covered by something on it),
+        # and every corner in the image.
+        covered = 0
         for corner in corners:
             if np.count_nonzero(np.hypot(*(xy - corner).T) < self.corner_radius) < self.min_corner_points:
+                if covered == 0 and self._covered(frame, corner):
+                    covered += 1
+                    continue
                 return self._reject(f"a corner without rim points, at ({corner[0]:.3f}, {corner[1]:.3f}) m")
         pixels = frame.camera.project(np.column_stack([corners, np.full(4, self.top_z)]))
         camera = frame.camera
@@ -212,6 +219,21 @@ class BoxDetector:
             return self._reject(f"the rim's fit {rms * 1e3:.1f} mm RMS (at most 4 mm)")
         box_in_robot = self.box.pose_in_robot((cx, cy), yaw, self.bench_z + self.floor)
         return BoxDetection(box_in_robot, (float(cx), float(cy)), float(yaw), corners, int(xy.shape[0]), rms)
+
+    def _covered(self, frame: RGBDFrame, corner: NDArray[np.float64]) -> bool:
+        """Whether something stands on the rim at ``corner`` (x, y in R): the depth around it reads higher than
+        the rim's band (an item set down on the corner); an empty corner, or one out of the image, is not."""
+        pixel = frame.camera.project(np.array([[corner[0], corner[1], self.top_z]]))[0]
+        if not np.all(np.isfinite(pixel)):
+            return False
+        u, v = np.round(pixel).astype(int)
+        radius = 3
+        height, width = frame.depth.shape
+        if not (radius <= u < width - radius and radius <= v < height - radius):
+            return False
+        heights = frame.camera.height_image(frame.depth)[v - radius:v + radius + 1, u - radius:u + radius + 1]
+        with np.errstate(invalid="ignore"):
+            return bool(np.count_nonzero(heights > self.band[1]) > heights.size // 2)
 
     def _canonical_yaw(self, yaw: float, previous: BoxDetection | None) -> float:
         period = self._symmetry

@@ -6,9 +6,9 @@ reports: its fingers' width against the grasped item's (``is_grasped`` of franka
 way), from the grasp's lift on, and the load on the hand the external-wrench observer gives (the held item's
 weight, F_ext z). Three ticks out of the grasp in a row, the fingers still told to grasp, are a slip; so are three
 ticks with the load under :data:`LOAD_FRACTION` of the load held and the fingers :data:`WIDTH_MOVED_M` closer or
-wider than they held it, outside a contact motion (a push on the arm moves no finger; an item set down on something
-bears its weight): the load falls within 40 ms of the grip giving way, the width leaves the grasp's tolerance only
-when the fingers have closed on nothing, 0.25 s later. Either is seen at once
+wider than they held it, in a free motion in which the hand held the load (a push on the arm moves no finger; an
+item set down on something bears its weight): the load falls within 40 ms of the grip giving way, the width leaves
+the grasp's tolerance only when the fingers have closed on nothing, 0.25 s later. Either is seen at once
 (:class:`~cobot_fill.task.events.SlipEvent`) where the TCP then was; the FSM ends the carry at its next step and
 goes back to pick. There :class:`RecoveryHandlers` looks for the item on the bench near where it fell
 (:func:`~cobot_fill.perception.dropped_item.find_dropped`), then in the box (what rose there since the last look at
@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from cobot_fill.perception.belt_item import BeltItem
 from cobot_fill.perception.dropped_item import find_dropped, find_in_box, room_for_fingers, turned_across
-from cobot_fill.planning import ContactDetectionMotion
+from cobot_fill.planning import ContactDetectionMotion, PointToPointMotion
 from cobot_fill.strategy.grid_geometry import pick_clearance_m, pick_finger_axis
 from cobot_fill.task.causes import Cause
 from cobot_fill.task.events import SlipEvent
@@ -40,6 +40,8 @@ from cobot_fill.task.record import Iteration
 SLIP_TICKS = 3
 #: The load on the hand (F_ext z) under this fraction of the load held, with the fingers moved, is a slip.
 LOAD_FRACTION = 0.3
+#: The load, as a fraction of the load held, that says the hand holds it in a motion.
+HELD_FRACTION = 0.7
 #: The least load held that the load cue watches [N] (about 50 g: lighter, only the width says).
 LOAD_MIN_N = 0.5
 #: How far the fingers must have moved from the width they held the item at, with the load gone [m].
@@ -79,6 +81,7 @@ class CarryWatch:
         self._out = 0
         self._held_n = 0.0  # the load held, followed slowly [N]
         self._held_width: float | None = None  # the fingers' width once the load is held [m]
+        self._loaded_motion = None  # the free motion in which the hand last held the load
         self._alpha = runner.timestep_s / LOAD_TAU_S
         self.seen: list[tuple[float, str]] = []
         """Every slip seen: when [s], and by which cue."""
@@ -120,15 +123,23 @@ class CarryWatch:
             self._seen(WIDTH_CUE)
 
     def _load_gone(self) -> bool:
-        """Whether the load on the hand is under :data:`LOAD_FRACTION` of the load held with the fingers moved
-        (the load held followed while it lasts). Not while a contact motion runs: the item set on the floor
-        or on something bears its own weight."""
-        if isinstance(self.runner.motion, ContactDetectionMotion):
+        """Whether the load on the hand fell under :data:`LOAD_FRACTION` of the load held, with the fingers
+        moved, during a free motion (a point-to-point, no reflex) in which the hand held the load (the load held
+        followed while it lasts). Not in a contact motion, a reflex or a hold, nor in a motion that began with
+        the item resting on something (the go up after a put-down stopped on an obstacle): an item set on the
+        floor or on another bears its own weight."""
+        runner = self.runner
+        motion = runner.motion
+        if not isinstance(motion, PointToPointMotion) or runner.controller.release is not None:
+            self._loaded_motion = None
             return False
-        load = float(self.runner.controller.external_wrench()[2])
+        load = float(runner.controller.external_wrench()[2])
         width = self.gripper.width_m
         if self._held_n >= LOAD_MIN_N and load < LOAD_FRACTION * self._held_n:
-            return self._held_width is not None and abs(width - self._held_width) >= WIDTH_MOVED_M
+            return (motion is self._loaded_motion and self._held_width is not None
+                    and abs(width - self._held_width) >= WIDTH_MOVED_M)
+        if self._held_n >= LOAD_MIN_N and load >= HELD_FRACTION * self._held_n:
+            self._loaded_motion = motion
         self._held_n += self._alpha * (load - self._held_n)
         if self._held_n >= LOAD_MIN_N and self._held_width is None:
             self._held_width = width
