@@ -17,6 +17,7 @@ from cobot_fill.perception.belt_item import BeltItemDetector
 from cobot_fill.sim.faults import episodes
 from cobot_fill.sim.gripper import Gripper, GripperMode
 from cobot_fill.task import recovery
+from cobot_fill.task.box_filling import BoxFillingTask
 from cobot_fill.task.look import Looking
 from cobot_fill.task.report import build_report
 
@@ -154,6 +155,23 @@ def test_fingers_that_do_not_close_are_seen_and_the_pick_tried_again(monkeypatch
     monkeypatch.setattr(Gripper, "_grasped", lambda self, width: self._mode is GripperMode.GRASP)
     blind = build_report(_run(30.0, **sections))
     assert "grasp failed" not in blind.failures and blind.items_placed_robot > blind.placement_success
+
+
+def test_an_item_that_cannot_be_picked_is_passed_on_and_the_run_goes_on(monkeypatch):
+    sections = {"scene": {"items": {"count": 1}}, "faults": {"gripper": {"close_fail_probability": 1.0}}}
+    report = build_report(_run(55.0, **sections))
+    tries = parse_scenario(sections).task.max_retries + 1
+    assert report.failures == {"grasp failed": tries, "item not picked, passed on": 1}
+    assert report.end_reason == "no more items" and report.items.places == {"in the outfeed": 1}
+    # The check of the check: with every failed pick only tried again, the run gives up on the first item.
+    monkeypatch.setattr(BoxFillingTask, "_pick_failed", _without_passing_on(BoxFillingTask._pick_failed))
+    assert build_report(_run(55.0, **sections)).end_reason == "gave up: grasp failed"
+
+
+def _without_passing_on(pick_failed):
+    def wrapped(self, cause, *, from_belt=False):
+        pick_failed(self, cause)
+    return wrapped
 
 
 def test_an_item_knocked_in_the_box_is_planned_around(monkeypatch):

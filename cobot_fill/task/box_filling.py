@@ -241,10 +241,11 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers, RecoveryHandlers):
                       item_height_m=held.height_m, grasp_depth_m=held.grasp_depth_m(cfg), guard_m=self._guard_m(),
                       while_grasping=self._look_while_grasping if early or cfg.additions.pass_unfit_items else None)
         if result.let_go:
+            self.record.iterations.pop()
             self._passed_on()
             return
         if not result.ok:
-            self._pick_failed(result.cause)
+            self._pick_failed(result.cause, from_belt=True)
             return
         self._retries["pick"] = 0
         if not early:
@@ -266,18 +267,25 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers, RecoveryHandlers):
                              one_layer=one_layer)
         return passes_on(plans, self._held, self.config.scene.items.item_kinds)
 
-    def _passed_on(self) -> None:
-        self.record.iterations.pop()
+    def _passed_on(self, why: str = "no place in the box for this item, one for another kind") -> None:
         self.record.passed_on += 1
-        self._note("no place in the box for this item, one for another kind: the belt carries it on")
+        self._note(f"{why}: the belt carries it on")
         self.conveyor.pass_on()
         self.passed_on()
 
-    def _pick_failed(self, cause: str) -> None:
+    def _pick_failed(self, cause: str, *, from_belt: bool = False) -> None:
+        """A failed pick: tried again; from the belt, after ``task.max_retries`` the item is let go by on it (the
+        run goes on with the next one; ``failures``: ``item not picked, passed on``)."""
         self.record.iterations.pop()
         self.gripper.open()
         self._go_up()
         self._go_home()
+        if from_belt and self._retries["pick"] >= self.config.task.max_retries and self.conveyor.item_waiting():
+            self._retries["pick"] = 0
+            self._fail(cause)
+            self._fail(Cause.NOT_PICKED_PASSED_ON)
+            self._passed_on(f"the item at the station could not be picked ({cause})")
+            return
         self._retry_or_give_up("pick", cause, "retry_pick")
 
     # ----- move to start pose -----

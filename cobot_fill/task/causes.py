@@ -37,6 +37,7 @@ class Cause(StrEnum):
     ITEM_TOO_WIDE = "item wider than the hand opens"
     JAM = "jam"
     MARKER_NOT_FOUND = "marker not found"
+    NOT_PICKED_PASSED_ON = "item not picked, passed on"
     START_POSE_BLOCKED = "start pose blocked"
 
     def detail(self, reason: str) -> str:
