@@ -11,10 +11,11 @@ item set down on something bears its weight): the load falls within 40 ms of the
 the grasp's tolerance only when the fingers have closed on nothing, 0.25 s later. Either is seen at once
 (:class:`~cobot_fill.task.events.SlipEvent`) where the TCP then was; the FSM ends the carry at its next step and
 goes back to pick. There :class:`RecoveryHandlers` looks for the item on the bench near where it fell
-(:func:`~cobot_fill.perception.dropped_item.find_dropped`), then in the box (what rose there since the last look at
-it before the slip, :func:`~cobot_fill.perception.dropped_item.find_in_box`), and picks it, as from the belt (in
-the box: the fingers turned clear of its neighbours). An item it cannot see there (on the belt, off the bench,
-fallen on another item) or cannot reach, or with no room for the fingers, is reported and left.
+(:func:`~cobot_fill.perception.dropped_item.find_dropped`; from home, the observe position and with the arm turned
+aside), and in the box (what rose there since the last look at it before the slip,
+:func:`~cobot_fill.perception.dropped_item.find_in_box`), and picks it, as from the belt (in the box: the fingers
+turned clear of its neighbours). An item it cannot see there (on the belt, off the bench, fallen on another item)
+or cannot reach, or with no room for the fingers, is reported and left.
 """
 
 from __future__ import annotations
@@ -202,8 +203,9 @@ class RecoveryHandlers:
         return True
 
     def _pick_dropped(self) -> bool:
-        """Look for the item that slipped, on the bench and then in the box, and pick it up again; True when it
-        is in the hand again (the FSM then carries it on as if picked from the belt)."""
+        """Look for the item that slipped and pick it up again: on the bench from home, then from the observe
+        position on the bench and in the box, then on the bench with the arm turned aside. True when it is in the
+        hand again (the FSM then carries it on as if picked from the belt)."""
         slip = self.carry.take()
         if slip is None:
             return False
