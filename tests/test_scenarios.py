@@ -43,6 +43,7 @@ def test_autonomous_scenario_fills_the_default_box(autonomous):
     assert autonomous.within_limits, result.torque_demand
     assert autonomous.recovered
     assert autonomous.acceptable()
+    assert "item slipped from the fingers" not in result.failures  # no slip injected: the carry watch saw none
     # Nobody in the cell: neither of the monitor's cameras ever saw a person (no belt, bench, box or item
     # taken for one), so nothing slowed the arm.
     assert result.safety.min_separation_m is None and result.safety.slowed_s == 0.0

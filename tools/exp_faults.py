@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT))
 from cobot_fill.experiments.runs import RunSpec  # noqa: E402
 from cobot_fill.experiments.sweep import import_ray, run_tool_specs  # noqa: E402
 from cobot_fill.experiments.verdicts import Verdict, report_verdicts, verdict_of  # noqa: E402
+from cobot_fill.task.causes import Cause  # noqa: E402
 
 SCENARIO = ROOT / "scenes" / "autonomous.toml"
 MAX_SIM_S = 900.0
@@ -54,8 +55,8 @@ KIND = {"dropped_frames": "frame dropped", "frozen_camera": "camera frozen", "de
         "on_its_side": "arrived on its side", "touching": "arrived touching", "belt_gap": "belt gap",
         "knocked": "knocked (fault)"}
 RATES = ("low", "high")
-#: The failure a slipped item left in the box for want of room for the fingers says (``task/causes.py``).
-NO_ROOM = "dropped item in the box with no room for the fingers"
+#: The failure a slipped item left in the box for want of room for the fingers says.
+NO_ROOM = str(Cause.DROPPED_NO_ROOM)
 
 
 def variants() -> dict[str, dict[str, str]]:
@@ -84,6 +85,15 @@ def recovered(name: str, summary: dict) -> bool:
         "fingers_not_closing": failures.get("grasp failed", 0) > 0,
     }.get(name, True)
     return evidence and summary.get("items_unaccounted") == 0 and not summary["end_reason"].startswith("gave up")
+
+
+def _picked_every_slip(summary: dict) -> bool:
+    """Whether a run picked up again as many slipped items as came to rest on the bench or in the box, bar those
+    it found in the box with no room for the fingers."""
+    faults, failures = summary.get("faults") or {}, summary.get("failures") or {}
+    landed = faults.get("slips_landed", {})
+    return faults.get("slips_picked_again", 0) >= landed.get("bench", 0) + landed.get("box", 0) - failures.get(
+        NO_ROOM, 0)
 
 
 def _mean(values) -> float | None:
@@ -133,7 +143,7 @@ def acceptance(rows: dict[str, dict], records: dict[str, list]) -> dict[str, Ver
     if measured("slip_10"):
         row = rows["slip_10"]
         checks["slips at 10 %: every one on the bench or in the box (with room for the fingers) picked up again"] = \
-            verdict_of(row["slips_picked_again"] >= row["slips_on_bench"] + row["slips_in_box"] - row["slips_no_room"])
+            verdict_of(all(_picked_every_slip(r.summary) for r in records["slip_10"] if r.ok))
         checks["slips at 10 %: fill >= 0.95 of the bound"] = verdict_of((row["fill_vs_bound"] or 0.0) >= 0.95)
     else:
         checks["slips at 10 %"] = verdict_of(None)

@@ -180,6 +180,10 @@ class AdditionsConfig(StrictModel):
     paper's cell ends the box at the first item that does not fit. The verdict is taken on a look at the box
     while the gripper closes (``plan_during_pick``'s; without that addition the look serves the verdict
     only); the report counts the items passed on (``items_passed_on``)."""
+    pass_unpickable_items: bool = True
+    """An item the robot fails to pick ``task.max_retries`` times over (fingers that do not close, two items
+    touching that measure wider than the hand opens) is let go by on the belt and the next is picked
+    (``failures``: ``item not picked, passed on``); the paper's cell gives the run up."""
     reorganize_others_as_obstacles: bool = True
     """Alg. 2: keep the items not yet reorganized in OG* (the paper removes every detected item, so a goal
     or start can lie on an item that is still there)."""

@@ -149,7 +149,8 @@ class RunSummary(BaseModel):
                                   "longest contact, reflex latencies, stops after the human left, items lost")
     items_upright: int | None = None
     items_passed_on: int | None = Field(default=None, description="items let go on the belt to carry on "
-                                                                  "(additions.pass_unfit_items)")
+                                                                  "(additions.pass_unfit_items, "
+                                                                  "pass_unpickable_items)")
     stream_items_in_box: int | None = Field(default=None, description="the conveyor's items in the box (not the "
                                                                       "human's nor those there at the start)")
     bound_items: int | None = Field(default=None, description="the geometric bound: the most of the stream a "

@@ -5,9 +5,9 @@
   is masked out first: the box (its outer outline, from its detection, grown by a margin) and the belt (a
   rectangle along it from the pick station the marker gives), whose tops would read as items on the bench;
 - in the box (:func:`find_in_box`), from two frames of the fixed camera, one from before it fell and one
-  after: the pixels over the box's inner floor that read at least :data:`MIN_RISE_M` higher than before are
-  the fallen item's, measured above the box's floor. Fallen on another item, it reads too tall for its kind
-  and is not taken for it.
+  after: the pixels over the box's inner floor that read at least :data:`MIN_RISE_M` higher than before, the
+  blob of them nearest where it fell, are the fallen item's, measured above the box's floor. Fallen on another
+  item, it reads too tall for its kind (the caller's check of its sizes then refuses it).
 """
 
 from __future__ import annotations
@@ -72,13 +72,14 @@ def find_dropped(frame: RGBDFrame, near_xy: tuple[float, float], *, box_in_robot
 
 
 def nearest_blob(frame: RGBDFrame, near_xy: tuple[float, float], *, min_height_m: float, max_height_m: float,
-                 min_pixels: int) -> RGBDFrame:
+                 min_pixels: int, floor_z: float = 0.0) -> RGBDFrame:
     """``frame`` with the depth kept only on the blob (the image's connected pixels between ``min_height_m`` and
-    ``max_height_m`` above the bench, of ``min_pixels`` or more) whose centre lies nearest ``near_xy`` (in R
-    [m]); the rest invalid (0). The edge of something taller (the robot's base, a link low over the bench)
-    reads in that band too, and would join the item otherwise."""
+    ``max_height_m`` above the floor at z = ``floor_z`` in R, the bench's 0 or the box's, of ``min_pixels`` or
+    more) whose centre lies nearest ``near_xy`` (in R [m]); the rest invalid (0). The edge of something taller
+    (the robot's base, a link low over the bench) reads in that band too, and would join the item otherwise; in
+    the box, another item that moved since."""
     camera = frame.camera
-    heights = camera.height_image(frame.depth)
+    heights = camera.height_image(frame.depth) - floor_z
     band = ((heights > min_height_m) & (heights < max_height_m)).astype(np.uint8)  # NaN: out
     count, labels, stats, _ = cv2.connectedComponentsWithStats(band, connectivity=8)
     rays = camera.rays.reshape(-1, 3)
@@ -109,9 +110,12 @@ def find_in_box(before: RGBDFrame, after: RGBDFrame, near_xy: tuple[float, float
     world = (rays * after.depth.reshape(-1, 1)) @ camera.camera_in_robot[:3, :3].T + camera.camera_in_robot[:3, 3]
     inside = box.contains(BoxGeometry.to_box(world, box_in_robot), -0.002).reshape(after.depth.shape)
     kept = replace(after, depth=np.where(rose & inside, after.depth, np.float32(0.0)).astype(np.float32))
+    detector = BeltItemDetector(search_radius_m=SEARCH_RADIUS_M, max_height_m=max_height_m)
     floor = box_in_robot.copy()
     floor[:2, 3] = near_xy
-    return BeltItemDetector(search_radius_m=SEARCH_RADIUS_M, max_height_m=max_height_m).detect(kept, floor)
+    kept = nearest_blob(kept, near_xy, min_height_m=detector.min_height, max_height_m=max_height_m,
+                        min_pixels=detector.min_pixels, floor_z=float(box_in_robot[2, 3]))
+    return detector.detect(kept, floor)
 
 
 def room_for_fingers(frame: RGBDFrame, item: BeltItem, *, clearance_m: float = 0.02, above_m: float = 0.01,

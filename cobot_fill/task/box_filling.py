@@ -274,13 +274,15 @@ class BoxFillingTask(PlaceHandlers, ReorganizeHandlers, RecoveryHandlers):
         self.passed_on()
 
     def _pick_failed(self, cause: str, *, from_belt: bool = False) -> None:
-        """A failed pick: tried again; from the belt, after ``task.max_retries`` the item is let go by on it (the
-        run goes on with the next one; ``failures``: ``item not picked, passed on``)."""
+        """A failed pick: tried again; from the belt, after ``task.max_retries`` the item is let go by on it
+        (``additions.pass_unpickable_items``; ``failures``: ``item not picked, passed on``)."""
         self.record.iterations.pop()
+        self.carry.pending = False  # a slip in the lift: the pick failed on it
         self.gripper.open()
         self._go_up()
         self._go_home()
-        if from_belt and self._retries["pick"] >= self.config.task.max_retries and self.conveyor.item_waiting():
+        unpickable = from_belt and self._retries["pick"] >= self.config.task.max_retries
+        if unpickable and self.config.additions.pass_unpickable_items and self.conveyor.item_waiting():
             self._retries["pick"] = 0
             self._fail(cause)
             self._fail(Cause.NOT_PICKED_PASSED_ON)

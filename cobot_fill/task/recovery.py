@@ -125,13 +125,13 @@ class CarryWatch:
 
     def _load_gone(self) -> bool:
         """Whether the load on the hand fell under :data:`LOAD_FRACTION` of the load held, with the fingers
-        moved, during a free motion (a point-to-point, no reflex) in which the hand held the load (the load held
-        followed while it lasts). Not in a contact motion, a reflex or a hold, nor in a motion that began with
-        the item resting on something (the go up after a put-down stopped on an obstacle): an item set on the
-        floor or on another bears its own weight."""
+        moved, during a free motion (a point-to-point faster than the box's approach speed, no reflex) in which
+        the hand held the load (the load held followed while it lasts). Not in a contact motion, a reflex, a
+        hold or a slow motion, nor in a motion that began with the item resting on something (the go up after a
+        put-down stopped on an obstacle): an item set on the floor or on another bears its own weight."""
         runner = self.runner
         motion = runner.motion
-        if not isinstance(motion, PointToPointMotion) or runner.controller.release is not None:
+        if not (isinstance(motion, PointToPointMotion) and motion.free) or runner.controller.release is not None:
             self._loaded_motion = None
             return False
         load = float(runner.controller.external_wrench()[2])
@@ -237,12 +237,15 @@ class RecoveryHandlers:
                       item_height_m=held.height_m, grasp_depth_m=depth, guard_m=self._guard_m(), in_box=seen.in_box)
         if not result.ok:
             self.record.iterations.pop()
+            self.carry.pending = False  # (a slip in the lift)
             self._fail(Cause.DROPPED_NOT_PICKED)
             self._note(f"a dropped item could not be picked again ({result.cause}): left where it fell")
             self.gripper.open()
             self._go_up()
             return False
         self._held = held
+        if seen.in_box:
+            self.look.early = None  # the fingers went into the box since
         where = "from the box" if seen.in_box else "from the bench"
         self._note(f"picked a dropped item up again {where} {self.now - slip.time_s:.1f} s after it slipped")
         self.recoveries.append(self.now - slip.time_s)
@@ -283,7 +286,8 @@ class RecoveryHandlers:
         if on_bench is not None or before is None:
             return on_bench  # (no look at the box since the last item went in: nothing to compare with)
         if not _same_pose(box.box_in_robot, before.box.box_in_robot, self.box_geometry.size_xy):
-            return None  # moved since: the two frames do not compare
+            return None  # moved since: the two frames do not compare (the monitor's stops and pauses do not
+            # say: the falling item itself makes them)
         found = self.look.perceive(lambda: find_in_box(before.frames[-1], frame, slip.tcp_xy,
                                                        box_in_robot=box.box_in_robot, box=self.box_geometry,
                                                        max_height_m=self._tallest_m()))
@@ -298,10 +302,11 @@ class RecoveryHandlers:
             if room_for_fingers(frame, turned, floor_z=floor_z):
                 return Sighting(turned, None, depth, in_box=True)
             return no_room
-        # Standing: the fingers go down between its neighbours (the items seen in the box) to the floor.
+        # Standing: the fingers go down between its neighbours (the items seen in the box, in a frame with its
+        # RGB) to the floor.
         to_box = box.box_in_robot[:2, :2].T
         center = to_box @ (found.top_center_in_robot[:2] - box.box_in_robot[:2, 3])
-        detected = self.look.perceive(self.perception.detect_items, frame, box)
+        detected = self.look.perceive(self.perception.detect_items, self.look.frame(), box)
         others = [d.center_xy for d in detected if math.dist(d.center_xy, center) > found.width_m / 2]
         radius = max((d.radius_m for d in detected), default=0.0)
         size = self.box_geometry.size_xy
@@ -318,7 +323,11 @@ class RecoveryHandlers:
         the side farther from where it fell (fallen under the arm's way home, the arm there hides it)."""
         home = self.home_position
         sides = [np.array([home[1] * -s, home[0] * s, home[2]]) for s in (1.0, -1.0)]  # +90, -90 deg
-        self._go_to(max(sides, key=lambda p: math.dist(p[:2], slip.tcp_xy)), DOWN)
+        aside = max(sides, key=lambda p: math.dist(p[:2], slip.tcp_xy))
+        if np.linalg.norm(self.runner.tcp_position - aside) < 0.005:
+            return None  # the observe position's look was this one
+        self._go_home()  # (the other side's straight line to it would pass the base axis)
+        self._go_to(aside, DOWN)
         return self._dropped_on_bench(slip, self.look.frame(rgb=False))
 
     def _tallest_m(self) -> float:

@@ -143,7 +143,8 @@ class RunReport(ReportModel):
     items_removed_human: int
     items_passed_on: int = Field(default=0, description="items the robot let go on the belt for it to carry on: "
                                                         "no place in the box for them, one for another kind "
-                                                        "(additions.pass_unfit_items)")
+                                                        "(additions.pass_unfit_items), or not picked in "
+                                                        "task.max_retries tries (additions.pass_unpickable_items)")
     items_in_box: int = Field(description="ground truth at the end: centres inside the inner rectangle")
     items_upright: int = Field(description="... of which standing on the floor, tilted < task.placement_max_tilt_deg")
     stream_items_in_box: int = Field(default=0, description="... of which the conveyor's (the stream's; not the "
