@@ -236,3 +236,23 @@ def test_the_config_section_gives_the_geometry_by_attributes_alone():
                               floor_thickness_m=0.004)
     assert BoxGeometry.from_config(section) == BoxGeometry(0.2, 0.1, 0.03, 0.005, 0.004, 0.03)
     assert as_box((0.2, 0.1)) == BoxGeometry(0.2, 0.1) and as_box(BOX) is BOX
+
+
+def test_the_open_hands_clearance_in_the_box_sees_neighbours_and_walls():
+    """``pick_clearance_m``, the room the open hand's finger pads keep (the in-box pick's "no room" verdict,
+    ``docs/faults.md``), and ``pick_finger_axis``, the axis that keeps the most of it."""
+    from cobot_fill.strategy.grid_geometry import PAD_HALF_WIDTH_M, PAD_OUTER_M, pick_clearance_m, pick_finger_axis
+
+    size, radius = (0.305, 0.245), 0.03
+    center = (0.15, 0.12)
+    x, y = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    alone = pick_clearance_m(center, x, [], radius, size)
+    assert alone == pytest.approx(min(center[0] - PAD_OUTER_M, center[1] - PAD_HALF_WIDTH_M))  # the walls
+    # Neighbours 7 cm away along x: the pads along x land on them; turned along y they keep clear.
+    others = [(center[0] - 0.07, center[1]), (center[0] + 0.07, center[1])]
+    assert pick_clearance_m(center, x, others, radius, size) == pytest.approx(0.07 - PAD_OUTER_M - radius)
+    assert pick_clearance_m(center, x, others, radius, size) < 0.0 < pick_clearance_m(center, y, others, radius,
+                                                                                       size)
+    assert abs(float(pick_finger_axis(center, others, radius, size) @ y)) > 0.99
+    # Against a wall, the axis across it keeps nothing: negative.
+    assert pick_clearance_m((0.03, 0.12), x, [], radius, size) < 0.0
