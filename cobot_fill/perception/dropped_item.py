@@ -82,14 +82,11 @@ def nearest_blob(frame: RGBDFrame, near_xy: tuple[float, float], *, min_height_m
     heights = camera.height_image(frame.depth) - floor_z
     band = ((heights > min_height_m) & (heights < max_height_m)).astype(np.uint8)  # NaN: out
     count, labels, stats, _ = cv2.connectedComponentsWithStats(band, connectivity=8)
-    rays = camera.rays.reshape(-1, 3)
-    world = (rays * frame.depth.reshape(-1, 1)) @ camera.camera_in_robot[:3, :3].T + camera.camera_in_robot[:3, 3]
-    flat = labels.reshape(-1)
     best, best_distance = 0, math.inf
     for label in range(1, count):
         if stats[label, cv2.CC_STAT_AREA] < min_pixels:
             continue
-        center = world[flat == label, :2].mean(axis=0)
+        center = camera.deproject(frame.depth, labels == label)[:, :2].mean(axis=0)
         distance = math.dist(center, near_xy)
         if distance < best_distance:
             best, best_distance = label, distance
@@ -106,10 +103,9 @@ def find_in_box(before: RGBDFrame, after: RGBDFrame, near_xy: tuple[float, float
         raise ValueError(f"frames of different sizes: {before.depth.shape} and {after.depth.shape}")
     camera = after.camera
     rose = (camera.height_image(after.depth) - camera.height_image(before.depth)) >= MIN_RISE_M  # NaN: False
-    rays = camera.rays.reshape(-1, 3)
-    world = (rays * after.depth.reshape(-1, 1)) @ camera.camera_in_robot[:3, :3].T + camera.camera_in_robot[:3, 3]
-    inside = box.contains(BoxGeometry.to_box(world, box_in_robot), -0.002).reshape(after.depth.shape)
-    kept = replace(after, depth=np.where(rose & inside, after.depth, np.float32(0.0)).astype(np.float32))
+    keep = np.zeros(rose.shape, dtype=bool)
+    keep[rose] = box.contains(BoxGeometry.to_box(camera.deproject(after.depth, rose), box_in_robot), -0.002)
+    kept = replace(after, depth=np.where(keep, after.depth, np.float32(0.0)).astype(np.float32))
     detector = BeltItemDetector(search_radius_m=SEARCH_RADIUS_M, max_height_m=max_height_m)
     floor = box_in_robot.copy()
     floor[:2, 3] = near_xy
