@@ -4,6 +4,8 @@ shown failing when its detection is switched off."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -167,10 +169,10 @@ def test_the_box_is_found_at_every_look_with_its_items_level_with_its_rim_or_abo
     assert found == 0 and "on the fitted rim" in why  # the report's faults.box_misses say so
 
 
-def _box_before_and_after(*poses):
+def _box_before_and_after(*poses, holding=((0.04, 0.04), (0.11, 0.04))):
     """(frame before, frames after item 0 is put at each of ``poses`` (position in B, quat), box_in_robot, box
-    geometry, the kind) in a box holding two items, the camera's noise on."""
-    config = ev.perception_config(noise=True, items=1, box_items_xy_m=[[0.04, 0.04], [0.11, 0.04]])
+    geometry, the kind) in a box holding items standing at ``holding`` (in B), the camera's noise on."""
+    config = ev.perception_config(noise=True, items=1, box_items_xy_m=[list(xy) for xy in holding])
     world = World(config)
     world.conveyor.enabled = False
     origin, rotation = world.site_pose("box_frame")
@@ -184,7 +186,7 @@ def _box_before_and_after(*poses):
     return before, after, box_in_robot, BoxGeometry.from_config(config.scene.box), config.scene.items.item_kinds[0]
 
 
-def test_an_item_fallen_into_the_box_is_found_standing_or_lying_and_not_on_another(monkeypatch):
+def test_an_item_fallen_into_the_box_is_found_standing_or_lying_or_on_another(monkeypatch):
     kind = parse_scenario({}).scene.items.item_kinds[0]
     r, h = kind.length_m / 2, kind.height
     lying = (np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0)  # a quarter turn about B's x: its axis along y
@@ -204,11 +206,51 @@ def test_an_item_fallen_into_the_box_is_found_standing_or_lying_and_not_on_anoth
     assert flat is not None and flat.lying
     assert abs(flat.width_m - h) < 0.008 and abs(flat.height_m - 2 * r) < 0.004  # along its axis; its diameter
     high = find(on_top, tuple((box_in_robot @ [0.04, 0.05, 0.0, 1.0])[:2]))
-    assert high is not None and high.height_m > 2 * r + 0.03  # on another item: too tall to be taken for it
+    # On another item: measured above it, the surface it lies on that item's top.
+    assert high is not None and high.lying and abs(high.height_m - 2 * r) < 0.006
+    assert abs(high.top_center_in_robot[2] - high.height_m - (box_in_robot[2, 3] + h)) < 0.006
     assert find(before) is None  # nothing rose
     # The check of the check: asking for more rise than an item has, the fallen item is not seen.
     monkeypatch.setattr(dropped_item, "MIN_RISE_M", 0.5)
     assert find(standing) is None
+
+
+def test_an_item_standing_on_two_others_in_the_box_is_picked_with_both_fingers_landing_on_them(monkeypatch):
+    """Fallen upright across two standing items' tops: measured above them; the hand turned so that both
+    fingers come down on those tops (across the line between the two), not into the floor beside them. The
+    check of the check: without the fingers' landing asked, the first turn tried (the fingers over the floor)
+    would do."""
+    from cobot_fill.task import recovery
+
+    h = parse_scenario({}).scene.items.item_kinds[0].height
+    before, (bridging,), box_in_robot, box, kind = _box_before_and_after(
+        ((0.13, 0.10, 1.5 * h), (1.0, 0.0, 0.0, 0.0)), holding=((0.10, 0.10), (0.16, 0.10)))
+    near = tuple((box_in_robot @ [0.13, 0.08, 0.0, 1.0])[:2])
+    found = find_in_box(before, bridging, near, box_in_robot=box_in_robot, box=box, max_height_m=0.2)
+    assert found is not None and not found.lying and abs(found.height_m - h) < 0.006
+    rest_z = float(found.top_center_in_robot[2] - found.height_m)
+    assert abs(rest_z - (box_in_robot[2, 3] + h)) < 0.006
+    seen = recovery._on_items(bridging, found, rest_z)
+    assert seen is not None and seen.in_box
+    across = np.array([-np.sin(seen.item.yaw_rad), np.cos(seen.item.yaw_rad)])  # where the fingers close, in R
+    assert np.allclose(seen.rotation[:2, 1] * np.sign(seen.rotation[:2, 1] @ across), across, atol=1e-6)
+    # Each finger (at the clearance beyond the item's side) over a different one of the two tops, in B.
+    to_box = box_in_robot[:2, :2].T
+    center = to_box @ (found.top_center_in_robot[:2] - box_in_robot[:2, 3])
+    fingers = [center + side * (found.width_m / 2 + 0.02) * (to_box @ across) for side in (-1, 1)]
+    under = sorted(int(np.argmin([np.hypot(*(f - xy)) for xy in ((0.10, 0.10), (0.16, 0.10))])) for f in fingers)
+    assert under == [0, 1]
+    assert all(min(np.hypot(*(f - xy)) for xy in ((0.10, 0.10), (0.16, 0.10))) < kind.length_m / 2 for f in fingers)
+    # Checks of the check: no landing asked, the fingers over the floor beside the two would do; with the
+    # item in a corner (walls beside it on both axes) no turn has room.
+    assert dropped_item.room_for_fingers(bridging, replace(found, yaw_rad=0.0), floor_z=rest_z)
+    assert not dropped_item.room_for_fingers(bridging, replace(found, yaw_rad=0.0), floor_z=rest_z, landing=True)
+    before, (cornered,), box_in_robot, box, kind = _box_before_and_after(
+        ((0.03, 0.03, 1.5 * h), (1.0, 0.0, 0.0, 0.0)), holding=((0.03, 0.03),))
+    found = find_in_box(before, cornered, tuple((box_in_robot @ [0.03, 0.03, 0.0, 1.0])[:2]),
+                        box_in_robot=box_in_robot, box=box, max_height_m=0.2)
+    assert found is not None and recovery._on_items(cornered, found, found.top_center_in_robot[2] - found.height_m) \
+        is None
 
 
 def test_an_item_fallen_by_the_robots_base_is_measured_alone(monkeypatch):

@@ -6,8 +6,8 @@
   rectangle along it from the pick station the marker gives), whose tops would read as items on the bench;
 - in the box (:func:`find_in_box`), from two frames of the fixed camera, one from before it fell and one
   after: the pixels over the box's inner floor that read at least :data:`MIN_RISE_M` higher than before, the
-  blob of them nearest where it fell, are the fallen item's, measured above the box's floor. Fallen on another
-  item, it reads too tall for its kind (the caller's check of its sizes then refuses it).
+  blob of them nearest where it fell, are the fallen item's, measured above what it came to rest on (the
+  surface the camera saw under it before: the box's floor, or the tops of the items it fell on).
 """
 
 from __future__ import annotations
@@ -74,52 +74,68 @@ def find_dropped(frame: RGBDFrame, near_xy: tuple[float, float], *, box_in_robot
 def nearest_blob(frame: RGBDFrame, near_xy: tuple[float, float], *, min_height_m: float, max_height_m: float,
                  min_pixels: int, floor_z: float = 0.0) -> RGBDFrame:
     """``frame`` with the depth kept only on the blob (the image's connected pixels between ``min_height_m`` and
-    ``max_height_m`` above the floor at z = ``floor_z`` in R, the bench's 0 or the box's, of ``min_pixels`` or
-    more) whose centre lies nearest ``near_xy`` (in R [m]); the rest invalid (0). The edge of something taller
-    (the robot's base, a link low over the bench) reads in that band too, and would join the item otherwise; in
-    the box, another item that moved since."""
-    camera = frame.camera
-    heights = camera.height_image(frame.depth) - floor_z
-    band = ((heights > min_height_m) & (heights < max_height_m)).astype(np.uint8)  # NaN: out
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(band, connectivity=8)
+    ``max_height_m`` above the floor at z = ``floor_z`` in R, the bench's 0, of ``min_pixels`` or more) whose
+    centre lies nearest ``near_xy`` (in R [m]); the rest invalid (0). The edge of something taller (the robot's
+    base, a link low over the bench) reads in that band too, and would join the item otherwise."""
+    heights = frame.camera.height_image(frame.depth) - floor_z
+    band = (heights > min_height_m) & (heights < max_height_m)  # NaN: out
+    keep = _nearest_component(frame, band, near_xy, min_pixels)
+    return replace(frame, depth=np.where(keep, frame.depth, np.float32(0.0)).astype(np.float32))
+
+
+def _nearest_component(frame: RGBDFrame, mask: NDArray[np.bool_], near_xy: tuple[float, float],
+                       min_pixels: int) -> NDArray[np.bool_]:
+    """The connected part of ``mask`` (8-connected, ``min_pixels`` or more) whose points' centre (in R, from the
+    frame's depth) lies nearest ``near_xy``; all False when none is that large."""
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
     best, best_distance = 0, math.inf
     for label in range(1, count):
         if stats[label, cv2.CC_STAT_AREA] < min_pixels:
             continue
-        center = camera.deproject(frame.depth, labels == label)[:, :2].mean(axis=0)
+        center = frame.camera.deproject(frame.depth, labels == label)[:, :2].mean(axis=0)
         distance = math.dist(center, near_xy)
         if distance < best_distance:
             best, best_distance = label, distance
-    keep = (labels == best) if best else np.zeros(labels.shape, dtype=bool)
-    return replace(frame, depth=np.where(keep, frame.depth, np.float32(0.0)).astype(np.float32))
+    return (labels == best) if best else np.zeros(labels.shape, dtype=bool)
 
 
 def find_in_box(before: RGBDFrame, after: RGBDFrame, near_xy: tuple[float, float], *,
                 box_in_robot: NDArray[np.float64], box: BoxGeometry, max_height_m: float) -> BeltItem | None:
     """The item that fell into the box at ``box_in_robot`` (T_B^R, origin on its inner floor) between the
     frames ``before`` and ``after`` of the same camera, within :data:`SEARCH_RADIUS_M` of ``near_xy`` (in R
-    [m]), measured above the box's floor; None when nothing there rose by :data:`MIN_RISE_M`."""
+    [m]), measured above what it came to rest on: the median height, in ``before``, of the surface under the
+    pixels that rose (the floor, or the tops of the items it fell on; never below the floor). Its
+    ``top_center_in_robot`` z less its ``height_m`` is that surface. None when nothing there rose by
+    :data:`MIN_RISE_M`. Another item that moved since (pushed by the fall) rises too: the blob nearest where
+    it fell is taken."""
     if before.depth.shape != after.depth.shape:
         raise ValueError(f"frames of different sizes: {before.depth.shape} and {after.depth.shape}")
     camera = after.camera
-    rose = (camera.height_image(after.depth) - camera.height_image(before.depth)) >= MIN_RISE_M  # NaN: False
-    keep = np.zeros(rose.shape, dtype=bool)
-    keep[rose] = box.contains(BoxGeometry.to_box(camera.deproject(after.depth, rose), box_in_robot), -0.002)
-    kept = replace(after, depth=np.where(keep, after.depth, np.float32(0.0)).astype(np.float32))
+    under = camera.height_image(before.depth)
+    rose = (camera.height_image(after.depth) - under) >= MIN_RISE_M  # NaN: False
+    inside = np.zeros(rose.shape, dtype=bool)
+    inside[rose] = box.contains(BoxGeometry.to_box(camera.deproject(after.depth, rose), box_in_robot), -0.002)
     detector = BeltItemDetector(search_radius_m=SEARCH_RADIUS_M, max_height_m=max_height_m)
-    floor = box_in_robot.copy()
-    floor[:2, 3] = near_xy
-    kept = nearest_blob(kept, near_xy, min_height_m=detector.min_height, max_height_m=max_height_m,
-                        min_pixels=detector.min_pixels, floor_z=float(box_in_robot[2, 3]))
-    return detector.detect(kept, floor)
+    blob = _nearest_component(after, inside, near_xy, detector.min_pixels)
+    if not blob.any():
+        return None
+    floor_z = float(box_in_robot[2, 3])
+    rest = under[blob]
+    rest = rest[np.isfinite(rest)]
+    support = box_in_robot.copy()  # the plane it rests on, B's axes
+    support[:3, 3] = (*near_xy, max(float(np.median(rest)), floor_z) if len(rest) else floor_z)
+    return detector.detect(replace(after, depth=np.where(blob, after.depth, np.float32(0.0)).astype(np.float32)),
+                           support)
 
 
 def room_for_fingers(frame: RGBDFrame, item: BeltItem, *, clearance_m: float = 0.02, above_m: float = 0.01,
-                     floor_z: float = 0.0) -> bool:
+                     floor_z: float = 0.0, landing: bool = False) -> bool:
     """Whether the fingers have room either side of ``item`` across its width (where they close): nothing
-    higher than ``above_m`` over the floor it lies on (z = ``floor_z`` in R: the bench's 0, or the box's inner
-    floor) in the frame's depth at ``clearance_m`` beyond each side (the box's wall or a neighbour would stop a
-    finger)."""
+    higher than ``above_m`` over the surface it lies on (z = ``floor_z`` in R: the bench's 0, the box's inner
+    floor, or the tops of the items it fell on) in the frame's depth at ``clearance_m`` beyond each side (the
+    box's wall or a neighbour would stop a finger). ``landing``: and the surface there, as most of a finger's
+    footprint reads it, within ``above_m`` below it too (on items, a finger over a gap between them would go
+    down past the item's bottom)."""
     c, s = math.cos(item.yaw_rad), math.sin(item.yaw_rad)
     across = np.array([-s, c])
     center = item.top_center_in_robot[:2]
@@ -132,6 +148,8 @@ def room_for_fingers(frame: RGBDFrame, item: BeltItem, *, clearance_m: float = 0
             return False
         patch = heights[max(v - 2, 0):v + 3, max(u - 2, 0):u + 3]
         if np.nanmax(patch, initial=-np.inf) > floor_z + above_m:
+            return False
+        if landing and not (np.isfinite(patch).any() and float(np.nanmedian(patch)) >= floor_z - above_m):
             return False
     return True
 

@@ -14,14 +14,14 @@ goes back to pick. There :class:`RecoveryHandlers` looks for the item on the ben
 (:func:`~cobot_fill.perception.dropped_item.find_dropped`; from home, the observe position and with the arm turned
 aside), and in the box (what rose there since the last look at it before the slip,
 :func:`~cobot_fill.perception.dropped_item.find_in_box`), and picks it, as from the belt (in the box: the fingers
-turned clear of its neighbours). An item it cannot see there (on the belt, off the bench, fallen on another item)
-or cannot reach, or with no room for the fingers, is reported and left.
+turned clear of its neighbours, or, standing on other items, landing on them). An item it cannot see there (on the
+belt, off the bench, on the box's rim) or cannot reach, or with no room for the fingers, is reported and left.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,6 +57,10 @@ LOAD_CUE = "the load on the hand fell and the fingers moved"
 SIZE_TOLERANCE_M = 0.015
 #: The farthest from the robot's base axis an item on the bench is picked again [m] (inside the reach).
 PICK_REACH_M = 0.80
+#: How far above the box's floor what a fallen item rests on must be for it to lie on other items [m].
+ON_ITEMS_M = 0.01
+#: How many turns of the hand, half a turn apart in all, are tried for a round item standing on others.
+ON_ITEMS_TURNS = 12
 
 
 @dataclass(frozen=True)
@@ -274,8 +278,8 @@ class RecoveryHandlers:
         """The slipped item seen from the observe position (the arm out of the camera's view of the box): on the
         bench (from home the arm may hide it), or in the box, what rose there since the last look at the box
         before it fell (:func:`~cobot_fill.perception.dropped_item.find_in_box`), with the hand's rotation that
-        keeps the fingers clear of its neighbours and the walls; (cause, why) when it lies in the box with no
-        room for the fingers; None when not seen."""
+        keeps the fingers clear of its neighbours and the walls (on other items: landing on them); (cause, why)
+        when it lies in the box with no room for the fingers; None when not seen."""
         seen = self.look.box_from_observe(lambda position: self._go_to(position, DOWN), self.home_position,
                                           self.box_geometry, lambda: None)
         if seen is None:
@@ -294,14 +298,17 @@ class RecoveryHandlers:
         if found is None or (slip.held is not None and not _same_sizes(found, slip.held)):
             return None
         no_room = (Cause.DROPPED_NO_ROOM, "in the box with no room for the fingers")
-        floor_z = float(box.box_in_robot[2, 3])
+        rest_z = float(found.top_center_in_robot[2] - found.height_m)  # what it lies on: the floor, or items
+        on_items = rest_z > float(box.box_in_robot[2, 3]) + ON_ITEMS_M
         if found.lying:
-            if room_for_fingers(frame, found, floor_z=floor_z):
+            if room_for_fingers(frame, found, floor_z=rest_z, landing=on_items):
                 return Sighting(found, None, None, in_box=True)
             turned, depth = turned_across(found)
-            if room_for_fingers(frame, turned, floor_z=floor_z):
+            if room_for_fingers(frame, turned, floor_z=rest_z, landing=on_items):
                 return Sighting(turned, None, depth, in_box=True)
             return no_room
+        if on_items:  # standing on others: the fingers come down either side onto the tops it stands on
+            return _on_items(frame, found, rest_z) or no_room
         # Standing: the fingers go down between its neighbours (the items seen in the box, in a frame with its
         # RGB) to the floor.
         to_box = box.box_in_robot[:2, :2].T
@@ -333,6 +340,19 @@ class RecoveryHandlers:
     def _tallest_m(self) -> float:
         """How high over its floor a fallen item may read [m]: the longest side of any kind, and 2 cm."""
         return max(max(k.length_m, k.height) for k in self.config.scene.items.item_kinds) + 0.02
+
+
+def _on_items(frame, found: BeltItem, rest_z: float) -> Sighting | None:
+    """A slipped item standing on other items in the box (its bottom at ``rest_z`` in R [m]): the hand turned
+    so that both fingers have room beside it and come down on what it stands on (a round item: the first of
+    :data:`ON_ITEMS_TURNS` turns that has; a carton across its width), or None."""
+    turns = [found.yaw_rad] if found.shape != "circle" else [
+        k * math.pi / ON_ITEMS_TURNS for k in range(ON_ITEMS_TURNS)]
+    for yaw in turns:
+        turned = replace(found, yaw_rad=yaw)
+        if room_for_fingers(frame, turned, floor_z=rest_z, landing=True):
+            return Sighting(turned, hand_rotation(np.array([-math.sin(yaw), math.cos(yaw)])), None, in_box=True)
+    return None
 
 
 @dataclass(frozen=True)
