@@ -21,9 +21,13 @@ from cobot_fill.task.box_filling import BoxFillingTask
 from cobot_fill.task.look import Looking
 from cobot_fill.task.report import build_report
 
+#: Items standing in the box before the run (in B [m]): along two of its walls, where the robot places first.
+BOX_ITEMS = ((0.04, 0.04), (0.10, 0.04), (0.16, 0.04), (0.22, 0.04), (0.04, 0.10), (0.10, 0.10), (0.04, 0.16))
 
-def _one_carry(seed: int = 0, **faults) -> Cell:
-    config = parse_scenario({"seed": seed, "scene": {"items": {"count": 1}}, "faults": {"gripper": faults}})
+
+def _one_carry(seed: int = 0, box_items=(), **faults) -> Cell:
+    config = parse_scenario({"seed": seed, "faults": {"gripper": faults},
+                             "scene": {"items": {"count": 1}, "box_items_xy_m": [list(xy) for xy in box_items]}})
     cell = Cell(config)
     cell.run(max_sim_s=14.0)
     return cell
@@ -32,8 +36,8 @@ def _one_carry(seed: int = 0, **faults) -> Cell:
 @pytest.mark.ledger_may_lose
 def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_says_so(monkeypatch):
     picked_again, landed = 0, set()
-    for seed in (0, 3):  # every carry slips: into the box (seed 0) or onto the bench (seed 3), say
-        cell = _one_carry(seed, slip_probability=1.0)
+    for seed in (0, 3):  # every carry slips: into the box among its items (seed 0) or onto the bench beside it (3)
+        cell = _one_carry(seed, BOX_ITEMS, slip_probability=1.0)
         slips = [e for e in cell.world.faults.log if e.kind == "slipped (fault)"]
         assert slips and all(e.item == 0 for e in slips)
         report = build_report(cell)
@@ -46,8 +50,9 @@ def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_
         assert [why for _, why in cell.task.carry.seen] == [recovery.LOAD_CUE] * len(slips)
         assert all(0.0 < t - e.time_s < 0.05 for (t, _), e in zip(cell.task.carry.seen, slips, strict=True))
         assert report.failures.get("item slipped from the fingers", 0) >= 1  # the carry ended on it
-        # Every slip that came to rest on the bench or in the (empty) box, early enough to be dealt with, picked
-        # up again.
+        # Every slip that came to rest on the bench or in the box, early enough to be dealt with, picked up again,
+        # the hand running into nothing (beside the box its body passes over the wall and the items in it).
+        assert "collision reflex" not in report.failures
         early = [_landed(events, e.time_s) for e in slips if e.time_s < report.sim_time_s - 8.0]
         assert ledger.slips_picked_again >= sum(1 for where in early if where in ("bench", "box"))
         landed.update(early)
@@ -56,8 +61,13 @@ def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_
     assert picked_again >= 2 and {"bench", "box"} <= landed  # the recovery itself ran, from both
     # The checks of the check: not looking in the box, the item fallen there (seed 0) is left; without the carry
     # watch the slip goes unseen and the ledger says so.
+    # Beside the box, the hand's body not looked under: it runs into the box's items on the way down.
+    room = recovery.room_for_fingers
+    with monkeypatch.context() as patch:
+        patch.setattr(recovery, "room_for_fingers", lambda *args, **kwargs: room(*args, **{**kwargs, "hand": False}))
+        assert build_report(_one_carry(3, BOX_ITEMS, slip_probability=1.0)).failures.get("collision reflex", 0) >= 1
     monkeypatch.setattr(recovery, "find_in_box", lambda *args, **kwargs: None)
-    unseen = build_report(_one_carry(0, slip_probability=1.0))
+    unseen = build_report(_one_carry(0, BOX_ITEMS, slip_probability=1.0))
     assert unseen.items.slips_picked_again == 0 and unseen.failures.get("dropped item not seen on the bench or in "
                                                                         "the box") == 1
     monkeypatch.setattr(recovery.CarryWatch, "_load_gone", lambda self: False)  # the width alone: 0.25 s later

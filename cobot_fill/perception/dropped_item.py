@@ -13,12 +13,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from cobot_fill import franka
 from cobot_fill.perception.belt_item import BeltItem, BeltItemDetector, wrap_half_turn
 from cobot_fill.perception.camera import RGBDFrame
 from cobot_fill.strategy import BoxGeometry
@@ -34,6 +35,24 @@ BELT_DOWNSTREAM_M = 0.30
 #: How much higher than before a pixel must read to be the fallen item's [m]: the depth's noise is a
 #: millimetre or two, the lowest item lying down 3 cm and more.
 MIN_RISE_M = 0.012
+#: How far beyond an item's side a finger of the open hand reaches [m]: the hand opens 5 mm wider than the
+#: item on each side, the plate is 5 mm thick (``models/panda/panda.xml``), and 5 mm for the item's measure.
+FINGER_REACH_M = 0.015
+#: How far either side of the grasp a finger plate reaches [m]: half its width (20 mm,
+#: ``models/panda/panda.xml``) and 5 mm for the item's measure.
+FINGER_BESIDE_M = 0.015
+#: How many of a frame's points in a finger's footprint make something there (the depth's noise makes no
+#: lone point a centimetre high).
+MIN_POINTS = 3
+#: How far below the surface an item rests on a point may read and still be that surface [m] (the depth's
+#: noise), and the fraction of a finger's footprint that must be that surface for the finger to land on it.
+LANDING_M = 0.005
+LANDING_FRACTION = 0.9
+#: The hand's body over the fingers (``models/panda/panda.xml``, ``hand_col``: 50 x 180 mm, its long side
+#: along the fingers' axis) [m], and a margin for the hand's yaw and the item's measure.
+HAND_HALF_LENGTH_M = 0.09
+HAND_HALF_WIDTH_M = 0.025
+HAND_MARGIN_M = 0.005
 
 
 def masked(frame: RGBDFrame, *, box_in_robot: NDArray[np.float64] | None, box: BoxGeometry,
@@ -128,30 +147,61 @@ def find_in_box(before: RGBDFrame, after: RGBDFrame, near_xy: tuple[float, float
                            support)
 
 
-def room_for_fingers(frame: RGBDFrame, item: BeltItem, *, clearance_m: float = 0.02, above_m: float = 0.01,
-                     floor_z: float = 0.0, landing: bool = False) -> bool:
-    """Whether the fingers have room either side of ``item`` across its width (where they close): nothing
-    higher than ``above_m`` over the surface it lies on (z = ``floor_z`` in R: the bench's 0, the box's inner
-    floor, or the tops of the items it fell on) in the frame's depth at ``clearance_m`` beyond each side (the
-    box's wall or a neighbour would stop a finger). ``landing``: and the surface there, as most of a finger's
-    footprint reads it, within ``above_m`` below it too (on items, a finger over a gap between them would go
-    down past the item's bottom)."""
+@dataclass(frozen=True)
+class Footprint:
+    """What a frame shows where one finger of the open hand comes down beside an item (its plate's footprint:
+    from 3 mm to :data:`FINGER_REACH_M` beyond the item's side, :data:`FINGER_BESIDE_M` either side of the
+    grasp): how many points (in R) it holds, how many of them stand higher than the surface the item rests on
+    allows, what fraction of them read at that surface (within :data:`LANDING_M` below it; NaN: no point), and
+    how many points beyond the item under that half of the hand's body stand as high as the hand's underside
+    comes down to (``franka.HAND_OVER_FINGERTIPS_M`` over the surface, the fingertips on it)."""
+
+    points: int
+    high: int
+    landing: float
+    under_hand: int = 0
+
+    @property
+    def seen(self) -> bool:
+        """Whether the camera sees it (the item itself may hide it, seen from the side)."""
+        return self.points >= MIN_POINTS
+
+
+def finger_footprints(frame: RGBDFrame, item: BeltItem, *, floor_z: float, above_m: float = 0.01
+                      ) -> tuple[Footprint, Footprint]:
+    """The two fingers' :class:`Footprint` either side of ``item`` across its width (where they close), the
+    surface it lies on at z = ``floor_z`` in R (the bench's 0, the box's inner floor, or the tops of the items
+    it fell on), a point more than ``above_m`` over it standing high."""
     c, s = math.cos(item.yaw_rad), math.sin(item.yaw_rad)
-    across = np.array([-s, c])
-    center = item.top_center_in_robot[:2]
-    points = np.array([[*(center + side * (item.width_m / 2 + clearance_m) * across), floor_z] for side in (-1, 1)])
-    pixels = np.round(frame.camera.project(points)).astype(int)
-    heights = frame.camera.height_image(frame.depth)
-    height, width = heights.shape
-    for u, v in pixels:
-        if not (0 <= u < width and 0 <= v < height):
-            return False
-        patch = heights[max(v - 2, 0):v + 3, max(u - 2, 0):u + 3]
-        if np.nanmax(patch, initial=-np.inf) > floor_z + above_m:
-            return False
-        if landing and not (np.isfinite(patch).any() and float(np.nanmedian(patch)) >= floor_z - above_m):
-            return False
-    return True
+    across, along = np.array([-s, c]), np.array([c, s])
+    points = frame.camera.deproject(frame.depth, frame.depth > 0.0)
+    offset = points[:, :2] - item.top_center_in_robot[:2]
+    out, beside = offset @ across, np.abs(offset @ along)
+    sides = []
+    for side in (-1.0, 1.0):
+        z = points[(side * out >= item.width_m / 2 + 0.003) & (side * out <= item.width_m / 2 + FINGER_REACH_M)
+                   & (beside <= FINGER_BESIDE_M), 2]
+        landing = float(np.mean(z >= floor_z - LANDING_M)) if len(z) else math.nan
+        hand = ((side * out > item.width_m / 2 + 0.003) & (side * out <= HAND_HALF_LENGTH_M + HAND_MARGIN_M)
+                & (beside <= HAND_HALF_WIDTH_M + HAND_MARGIN_M)
+                & (points[:, 2] > floor_z + franka.HAND_OVER_FINGERTIPS_M - HAND_MARGIN_M))
+        sides.append(Footprint(len(z), int((z > floor_z + above_m).sum()), landing, int(hand.sum())))
+    return sides[0], sides[1]
+
+
+def room_for_fingers(frame: RGBDFrame, item: BeltItem, *, above_m: float = 0.01, floor_z: float = 0.0,
+                     landing: bool = False, hand: bool = False) -> bool:
+    """Whether the fingers have room either side of ``item`` (:func:`finger_footprints`): fewer than
+    :data:`MIN_POINTS` points standing high in either footprint (a wall or a neighbour there would stop a
+    finger). ``landing``: and, in each footprint the camera sees, :data:`LANDING_FRACTION` of the points at the
+    surface the item lies on (on items, a finger over a gap between them would go down past the item's
+    bottom; a footprint the item itself hides cannot say). ``hand``: and nothing under the hand's body as high
+    as its underside comes (the pick's fast approach down to the bench would run it into the box's wall or
+    the items in it; in the box the approach is slow, and a contact there only stops the descent)."""
+    sides = finger_footprints(frame, item, floor_z=floor_z, above_m=above_m)
+    if any(f.high >= MIN_POINTS or (hand and f.under_hand >= MIN_POINTS) for f in sides):
+        return False
+    return not landing or all(f.landing >= LANDING_FRACTION for f in sides if f.seen)
 
 
 def turned_across(item: BeltItem, pad_m: float = 0.005) -> tuple[BeltItem, float]:
@@ -166,5 +216,6 @@ def turned_across(item: BeltItem, pad_m: float = 0.005) -> tuple[BeltItem, float
     return turned, depth
 
 
-__all__ = ["MIN_RISE_M", "SEARCH_RADIUS_M", "find_dropped", "find_in_box", "masked", "nearest_blob",
+__all__ = ["MIN_RISE_M", "SEARCH_RADIUS_M", "Footprint", "find_dropped", "find_in_box", "finger_footprints",
+           "masked", "nearest_blob",
            "room_for_fingers", "turned_across"]

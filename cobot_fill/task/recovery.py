@@ -27,7 +27,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cobot_fill.perception.belt_item import BeltItem
-from cobot_fill.perception.dropped_item import find_dropped, find_in_box, room_for_fingers, turned_across
+from cobot_fill.perception.dropped_item import (
+    find_dropped,
+    find_in_box,
+    finger_footprints,
+    room_for_fingers,
+    turned_across,
+)
 from cobot_fill.planning import ContactDetectionMotion, PointToPointMotion
 from cobot_fill.strategy.grid_geometry import pick_clearance_m, pick_finger_axis
 from cobot_fill.task.causes import Cause
@@ -59,7 +65,7 @@ SIZE_TOLERANCE_M = 0.015
 PICK_REACH_M = 0.80
 #: How far above the box's floor what a fallen item rests on must be for it to lie on other items [m].
 ON_ITEMS_M = 0.01
-#: How many turns of the hand, half a turn apart in all, are tried for a round item standing on others.
+#: How many turns of the hand, half a turn in all, are tried for a round item standing beside something.
 ON_ITEMS_TURNS = 12
 
 
@@ -268,11 +274,13 @@ class RecoveryHandlers:
             max_height_m=self._tallest_m()))
         if found is None or (slip.held is not None and not _same_sizes(found, slip.held)):
             return None  # none, or something else lies there: not the item that fell
-        if found.lying and not room_for_fingers(frame, found):  # its ends against a wall: held across instead
+        if found.lying and not room_for_fingers(frame, found, hand=True):  # its ends against something
             turned, depth = turned_across(found)
             self._note("a dropped item lies with an end against something: held across its round side")
-            return Sighting(turned, None, depth, in_box=False)
-        return Sighting(found, None, None, in_box=False)
+            return Sighting(turned, _closing_across(turned), depth, in_box=False)
+        if not found.lying and found.shape == "circle":  # beside the box: the hand turned along its wall
+            return _turned_with_room(frame, found, 0.0, in_box=False) or Sighting(found, None, None, in_box=False)
+        return Sighting(found, _closing_across(found) if found.lying else None, None, in_box=False)
 
     def _dropped_seen_from_observe(self, slip: Slip) -> Sighting | tuple[str, str] | None:
         """The slipped item seen from the observe position (the arm out of the camera's view of the box): on the
@@ -302,10 +310,10 @@ class RecoveryHandlers:
         on_items = rest_z > float(box.box_in_robot[2, 3]) + ON_ITEMS_M
         if found.lying:
             if room_for_fingers(frame, found, floor_z=rest_z, landing=on_items):
-                return Sighting(found, None, None, in_box=True)
+                return Sighting(found, _closing_across(found), None, in_box=True)
             turned, depth = turned_across(found)
             if room_for_fingers(frame, turned, floor_z=rest_z, landing=on_items):
-                return Sighting(turned, None, depth, in_box=True)
+                return Sighting(turned, _closing_across(turned), depth, in_box=True)
             return no_room
         if on_items:  # standing on others: the fingers come down either side onto the tops it stands on
             return _on_items(frame, found, rest_z) or no_room
@@ -344,15 +352,37 @@ class RecoveryHandlers:
 
 def _on_items(frame, found: BeltItem, rest_z: float) -> Sighting | None:
     """A slipped item standing on other items in the box (its bottom at ``rest_z`` in R [m]): the hand turned
-    so that both fingers have room beside it and come down on what it stands on (a round item: the first of
-    :data:`ON_ITEMS_TURNS` turns that has; a carton across its width), or None."""
+    so that both fingers have room beside it and come down on what it stands on, or None."""
+    return _turned_with_room(frame, found, rest_z, in_box=True)
+
+
+def _turned_with_room(frame, found: BeltItem, rest_z: float, *, in_box: bool) -> Sighting | None:
+    """A standing item (its bottom at ``rest_z`` in R [m]) with the hand turned so that both fingers have room
+    beside it (:func:`~cobot_fill.perception.dropped_item.room_for_fingers`; on items in the box: and come
+    down on what it stands on; on the bench: and the hand's body clear of the box): a round item one of
+    :data:`ON_ITEMS_TURNS` turns (on the bench the first from the hand's default that has; on items the one
+    whose footprints the camera sees most of and that land best), a carton across its width; None when none
+    has."""
+    landing = in_box
     turns = [found.yaw_rad] if found.shape != "circle" else [
         k * math.pi / ON_ITEMS_TURNS for k in range(ON_ITEMS_TURNS)]
-    for yaw in turns:
-        turned = replace(found, yaw_rad=yaw)
-        if room_for_fingers(frame, turned, floor_z=rest_z, landing=True):
-            return Sighting(turned, hand_rotation(np.array([-math.sin(yaw), math.cos(yaw)])), None, in_box=True)
-    return None
+    fits = [turned for turned in (replace(found, yaw_rad=yaw) for yaw in turns)
+            if room_for_fingers(frame, turned, floor_z=rest_z, landing=in_box, hand=not in_box)]
+    if not fits:
+        return None
+
+    def lands(turned: BeltItem) -> tuple[int, float]:
+        seen = [f for f in finger_footprints(frame, turned, floor_z=rest_z) if f.seen]
+        return len(seen), min((f.landing for f in seen), default=0.0)
+
+    best = max(fits, key=lands) if landing else fits[0]
+    return Sighting(best, _closing_across(best), None, in_box=in_box)
+
+
+def _closing_across(item: BeltItem) -> NDArray[np.float64]:
+    """The hand's rotation whose fingers close across ``item``'s width (at its yaw; a lying item's width is
+    along its axis, its flat ends, unless :func:`~cobot_fill.perception.dropped_item.turned_across`)."""
+    return hand_rotation(np.array([-math.sin(item.yaw_rad), math.cos(item.yaw_rad)]))
 
 
 @dataclass(frozen=True)
