@@ -100,3 +100,35 @@ def test_same_seed_same_trajectory(config):
     np.testing.assert_array_equal(qpos_a, qpos_b)
     assert draw_a == draw_b
     assert run(4)[1] != draw_a
+
+
+def test_a_camera_the_collector_finds_unclosed_takes_no_lock_and_is_closed_at_the_next_frame():
+    """The collector may finalize a World nobody closed anywhere an allocation happens: once it did so inside
+    another camera's ``ThreadPoolExecutor.submit``, which holds the executors' global lock while it starts its
+    thread, and a submit from ``__del__`` then waited on that lock for ever. ``__del__`` now only queues the
+    camera; the next frame any camera takes frees its renderers on its render thread. The check of the check:
+    closing from ``__del__`` as before blocks while that lock is held."""
+    import concurrent.futures.thread as executors
+    import threading
+
+    from cobot_fill.sim import camera as sim_camera
+
+    config = parse_scenario({})
+    dropped = World(config)
+    dropped.camera.capture()  # its render thread started
+    camera = dropped.camera
+
+    def finalized_while_locked(finalize) -> bool:
+        done = threading.Event()
+        with executors._global_shutdown_lock:  # held, as inside another pool's submit (CPython's own lock)
+            threading.Thread(target=lambda: (finalize(), done.set()), daemon=True).start()
+            return done.wait(2.0)
+
+    assert finalized_while_locked(camera.__del__)
+    assert camera._pool is not None  # queued, not closed yet
+    fresh = World(config)
+    fresh.camera.capture()
+    assert camera._pool is None and sim_camera._COLLECTED.empty()
+    again = World(config)
+    again.camera.capture()
+    assert not finalized_while_locked(lambda: again.camera.close(wait=False))  # the old __del__'s call

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import copy
 import math
+import queue
 import threading
 import time
 from collections import deque
@@ -31,6 +32,19 @@ from cobot_fill.config.models import CameraConfig
 from cobot_fill.perception.camera import CameraModel, RGBDFrame
 from cobot_fill.sim.exceptions import SimError
 from cobot_fill.sim.scene import CAMERA_NAME
+
+#: Cameras the collector found unclosed (:meth:`SimCamera.__del__`), their renderers still to free.
+_COLLECTED: queue.SimpleQueue = queue.SimpleQueue()
+
+
+def _close_collected() -> None:
+    """Close the cameras the collector found unclosed, outside the collector (where a pool's locks are free)."""
+    while True:
+        try:
+            camera = _COLLECTED.get_nowait()
+        except queue.Empty:
+            return
+        camera.close(wait=False)
 
 #: A stored scene: (slot, qpos, mocap_pos, mocap_quat).
 Snapshot = tuple[int, np.ndarray, np.ndarray, np.ndarray]
@@ -243,6 +257,7 @@ class SimCamera:
     # ----- the render thread -----
 
     def _submit(self, function, *args) -> Future:
+        _close_collected()
         if self._pool is None:
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"{self.name}_render")
             self._render_thread = self._pool.submit(threading.get_ident).result()
@@ -367,12 +382,13 @@ class SimCamera:
 
     def __del__(self) -> None:
         # A World dropped without close(): its GL contexts are freed where they are current, by the render
-        # thread. Never wait for it here: the collector runs this wherever an allocation triggers it, and a
-        # wait there deadlocks (seen when a test session's last collection found a World nobody closed).
-        try:
-            self.close(wait=False)
-        except Exception:  # noqa: BLE001 -- the interpreter is shutting down: the process frees them
-            pass
+        # thread, at the next frame any camera asks for (_close_collected). Nothing here may take a lock: the
+        # collector runs this wherever an allocation triggers it, and a wait there deadlocks (seen when a test
+        # session's last collection found a World nobody closed), as does a submit to a pool there (the
+        # collection ran inside another camera's ThreadPoolExecutor.submit, which holds the executors' global
+        # lock while it starts its thread). SimpleQueue.put is safe here (the queue keeps the camera alive).
+        if self._pool is not None:
+            _COLLECTED.put(self)
 
     def _close_renderers(self) -> None:
         if self._renderer is not None:
