@@ -4,6 +4,7 @@ knocked in the box; each, where it has one, with its detection switched off to s
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import cv2
@@ -52,7 +53,7 @@ def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_
         assert report.failures.get("item slipped from the fingers", 0) >= 1  # the carry ended on it
         # Every slip that came to rest on the bench or in the box, early enough to be dealt with, picked up again,
         # the hand running into nothing (beside the box its body passes over the wall and the items in it).
-        assert "collision reflex" not in report.failures
+        assert not _reflexes_picking_again(cell)
         early = [_landed(events, e.time_s) for e in slips if e.time_s < report.sim_time_s - 8.0]
         assert ledger.slips_picked_again >= sum(1 for where in early if where in ("bench", "box"))
         landed.update(early)
@@ -65,7 +66,7 @@ def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_
     room = recovery.room_for_fingers
     with monkeypatch.context() as patch:
         patch.setattr(recovery, "room_for_fingers", lambda *args, **kwargs: room(*args, **{**kwargs, "hand": False}))
-        assert build_report(_one_carry(3, BOX_ITEMS, slip_probability=1.0)).failures.get("collision reflex", 0) >= 1
+        assert _reflexes_picking_again(_one_carry(3, BOX_ITEMS, slip_probability=1.0))
     monkeypatch.setattr(recovery, "find_in_box", lambda *args, **kwargs: None)
     unseen = build_report(_one_carry(0, BOX_ITEMS, slip_probability=1.0))
     assert unseen.items.slips_picked_again == 0 and unseen.failures.get("dropped item not seen on the bench or in "
@@ -78,6 +79,15 @@ def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_
     blind = build_report(_one_carry(0, slip_probability=1.0)).items
     assert blind.slips >= 1 and blind.slips_seen == 0 and blind.unaccounted == 1
     assert "never saw it" in blind.items[0].unaccounted_why
+
+
+def _reflexes_picking_again(cell: Cell) -> list[float]:
+    """When a collision reflex stopped the arm between a slip seen and what became of the dropped item (picked up
+    again, or left where it fell)."""
+    notes = cell.task.record.transitions
+    ends = [t for t, _, note in notes if "picked a dropped item up again" in note or "left where it fell" in note]
+    spans = [(t0, min((t for t in ends if t >= t0), default=math.inf)) for t0, _ in cell.task.carry.seen]
+    return [t for t, _, note in notes if note.startswith("collision reflex") and any(a <= t <= b for a, b in spans)]
 
 
 def _landed(events, slip_s: float) -> str:
