@@ -167,22 +167,25 @@ class Footprint:
         return self.points >= MIN_POINTS
 
 
-def finger_footprints(frame: RGBDFrame, item: BeltItem, *, floor_z: float, above_m: float = 0.01
-                      ) -> tuple[Footprint, Footprint]:
+def finger_footprints(frame: RGBDFrame, item: BeltItem, *, floor_z: float, above_m: float = 0.01,
+                      points: NDArray[np.float64] | None = None) -> tuple[Footprint, Footprint]:
     """The two fingers' :class:`Footprint` either side of ``item`` across its width (where they close), the
     surface it lies on at z = ``floor_z`` in R (the bench's 0, the box's inner floor, or the tops of the items
-    it fell on), a point more than ``above_m`` over it standing high."""
+    it fell on), a point more than ``above_m`` over it standing high. ``points``: the frame's valid points in R,
+    when the caller deprojected them already (one frame, several turns of the hand)."""
     c, s = math.cos(item.yaw_rad), math.sin(item.yaw_rad)
     across, along = np.array([-s, c]), np.array([c, s])
-    points = frame.camera.deproject(frame.depth, frame.depth > 0.0)
+    if points is None:
+        points = frame.camera.deproject(frame.depth, frame.depth > 0.0)
     offset = points[:, :2] - item.top_center_in_robot[:2]
     out, beside = offset @ across, np.abs(offset @ along)
+    near = item.width_m / 2 + 0.003  # off the item's side (its measure)
     sides = []
     for side in (-1.0, 1.0):
-        z = points[(side * out >= item.width_m / 2 + 0.003) & (side * out <= item.width_m / 2 + FINGER_REACH_M)
+        z = points[(side * out >= near) & (side * out <= item.width_m / 2 + FINGER_REACH_M)
                    & (beside <= FINGER_BESIDE_M), 2]
         landing = float(np.mean(z >= floor_z - LANDING_M)) if len(z) else math.nan
-        hand = ((side * out > item.width_m / 2 + 0.003) & (side * out <= HAND_HALF_LENGTH_M + HAND_MARGIN_M)
+        hand = ((side * out > near) & (side * out <= HAND_HALF_LENGTH_M + HAND_MARGIN_M)
                 & (beside <= HAND_HALF_WIDTH_M + HAND_MARGIN_M)
                 & (points[:, 2] > floor_z + franka.HAND_OVER_FINGERTIPS_M - HAND_MARGIN_M))
         sides.append(Footprint(len(z), int((z > floor_z + above_m).sum()), landing, int(hand.sum())))
@@ -190,15 +193,16 @@ def finger_footprints(frame: RGBDFrame, item: BeltItem, *, floor_z: float, above
 
 
 def room_for_fingers(frame: RGBDFrame, item: BeltItem, *, above_m: float = 0.01, floor_z: float = 0.0,
-                     landing: bool = False, hand: bool = False) -> bool:
+                     landing: bool = False, hand: bool = False, points: NDArray[np.float64] | None = None) -> bool:
     """Whether the fingers have room either side of ``item`` (:func:`finger_footprints`): fewer than
     :data:`MIN_POINTS` points standing high in either footprint (a wall or a neighbour there would stop a
     finger). ``landing``: and, in each footprint the camera sees, :data:`LANDING_FRACTION` of the points at the
     surface the item lies on (on items, a finger over a gap between them would go down past the item's
     bottom; a footprint the item itself hides cannot say). ``hand``: and nothing under the hand's body as high
     as its underside comes (the pick's fast approach down to the bench would run it into the box's wall or
-    the items in it; in the box the approach is slow, and a contact there only stops the descent)."""
-    sides = finger_footprints(frame, item, floor_z=floor_z, above_m=above_m)
+    the items in it; in the box the approach is slow, and a contact there only stops the descent). ``points``:
+    as :func:`finger_footprints`'s."""
+    sides = finger_footprints(frame, item, floor_z=floor_z, above_m=above_m, points=points)
     if any(f.high >= MIN_POINTS or (hand and f.under_hand >= MIN_POINTS) for f in sides):
         return False
     return not landing or all(f.landing >= LANDING_FRACTION for f in sides if f.seen)

@@ -363,19 +363,19 @@ def _turned_with_room(frame, found: BeltItem, rest_z: float, *, in_box: bool) ->
     :data:`ON_ITEMS_TURNS` turns (on the bench the first from the hand's default that has; on items the one
     whose footprints the camera sees most of and that land best), a carton across its width; None when none
     has."""
-    landing = in_box
     turns = [found.yaw_rad] if found.shape != "circle" else [
         k * math.pi / ON_ITEMS_TURNS for k in range(ON_ITEMS_TURNS)]
+    points = frame.camera.deproject(frame.depth, frame.depth > 0.0)  # once, for every turn
     fits = [turned for turned in (replace(found, yaw_rad=yaw) for yaw in turns)
-            if room_for_fingers(frame, turned, floor_z=rest_z, landing=in_box, hand=not in_box)]
+            if room_for_fingers(frame, turned, floor_z=rest_z, landing=in_box, hand=not in_box, points=points)]
     if not fits:
         return None
 
     def lands(turned: BeltItem) -> tuple[int, float]:
-        seen = [f for f in finger_footprints(frame, turned, floor_z=rest_z) if f.seen]
+        seen = [f for f in finger_footprints(frame, turned, floor_z=rest_z, points=points) if f.seen]
         return len(seen), min((f.landing for f in seen), default=0.0)
 
-    best = max(fits, key=lands) if landing else fits[0]
+    best = max(fits, key=lands) if in_box else fits[0]
     return Sighting(best, _closing_across(best), None, in_box=in_box)
 
 
