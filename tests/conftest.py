@@ -72,12 +72,15 @@ def random_occupancy(seed: int, shape: tuple[int, int], fill: float) -> np.ndarr
 
 
 #: Modules whose runs take longest (a whole scenario in a module fixture, a Ray sweep), started first so that
-#: the parallel suite does not end waiting on one of them (``--dist loadscope`` in pyproject.toml keeps each
-#: module on one worker, so its fixture runs once; ``--no-loadscope-reorder`` keeps this order, where xdist
-#: would start the modules with the most tests first and these two scenarios last).
+#: the parallel suite does not end waiting on one of them (``--dist loadgroup`` in pyproject.toml keeps each
+#: module's tests on one worker, so its fixture runs once, but for :data:`SPREAD`'s; ``--no-loadscope-reorder``
+#: keeps this order, where xdist would start the groups with the most tests first and these scenarios last).
 SLOW_FIRST = ("test_scenarios.py", "test_collaboration.py", "test_fault_runs.py", "test_sweep.py",
               "test_exp_stiffness_modes.py", "test_mixed.py", "test_report.py", "test_perception.py",
               "test_layer_run.py", "test_numba_cache.py", "test_replay.py")
+#: Modules whose tests share no fixture that runs the cell: each of their tests may go to any worker (the
+#: fault runs' seven tests, two runs each, would otherwise hold one worker for two minutes).
+SPREAD = ("test_fault_runs.py",)
 
 
 @pytest.fixture(autouse=True)
@@ -101,6 +104,9 @@ def pytest_collection_modifyitems(session, config, items):
         return SLOW_FIRST.index(name) if name in SLOW_FIRST else len(SLOW_FIRST)
 
     items.sort(key=rank)  # stable: the order within a module is kept
+    for item in items:  # a module is one group (one worker), as --dist loadscope would keep it
+        if item.path.name not in SPREAD:
+            item.add_marker(pytest.mark.xdist_group(item.path.name))
 
 
 #: Every item ledger (``task/ledger.py``) a report built in this process since the last check: the suite's

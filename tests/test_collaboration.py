@@ -50,6 +50,7 @@ def collaborative(tmp_path_factory):
     return run
 
 
+@pytest.mark.slow
 def test_the_robot_and_the_human_fill_the_box(collaborative):
     result, task = collaborative.report, collaborative.task
     print(result.summary())
@@ -61,6 +62,7 @@ def test_the_robot_and_the_human_fill_the_box(collaborative):
     assert result.torque_demand.within_limits
 
 
+@pytest.mark.slow
 def test_the_box_move_is_followed(collaborative):
     task = collaborative.task
     (p0, r0), (p1, r1) = collaborative.initial_box, task.world.body_pose("box")
@@ -78,6 +80,7 @@ def test_the_box_move_is_followed(collaborative):
     assert math.dist(after[0].release_xy, after[0].placement.goal_xy) < 0.02
 
 
+@pytest.mark.slow
 def test_the_robot_is_at_rest_while_the_hand_is_over_the_box(collaborative):
     over = collaborative.tcp_over_box
     assert len(over) > 5000  # the human reached into the box for more than 5 s in all
@@ -87,6 +90,7 @@ def test_the_robot_is_at_rest_while_the_hand_is_over_the_box(collaborative):
     assert collaborative.report.pauses.count >= 4
 
 
+@pytest.mark.slow
 def test_the_robot_never_touches_the_human(collaborative):
     """The scenario's co-worker never pushes the arm, and the robot pauses whenever he reaches in: not a
     single tick of contact (the ISO/TS 15066 limit would allow 140 N; this scenario needs none)."""
@@ -96,6 +100,7 @@ def test_the_robot_never_touches_the_human(collaborative):
     assert result.human_contact_within_limit
 
 
+@pytest.mark.slow
 def test_the_arm_keeps_to_what_speed_and_separation_monitoring_allows(collaborative):
     """The safety camera over the cell sees him all the way in: at every look that let the arm move, the
     true separation (when the look's frames were taken) was at least S_p at the speed it allowed, less S_p's
@@ -106,6 +111,7 @@ def test_the_arm_keeps_to_what_speed_and_separation_monitoring_allows(collaborat
     assert safety.slowed_s > 10.0
 
 
+@pytest.mark.slow
 def test_the_recording_holds_the_fig9_entities(collaborative):
     task, path = collaborative.task, collaborative.path
     rows: dict[str, int] = {}

@@ -24,10 +24,13 @@ from cobot_fill.task.report import build_report
 
 #: Items standing in the box before the run (in B [m]): along two of its walls, where the robot places first.
 BOX_ITEMS = ((0.04, 0.04), (0.10, 0.04), (0.16, 0.04), (0.22, 0.04), (0.04, 0.10), (0.10, 0.10), (0.04, 0.16))
+#: The wait for the next item at the end of a run (the default, 20 s, waits for an item the feeder no longer has):
+#: the belt brings the next one to the station within 6 s of the last leaving it.
+ITEM_WAIT_S = 8.0
 
 
 def _one_carry(seed: int = 0, box_items=(), **faults) -> Cell:
-    config = parse_scenario({"seed": seed, "faults": {"gripper": faults},
+    config = parse_scenario({"seed": seed, "faults": {"gripper": faults}, "task": {"item_wait_s": ITEM_WAIT_S},
                              "scene": {"items": {"count": 1}, "box_items_xy_m": [list(xy) for xy in box_items]}})
     cell = Cell(config)
     cell.run(max_sim_s=14.0)
@@ -103,7 +106,7 @@ def _landed(events, slip_s: float) -> str:
 
 
 def _run(max_sim_s: float, **sections) -> Cell:
-    cell = Cell(parse_scenario(sections))
+    cell = Cell(parse_scenario({**sections, "task": {"item_wait_s": ITEM_WAIT_S, **sections.get("task", {})}}))
     cell.run(max_sim_s=max_sim_s)
     return cell
 
@@ -149,11 +152,12 @@ def test_two_items_arriving_touching_are_picked_one_at_a_time(monkeypatch):
 
 def test_a_belt_gap_is_waited_out(monkeypatch):
     sections = {"scene": {"items": {"count": 2}}, "faults": {"belt": {"gap_per_min": 60.0, "gap_s": 25.0}},
-                "task": {"item_wait_s": 40.0}}
+                "task": {"item_wait_s": 30.0}}
     start, end = episodes(0, 6, 60.0, 25.0)[0]
     cell = _run(60.0, **sections)
     assert _faults_of(cell, "belt gap") and build_report(cell).items_placed_robot == 2
-    assert cell.runner.phase.times()["wait_for_item"] > 10.0
+    # It waited more than 10 s for the second item (the run's last wait, for a third, timed out: 30 s).
+    assert cell.runner.phase.times()["wait_for_item"] - sections["task"]["item_wait_s"] > 10.0
     # Waiting less than the gap lasts, the run ends with an item still in the feeder (and accounted for).
     sections["task"]["item_wait_s"] = 5.0
     short = build_report(_run(60.0, **sections))

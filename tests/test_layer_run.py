@@ -8,8 +8,9 @@ impedance law stays within Franka's limits and the run ends normally. Which goal
 so how many cartons each layer gets, is left to the conditions: round-off moves them (a carton that
 settles 2 mm further along y changes what the height map reads of a row).
 
-The suite runs three conditions; ``--layer-conditions=all`` runs all of :data:`CONDITIONS` (seeds 0-2 and
-eight box shifts of 0.05-0.2 mm and 0.2 mrad).
+The suite runs three conditions, one of them in the default run and the other two with ``-m slow``;
+``--layer-conditions=all`` runs all of :data:`CONDITIONS` (seeds 0-2 and eight box shifts of 0.05-0.2 mm and
+0.2 mrad; every condition but seed0 is ``slow``).
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ from cobot_fill.task.recording import record_task
 from cobot_fill.task.report import build_report
 from cobot_fill.viz.reader import read_blueprint_views, read_rows
 
-SMALL_BOX = ["scene.box.inner_length_m=0.205", "scene.box.inner_width_m=0.125", "scene.items.count=6"]
+SMALL_BOX = ["scene.box.inner_length_m=0.205", "scene.box.inner_width_m=0.125", "scene.items.count=6",
+             "task.item_wait_s=8"]  # the belt brings the next item in 6 s; no 20 s wait at the end
 #: The scenario's box pose (scenes/two_layers.toml: the default box's).
 BOX_X_M, BOX_Y_M = 0.50, 0.10
 #: (seed, box shift along x [m], along y [m], turn [rad]).
@@ -36,8 +38,10 @@ CONDITIONS = {
     "yaw+0.2mrad": (0, 0.0, 0.0, 0.2e-3), "yaw-0.2mrad": (0, 0.0, 0.0, -0.2e-3),
 }
 #: The suite's conditions: the scenario as it is, another seed (one whose stream puts a carton beside a
-#: stack of two), and the box 0.2 mm off.
+#: stack of two), and the box 0.2 mm off. Only the first is in the default run; the others are ``slow``
+#: (``python -m pytest -m slow``).
 SUITE = ("seed0", "seed1", "y+0.2mm")
+FAST = ("seed0",)
 CARTON_HEIGHT_M = 0.05
 
 
@@ -48,7 +52,8 @@ def pytest_generate_tests(metafunc):
         unknown = [n for n in names if n not in CONDITIONS]
         if unknown:
             raise pytest.UsageError(f"--layer-conditions: unknown {unknown}; known: {list(CONDITIONS)}, all, suite")
-        metafunc.parametrize("condition", names, scope="module")
+        marks = {n: () if n in FAST else (pytest.mark.slow,) for n in names}
+        metafunc.parametrize("condition", [pytest.param(n, marks=marks[n], id=n) for n in names], scope="module")
 
 
 def small_two_layers_config(condition: str):

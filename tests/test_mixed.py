@@ -25,7 +25,7 @@ def run(kinds, count, *, order="cycle", seed=0, max_sim_s=200.0, **overrides):
     config = parse_scenario({"seed": seed, "scene": {
         "items": {"count": count, "order": order, "kinds": kinds},
         "conveyor": {"lateral_jitter_m": 0.01, "yaw_jitter_deg": 10.0}},
-        "task": {"item_wait_s": 20.0, "box_full_timeout_s": 0.0}, **overrides})
+        "task": {"item_wait_s": 8.0, "box_full_timeout_s": 0.0}, **overrides})
     task = Cell(config)
     task.run(max_sim_s=max_sim_s)
     return task, build_report(task)
@@ -73,7 +73,7 @@ def test_the_recording_draws_cartons_as_boxes_at_their_poses(tmp_path):
     from cobot_fill.viz.reader import read_rows
 
     config = parse_scenario({"scene": {"items": {"count": 2, "order": "cycle", "kinds": [CYLINDERS[0], CARTONS[0]]},
-                                       "conveyor": {"yaw_jitter_deg": 10.0}}, "task": {"item_wait_s": 20.0}})
+                                       "conveyor": {"yaw_jitter_deg": 10.0}}, "task": {"item_wait_s": 8.0}})
     task = Cell(config)
     recording = record_task(task, path=tmp_path / "run.rrd")
     task.run(max_sim_s=60.0)

@@ -16,7 +16,8 @@ from cobot_fill.paths import scenes_dir
 from cobot_fill.provenance import BUILD_INFO, MAIN_DEPENDENCIES, config_sha256, git_state
 
 AUTONOMOUS = str(scenes_dir() / "autonomous.toml")
-ONE_ITEM = ["--set", "scene.items.count=1"]
+#: One item, and a short wait for the next at the end (the scenario waits 20 s for an item that never comes).
+ONE_ITEM = ["--set", "scene.items.count=1", "--set", "task.item_wait_s=3"]
 
 
 @pytest.fixture(scope="module")

@@ -154,7 +154,8 @@ def test_a_recording_changes_nothing_of_the_run(tmp_path):
 
     config = load_scenario(scenes_dir() / "autonomous.toml")
     config = config.model_copy(update={"scene": config.scene.model_copy(
-        update={"items": config.scene.items.model_copy(update={"count": 2})})})
+        update={"items": config.scene.items.model_copy(update={"count": 2})}),
+        "task": config.task.model_copy(update={"item_wait_s": 8.0})})  # no 20 s wait for a third item
     reports = []
     for path in (None, tmp_path / "run.rrd"):
         task = Cell(config)

@@ -26,12 +26,14 @@ def noise_is_on(config) -> bool:
 
 @pytest.fixture(scope="module")
 def autonomous():
-    # With the safety camera over the whole cell: it must see nobody (the run is the same without it).
-    config = load_scenario(AUTONOMOUS, ["scene.safety_camera.enabled=true"])
+    # With the safety camera over the whole cell: it must see nobody (the run is the same without it). The belt
+    # brings each item within 6 s of the last leaving the station: no 20 s wait for a 21st at the end.
+    config = load_scenario(AUTONOMOUS, ["scene.safety_camera.enabled=true", "task.item_wait_s=8"])
     assert noise_is_on(config)
     return run_scenario(config)
 
 
+@pytest.mark.slow
 def test_autonomous_scenario_fills_the_default_box(autonomous):
     result = autonomous.report
     print(result.summary())
