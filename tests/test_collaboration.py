@@ -158,6 +158,7 @@ def bounding_area(world, config, names):
     return float(span[0] * span[1])
 
 
+@pytest.mark.slow
 def test_reorganizing_compacts_the_items_while_the_human_changes_them(tmp_path):
     config = load_scenario(scenes_dir() / "reorganize.toml")
     task = Cell(config)

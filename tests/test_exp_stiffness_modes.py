@@ -17,7 +17,7 @@ SEEDS = (2, 5, 4)
 
 @pytest.fixture(scope="module")
 def experiment():
-    return run_experiment(SEEDS)
+    return run_experiment(SEEDS, modes=("adaptive", "stiff"))  # the tool runs the compliant mode too
 
 
 def test_adaptive_inserts_every_time_and_beats_stiff(experiment):

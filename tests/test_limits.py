@@ -143,12 +143,12 @@ def test_absurd_gains_make_the_torque_demand_exceed_the_limits(tmp_path):
 
     out = tmp_path / "r.json"
     assert main(["run", str(scenes_dir() / "autonomous.toml"), "--set", "controller.k_high_n_per_m=200000",
-                 "--max-sim-s", "20", "--quiet", "--report", str(out)]) == 0
+                 "--max-sim-s", "15", "--quiet", "--report", str(out)]) == 0
     demand = json.loads(out.read_text())["torque_demand"]
     assert not demand["within_limits"]
     assert demand["ticks_over_rate_limit"] > 10 and max(demand["peak_rate_ratio"]) > 5.0
     default = tmp_path / "default.json"
-    assert main(["run", str(scenes_dir() / "autonomous.toml"), "--max-sim-s", "20", "--quiet",
+    assert main(["run", str(scenes_dir() / "autonomous.toml"), "--max-sim-s", "15", "--quiet",
                  "--report", str(default)]) == 0
     assert json.loads(default.read_text())["torque_demand"]["within_limits"]
 

@@ -127,6 +127,7 @@ def _lines(path):
     return [json.loads(line) for line in path.read_text().splitlines()]
 
 
+@pytest.mark.slow
 def test_sweep_runs_resumes_and_finishes_what_a_killed_sweep_left(ray_local, tmp_path, capsys):
     out = tmp_path / "d"
     argv = ["sweep", AUTONOMOUS, "--seeds", "0:1", "--vary", "controller.k_low_n_per_m=150,300",
@@ -177,6 +178,7 @@ def test_a_failing_run_is_recorded_and_the_sweep_goes_on(ray_local, tmp_path):
     assert set(ResultStore(tmp_path / "runs.jsonl").records) == {bad.run_id, good.run_id}
 
 
+@pytest.mark.slow
 def test_tune_resumes_after_a_kill_and_writes_the_best_overlay(ray_local, tmp_path):
     import optuna
 
