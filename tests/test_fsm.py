@@ -225,3 +225,26 @@ def test_the_arm_waits_aside_when_the_box_is_under_it_at_home():
     assert not box_under_arm(box_at(0.55, 0.05, 0.3), size, home)   # the default box, in front
     assert box_under_arm(box_at(0.435, 0.036, 1.89), size, home)    # turned, its near side at x = 0.3
     assert not box_under_arm(box_at(0.435, 0.036, 1.89), size, np.array([0.0, -0.307]))  # arm turned aside
+
+
+def test_the_belt_is_looked_at_in_a_frame_taken_once_the_belt_stopped_the_item():
+    """The camera delivers the scene a frame late: looked at the tick the belt stops it, the item shows still
+    moving, short of the station by up to 10 mm at 0.15 m/s (a pick that far off holds it off-centre across
+    the finger plates, and it comes down on a neighbour's side). The look waits for a frame of the item at
+    rest; the check of the check: the same look without that wait measures it 4 mm or more short."""
+    import numpy as np
+
+    def measured_on_arrival(wait: bool) -> float:
+        cell = Cell(small_scene())
+        conveyor = cell.world.conveyor
+        assert conveyor.item_at_rest_since() == 0.0  # the first stands at the station from the start
+        conveyor.pass_on()  # carried on: the belt brings the second
+        assert cell.runner.wait_until(conveyor.item_waiting, 15.0)
+        since = conveyor.item_at_rest_since()
+        assert since is not None and cell.runner.now - since < cell.world.camera.period_s
+        _, measured = cell.task.look.belt(since_s=since if wait else None)
+        truth = cell.world.item_poses()[0][conveyor.current]
+        return float(np.linalg.norm(measured.top_center_in_robot[:2] - truth[:2]))
+
+    assert measured_on_arrival(True) < 0.0015
+    assert measured_on_arrival(False) > 0.004

@@ -88,6 +88,8 @@ class Conveyor:
         self.passed: list[int] = []
         """The items carried on past the station, in order (indices into the stream)."""
         self._queued: int | None = None  # a fault's item already on the belt, touching the one at the station
+        # When the belt stopped the item at the station (sim time [s]); the first stands there from the start.
+        self._at_rest_s: float | None = 0.0 if self.items.count > 0 else None
 
     @property
     def remaining(self) -> int:
@@ -103,6 +105,11 @@ class Conveyor:
         rest = (station[0] - self._sin_yaw * self._across[self.current],
                 station[1] + self._cos_yaw * self._across[self.current])
         return math.dist(self.data.qpos[q:q + 2], rest) < 0.02
+
+    def item_at_rest_since(self) -> float | None:
+        """When the belt stopped the item waiting at the station [s] (the belt's controller stops it on the light
+        barrier and knows when); None when none waits or it was never carried there."""
+        return self._at_rest_s if self.item_waiting() else None
 
     def pass_on(self) -> None:
         """Carry the item waiting at the station on, off the belt (the module docstring)."""
@@ -154,6 +161,7 @@ class Conveyor:
                 dof = self._dof[self.current]
                 if remaining <= 0.0005:
                     self.moving = False
+                    self._at_rest_s = float(self.data.time)
                     qvel[dof:dof + 6] = 0.0
                     if self.faults is not None and self.faults.touching(self.current):
                         self._bring_touching(self.current)
@@ -170,7 +178,7 @@ class Conveyor:
                 return  # still waiting at the station
             self.current = None
         if self._queued is not None:  # already on the belt (it arrived touching the last): carried to the station
-            self.current, self._queued, self.moving = self._queued, None, True
+            self.current, self._queued, self.moving, self._at_rest_s = self._queued, None, True, None
             return
         if self.faults is not None and self.faults.gap(float(self.data.time)):
             return
@@ -183,7 +191,7 @@ class Conveyor:
         start[1] += self._cos_yaw * self._across[index]
         self._put_on_belt(index, start)
         self.current = index
-        self.moving = True
+        self.moving, self._at_rest_s = True, None
 
     def _take_from_feeder(self) -> int | None:
         """The next item still in the feeder, taken out of it (an item moved elsewhere by hand is skipped);

@@ -167,13 +167,18 @@ class Looking:
             self.box_misses.append((self.runner.now, self.perception.box_detector.miss))
         return box
 
-    def belt(self, *, keep_looking: bool = False, wait_s: float = 0.5):
+    def belt(self, *, keep_looking: bool = False, wait_s: float = 0.5, since_s: float | None = None):
         """(the pick station from the ArUco marker, the item measured there) in one frame; either None when
         not seen. ``keep_looking``: look again every ``wait_s`` while the marker is not seen, for up to
-        ``perception.look_again_s`` (the arm out of the way: something else covers it)."""
+        ``perception.look_again_s`` (the arm out of the way: something else covers it). ``since_s``: when the
+        belt stopped the item; a frame that shows the scene before then (the camera's latency: the item still
+        moving, up to 10 mm short of the station at 0.15 m/s) is looked at again a frame period later."""
         start = self.runner.now
         while True:
             frame = self.frame()
+            while since_s is not None and frame.time_s < since_s and self.runner.now < start + self.look_again_s:
+                self.runner.hold(math.ceil(self.camera.period_s / self.runner.timestep_s) * self.runner.timestep_s)
+                frame = self.frame()
             detection = self.perceive(self.perception.locate_conveyor, frame)
             if detection is not None:
                 self.last_station, self.last_frame = detection, frame

@@ -175,8 +175,9 @@ class RecoveryHandlers:
     box-filling task)."""
 
     def _measured_on_belt(self):
-        """The item on the belt as measured at the pick station, or None after a retry (or giving up)."""
-        detection, measured = self.look.belt()
+        """The item on the belt as measured at the pick station (in a frame taken once the belt stopped it), or
+        None after a retry (or giving up)."""
+        detection, measured = self.look.belt(since_s=self.conveyor.item_at_rest_since())
         if detection is None:
             if np.linalg.norm(self.runner.tcp_position - self.home_position) > 0.005:
                 self._go_home()  # straight from the last place: the arm may hide the marker
