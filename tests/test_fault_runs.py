@@ -24,13 +24,15 @@ from cobot_fill.task.report import build_report
 
 #: Items standing in the box before the run (in B [m]): along two of its walls, where the robot places first.
 BOX_ITEMS = ((0.04, 0.04), (0.10, 0.04), (0.16, 0.04), (0.22, 0.04), (0.04, 0.10), (0.10, 0.10), (0.04, 0.16))
-#: The wait for the next item at the end of a run (the default, 20 s, waits for an item the feeder no longer has):
-#: the belt brings the next one to the station within 6 s of the last leaving it.
+#: The wait for the next item (the default, 20 s, waits at a run's end for an item the feeder no longer has): the
+#: belt brings the next one to the station within 6 s of the last leaving it. A run whose every item was placed
+#: ends there (``task.max_items``), without that last wait.
 ITEM_WAIT_S = 8.0
 
 
 def _one_carry(seed: int = 0, box_items=(), **faults) -> Cell:
-    config = parse_scenario({"seed": seed, "faults": {"gripper": faults}, "task": {"item_wait_s": ITEM_WAIT_S},
+    config = parse_scenario({"seed": seed, "faults": {"gripper": faults},
+                             "task": {"item_wait_s": ITEM_WAIT_S, "max_items": 1},
                              "scene": {"items": {"count": 1}, "box_items_xy_m": [list(xy) for xy in box_items]}})
     cell = Cell(config)
     cell.run(max_sim_s=14.0)
@@ -106,7 +108,8 @@ def _landed(events, slip_s: float) -> str:
 
 
 def _run(max_sim_s: float, **sections) -> Cell:
-    cell = Cell(parse_scenario({**sections, "task": {"item_wait_s": ITEM_WAIT_S, **sections.get("task", {})}}))
+    task = {"item_wait_s": ITEM_WAIT_S, "max_items": sections["scene"]["items"]["count"], **sections.get("task", {})}
+    cell = Cell(parse_scenario({**sections, "task": task}))
     cell.run(max_sim_s=max_sim_s)
     return cell
 
@@ -156,8 +159,9 @@ def test_a_belt_gap_is_waited_out(monkeypatch):
     start, end = episodes(0, 6, 60.0, 25.0)[0]
     cell = _run(60.0, **sections)
     assert _faults_of(cell, "belt gap") and build_report(cell).items_placed_robot == 2
-    # It waited more than 10 s for the second item (the run's last wait, for a third, timed out: 30 s).
-    assert cell.runner.phase.times()["wait_for_item"] - sections["task"]["item_wait_s"] > 10.0
+    # It waited more than 10 s for the second item (and not for a third: both placed, the run ended).
+    assert build_report(cell).end_reason == "placed the requested number of items"
+    assert cell.runner.phase.times()["wait_for_item"] > 10.0
     # Waiting less than the gap lasts, the run ends with an item still in the feeder (and accounted for).
     sections["task"]["item_wait_s"] = 5.0
     short = build_report(_run(60.0, **sections))
