@@ -13,6 +13,8 @@ import pytest
 from cobot_fill.experiments.stiffness_modes import run_experiment
 
 SEEDS = (2, 5, 4)
+#: Six insertions: ``-m slow``.
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")

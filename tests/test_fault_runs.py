@@ -65,9 +65,14 @@ def test_a_slip_is_seen_when_it_happens_the_item_is_picked_again_and_the_ledger_
         picked_again += ledger.slips_picked_again
         assert len(cell.task.recoveries) == ledger.slips_picked_again
     assert picked_again >= 2 and {"bench", "box"} <= landed  # the recovery itself ran, from both
-    # The checks of the check: not looking in the box, the item fallen there (seed 0) is left; without the carry
-    # watch the slip goes unseen and the ledger says so.
-    # Beside the box, the hand's body not looked under: it runs into the box's items on the way down.
+
+
+@pytest.mark.slow
+@pytest.mark.ledger_may_lose
+def test_a_slip_with_its_detection_or_its_recovery_switched_off_is_missed(monkeypatch):
+    """The checks of the check of the slip test above (four runs more: ``-m slow``). Not looking in the box, the
+    item fallen there (seed 0) is left; without the carry watch the slip goes unseen and the ledger says so.
+    Beside the box, the hand's body not looked under: it runs into the box's items on the way down."""
     room = recovery.room_for_fingers
     with monkeypatch.context() as patch:
         patch.setattr(recovery, "room_for_fingers", lambda *args, **kwargs: room(*args, **{**kwargs, "hand": False}))

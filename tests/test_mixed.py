@@ -31,11 +31,17 @@ def run(kinds, count, *, order="cycle", seed=0, max_sim_s=200.0, **overrides):
     return task, build_report(task)
 
 
+#: Whole runs of mixed items (cartons turned and slid, two cylinder sizes, a recording): ``-m slow``; the
+#: planning tests below stay in the default run.
+SLOW = pytest.mark.slow
+
+
 @pytest.fixture(scope="module")
 def cartons():
     return run(CARTONS, 3, **PAPER_RULE)
 
 
+@SLOW
 def test_cartons_are_turned_slid_and_end_within_5_mm_and_3_degrees_of_their_plan(cartons):
     task, report = cartons
     assert report.items_placed_robot == report.items_in_box == report.items_upright == 3
@@ -48,6 +54,7 @@ def test_cartons_are_turned_slid_and_end_within_5_mm_and_3_degrees_of_their_plan
         assert p.expected_error_m <= 0.005 and p.yaw_error_deg <= 3.0, p  # from the plan's expected pose
 
 
+@SLOW
 def test_the_report_counts_the_reference_packers_fill(cartons):
     _, report = cartons
     assert report.greedy_items == 3 and report.fill_vs_greedy == 1.0
@@ -55,6 +62,7 @@ def test_the_report_counts_the_reference_packers_fill(cartons):
     assert report.compactness == pytest.approx((0.1 * 0.055 * 2 + 0.12 * 0.065) / (0.305 * 0.245))
 
 
+@SLOW
 def test_cylinders_of_two_sizes_use_their_own_footprints():
     _, report = run(CYLINDERS, 2)
     assert report.items_in_box == report.items_upright == 2 and report.placement_success == 2
@@ -64,6 +72,7 @@ def test_cylinders_of_two_sizes_use_their_own_footprints():
     assert [p.goal_cell for p in report.placements] == [(0, 0), (0, 5)]  # 5 cells, then 7
 
 
+@SLOW
 def test_the_recording_draws_cartons_as_boxes_at_their_poses(tmp_path):
     """The rerun recording logs cylinders under world/items and cartons under world/cartons, each carton at
     its pose (ground truth at the end of the run)."""

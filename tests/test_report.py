@@ -141,6 +141,7 @@ def test_the_judge_sees_through_the_box_symmetry(judge_world):
     assert flipped.success and flipped.position_error_m == pytest.approx(straight.position_error_m, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_a_recording_changes_nothing_of_the_run(tmp_path):
     """Recorded, a run renders each look's RGB too (nobody else reads it) and logs it: the report is the
     same as without the recording, but for the wall time. The recording holds the looks' RGB and the 3D
