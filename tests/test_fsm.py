@@ -139,7 +139,8 @@ def test_same_seed_same_report():
 
 
 def test_hidden_marker_gives_bounded_retries_and_a_recorded_failure():
-    config = small_scene(task={"max_retries": 2})
+    # Each try looks again for 3 s (the default, 10 s, only makes the run longer).
+    config = small_scene(task={"max_retries": 2}, perception={"look_again_s": 3.0})
 
     def cover_marker(spec):
         conveyor = config.scene.conveyor
@@ -152,7 +153,7 @@ def test_hidden_marker_gives_bounded_retries_and_a_recorded_failure():
     assert task.state == "done"
     assert task.record.failures["marker not found"] == 3  # the first try and 2 retries
     assert task.record.end_reason == "gave up: marker not found"
-    assert task.now < 60.0
+    assert task.now < 30.0  # three tries of a 3 s look each, and the arm's ways home
 
 
 def test_cli_run_writes_a_report(tmp_path, capsys):
