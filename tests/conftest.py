@@ -71,6 +71,11 @@ def random_occupancy(seed: int, shape: tuple[int, int], fill: float) -> np.ndarr
     return values
 
 
+#: The wait for the next item in the tests' runs [s] (``task.item_wait_s``; the scenarios' 20 s, at a run's
+#: end, waits for an item the feeder no longer has): the belt brings the next one to the station within 6 s of
+#: the last leaving it.
+ITEM_WAIT_S = 8.0
+
 #: Modules whose runs take longest (a whole scenario in a module fixture, a Ray sweep), started first so that
 #: the parallel suite does not end waiting on one of them (``--dist loadgroup`` in pyproject.toml keeps each
 #: module's tests on one worker, so its fixture runs once, but for :data:`SPREAD`'s; ``--no-loadscope-reorder``

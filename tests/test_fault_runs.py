@@ -10,6 +10,7 @@ from dataclasses import replace
 import cv2
 import numpy as np
 import pytest
+from conftest import ITEM_WAIT_S
 
 from cobot_fill.cell import Cell
 from cobot_fill.config import parse_scenario
@@ -24,10 +25,8 @@ from cobot_fill.task.report import build_report
 
 #: Items standing in the box before the run (in B [m]): along two of its walls, where the robot places first.
 BOX_ITEMS = ((0.04, 0.04), (0.10, 0.04), (0.16, 0.04), (0.22, 0.04), (0.04, 0.10), (0.10, 0.10), (0.04, 0.16))
-#: The wait for the next item (the default, 20 s, waits at a run's end for an item the feeder no longer has): the
-#: belt brings the next one to the station within 6 s of the last leaving it. A run whose every item was placed
-#: ends there (``task.max_items``), without that last wait.
-ITEM_WAIT_S = 8.0
+# A run waits conftest.ITEM_WAIT_S for the next item; one whose every item was placed ends there
+# (``task.max_items``), without that last wait.
 
 
 def _one_carry(seed: int = 0, box_items=(), **faults) -> Cell:

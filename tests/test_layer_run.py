@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import ITEM_WAIT_S
 
 from cobot_fill.cell import Cell
 from cobot_fill.config import load_scenario
@@ -26,7 +27,7 @@ from cobot_fill.task.report import build_report
 from cobot_fill.viz.reader import read_blueprint_views, read_rows
 
 SMALL_BOX = ["scene.box.inner_length_m=0.205", "scene.box.inner_width_m=0.125", "scene.items.count=6",
-             "task.item_wait_s=8"]  # the belt brings the next item in 6 s; no 20 s wait at the end
+             f"task.item_wait_s={ITEM_WAIT_S}"]
 #: The scenario's box pose (scenes/two_layers.toml: the default box's).
 BOX_X_M, BOX_Y_M = 0.50, 0.10
 #: (seed, box shift along x [m], along y [m], turn [rad]).
@@ -52,8 +53,8 @@ def pytest_generate_tests(metafunc):
         unknown = [n for n in names if n not in CONDITIONS]
         if unknown:
             raise pytest.UsageError(f"--layer-conditions: unknown {unknown}; known: {list(CONDITIONS)}, all, suite")
-        marks = {n: () if n in FAST else (pytest.mark.slow,) for n in names}
-        metafunc.parametrize("condition", [pytest.param(n, marks=marks[n], id=n) for n in names], scope="module")
+        metafunc.parametrize("condition", [pytest.param(n, marks=() if n in FAST else pytest.mark.slow, id=n)
+                                           for n in names], scope="module")
 
 
 def small_two_layers_config(condition: str):

@@ -5,6 +5,7 @@ ground truth; fill_vs_greedy against the greedy reference packer."""
 from __future__ import annotations
 
 import pytest
+from conftest import ITEM_WAIT_S
 
 from cobot_fill.cell import Cell
 from cobot_fill.config import parse_scenario
@@ -25,15 +26,14 @@ def run(kinds, count, *, order="cycle", seed=0, max_sim_s=200.0, **overrides):
     config = parse_scenario({"seed": seed, "scene": {
         "items": {"count": count, "order": order, "kinds": kinds},
         "conveyor": {"lateral_jitter_m": 0.01, "yaw_jitter_deg": 10.0}},
-        "task": {"item_wait_s": 8.0, "box_full_timeout_s": 0.0}, **overrides})
+        "task": {"item_wait_s": ITEM_WAIT_S, "box_full_timeout_s": 0.0}, **overrides})
     task = Cell(config)
     task.run(max_sim_s=max_sim_s)
     return task, build_report(task)
 
 
-#: Whole runs of mixed items (cartons turned and slid, two cylinder sizes, a recording): ``-m slow``; the
-#: planning tests below stay in the default run.
-SLOW = pytest.mark.slow
+# The whole runs of mixed items (cartons turned and slid, two cylinder sizes, a recording) are ``slow``; the
+# planning tests below stay in the default run.
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +41,7 @@ def cartons():
     return run(CARTONS, 3, **PAPER_RULE)
 
 
-@SLOW
+@pytest.mark.slow
 def test_cartons_are_turned_slid_and_end_within_5_mm_and_3_degrees_of_their_plan(cartons):
     task, report = cartons
     assert report.items_placed_robot == report.items_in_box == report.items_upright == 3
@@ -54,7 +54,7 @@ def test_cartons_are_turned_slid_and_end_within_5_mm_and_3_degrees_of_their_plan
         assert p.expected_error_m <= 0.005 and p.yaw_error_deg <= 3.0, p  # from the plan's expected pose
 
 
-@SLOW
+@pytest.mark.slow
 def test_the_report_counts_the_reference_packers_fill(cartons):
     _, report = cartons
     assert report.greedy_items == 3 and report.fill_vs_greedy == 1.0
@@ -62,7 +62,7 @@ def test_the_report_counts_the_reference_packers_fill(cartons):
     assert report.compactness == pytest.approx((0.1 * 0.055 * 2 + 0.12 * 0.065) / (0.305 * 0.245))
 
 
-@SLOW
+@pytest.mark.slow
 def test_cylinders_of_two_sizes_use_their_own_footprints():
     _, report = run(CYLINDERS, 2)
     assert report.items_in_box == report.items_upright == 2 and report.placement_success == 2
@@ -72,7 +72,7 @@ def test_cylinders_of_two_sizes_use_their_own_footprints():
     assert [p.goal_cell for p in report.placements] == [(0, 0), (0, 5)]  # 5 cells, then 7
 
 
-@SLOW
+@pytest.mark.slow
 def test_the_recording_draws_cartons_as_boxes_at_their_poses(tmp_path):
     """The rerun recording logs cylinders under world/items and cartons under world/cartons, each carton at
     its pose (ground truth at the end of the run)."""
@@ -82,7 +82,7 @@ def test_the_recording_draws_cartons_as_boxes_at_their_poses(tmp_path):
     from cobot_fill.viz.reader import read_rows
 
     config = parse_scenario({"scene": {"items": {"count": 2, "order": "cycle", "kinds": [CYLINDERS[0], CARTONS[0]]},
-                                       "conveyor": {"yaw_jitter_deg": 10.0}}, "task": {"item_wait_s": 8.0}})
+                                       "conveyor": {"yaw_jitter_deg": 10.0}}, "task": {"item_wait_s": ITEM_WAIT_S}})
     task = Cell(config)
     recording = record_task(task, path=tmp_path / "run.rrd")
     task.run(max_sim_s=60.0)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ITEM_WAIT_S
 
 from cobot_fill.cell import Cell
 from cobot_fill.config.loader import load_scenario
@@ -58,7 +59,8 @@ def test_the_belt_carries_on_a_carton_with_no_place_and_the_next_one_is_placed(o
     the large one has no place. Passed on, it leaves the pick station, out of the box and the camera's view,
     and the second small one is placed; without the addition the box is full at the large one."""
     overrides = ["scene.box.inner_length_m=0.13", "scene.box.inner_width_m=0.125", "scene.items.count=3",
-                 "scene.items.order=cycle", f"additions.pass_unfit_items={str(on).lower()}", "task.item_wait_s=8"]
+                 "scene.items.order=cycle", f"additions.pass_unfit_items={str(on).lower()}",
+                 f"task.item_wait_s={ITEM_WAIT_S}"]
     config = load_scenario(ROOT / "scenes" / "cartons.toml", overrides)
     cell = Cell(config)
     record = cell.run(max_sim_s=300.0)

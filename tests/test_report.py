@@ -12,6 +12,7 @@ from pathlib import Path
 import jsonschema
 import numpy as np
 import pytest
+from conftest import ITEM_WAIT_S
 
 from cobot_fill.config import parse_scenario
 from cobot_fill.sim import World
@@ -156,7 +157,7 @@ def test_a_recording_changes_nothing_of_the_run(tmp_path):
     config = load_scenario(scenes_dir() / "autonomous.toml")
     config = config.model_copy(update={"scene": config.scene.model_copy(
         update={"items": config.scene.items.model_copy(update={"count": 2})}),
-        "task": config.task.model_copy(update={"item_wait_s": 8.0})})  # no 20 s wait for a third item
+        "task": config.task.model_copy(update={"item_wait_s": ITEM_WAIT_S})})
     reports = []
     for path in (None, tmp_path / "run.rrd"):
         task = Cell(config)

@@ -10,6 +10,7 @@ More seeds on the default box: ``python tools/bench_scenario.py --seeds 10``.
 from __future__ import annotations
 
 import pytest
+from conftest import ITEM_WAIT_S
 
 from cobot_fill.config import load_scenario, parse_scenario
 from cobot_fill.experiments.scenario_runs import run_scenario, with_random_box_pose
@@ -26,9 +27,8 @@ def noise_is_on(config) -> bool:
 
 @pytest.fixture(scope="module")
 def autonomous():
-    # With the safety camera over the whole cell: it must see nobody (the run is the same without it). The belt
-    # brings each item within 6 s of the last leaving the station: no 20 s wait for a 21st at the end.
-    config = load_scenario(AUTONOMOUS, ["scene.safety_camera.enabled=true", "task.item_wait_s=8"])
+    # With the safety camera over the whole cell: it must see nobody (the run is the same without it).
+    config = load_scenario(AUTONOMOUS, ["scene.safety_camera.enabled=true", f"task.item_wait_s={ITEM_WAIT_S}"])
     assert noise_is_on(config)
     return run_scenario(config)
 

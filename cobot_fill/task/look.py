@@ -139,7 +139,11 @@ class Looking:
                 self.unfit_used += not fit
                 self.waited_s += runner.now - start
                 return without_nan(frame)
-            runner.hold(math.ceil(self.camera.period_s / runner.timestep_s) * runner.timestep_s)  # the next frame
+            runner.hold(self._frame_period_s())  # the next frame
+
+    def _frame_period_s(self) -> float:
+        """The camera's frame period in whole ticks (a hold that long reaches the next frame)."""
+        return math.ceil(self.camera.period_s / self.runner.timestep_s) * self.runner.timestep_s
 
     def frames(self, count: int) -> list[RGBDFrame]:
         """``count`` consecutive frames, holding the robot between them (frames at the camera's rate); the
@@ -177,7 +181,7 @@ class Looking:
         while True:
             frame = self.frame()
             while since_s is not None and frame.time_s < since_s and self.runner.now < start + self.look_again_s:
-                self.runner.hold(math.ceil(self.camera.period_s / self.runner.timestep_s) * self.runner.timestep_s)
+                self.runner.hold(self._frame_period_s())
                 frame = self.frame()
             detection = self.perceive(self.perception.locate_conveyor, frame)
             if detection is not None:
