@@ -131,7 +131,7 @@ class ScriptedHeights(FusedHeightmap):
         super().__init__(box=BoxGeometry(0.04, 0.02), max_height_m=0.15, **kwargs)
         self._frames = iter(frames)
 
-    def frame_heights(self, frame, box_in_robot):
+    def frame_heights(self, frame, box_in_robot, still=None):
         heights, high = next(self._frames)
         return np.array(heights, dtype=float), np.array(high, dtype=bool)
 

@@ -275,10 +275,23 @@ def test_a_removed_item_reads_free_within_one_request():
 
 
 def test_an_arm_above_the_box_is_transient_and_not_occupied():
-    result = ev.grid_with_arm(seed=4)
+    result = ev.grid_with_arm(seed=4, hold_s=4.0)  # held still longer than an item must stand to be one
     assert not result["static"]
     assert result["transient_cells"] > 50
     assert result["max_p_free_cells_under_arm"] <= 0.5
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_an_item_lying_on_others_above_the_rim_is_occupied_once_it_has_stood_still(seed):
+    # An item that slipped from the hand onto two others stands above the transient height: an arm, were it
+    # not still. Once still (3 s), the scene is static and its cells are occupied; never static before.
+    result = ev.grid_with_an_item_on_others(seed, hold_s=4.0)
+    assert result["top_m"] > 0.1  # above the transient height (the items' 6 cm and 3 cm)
+    assert result["static_at_s"] and min(result["static_at_s"]) >= 3.0
+    assert result["still_cells"] >= result["cells"] > 10
+    assert result["min_p_under_item"] > 0.9
+    if seed == 0:  # the check of the check: told nothing high is ever still, the scene never becomes static
+        assert not ev.grid_with_an_item_on_others(seed, still=False, hold_s=4.0)["static_at_s"]
 
 
 # ----- items -----

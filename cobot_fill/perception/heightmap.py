@@ -155,14 +155,18 @@ class FusedHeightmap:
         self.heights[:] = np.nan
         self.confidence[:] = 0
 
-    def frame_heights(self, frame: RGBDFrame, box_in_robot: NDArray[np.float64]
-                      ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    def frame_heights(self, frame: RGBDFrame, box_in_robot: NDArray[np.float64],
+                      still: NDArray[np.bool_] | None = None) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """(each cell's height in this frame, NaN where no point fell; the cells ``min_votes`` of whose points
-        stand above ``max_height_m``)."""
+        stand above ``max_height_m``, bar the ``still`` ones: an item standing there, its points kept)."""
         # The image region of the box up to max_height_m, as the occupancy grid's: the arm waiting out of
         # the camera's view of the box may still stand higher in the image.
         points = box_points(frame, box_in_robot, self.box, max_height_m=self.max_height)
         high = points[:, 2] > self.max_height
+        if still is not None and still.any():
+            inside, flat = cell_indices(points[high], self.shape, self.resolution, self.box, margin_m=self.wall_margin)
+            keep = np.flatnonzero(high)[inside][still.reshape(-1)[flat]]
+            high[keep] = False
         heights = cell_maxima(points[~high], self.shape, self.resolution, self.box, margin_m=self.wall_margin,
                               skip_highest=True)
         _, flat = cell_indices(points[high], self.shape, self.resolution, self.box, margin_m=self.wall_margin)
@@ -170,15 +174,16 @@ class FusedHeightmap:
         return heights, votes >= self.min_votes
 
     def update(self, frames, box_in_robot: NDArray[np.float64],
-               transient: NDArray[np.bool_] | None = None) -> HeightUpdate:
+               transient: NDArray[np.bool_] | None = None, *, still: NDArray[np.bool_] | None = None) -> HeightUpdate:
         """Fuse ``frames`` (all showing the box at ``box_in_robot`` = T_B^R) into the map; ``transient``:
-        cells already known to be transient (the occupancy grid's, on the same cells)."""
+        cells already known to be transient, ``still``: cells an item stands still in above ``max_height_m``
+        (the occupancy grid's, on the same cells)."""
         if not frames:
             raise ValueError("frames must not be empty")
         measured = []
         transient = np.zeros(self.shape, dtype=bool) if transient is None else transient.copy()
         for frame in frames:
-            heights, high = self.frame_heights(frame, box_in_robot)
+            heights, high = self.frame_heights(frame, box_in_robot, still)
             measured.append(heights)
             transient |= high
         stack = np.array(measured)

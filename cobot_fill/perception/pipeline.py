@@ -6,6 +6,7 @@ marker->pick calibration, the box's and the items' sizes, the bench height — a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -39,9 +40,16 @@ class Perception:
                                     pick_in_marker=pick_in_marker_from_offset(conveyor.marker_offset_m),
                                     refine_with_depth=p.marker_refine_with_depth)
         self.box_detector = BoxDetector(box=box)
+        # A fallen item, leaning or lying anyhow: its longest extent (a cylinder's diameter and height, a
+        # carton's three sides) and its width across it (a cylinder's diameter, a carton's two shorter sides).
+        # It stands at most that high on the tallest stack (and a centimetre), and covers no more than that.
+        extents = [(math.hypot(k.diameter_m, k.height), k.diameter_m) if k.size_m is None else
+                   (math.hypot(*k.size_m), math.hypot(*sorted(k.size_m)[:2])) for k in items.item_kinds]
+        longest, widest = max(e[0] for e in extents), max(e[1] for e in extents)
         self.grid = OccupancyGrid(box=box, item_height_m=items.min_height_m, max_item_height_m=config.stack_height_m,
                                   resolution_m=p.grid_resolution_m, p_hit=p.p_hit, p_miss=p.p_miss,
-                                  log_odds_max=p.log_odds_max)
+                                  log_odds_max=p.log_odds_max, still_height_m=config.stack_height_m + longest + 0.01,
+                                  still_size_m=(longest, widest))
         self.heights: FusedHeightmap | None = None
         """The box's fused height map on the grid's cells, in a box filled in layers (``task.max_layers``)."""
         if config.layered:
@@ -120,7 +128,7 @@ class Perception:
         update = self.grid.update(frames, box_in_robot)
         if self.heights is None:
             return update
-        heights = self.heights.update(frames, box_in_robot, update.transient)
+        heights = self.heights.update(frames, box_in_robot, update.transient, still=update.still)
         return replace(update, static=update.static and heights.static, transient=update.transient | heights.transient)
 
     def box_heightmap(self, frame: RGBDFrame, box: BoxDetection, *, fill_holes: bool = True) -> Heightmap:

@@ -181,9 +181,10 @@ def add_test_arm(spec: mujoco.MjSpec) -> None:
                  size=[0.04, 0, 0], rgba=[0.85, 0.65, 0.55, 1], contype=0, conaffinity=0)
 
 
-def grid_with_arm(seed: int) -> dict[str, float | bool]:
+def grid_with_arm(seed: int, *, hold_s: float = 0.0) -> dict[str, float | bool]:
     """A capsule arm held 12 cm above the box floor: the request is not static and the cells under
-    the arm do not become occupied."""
+    the arm do not become occupied; ``hold_s``: held still that long, a request every half second (an arm
+    held still is no item standing above the others: it is wider than one)."""
     config, world, perception, rng, _ = arranged_box_world(seed, items=4, count=4, customize=add_test_arm)
     box = perception.detect_box(frames_over_time(world, 1)[-1])
     origin, rotation = world.site_pose("box_frame")
@@ -192,14 +193,63 @@ def grid_with_arm(seed: int) -> dict[str, float | bool]:
     world.data.mocap_pos[arm] = origin + rotation @ [box_cfg.inner_length_m / 2, box_cfg.inner_width_m / 2, 0.12]
     world.data.mocap_quat[arm] = yaw_quat(float(rng.uniform(-math.pi, math.pi)))
     mujoco.mj_forward(world.model, world.data)
-    frames = frames_over_time(world, perception.frames_per_request + 1)[1:]
-    update = perception.update_grid(frames, box)
+    updates = _requests(world, perception, box, hold_s)
+    update = updates[-1][1]
     truth = truth_grid(world, config, canonical_box(world, config, box.yaw_rad), perception.grid.shape,
                        perception.grid.resolution)
     free_under_arm = update.transient & ~truth
-    return {"static": update.static, "transient_cells": int(update.transient.sum()),
+    return {"static": any(u.static for _, u in updates), "transient_cells": int(update.transient.sum()),
             "max_p_free_cells_under_arm": float(perception.probabilities[free_under_arm].max())
             if free_under_arm.any() else 0.0}
+
+
+def _requests(world: World, perception: Perception, box, hold_s: float, period_s: float = 0.5) -> list:
+    """Grid requests over ``hold_s`` of sim time, one every ``period_s`` (and one first): (their last frame's
+    time [s], the update)."""
+    out = []
+    start = world.time_s
+    while True:
+        frames = frames_over_time(world, perception.frames_per_request + 1)[1:]
+        out.append((frames[-1].time_s, perception.update_grid(frames, box)))
+        if world.time_s - start >= hold_s:
+            return out
+        world.step(int(round(period_s / world.timestep_s)))
+
+
+def grid_with_an_item_on_others(seed: int, *, still: bool = True, hold_s: float = 5.0) -> dict:
+    """An item lying across the tops of two others, its top above the transient height (an item that slipped
+    from the hand): a request every half second for ``hold_s``. Returns the times after the first request
+    at which each was static [s], the cells standing still in the last, the least occupancy probability over
+    the cells the lying item covers, and its top [m]. ``still=False``: the grid told nothing high is ever
+    still (the check of the check)."""
+    config, world, perception, _, _ = arranged_box_world(seed, items=3, count=0)
+    if not still:
+        perception.grid.still_height = None
+    d, h = config.scene.items.diameter_m, config.scene.items.height_m
+    origin, rotation = world.site_pose("box_frame")
+    names = world.item_names()
+    row = d / 2 + d
+    for name, x in zip(names[:2], (1.5 * d, 2.5 * d), strict=True):
+        world.set_free_body_pose(name, origin + rotation @ [x, row, h / 2 + 5e-4])
+    yaw = math.atan2(rotation[1, 0], rotation[0, 0])
+    quat = np.empty(4)
+    mujoco.mju_mulQuat(quat, yaw_quat(yaw), np.array([math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0]))
+    world.set_free_body_pose(names[2], origin + rotation @ [2 * d, row, h + d / 2 + 1e-3], quat)
+    world.step(1000)  # settled on the two
+    box = perception.detect_box(frames_over_time(world, 1)[-1])
+    updates = _requests(world, perception, box, hold_s)
+    box_in_robot = canonical_box(world, config, box.yaw_rad)
+    centre = truth_in_box(world, box_in_robot)[2]
+    grid = perception.grid
+    cells = np.zeros(grid.shape, dtype=bool)  # well inside its footprint from above: d along x, h along y
+    rows, cols = np.mgrid[0:grid.rows, 0:grid.cols]
+    cx, cy = (cols + 0.5) * grid.resolution, (rows + 0.5) * grid.resolution
+    cells = (np.abs(cx - centre[0]) < h / 2 - 0.01) & (np.abs(cy - centre[1]) < d / 2 - 0.01)
+    first = updates[0][0]
+    return {"static_at_s": [t - first for t, u in updates if u.static],
+            "requests": len(updates), "still_cells": int(updates[-1][1].still.sum()) if updates[-1][1].still is not None
+            else 0, "min_p_under_item": float(perception.probabilities[cells].min()),
+            "top_m": float(centre[2] + d / 2), "cells": int(cells.sum())}
 
 
 @dataclass(frozen=True)
