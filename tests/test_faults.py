@@ -253,6 +253,39 @@ def test_an_item_standing_on_two_others_in_the_box_is_picked_with_both_fingers_l
         is None
 
 
+def test_an_item_lying_on_the_bench_under_the_arm_at_home_by_the_box_wall_is_held_by_its_ends(monkeypatch):
+    """Fallen on the bench against the box's -x wall, its axis along the wall, under the arm at home (seen in a
+    10 % slip run): the robot's own points (the self-filter) are no obstacle to the hand's body, so it is held by
+    its flat ends; held across its round side a finger would come down on the wall, and that grip is refused.
+    The checks of the check: with the arm's points kept, neither grip has room and the item is reported as
+    lying with no room for the fingers."""
+    from cobot_fill.task import recovery
+
+    cell = Cell(parse_scenario({"scene": {"items": {"count": 1}}}))
+    cell.world.conveyor.enabled = False
+    kind = cell.config.scene.items.item_kinds[0]
+    lying = (np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0)  # its axis along y
+    box_x = cell.config.scene.box.center_x_m - cell.config.scene.box.inner_length_m / 2
+    cell.world.set_free_body_pose("item_0", np.array([box_x - 0.044, 0.099, kind.length_m / 2]), lying)
+    cell.runner.hold(0.3)  # a frame of the item where it lies; the controller's model at the arm's pose (the self-filter's skeleton)
+    task = cell.task
+    frame = task.look.frame(rgb=False)
+    assert task.look.detect_box(frame) is not None
+    assert np.linalg.norm(cell.runner.tcp_position[:2] - [box_x - 0.044, 0.099]) < 0.12  # the arm over it
+    slip = recovery.Slip(cell.world.time_s, (box_x - 0.044, 0.099))
+    task._bench_no_room = False
+    seen = task._dropped_on_bench(slip, frame)
+    assert seen is not None and seen.item.lying and seen.depth_m is None  # by its ends, not turned across
+    assert abs(abs(seen.rotation[1, 1]) - 1.0) < 0.01  # the fingers close along y, on its flat ends
+    assert not task._bench_no_room
+    turned, _ = dropped_item.turned_across(seen.item)
+    assert not dropped_item.room_for_fingers(frame, turned, hand=True, points=task._not_the_robot(frame))
+    # The checks of the check: the arm's points kept, no grip has room.
+    monkeypatch.setattr(type(task), "_not_the_robot",
+                        lambda self, f: f.camera.deproject(f.depth, f.depth > 0.0))
+    assert task._dropped_on_bench(slip, frame) is None and task._bench_no_room
+
+
 def test_an_item_fallen_by_the_robots_base_is_measured_alone(monkeypatch):
     """The base's edge reads in the bench's height band within the search radius: the item is the blob nearest
     where it fell, measured alone (and, with every blob kept, measured together with the base)."""

@@ -23,7 +23,7 @@ def faults_summary(tool) -> dict:
     """A run with every fault injected, seen and got over, every item accounted for, and fill 0.96."""
     return {"fill_vs_bound": 0.96, "placement_success_ratio": 0.99, "end_reason": "no more items",
             "items_unaccounted": 0, "item_places": {"in the box at its goal": 19, "on the bench": 1},
-            "failures": {"grasp failed": 1, tool.NO_ROOM: 1},
+            "failures": {"grasp failed": 1, tool.NO_ROOM[0]: 1},
             "faults": {"injected": {kind: 1 for kind in tool.KIND.values()},
                        "frames_rejected": {"stale frame": 2, "frozen frame": 1}, "marker_waits_s": [1.0],
                        "frames_waited_s": 0.5, "dropped_recovery_s": [7.0], "slips": 3,

@@ -55,8 +55,12 @@ KIND = {"dropped_frames": "frame dropped", "frozen_camera": "camera frozen", "de
         "on_its_side": "arrived on its side", "touching": "arrived touching", "belt_gap": "belt gap",
         "knocked": "knocked (fault)"}
 RATES = ("low", "high")
-#: The failure a slipped item left in the box for want of room for the fingers says.
-NO_ROOM = str(Cause.DROPPED_NO_ROOM)
+#: The failures a slipped item left in the box or on the bench for want of room for the fingers says.
+NO_ROOM = (str(Cause.DROPPED_NO_ROOM), str(Cause.DROPPED_NO_ROOM_BENCH))
+
+
+def _no_room(failures: dict) -> int:
+    return sum(failures.get(cause, 0) for cause in NO_ROOM)
 
 
 def variants() -> dict[str, dict[str, str]]:
@@ -89,11 +93,10 @@ def recovered(name: str, summary: dict) -> bool:
 
 def _picked_every_slip(summary: dict) -> bool:
     """Whether a run picked up again as many slipped items as came to rest on the bench or in the box, bar those
-    it found in the box with no room for the fingers."""
+    it found there with no room for the fingers."""
     faults, failures = summary.get("faults") or {}, summary.get("failures") or {}
     landed = faults.get("slips_landed", {})
-    return faults.get("slips_picked_again", 0) >= landed.get("bench", 0) + landed.get("box", 0) - failures.get(
-        NO_ROOM, 0)
+    return faults.get("slips_picked_again", 0) >= landed.get("bench", 0) + landed.get("box", 0) - _no_room(failures)
 
 
 def _mean(values) -> float | None:
@@ -121,7 +124,7 @@ def _row(name: str, records: list) -> dict:
             "slips": sum((s.get("faults") or {}).get("slips", 0) for s in done),
             "slips_on_bench": sum((s.get("faults") or {}).get("slips_landed", {}).get("bench", 0) for s in done),
             "slips_in_box": sum((s.get("faults") or {}).get("slips_landed", {}).get("box", 0) for s in done),
-            "slips_no_room": sum((s.get("failures") or {}).get(NO_ROOM, 0) for s in done),
+            "slips_no_room": sum(_no_room(s.get("failures") or {}) for s in done),
             "slips_picked_again": sum((s.get("faults") or {}).get("slips_picked_again", 0) for s in done),
             "recovery_s": {k: _mean(v) for k, v in waits.items()}}
 

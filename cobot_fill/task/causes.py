@@ -24,6 +24,7 @@ class Cause(StrEnum):
     DISTURBED = "disturbed"
     DROPPED_NOT_FOUND = "dropped item not seen on the bench or in the box"
     DROPPED_NO_ROOM = "dropped item in the box with no room for the fingers"
+    DROPPED_NO_ROOM_BENCH = "dropped item on the bench with no room for the fingers"
     DROPPED_NOT_PICKED = "dropped item not picked again"
     DROPPED_OUT_OF_REACH = "dropped item out of reach"
     GOAL_GIVEN_UP = "goal given up"

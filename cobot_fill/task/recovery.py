@@ -34,6 +34,7 @@ from cobot_fill.perception.dropped_item import (
     room_for_fingers,
     turned_across,
 )
+from cobot_fill.perception.presence import skeleton_distance
 from cobot_fill.planning import ContactDetectionMotion, PointToPointMotion
 from cobot_fill.strategy.grid_geometry import pick_clearance_m, pick_finger_axis
 from cobot_fill.task.causes import Cause
@@ -42,6 +43,7 @@ from cobot_fill.task.held_item import HeldItem, held_item_for
 from cobot_fill.task.poses import DOWN, hand_rotation
 from cobot_fill.task.primitives import pick
 from cobot_fill.task.record import Iteration
+from cobot_fill.task.safety import ROBOT_FILTER_RADIUS_M
 
 #: Ticks in a row the fingers' width must be out of the grasp's tolerance (or the load gone, below) to be a slip.
 SLIP_TICKS = 3
@@ -222,11 +224,14 @@ class RecoveryHandlers:
             return False
         cfg = self.config
         self._go_home()
+        self._bench_no_room = False  # (set by a look that saw it on the bench with no room either way)
         seen = self._dropped_on_bench(slip, self.look.frame(rgb=False))
         if seen is None:
             seen = self._dropped_seen_from_observe(slip)
         if seen is None:
             seen = self._dropped_seen_from_aside(slip)
+        if seen is None and self._bench_no_room:
+            seen = (Cause.DROPPED_NO_ROOM_BENCH, "on the bench with no room for the fingers")
         if not isinstance(seen, Sighting):
             cause, where = seen or (Cause.DROPPED_NOT_FOUND, "not seen on the bench or in the box")
             self._fail(cause)
@@ -275,13 +280,27 @@ class RecoveryHandlers:
             max_height_m=self._tallest_m()))
         if found is None or (slip.held is not None and not _same_sizes(found, slip.held)):
             return None  # none, or something else lies there: not the item that fell
-        if found.lying and not room_for_fingers(frame, found, hand=True):  # its ends against something
-            turned, depth = turned_across(found)
-            self._note("a dropped item lies with an end against something: held across its round side")
-            return Sighting(turned, _closing_across(turned), depth, in_box=False)
-        if not found.lying and found.shape == "circle":  # beside the box: the hand turned along its wall
-            return _turned_with_room(frame, found, 0.0, in_box=False) or Sighting(found, None, None, in_box=False)
-        return Sighting(found, _closing_across(found) if found.lying else None, None, in_box=False)
+        points = self._not_the_robot(frame)  # from home the arm stands over the bench beside the box
+        if found.lying:
+            if room_for_fingers(frame, found, hand=True, points=points):
+                return Sighting(found, _closing_across(found), None, in_box=False)
+            turned, depth = turned_across(found)  # its ends against something
+            if room_for_fingers(frame, turned, hand=True, points=points):
+                self._note("a dropped item lies with an end against something: held across its round side")
+                return Sighting(turned, _closing_across(turned), depth, in_box=False)
+            self._bench_no_room = True
+            return None  # (another look, from elsewhere, may see more of what is beside it)
+        if found.shape == "circle":  # beside the box: the hand turned along its wall
+            return _turned_with_room(frame, found, 0.0, in_box=False, points=points) or Sighting(
+                found, None, None, in_box=False)
+        return Sighting(found, None, None, in_box=False)
+
+    def _not_the_robot(self, frame):
+        """``frame``'s valid points (in R) farther from the robot's skeleton (the controller's model) than
+        the self-filter's radius: what a real cell's robot self-filter keeps."""
+        points = frame.camera.deproject(frame.depth, frame.depth > 0.0)
+        skeleton = self.runner.controller.dynamics.skeleton()
+        return points[skeleton_distance(points, skeleton) >= ROBOT_FILTER_RADIUS_M]
 
     def _dropped_seen_from_observe(self, slip: Slip) -> Sighting | tuple[str, str] | None:
         """The slipped item seen from the observe position (the arm out of the camera's view of the box): on the
@@ -357,7 +376,8 @@ def _on_items(frame, found: BeltItem, rest_z: float) -> Sighting | None:
     return _turned_with_room(frame, found, rest_z, in_box=True)
 
 
-def _turned_with_room(frame, found: BeltItem, rest_z: float, *, in_box: bool) -> Sighting | None:
+def _turned_with_room(frame, found: BeltItem, rest_z: float, *, in_box: bool,
+                      points: NDArray[np.float64] | None = None) -> Sighting | None:
     """A standing item (its bottom at ``rest_z`` in R [m]) with the hand turned so that both fingers have room
     beside it (:func:`~cobot_fill.perception.dropped_item.room_for_fingers`; on items in the box: and come
     down on what it stands on; on the bench: and the hand's body clear of the box): a round item one of
@@ -366,7 +386,8 @@ def _turned_with_room(frame, found: BeltItem, rest_z: float, *, in_box: bool) ->
     has."""
     turns = [found.yaw_rad] if found.shape != "circle" else [
         k * math.pi / ON_ITEMS_TURNS for k in range(ON_ITEMS_TURNS)]
-    points = frame.camera.deproject(frame.depth, frame.depth > 0.0)  # once, for every turn
+    if points is None:  # once, for every turn
+        points = frame.camera.deproject(frame.depth, frame.depth > 0.0)
     fits = [turned for turned in (replace(found, yaw_rad=yaw) for yaw in turns)
             if room_for_fingers(frame, turned, floor_z=rest_z, landing=in_box, hand=not in_box, points=points)]
     if not fits:
