@@ -220,7 +220,7 @@ def test_an_item_standing_on_two_others_in_the_box_is_picked_with_both_fingers_l
     fingers come down on those tops (across the line between the two), not into the floor beside them. The
     check of the check: without the fingers' landing asked, the first turn tried (the fingers over the floor)
     would do."""
-    from cobot_fill.task import recovery
+    from cobot_fill.task import sighting
 
     h = parse_scenario({}).scene.items.item_kinds[0].height
     before, (bridging,), box_in_robot, box, kind = _box_before_and_after(
@@ -230,7 +230,7 @@ def test_an_item_standing_on_two_others_in_the_box_is_picked_with_both_fingers_l
     assert found is not None and not found.lying and abs(found.height_m - h) < 0.006
     rest_z = float(found.top_center_in_robot[2] - found.height_m)
     assert abs(rest_z - (box_in_robot[2, 3] + h)) < 0.006
-    seen = recovery._on_items(bridging, found, rest_z)
+    seen = sighting.on_items(bridging, found, rest_z)
     assert seen is not None and seen.in_box
     across = np.array([-np.sin(seen.item.yaw_rad), np.cos(seen.item.yaw_rad)])  # where the fingers close, in R
     assert np.allclose(seen.rotation[:2, 1] * np.sign(seen.rotation[:2, 1] @ across), across, atol=1e-6)
@@ -249,7 +249,7 @@ def test_an_item_standing_on_two_others_in_the_box_is_picked_with_both_fingers_l
         ((0.03, 0.03, 1.5 * h), (1.0, 0.0, 0.0, 0.0)), holding=((0.03, 0.03),))
     found = find_in_box(before, cornered, tuple((box_in_robot @ [0.03, 0.03, 0.0, 1.0])[:2]),
                         box_in_robot=box_in_robot, box=box, max_height_m=0.2)
-    assert found is not None and recovery._on_items(cornered, found, found.top_center_in_robot[2] - found.height_m) \
+    assert found is not None and sighting.on_items(cornered, found, found.top_center_in_robot[2] - found.height_m) \
         is None
 
 
@@ -267,7 +267,7 @@ def test_an_item_lying_on_the_bench_under_the_arm_at_home_by_the_box_wall_is_hel
     lying = (np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0)  # its axis along y
     box_x = cell.config.scene.box.center_x_m - cell.config.scene.box.inner_length_m / 2
     cell.world.set_free_body_pose("item_0", np.array([box_x - 0.044, 0.099, kind.length_m / 2]), lying)
-    cell.runner.hold(0.3)  # a frame of the item where it lies; the controller's model at the arm's pose (the self-filter's skeleton)
+    cell.runner.hold(0.3)  # a frame of the item where it lies; the controller model at the arm's pose (its skeleton)
     task = cell.task
     frame = task.look.frame(rgb=False)
     assert task.look.detect_box(frame) is not None

@@ -112,3 +112,35 @@ def test_a_plan_that_ends_in_a_free_subgrid_takes_it_as_its_goal():
     layered = PlaceContext.of(parse_scenario({"task": {"max_layers": 2}, "scene": {"box": {
         "wall_height_m": 0.08, "fill_height_m": 0.13}}}))
     assert _goal_reached(np.zeros((24, 30)), layered, away) is None
+
+
+def test_a_cylinder_on_its_side_is_planned_with_its_plates_and_never_pushed_after_its_release():
+    """A cylinder picked up again lying (``HeldItem.rolls``): the carton of its outline, 6 cm by its 6 cm length,
+    held by its flat ends; planned with the plates across its length (6 x 7 cells, no margin: its long sides
+    are round) and no push after the release, which would roll it. The check of the check: the same outline
+    as a plain carton gets the margin, is planned without its plates, and is pushed to close their gap."""
+    from dataclasses import replace
+
+    from cobot_fill.perception.belt_item import BeltItem
+    from cobot_fill.task.place_plan import plan_place
+
+    config = parse_scenario({})
+    assert not plans_with_plates(config)  # the default: the paddle closes a carton's gap after its release
+    kind = config.scene.items.item_kinds[0]
+    found = BeltItem("rectangle", 0.058, 0.063, 0.059, np.array([0.3, 0.1, 0.059]), 0.2, 300, lying=True)
+    lying = HeldItem.lying_cylinder(kind, found)
+    assert lying.rolls and lying.is_carton and lying.kind is None
+    assert (lying.length_m, lying.width_m, lying.height_m) == (kind.diameter_m, kind.height, kind.diameter_m)
+    assert lying.center_in_robot[2] == pytest.approx(0.059 - kind.diameter_m / 2) and lying.yaw_rad == 0.2
+    footprint = lying.footprint(RES, plates=False)
+    assert (footprint.length_m, footprint.width_m) == pytest.approx((0.06, 0.07))
+    camera = np.eye(4)
+    camera[:3, 3] = [0.45, -0.1, 1.1]
+    context = PlaceContext.of(config)
+    _, plan = plan_place(np.zeros((24, 30)), context, lying, box_in_robot=np.eye(4), camera_in_robot=camera)
+    assert plan is not None and plan.gap_push_b is None
+    plain = replace(lying, rolls=False)
+    assert plain.footprint(RES, plates=False).width_m == pytest.approx(0.07)  # margin, and no plates
+    assert plain.footprint(RES, plates=False).length_m == pytest.approx(0.07)
+    _, pushed = plan_place(np.zeros((24, 30)), context, plain, box_in_robot=np.eye(4), camera_in_robot=camera)
+    assert pushed is not None and pushed.gap_push_b is not None

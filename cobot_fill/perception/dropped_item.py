@@ -154,7 +154,8 @@ class Footprint:
     grasp): how many points (in R) it holds, how many of them stand higher than the surface the item rests on
     allows, what fraction of them read at that surface (within :data:`LANDING_M` below it; NaN: no point), and
     how many points beyond the item under that half of the hand's body stand as high as the hand's underside
-    comes down to (``franka.HAND_OVER_FINGERTIPS_M`` over the surface, the fingertips on it)."""
+    comes down to (``franka.HAND_OVER_FINGERTIPS_M`` over the surface, the fingertips on it; the item's top,
+    when it stands taller than that: the hand's body meets it first)."""
 
     points: int
     high: int
@@ -177,6 +178,9 @@ def finger_footprints(frame: RGBDFrame, item: BeltItem, *, floor_z: float, above
     across, along = np.array([-s, c]), np.array([c, s])
     if points is None:
         points = frame.camera.deproject(frame.depth, frame.depth > 0.0)
+    # The pick's descent stops at its first contact: the fingertips on the surface, or, on an item taller than
+    # the fingers are long, the hand's body on the item's top.
+    underside = max(floor_z + franka.HAND_OVER_FINGERTIPS_M, float(item.top_center_in_robot[2]))
     offset = points[:, :2] - item.top_center_in_robot[:2]
     out, beside = offset @ across, np.abs(offset @ along)
     near = item.width_m / 2 + 0.003  # off the item's side (its measure)
@@ -187,7 +191,7 @@ def finger_footprints(frame: RGBDFrame, item: BeltItem, *, floor_z: float, above
         landing = float(np.mean(z >= floor_z - LANDING_M)) if len(z) else math.nan
         hand = ((side * out > near) & (side * out <= HAND_HALF_LENGTH_M + HAND_MARGIN_M)
                 & (beside <= HAND_HALF_WIDTH_M + HAND_MARGIN_M)
-                & (points[:, 2] > floor_z + franka.HAND_OVER_FINGERTIPS_M - HAND_MARGIN_M))
+                & (points[:, 2] > underside - HAND_MARGIN_M))
         sides.append(Footprint(len(z), int((z > floor_z + above_m).sum()), landing, int(hand.sum())))
     return sides[0], sides[1]
 

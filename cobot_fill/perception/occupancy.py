@@ -106,8 +106,10 @@ class OccupancyGrid:
         self.min_votes = min_votes
         self.change_threshold = change_threshold
         self.log_odds = np.zeros((self.rows, self.cols))
-        if still_height_m is not None and not (math.isfinite(still_height_m) and still_height_m > 0):
-            raise ValueError(f"still_height_m must be a positive finite number, got {still_height_m}")
+        for name, value in (("still_height_m", still_height_m), ("still_s", still_s),
+                            ("still_change_m", still_change_m)):
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {value}")
         self.still_height, self.still_s, self.still_change = still_height_m, still_s, still_change_m
         # The cells such a rectangle touches at any yaw: its area, a cell's diagonal along its perimeter, and
         # a cell at each corner.

@@ -48,6 +48,17 @@ class HeldItem:
     kind: int | None = None
     center_in_robot: NDArray[np.float64] | None = None
     yaw_rad: float = 0.0
+    rolls: bool = False
+    """A cylinder on its side (picked up again where it fell): a carton of its outline (its diameter by its
+    length, held by its flat ends), planned with its finger plates and no margin, and never pushed after the
+    release (it would roll)."""
+
+    @classmethod
+    def lying_cylinder(cls, kind: ItemKind, item: BeltItem) -> HeldItem:
+        """The cylinder of ``kind`` found lying (``item``, its width along its axis): as :attr:`rolls` says."""
+        center = item.top_center_in_robot.copy()
+        center[2] -= kind.diameter_m / 2
+        return cls("carton", kind.diameter_m, kind.height, kind.diameter_m, None, center, item.yaw_rad, rolls=True)
 
     @classmethod
     def of_kind(cls, kind: ItemKind, index: int) -> HeldItem:
@@ -74,7 +85,8 @@ class HeldItem:
         finger plate where that is more (without: the plate's gap is closed after the release)."""
         if self.is_carton:
             margin = resolution_m / 2 if margin_m is None else margin_m
-            across = max(margin, FINGER_PLATE_M) if plates else margin
+            margin = 0.0 if self.rolls else margin  # (its long sides round: they slide off an edge, as a disc does)
+            across = max(margin, FINGER_PLATE_M) if plates or self.rolls else margin
             return Footprint.rectangle(self.length_m + 2 * margin, self.width_m + 2 * across)
         return Footprint.circle(self.length_m)
 

@@ -163,7 +163,7 @@ def plan_place(grid: NDArray[np.float64], config: ScenarioConfig | PlaceContext,
     to_expected = np.array([expected[0] - put_down.start_xy[0], expected[1] - put_down.start_xy[1], 0.0])
     expected_tcp = targets.start_position + BoxGeometry.rotate_to_robot(to_expected, box_in_robot)
     push = gap_push_in_box(grid, context.resolution_m, context.box.size_xy, expected, grip.extent, grip.axis_b) \
-        if grip.carton and not context.carton_plates and not context.peg_in_hole else None
+        if grip.carton and not context.carton_plates and not context.peg_in_hole and not held.rolls else None
     return grid, PlacePlan(placement, targets, rotation, seat, grid, expected, surface, expected_tcp, chosen.layer,
                            chosen.layer_m, bounded, push)
 
@@ -402,7 +402,8 @@ def _alg1(grid: NDArray[np.float64], context: PlaceContext, held: HeldItem, excl
     options = context.alg1_options()
     if heights is None or context.layering is None:
         margin = res / 2 if context.carton_margin_m is None else context.carton_margin_m
-        room = plate_room(grid, res, held.width_m, margin) if held.is_carton and not context.carton_plates else None
+        room = (plate_room(grid, res, held.width_m, margin) if held.is_carton and not context.carton_plates
+                and not held.rolls else None)
         placement = plan_with_rule(grid, res, context.footprint(held), admissible_for=room, **options)
         return grid, None if placement is None else _Chosen(placement)
     hand = HandOutline(franka.hand_bottom_over_item_bottom_m(held.height_m, context.grasp_depth_m(held)))

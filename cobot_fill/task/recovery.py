@@ -14,23 +14,20 @@ goes back to pick. There :class:`RecoveryHandlers` looks for the item on the ben
 (:func:`~cobot_fill.perception.dropped_item.find_dropped`; from home, the observe position and with the arm turned
 aside), and in the box (what rose there since the last look at it before the slip,
 :func:`~cobot_fill.perception.dropped_item.find_in_box`), and picks it, as from the belt (in the box: the fingers
-turned clear of its neighbours, or, standing on other items, landing on them). An item it cannot see there (on the
-belt, off the bench, on the box's rim) or cannot reach, or with no room for the fingers, is reported and left.
-"""
+turned clear of its neighbours, or, standing on other items, landing on them). One it cannot see, reach or find
+room for the fingers beside is reported and left."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
-from cobot_fill.perception.belt_item import BeltItem
+from cobot_fill import franka
 from cobot_fill.perception.dropped_item import (
     find_dropped,
     find_in_box,
-    finger_footprints,
     room_for_fingers,
     turned_across,
 )
@@ -44,6 +41,14 @@ from cobot_fill.task.poses import DOWN, hand_rotation
 from cobot_fill.task.primitives import pick
 from cobot_fill.task.record import Iteration
 from cobot_fill.task.safety import ROBOT_FILTER_RADIUS_M
+from cobot_fill.task.sighting import (
+    Sighting,
+    closing_across,
+    on_items,
+    same_pose,
+    same_sizes,
+    turned_with_room,
+)
 
 #: Ticks in a row the fingers' width must be out of the grasp's tolerance (or the load gone, below) to be a slip.
 SLIP_TICKS = 3
@@ -60,15 +65,10 @@ LOAD_TAU_S = 0.2
 #: What each cue's slip says (:class:`~cobot_fill.task.events.SlipEvent`'s cause).
 WIDTH_CUE = "the fingers' width left the grasped item's"
 LOAD_CUE = "the load on the hand fell and the fingers moved"
-#: How far the sizes of what is found on the bench may be from the carried item's [m] (the camera sees a
-#: fallen item's sides, and it may lean).
-SIZE_TOLERANCE_M = 0.015
 #: The farthest from the robot's base axis an item on the bench is picked again [m] (inside the reach).
 PICK_REACH_M = 0.80
 #: How far above the box's floor what a fallen item rests on must be for it to lie on other items [m].
 ON_ITEMS_M = 0.01
-#: How many turns of the hand, half a turn in all, are tried for a round item standing beside something.
-ON_ITEMS_TURNS = 12
 
 
 @dataclass(frozen=True)
@@ -207,6 +207,16 @@ class RecoveryHandlers:
                        f"{measured.height_m:.3f} m matches no kind: its measured sizes are used")
         return kind
 
+    def _lying_cylinder(self, found, slip: Slip) -> HeldItem | None:
+        """A lying item picked up again as the carried cylinder on its side (:attr:`HeldItem.rolls`), or None (not
+        a cylinder's kind: its measured sizes are used). (Measured, a cylinder on its side matches no kind: taken
+        for a carton, it was pushed after its release to close the plate's gap, and rolled; as the cylinder, its
+        fingers were turned along a box diagonal, and its square outline with them.)"""
+        held = slip.held
+        if held is None or held.kind is None or held.shape != "cylinder":
+            return None
+        return HeldItem.lying_cylinder(self.config.scene.items.item_kinds[held.kind], found)
+
     def _slipped(self) -> bool:
         """Whether the carried item slipped (the carry watch saw it): then the item is given up as lost here
         (:meth:`_item_lost`) and looked for from the next pick."""
@@ -222,7 +232,6 @@ class RecoveryHandlers:
         slip = self.carry.take()
         if slip is None:
             return False
-        cfg = self.config
         self._go_home()
         self._bench_no_room = False  # (set by a look that saw it on the bench with no room either way)
         seen = self._dropped_on_bench(slip, self.look.frame(rgb=False))
@@ -230,27 +239,42 @@ class RecoveryHandlers:
             seen = self._dropped_seen_from_observe(slip)
         if seen is None:
             seen = self._dropped_seen_from_aside(slip)
-        if seen is None and self._bench_no_room:
-            seen = (Cause.DROPPED_NO_ROOM_BENCH, "on the bench with no room for the fingers")
         if not isinstance(seen, Sighting):
-            cause, where = seen or (Cause.DROPPED_NOT_FOUND, "not seen on the bench or in the box")
+            cause, where = seen or (
+                (Cause.DROPPED_NO_ROOM_BENCH, "on the bench with no room for the fingers") if self._bench_no_room
+                else (Cause.DROPPED_NOT_FOUND, "not seen on the bench or in the box"))
             self._fail(cause)
             self._note(f"a dropped item was {where}: left where it fell")
             return False
-        found = seen.item
+        if not self._pick_seen(slip, seen):
+            return False
+        where = "from the box" if seen.in_box else "from the bench"
+        self._note(f"picked a dropped item up again {where} {self.now - slip.time_s:.1f} s after it slipped")
+        self.recoveries.append(self.now - slip.time_s)
+        self._go_to(self.home_position, DOWN)  # the hand at its default yaw: turned, it would hide the box
+        return True
+
+    def _pick_seen(self, slip: Slip, seen: Sighting) -> bool:
+        """Pick the dropped item as ``seen``; True when it is in the hand (False: the failure noted)."""
+        cfg, found = self.config, seen.item
         if math.hypot(*found.top_center_in_robot[:2]) > PICK_REACH_M:
             self._fail(Cause.DROPPED_OUT_OF_REACH)
             self._note("a dropped item lies out of reach: left where it fell")
             return False
-        held = held_item_for(cfg, found, self._kind_of(found))
+        held = self._lying_cylinder(found, slip) if found.lying and seen.depth_m is None else None  # (by its ends)
+        held = held or held_item_for(cfg, found, self._kind_of(found))
         depth = held.grasp_depth_m(cfg) if seen.depth_m is None else seen.depth_m
         self.record.iterations.append(Iteration(self.now))
         self.perception.begin_iteration()
         rotation = seen.rotation
         if rotation is None:
             rotation = hand_rotation(held.finger_axis(held.yaw_rad)) if held.is_carton else DOWN
+        guard = self._guard_m()  # slowed before the hand's body meets the top of an item taller than the fingers
+        guard = None if guard is None else guard + max(0.0, held.height_m - franka.HAND_OVER_FINGERTIPS_M)
+        # At the box's approach speed wherever it lies: at 0.25 m/s (the TCP lagging its braking target, 0.13-0.16
+        # m/s where the approach ends) a lying item's round top tripped the collision reflex.
         result = pick(self.runner, held.center_in_robot, rotation, item_width_m=held.width_m,
-                      item_height_m=held.height_m, grasp_depth_m=depth, guard_m=self._guard_m(), in_box=seen.in_box)
+                      item_height_m=held.height_m, grasp_depth_m=depth, guard_m=guard, in_box=True)
         if not result.ok:
             self.record.iterations.pop()
             self.carry.pending = False  # (a slip in the lift)
@@ -262,10 +286,6 @@ class RecoveryHandlers:
         self._held = held
         if seen.in_box:
             self.look.early = None  # the fingers went into the box since
-        where = "from the box" if seen.in_box else "from the bench"
-        self._note(f"picked a dropped item up again {where} {self.now - slip.time_s:.1f} s after it slipped")
-        self.recoveries.append(self.now - slip.time_s)
-        self._go_to(self.home_position, DOWN)  # the hand at its default yaw: turned, it would hide the box
         return True
 
     def _dropped_on_bench(self, slip: Slip, frame) -> Sighting | None:
@@ -278,26 +298,23 @@ class RecoveryHandlers:
             box=self.box_geometry, pick_in_robot=None if station is None else station.pick_in_robot,
             belt_length_m=cfg.scene.conveyor.length_m, belt_width_m=cfg.scene.conveyor.width_m,
             max_height_m=self._tallest_m()))
-        if found is None or (slip.held is not None and not _same_sizes(found, slip.held)):
+        if found is None or (slip.held is not None and not same_sizes(found, slip.held)):
             return None  # none, or something else lies there: not the item that fell
         points = self._not_the_robot(frame)  # from home the arm stands over the bench beside the box
         if found.lying:
             if room_for_fingers(frame, found, hand=True, points=points):
-                return Sighting(found, _closing_across(found), None, in_box=False)
+                return Sighting(found, closing_across(found), None, in_box=False)
             turned, depth = turned_across(found)  # its ends against something
             if room_for_fingers(frame, turned, hand=True, points=points):
                 self._note("a dropped item lies with an end against something: held across its round side")
-                return Sighting(turned, _closing_across(turned), depth, in_box=False)
-            self._bench_no_room = True
-            return None  # (another look, from elsewhere, may see more of what is beside it)
-        if found.shape == "circle":  # beside the box: the hand turned along its wall
-            return _turned_with_room(frame, found, 0.0, in_box=False, points=points) or Sighting(
-                found, None, None, in_box=False)
-        return Sighting(found, None, None, in_box=False)
+                return Sighting(turned, closing_across(turned), depth, in_box=False)
+            self._bench_no_room = True  # (another look, from elsewhere, may see more of what is beside it)
+            return None
+        turned = turned_with_room(frame, found, 0.0, in_box=False, points=points) if found.shape == "circle" else None
+        return turned or Sighting(found, None, None, in_box=False)  # (a round one beside the box turned along its wall)
 
     def _not_the_robot(self, frame):
-        """``frame``'s valid points (in R) farther from the robot's skeleton (the controller's model) than
-        the self-filter's radius: what a real cell's robot self-filter keeps."""
+        """``frame``'s valid points (in R) the robot's self-filter keeps (off the controller model's skeleton)."""
         points = frame.camera.deproject(frame.depth, frame.depth > 0.0)
         skeleton = self.runner.controller.dynamics.skeleton()
         return points[skeleton_distance(points, skeleton) >= ROBOT_FILTER_RADIUS_M]
@@ -317,26 +334,26 @@ class RecoveryHandlers:
         before = self.look.early or self._carry_look
         if on_bench is not None or before is None:
             return on_bench  # (no look at the box since the last item went in: nothing to compare with)
-        if not _same_pose(box.box_in_robot, before.box.box_in_robot, self.box_geometry.size_xy):
+        if not same_pose(box.box_in_robot, before.box.box_in_robot, self.box_geometry.size_xy):
             return None  # moved since: the two frames do not compare (the monitor's stops and pauses do not
             # say: the falling item itself makes them)
         found = self.look.perceive(lambda: find_in_box(before.frames[-1], frame, slip.tcp_xy,
                                                        box_in_robot=box.box_in_robot, box=self.box_geometry,
                                                        max_height_m=self._tallest_m()))
-        if found is None or (slip.held is not None and not _same_sizes(found, slip.held)):
+        if found is None or (slip.held is not None and not same_sizes(found, slip.held)):
             return None
         no_room = (Cause.DROPPED_NO_ROOM, "in the box with no room for the fingers")
         rest_z = float(found.top_center_in_robot[2] - found.height_m)  # what it lies on: the floor, or items
-        on_items = rest_z > float(box.box_in_robot[2, 3]) + ON_ITEMS_M
+        on_others = rest_z > float(box.box_in_robot[2, 3]) + ON_ITEMS_M
         if found.lying:
-            if room_for_fingers(frame, found, floor_z=rest_z, landing=on_items):
-                return Sighting(found, _closing_across(found), None, in_box=True)
+            if room_for_fingers(frame, found, floor_z=rest_z, landing=on_others):
+                return Sighting(found, closing_across(found), None, in_box=True)
             turned, depth = turned_across(found)
-            if room_for_fingers(frame, turned, floor_z=rest_z, landing=on_items):
-                return Sighting(turned, _closing_across(turned), depth, in_box=True)
+            if room_for_fingers(frame, turned, floor_z=rest_z, landing=on_others):
+                return Sighting(turned, closing_across(turned), depth, in_box=True)
             return no_room
-        if on_items:  # standing on others: the fingers come down either side onto the tops it stands on
-            return _on_items(frame, found, rest_z) or no_room
+        if on_others:  # standing on others: the fingers come down either side onto the tops it stands on
+            return on_items(frame, found, rest_z) or no_room
         # Standing: the fingers go down between its neighbours (the items seen in the box, in a frame with its
         # RGB) to the floor.
         to_box = box.box_in_robot[:2, :2].T
@@ -368,71 +385,6 @@ class RecoveryHandlers:
     def _tallest_m(self) -> float:
         """How high over its floor a fallen item may read [m]: the longest side of any kind, and 2 cm."""
         return max(max(k.length_m, k.height) for k in self.config.scene.items.item_kinds) + 0.02
-
-
-def _on_items(frame, found: BeltItem, rest_z: float) -> Sighting | None:
-    """A slipped item standing on other items in the box (its bottom at ``rest_z`` in R [m]): the hand turned
-    so that both fingers have room beside it and come down on what it stands on, or None."""
-    return _turned_with_room(frame, found, rest_z, in_box=True)
-
-
-def _turned_with_room(frame, found: BeltItem, rest_z: float, *, in_box: bool,
-                      points: NDArray[np.float64] | None = None) -> Sighting | None:
-    """A standing item (its bottom at ``rest_z`` in R [m]) with the hand turned so that both fingers have room
-    beside it (:func:`~cobot_fill.perception.dropped_item.room_for_fingers`; on items in the box: and come
-    down on what it stands on; on the bench: and the hand's body clear of the box): a round item one of
-    :data:`ON_ITEMS_TURNS` turns (on the bench the first from the hand's default that has; on items the one
-    whose footprints the camera sees most of and that land best), a carton across its width; None when none
-    has."""
-    turns = [found.yaw_rad] if found.shape != "circle" else [
-        k * math.pi / ON_ITEMS_TURNS for k in range(ON_ITEMS_TURNS)]
-    if points is None:  # once, for every turn
-        points = frame.camera.deproject(frame.depth, frame.depth > 0.0)
-    fits = [turned for turned in (replace(found, yaw_rad=yaw) for yaw in turns)
-            if room_for_fingers(frame, turned, floor_z=rest_z, landing=in_box, hand=not in_box, points=points)]
-    if not fits:
-        return None
-
-    def lands(turned: BeltItem) -> tuple[int, float]:
-        seen = [f for f in finger_footprints(frame, turned, floor_z=rest_z, points=points) if f.seen]
-        return len(seen), min((f.landing for f in seen), default=0.0)
-
-    best = max(fits, key=lands) if in_box else fits[0]
-    return Sighting(best, _closing_across(best), None, in_box=in_box)
-
-
-def _closing_across(item: BeltItem) -> NDArray[np.float64]:
-    """The hand's rotation whose fingers close across ``item``'s width (at its yaw; a lying item's width is
-    along its axis, its flat ends, unless :func:`~cobot_fill.perception.dropped_item.turned_across`)."""
-    return hand_rotation(np.array([-math.sin(item.yaw_rad), math.cos(item.yaw_rad)]))
-
-
-@dataclass(frozen=True)
-class Sighting:
-    """A dropped item seen where it fell: as measured, the hand's rotation to pick it (None: the held item's
-    own), how far below its top the fingertips close (None: its kind's), and whether it lies in the box (the
-    pick then goes down between its neighbours at the box's speed)."""
-
-    item: BeltItem
-    rotation: NDArray[np.float64] | None
-    depth_m: float | None
-    in_box: bool
-
-
-def _same_pose(a: NDArray[np.float64], b: NDArray[np.float64], size_xy: tuple[float, float], *,
-               tolerance_m: float = 0.005) -> bool:
-    """Whether two detections of a box of inner ``size_xy`` [m] put it at the same place (its inner floor's
-    corners within ``tolerance_m``)."""
-    corners = np.array([[x, y, 0.0, 1.0] for x in (0.0, size_xy[0]) for y in (0.0, size_xy[1])])
-    return float(np.abs((corners @ a.T - corners @ b.T)[:, :3]).max()) <= tolerance_m
-
-
-def _same_sizes(found, held: HeldItem) -> bool:
-    """Whether what was found on the bench has the carried item's sizes, whichever side it lies on (within
-    :data:`SIZE_TOLERANCE_M`, its extents sorted)."""
-    seen = sorted((found.length_m, found.width_m, found.height_m))
-    known = sorted((held.length_m, held.width_m, held.height_m))
-    return all(abs(a - b) <= SIZE_TOLERANCE_M for a, b in zip(seen, known, strict=True))
 
 
 __all__ = ["PICK_REACH_M", "SLIP_TICKS", "CarryWatch", "RecoveryHandlers", "Slip"]
