@@ -132,6 +132,10 @@ def test_a_cylinder_on_its_side_is_planned_with_its_plates_and_never_pushed_afte
     assert lying.rolls and lying.is_carton and lying.kind is None
     assert (lying.length_m, lying.width_m, lying.height_m) == (kind.diameter_m, kind.height, kind.diameter_m)
     assert lying.center_in_robot[2] == pytest.approx(0.059 - kind.diameter_m / 2) and lying.yaw_rad == 0.2
+    across = HeldItem.lying_cylinder(kind, found, 0.035)  # held across its round side, 35 mm below its top
+    assert (across.length_m, across.width_m) == (kind.height, kind.diameter_m) and across.rolls
+    assert across.grasp_depth_m(config) == 0.035 == PlaceContext.of(config).grasp_depth_m(across)
+    assert lying.grasp_depth_m(config) == PlaceContext.of(config).grasp_depth_m(lying) < 0.03  # its kind's
     footprint = lying.footprint(RES, plates=False)
     assert (footprint.length_m, footprint.width_m) == pytest.approx((0.06, 0.07))
     camera = np.eye(4)

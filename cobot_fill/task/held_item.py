@@ -48,17 +48,24 @@ class HeldItem:
     kind: int | None = None
     center_in_robot: NDArray[np.float64] | None = None
     yaw_rad: float = 0.0
+    held_depth_m: float | None = None
+    """How far below its top the fingertips hold it, when not its kind's (:meth:`grasp_depth_m`) [m]."""
     rolls: bool = False
     """A cylinder on its side (picked up again where it fell): a carton of its outline (its diameter by its
     length, held by its flat ends), planned with its finger plates and no margin, and never pushed after the
     release (it would roll)."""
 
     @classmethod
-    def lying_cylinder(cls, kind: ItemKind, item: BeltItem) -> HeldItem:
-        """The cylinder of ``kind`` found lying (``item``, its width along its axis): as :attr:`rolls` says."""
+    def lying_cylinder(cls, kind: ItemKind, item: BeltItem, depth_m: float | None = None) -> HeldItem:
+        """The cylinder of ``kind`` found lying (``item``: its width along its axis, the fingers closing on its
+        flat ends; with ``depth_m``, the fingertips that far below its top, the item turned a quarter turn
+        by :func:`~cobot_fill.perception.dropped_item.turned_across`, its width its diameter, held across its
+        round side): as :attr:`rolls` says."""
         center = item.top_center_in_robot.copy()
         center[2] -= kind.diameter_m / 2
-        return cls("carton", kind.diameter_m, kind.height, kind.diameter_m, None, center, item.yaw_rad, rolls=True)
+        length, width = (kind.diameter_m, kind.height) if depth_m is None else (kind.height, kind.diameter_m)
+        return cls("carton", length, width, kind.diameter_m, None, center, item.yaw_rad, held_depth_m=depth_m,
+                   rolls=True)
 
     @classmethod
     def of_kind(cls, kind: ItemKind, index: int) -> HeldItem:
@@ -91,6 +98,8 @@ class HeldItem:
         return Footprint.circle(self.length_m)
 
     def grasp_depth_m(self, config: ScenarioConfig) -> float:
+        if self.held_depth_m is not None:
+            return self.held_depth_m
         return grasp_depth_m(self.height_m, config.gripper.grasp_depth_m, config.fingertips_clear_m)
 
     def finger_axis(self, yaw_rad: float) -> NDArray[np.float64]:

@@ -99,6 +99,8 @@ class PlaceContext:
 
     def grasp_depth_m(self, held: HeldItem) -> float:
         """How far below its top the fingertips hold ``held`` [m] (:meth:`HeldItem.grasp_depth_m`)."""
+        if held.held_depth_m is not None:
+            return held.held_depth_m
         return grasp_depth_m(held.height_m, self.gripper_grasp_depth_m, self.fingertips_clear_m)
 
 

@@ -207,7 +207,7 @@ class RecoveryHandlers:
                        f"{measured.height_m:.3f} m matches no kind: its measured sizes are used")
         return kind
 
-    def _lying_cylinder(self, found, slip: Slip) -> HeldItem | None:
+    def _lying_cylinder(self, found, slip: Slip, depth_m: float | None) -> HeldItem | None:
         """A lying item picked up again as the carried cylinder on its side (:attr:`HeldItem.rolls`), or None (not
         a cylinder's kind: its measured sizes are used). (Measured, a cylinder on its side matches no kind: taken
         for a carton, it was pushed after its release to close the plate's gap, and rolled; as the cylinder, its
@@ -215,7 +215,7 @@ class RecoveryHandlers:
         held = slip.held
         if held is None or held.kind is None or held.shape != "cylinder":
             return None
-        return HeldItem.lying_cylinder(self.config.scene.items.item_kinds[held.kind], found)
+        return HeldItem.lying_cylinder(self.config.scene.items.item_kinds[held.kind], found, depth_m)
 
     def _slipped(self) -> bool:
         """Whether the carried item slipped (the carry watch saw it): then the item is given up as lost here
@@ -261,7 +261,7 @@ class RecoveryHandlers:
             self._fail(Cause.DROPPED_OUT_OF_REACH)
             self._note("a dropped item lies out of reach: left where it fell")
             return False
-        held = self._lying_cylinder(found, slip) if found.lying and seen.depth_m is None else None  # (by its ends)
+        held = self._lying_cylinder(found, slip, seen.depth_m) if found.lying else None
         held = held or held_item_for(cfg, found, self._kind_of(found))
         depth = held.grasp_depth_m(cfg) if seen.depth_m is None else seen.depth_m
         self.record.iterations.append(Iteration(self.now))
