@@ -20,7 +20,7 @@ room for the fingers beside is reported and left."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -366,9 +366,14 @@ class RecoveryHandlers:
             axis = pick_finger_axis(tuple(center), others, radius, size)
         else:
             axis = to_box @ np.array([-math.sin(found.yaw_rad), math.cos(found.yaw_rad)])
-        if pick_clearance_m(tuple(center), axis, others, radius, size) < 0.0:
-            return no_room
-        return Sighting(found, hand_rotation(box.box_in_robot[:2, :2] @ axis), None, in_box=True)
+        in_robot = box.box_in_robot[:2, :2] @ axis
+        turned = replace(found, yaw_rad=math.atan2(-in_robot[0], in_robot[1]))  # its width across that axis
+        # The depth must agree that the fingers go down to the floor there: the detector can miss a neighbour
+        # (seed 2 of a 10 % slip run: one 5 mm off, unseen, took a finger on its top), and then another turn.
+        if pick_clearance_m(tuple(center), axis, others, radius, size) < 0.0 or not room_for_fingers(
+                frame, turned, floor_z=rest_z, landing=True):
+            return turned_with_room(frame, found, rest_z, in_box=True) or no_room
+        return Sighting(found, hand_rotation(in_robot), None, in_box=True)
 
     def _dropped_seen_from_aside(self, slip: Slip) -> Sighting | None:
         """The slipped item on the bench seen with the arm turned a quarter turn about the base axis from home, to
