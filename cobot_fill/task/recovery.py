@@ -31,7 +31,7 @@ from cobot_fill.perception.dropped_item import (
     room_for_fingers,
     turned_across,
 )
-from cobot_fill.perception.presence import skeleton_distance
+from cobot_fill.perception.presence import non_robot_points
 from cobot_fill.planning import ContactDetectionMotion, PointToPointMotion
 from cobot_fill.strategy.grid_geometry import pick_clearance_m, pick_finger_axis
 from cobot_fill.task.causes import Cause
@@ -315,9 +315,9 @@ class RecoveryHandlers:
 
     def _not_the_robot(self, frame):
         """``frame``'s valid points (in R) the robot's self-filter keeps (off the controller model's skeleton)."""
-        points = frame.camera.deproject(frame.depth, frame.depth > 0.0)
         skeleton = self.runner.controller.dynamics.skeleton()
-        return points[skeleton_distance(points, skeleton) >= ROBOT_FILTER_RADIUS_M]
+        return non_robot_points(frame, -math.inf, min_height_m=0.0, robot_skeleton=skeleton,
+                                robot_radius_m=ROBOT_FILTER_RADIUS_M)
 
     def _dropped_seen_from_observe(self, slip: Slip) -> Sighting | tuple[str, str] | None:
         """The slipped item seen from the observe position (the arm out of the camera's view of the box): on the
